@@ -1,0 +1,57 @@
+"""The ``quadload-drake`` command: thin verbs over the package's modules.
+
+Each verb lives in its own module with ``add_arguments(parser)`` and ``run(args) -> int``.
+Bad input is one line on stderr and exit status 2; nothing is written then.
+"""
+
+import argparse
+import importlib
+import sys
+
+from quadload_drake.errors import InputError
+
+__all__ = ["main"]
+
+# verb -> (module, one-line help)
+VERBS = {
+    "idflight": ("quadload_drake.commands.idflight", "fly the chirp identification flight and log it"),
+    "identify": ("quadload_drake.identification.command", "identify the LOES from a flight log CSV"),
+    "plan": ("quadload_drake.planning.command", "plan the swing-up trajectory on a LOES"),
+    "figures": ("quadload_drake.commands.figures", "draw the paper's figures"),
+    "diagrams": ("quadload_drake.commands.diagrams", "export the Drake diagram graphs"),
+    "world": ("quadload_drake.commands.world", "print a world (the default or a file) as YAML"),
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _parser():
+    parser = _Parser(prog="quadload-drake", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
+    sub.required = True
+    for verb, (module_name, help_text) in VERBS.items():
+        p = sub.add_parser(verb, help=help_text, description=help_text)
+        module = importlib.import_module(module_name)
+        module.add_arguments(p)
+        p.set_defaults(run=module.run)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except InputError as e:
+        print(f"quadload-drake {args.verb}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("quadload-drake: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

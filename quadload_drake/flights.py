@@ -1,0 +1,176 @@
+"""Diagram builders: the closed-loop vehicle, and the identification flight (paper §IV-A).
+
+Every builder returns ``(diagram, handles)``; the handles name the subsystems and loggers.
+The vehicle loop is: markers → motion capture → estimate → outer PD (Eq 18–20, link rate) →
+command link delay → onboard attitude loop → plant (hybrid, with drag and gusts).
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Multiplexer
+
+from quadload_drake.systems.attitude_loop import HummingbirdAttitudeLoop
+from quadload_drake.systems.chirp import ChirpSource
+from quadload_drake.systems.motion_capture import add_delay, add_motion_capture
+from quadload_drake.systems.plant import PlanarQuadrotorLoad, hover_state
+from quadload_drake.systems.position_pd import PositionPD
+
+__all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "build_identification_flight",
+           "initialize", "simulate", "fly_identification"]
+
+
+@dataclasses.dataclass
+class VehicleHandles:
+    """Named subsystems and loggers of a flight diagram."""
+    world: object
+    plant: object
+    attitude_loop: object
+    controller: object
+    mocap: object
+    mocap_latency: object
+    link_delay: object
+    estimator: object
+    markers_log: object
+    state_log: object
+    tension_log: object
+    mode_log: object
+    reference: object = None
+    reference_log: object = None
+
+
+@dataclasses.dataclass
+class FlightRecord:
+    """What a flight leaves behind, sampled at the capture rate (rows = time)."""
+    t: np.ndarray            # s
+    markers: np.ndarray      # (n, 4) measured y_Q, z_Q, y_P, z_P (m), noise included
+    state: np.ndarray        # (n, 10) true plant state (see systems/plant.py)
+    tension: np.ndarray      # (n,) N
+    taut: np.ndarray         # (n,) bool
+    reference: np.ndarray    # (n, 4) y_r, ẏ_r, ÿ_r, z_r
+    wall_time_s: float = 0.0
+
+    @property
+    def peak_swing_rad(self) -> float:
+        return float(np.max(np.abs(self.state[:, 3])))
+
+    @property
+    def min_tension_n(self) -> float:
+        return float(np.min(self.tension))
+
+    @property
+    def slack_samples(self) -> int:
+        return int(np.count_nonzero(~self.taut))
+
+
+def _log(builder, port, period, name):
+    logger = LogVectorOutput(port, builder, period)
+    logger.set_name(name)
+    return logger
+
+
+def add_vehicle(builder, world):
+    """Add plant, attitude loop, link, controller, motion capture and loggers.
+
+    The controller's ``reference`` input is left for the caller to connect.
+    """
+    plant = builder.AddNamedSystem("plant", PlanarQuadrotorLoad(world))
+    attitude = builder.AddNamedSystem("attitude_loop", HummingbirdAttitudeLoop(world))
+    controller = builder.AddNamedSystem("position_pd", PositionPD(world))
+    builder.Connect(attitude.get_output_port(), plant.GetInputPort("thrust_torque"))
+    builder.Connect(plant.GetOutputPort("attitude"), attitude.GetInputPort("attitude"))
+    link = add_delay(builder, world.command_link.delay_s, 2, "command_link")
+    if link is None:
+        builder.Connect(controller.GetOutputPort("command"), attitude.GetInputPort("command"))
+    else:
+        builder.Connect(controller.GetOutputPort("command"), link.get_input_port())
+        builder.Connect(link.get_output_port(), attitude.GetInputPort("command"))
+    captured, mocap, latency, estimator = add_motion_capture(
+        builder, plant.GetOutputPort("positions"), world)
+    builder.Connect(estimator.get_output_port(0), controller.GetInputPort("estimate"))
+    period = 1.0 / world.motion_capture.rate_hz
+    return VehicleHandles(
+        world=world, plant=plant, attitude_loop=attitude, controller=controller, mocap=mocap,
+        mocap_latency=latency, link_delay=link, estimator=estimator,
+        markers_log=_log(builder, captured, period, "markers_log"),
+        state_log=_log(builder, plant.GetOutputPort("state"), period, "state_log"),
+        tension_log=_log(builder, plant.GetOutputPort("tension"), period, "tension_log"),
+        mode_log=_log(builder, plant.GetOutputPort("cable_mode"), period, "mode_log"))
+
+
+def connect_reference(builder, handles, y_reference_port, z_r):
+    """Feed (y_r, ẏ_r, ÿ_r) from ``y_reference_port`` and a constant z_r to the controller."""
+    altitude = builder.AddNamedSystem("altitude_reference", ConstantVectorSource([z_r]))
+    mux = builder.AddNamedSystem("reference_mux", Multiplexer([3, 1]))
+    builder.Connect(y_reference_port, mux.get_input_port(0))
+    builder.Connect(altitude.get_output_port(), mux.get_input_port(1))
+    builder.Connect(mux.get_output_port(), handles.controller.GetInputPort("reference"))
+    handles.reference_log = _log(builder, mux.get_output_port(),
+                                 1.0 / handles.world.motion_capture.rate_hz, "reference_log")
+
+
+def build_identification_flight(world):
+    """Hover → chirp of Eq 23 → hover (paper §IV-A, Fig 3). Returns ``(diagram, handles)``."""
+    builder = DiagramBuilder()
+    handles = add_vehicle(builder, world)
+    handles.reference = builder.AddNamedSystem("chirp", ChirpSource.from_world(world))
+    connect_reference(builder, handles, handles.reference.get_output_port(), world.hover.z)
+    diagram = builder.Build()
+    diagram.set_name("identification_flight")
+    return diagram, handles
+
+
+def initialize(diagram, context, handles, x0=None):
+    """Seed the noise, then put plant and every sampled signal at the hover state ``x0``."""
+    world = handles.world
+    diagram.SetRandomContext(context, RandomGenerator(world.motion_capture.seed))
+    x0 = hover_state(world) if x0 is None else np.asarray(x0, float)
+    plant_context = handles.plant.GetMyMutableContextFromRoot(context)
+    plant_context.SetContinuousState(x0)
+    markers = handles.plant.GetOutputPort("positions").Eval(plant_context)
+    handles.mocap.GetMyMutableContextFromRoot(context).SetDiscreteState(markers)
+    for delay, value in ((handles.mocap_latency, markers),
+                         (handles.link_delay, handles.controller.command(0.0, 0.0))):
+        if delay is not None:
+            delay_context = delay.GetMyMutableContextFromRoot(context)
+            size = delay_context.get_discrete_state_vector().size()
+            delay_context.SetDiscreteState(np.tile(value, size // len(value)))
+    handles.estimator.GetMyMutableContextFromRoot(context).SetDiscreteState(
+        np.concatenate([markers, np.zeros(4)]))
+
+
+def simulate(diagram, handles, duration, x0=None):
+    """Run the diagram from hover (or ``x0``) for ``duration`` s; return a :class:`FlightRecord`."""
+    import time
+    world = handles.world
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(SimulatorConfig(
+        integration_scheme=world.simulation.integrator, max_step_size=world.simulation.max_step,
+        accuracy=world.simulation.accuracy, use_error_control=True), simulator)
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(world.simulation.accuracy)  # witness isolation needs it
+    initialize(diagram, context, handles, x0)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+
+    def data(logger):
+        return logger.FindLog(context).data().T
+
+    log = handles.markers_log.FindLog(context)
+    reference = data(handles.reference_log) if handles.reference_log is not None else None
+    return FlightRecord(t=log.sample_times().copy(), markers=log.data().T.copy(),
+                        state=data(handles.state_log), tension=data(handles.tension_log)[:, 0],
+                        taut=data(handles.mode_log)[:, 0] > 0.5, reference=reference,
+                        wall_time_s=wall)
+
+
+def fly_identification(world):
+    """Build and fly the identification flight; return its :class:`FlightRecord`."""
+    diagram, handles = build_identification_flight(world)
+    c = world.chirp
+    return simulate(diagram, handles, c.start + c.duration + c.settle)

@@ -1,0 +1,53 @@
+"""The low order equivalent system (LOES) of paper Eq 8–9, shared by identification and planning.
+
+    y_e(s) / ÿ_Q(s) = (b1·s + K) / (s² + 2ζω_n s + ω_n²)          (Eq 8; b1 = 0 is the paper's form)
+
+with the state x = (y_Q, ẏ_Q, y_e, ẏ_e) and the input u = ÿ_Q of Eq 9. A numerator zero b1 (the
+fourth column of the paper's restated X̃) is carried for identification; with b1 ≠ 0 the fourth
+state is ẏ_e − b1·u, so that the state-space form stays proper.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.primitives import LinearSystem
+
+__all__ = ["Loes", "PAPER_LOES"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Loes:
+    """Identified LOES parameters: gain K (numerator constant, 1), ω_n (rad/s), ζ (-), zero b1 (s)."""
+    K: float
+    wn: float
+    zeta: float
+    b1: float = 0.0
+
+    @property
+    def A(self) -> np.ndarray:
+        """State matrix of Eq 9."""
+        return np.array([[0.0, 1.0, 0.0, 0.0],
+                         [0.0, 0.0, 0.0, 0.0],
+                         [0.0, 0.0, 0.0, 1.0],
+                         [0.0, 0.0, -self.wn ** 2, -2.0 * self.zeta * self.wn]])
+
+    @property
+    def B(self) -> np.ndarray:
+        """Input matrix of Eq 9 (column); with a zero b1 it enters both load rows."""
+        return np.array([[0.0], [1.0], [self.b1],
+                         [self.K - 2.0 * self.zeta * self.wn * self.b1]])
+
+    def linear_system(self) -> LinearSystem:
+        """Eq 9 as a Drake ``LinearSystem`` whose output is the whole state."""
+        system = LinearSystem(self.A, self.B, np.eye(4), np.zeros((4, 1)))
+        system.set_name("loes")
+        return system
+
+    @property
+    def pendulum_length(self) -> float:
+        """Equivalent cable length g/ω_n² (paper Eq 7 linearised) in m."""
+        from quadload_drake.world import GRAVITY
+        return GRAVITY / self.wn ** 2
+
+
+PAPER_LOES = Loes(K=-1.3477, wn=4.1268, zeta=0.0634)  # paper Eq 24

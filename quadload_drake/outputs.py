@@ -1,0 +1,27 @@
+"""Output files are written whole or not at all: a temporary file beside the target, then a rename."""
+
+import os
+import tempfile
+from pathlib import Path
+
+__all__ = ["write_text_atomically", "write_bytes_atomically"]
+
+
+def write_bytes_atomically(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` so that a reader never sees a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_text_atomically(path, text: str) -> Path:
+    """Text version of :func:`write_bytes_atomically` (UTF-8)."""
+    return write_bytes_atomically(path, text.encode("utf-8"))

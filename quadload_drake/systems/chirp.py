@@ -1,0 +1,41 @@
+"""The chirp excitation of paper Eq 23 as a reference source.
+
+    y_r(t) = y_0 + A sin(½ λ τ²),  τ = t − t_start ∈ [0, t_max],  λ = 2π f_max / t_max
+    ẏ_r = A λ τ cos(½ λ τ²),   ÿ_r = A λ cos(½ λ τ²) − A λ² τ² sin(½ λ τ²)
+Before the chirp it holds y_0; after it, the last position, both with zero derivatives.
+"""
+
+import math
+
+from pydrake.systems.framework import LeafSystem
+
+__all__ = ["ChirpSource", "chirp_reference"]
+
+
+def chirp_reference(t, y0, amplitude, f_max, t_max, t_start=0.0):
+    """(y_r, ẏ_r, ÿ_r) of Eq 23 at time t."""
+    lam = 2.0 * math.pi * f_max / t_max
+    tau = min(max(t - t_start, 0.0), t_max)
+    phase = 0.5 * lam * tau * tau
+    s, c = math.sin(phase), math.cos(phase)
+    if t - t_start < 0.0 or t - t_start > t_max:
+        return y0 + amplitude * s, 0.0, 0.0
+    return (y0 + amplitude * s, amplitude * lam * tau * c,
+            amplitude * lam * c - amplitude * lam * lam * tau * tau * s)
+
+
+class ChirpSource(LeafSystem):
+    """Output ``reference`` = (y_r, ẏ_r, ÿ_r) of Eq 23, a function of time only."""
+
+    def __init__(self, y0, amplitude, f_max, t_max, t_start=0.0):
+        super().__init__()
+        self._args = (y0, amplitude, f_max, t_max, t_start)
+        self.DeclareVectorOutputPort("reference", 3, self._calc, {self.time_ticket()})
+
+    @classmethod
+    def from_world(cls, world):
+        c = world.chirp
+        return cls(world.hover.y, c.amplitude, c.f_max, c.duration, c.start)
+
+    def _calc(self, context, output):
+        output.SetFromVector(chirp_reference(context.get_time(), *self._args))

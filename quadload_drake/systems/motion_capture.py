@@ -1,0 +1,80 @@
+"""Motion capture and the desktop's state estimate, from Drake primitives.
+
+The markers' true positions (y_Q, z_Q, y_P, z_P) get Gaussian noise (``RandomSource``, seeded
+through the context), are sampled at the capture rate (``ZeroOrderHold``) and arrive after the
+capture latency (``DiscreteTimeDelay``). The desktop estimates positions and velocities with a
+steady-state Kalman filter of a constant-velocity model per channel (a discrete ``LinearSystem``):
+the controller sees only what the cameras see, velocities included (paper §IV).
+"""
+
+import numpy as np
+import scipy.linalg
+from pydrake.common import RandomDistribution
+from pydrake.systems.primitives import (
+    Adder, DiscreteTimeDelay, Gain, LinearSystem, RandomSource, ZeroOrderHold,
+)
+
+__all__ = ["MARKERS", "ESTIMATE_NAMES", "tracking_filter", "add_motion_capture", "add_delay", "DELAY_TICK"]
+
+MARKERS = ("y_Q", "z_Q", "y_P", "z_P")
+ESTIMATE_NAMES = MARKERS + ("yd_Q", "zd_Q", "yd_P", "zd_P")
+DELAY_TICK = 0.005  # s: time quantum of the latency and link delays (the onboard loop period).
+ACCELERATION_STD = 8.0  # m/s²: the filter's white-acceleration model, aggressive-manoeuvre scale.
+
+
+def tracking_filter(period, noise_std, channels=4):
+    """Steady-state Kalman filter x̂ ← (I − KH) F x̂ + K z for (position, velocity) per channel.
+
+    The state and output are (positions, velocities), the estimate after the latest sample.
+    """
+    F = np.array([[1.0, period], [0.0, 1.0]])
+    G = np.array([[0.5 * period ** 2], [period]])
+    H = np.array([[1.0, 0.0]])
+    Q = G @ G.T * ACCELERATION_STD ** 2
+    R = np.array([[max(noise_std, 1e-5) ** 2]])
+    P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)   # prior covariance
+    K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
+    A1, B1 = (np.eye(2) - K @ H) @ F, K
+    # Interleave to the (positions…, velocities…) layout.
+    A = np.kron(A1, np.eye(channels))
+    B = np.kron(B1, np.eye(channels))
+    return LinearSystem(A, B, np.eye(2 * channels), np.zeros((2 * channels, channels)), period)
+
+
+def add_delay(builder, seconds, size, name):
+    """A ``DiscreteTimeDelay`` of ``seconds`` rounded to the tick, or None for no delay."""
+    steps = int(round(seconds / DELAY_TICK))
+    if steps == 0:
+        return None
+    return builder.AddNamedSystem(name, DiscreteTimeDelay(DELAY_TICK, steps, size))
+
+
+def add_motion_capture(builder, positions_port, world):
+    """Wire noise → sampling → latency → estimator after ``positions_port``.
+
+    Returns ``(captured, sampler, latency, estimator)``: ``captured`` is the output port of what
+    the cameras see (noise included, before sampling), ``latency`` is None without latency, and
+    the estimator's output is the 8-vector estimate.
+    """
+    mc = world.motion_capture
+    period = 1.0 / mc.rate_hz
+    source = positions_port
+    if mc.noise_std > 0.0:
+        noise = builder.AddNamedSystem("marker_noise", RandomSource(
+            RandomDistribution.kGaussian, 4, period))
+        scale = builder.AddNamedSystem("noise_std", Gain(mc.noise_std, 4))
+        adder = builder.AddNamedSystem("noisy_markers", Adder(2, 4))
+        builder.Connect(noise.get_output_port(0), scale.get_input_port(0))
+        builder.Connect(positions_port, adder.get_input_port(0))
+        builder.Connect(scale.get_output_port(0), adder.get_input_port(1))
+        source = adder.get_output_port(0)
+    sampler = builder.AddNamedSystem("mocap", ZeroOrderHold(period, 4))
+    builder.Connect(source, sampler.get_input_port(0))
+    latency = add_delay(builder, mc.latency_s, 4, "mocap_latency")
+    sample = sampler.get_output_port(0)
+    if latency is not None:
+        builder.Connect(sample, latency.get_input_port())
+        sample = latency.get_output_port()
+    estimator = builder.AddNamedSystem("state_estimate", tracking_filter(period, mc.noise_std))
+    builder.Connect(sample, estimator.get_input_port(0))
+    return source, sampler, latency, estimator

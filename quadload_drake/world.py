@@ -1,0 +1,260 @@
+"""The simulated world: a typed configuration, strict YAML loading and validation.
+
+Every number of the default world (``World()``, named ``hummingbird``) is documented where it is
+defined, with its source or reasoning. A world file is YAML that overrides any part of it; an
+unknown key, a wrong type or an unphysical value is an :class:`InputError` naming the field.
+Units are SI throughout (m, kg, s, N, rad). Sign convention: see ``systems/plant.py``.
+"""
+
+import dataclasses
+import math
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from quadload_drake.errors import InputError
+
+__all__ = [
+    "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
+    "Chirp", "PositionGains", "Gust", "Window", "Simulation", "World",
+    "load_world", "world_to_yaml", "GRAVITY",
+]
+
+GRAVITY = 9.81  # m/s², standard gravity rounded as in the paper's Eq 20 use.
+
+
+@dataclasses.dataclass
+class Quadrotor:
+    """AscTec Hummingbird class vehicle, planar (roll) model."""
+    mass: float = 0.5               # kg: Hummingbird take-off mass with a small battery (issue spec).
+    roll_inertia: float = 2.6e-3    # kg·m²: Hummingbird I_xx order (published identifications 2.5–3.6e-3).
+    arm_length: float = 0.17        # m: rotor axis to centre (Hummingbird frame, 0.34 m between rotors).
+    body_height: float = 0.10       # m: frame + battery + props, for the collision box.
+    rotor_thrust_max: float = 3.5   # N per rotor: 4 rotors give 14 N, thrust/weight ≈ 2.5 with the load.
+    tilt_max: float = 0.70          # rad (40°): the onboard loop's roll command limit.
+    linear_drag: float = 0.05       # N/(m/s): small translational drag of the frame and rotors.
+
+
+@dataclasses.dataclass
+class Load:
+    """Point-mass payload (paper assumption 2) with quadratic air drag."""
+    mass: float = 0.07              # kg: ≪ the quad (paper assumption 3); issue range 0.05–0.09 kg.
+    radius: float = 0.03            # m: collision sphere of the payload core.
+    drag_coefficient: float = 1.0   # -: bluff body (a bag-like payload, not a smooth sphere).
+    drag_area: float = 0.01         # m²: silhouette of the bag; gives swing damping of order 1 %.
+    air_density: float = 1.2        # kg/m³: indoor air at ~20 °C.
+
+
+@dataclasses.dataclass
+class Cable:
+    """Inextensible massless cable attached at the quad's centre (paper assumption 2)."""
+    length: float = 1.0             # m: consistent with the paper's y_e(t_F) = 0.6 m and a system
+                                    # taller than the 1.0 m gap (its ω_n = 4.13 rad/s would mean 0.58 m).
+    restitution: float = 0.0        # -: radial bounce when the cable jerks taut (0 = inelastic).
+
+
+@dataclasses.dataclass
+class AttitudeLoop:
+    """The Hummingbird's onboard roll loop (PD at its own rate) and rotor lag."""
+    rate_hz: float = 200.0          # Hz: onboard attitude controller rate (the Hummingbird's runs at
+                                    # 1 kHz; at 20 rad/s bandwidth 200 Hz gives the same closed loop,
+                                    # ω·h = 0.1, and a five times cheaper simulation).
+    natural_frequency: float = 20.0 # rad/s: closed-loop roll bandwidth of the onboard loop.
+    damping_ratio: float = 0.8      # -: onboard loop damping.
+    motor_time_constant: float = 0.02  # s: rotor spin-up lag of small brushless motors.
+
+
+@dataclasses.dataclass
+class MotionCapture:
+    """Vicon-like position measurement of quad and load (paper §IV: 100 Hz)."""
+    rate_hz: float = 100.0          # Hz: the paper's VICON rate.
+    noise_std: float = 0.001        # m: per-axis Gaussian marker noise.
+    latency_s: float = 0.01         # s: capture-to-controller latency (one frame).
+    seed: int = 1                   # the noise generator's seed (explicit, so flights repeat).
+
+
+@dataclasses.dataclass
+class CommandLink:
+    """Desktop-to-vehicle radio (paper §IV: Zigbee, a command every 0.02 s)."""
+    rate_hz: float = 50.0           # Hz: the paper's 0.02 s command period.
+    delay_s: float = 0.02           # s: transport delay of the link (paper §IV-C mentions it).
+
+
+@dataclasses.dataclass
+class Hover:
+    """Where the vehicle hovers before a manoeuvre."""
+    y: float = 0.0                  # m: start point y_0 (paper Eq 25 uses −1, 0, 1 m).
+    z: float = 1.5                  # m: cruise altitude; the load hangs 0.5 m above the ground.
+
+
+@dataclasses.dataclass
+class Chirp:
+    """The identification excitation, paper Eq 23."""
+    amplitude: float = -0.05        # m: deviation from the paper's A = −0.2 m, which at the pendulum
+                                    # resonance swings the load past 80° and slackens the cable; this
+                                    # keeps the peak swing within the small-angle LOES (see README).
+    f_max: float = 0.7              # Hz: the paper's f_max.
+    duration: float = 20.0          # s: the paper's t_max.
+    start: float = 2.0              # s: hover before the chirp.
+    settle: float = 3.0             # s: hover after the chirp (the load is still swinging).
+
+
+@dataclasses.dataclass
+class PositionGains:
+    """Outer-loop PD gains of Eq 18–19 (per axis: K_p in 1/s², K_d in 1/s)."""
+    kp_y: float = 9.0               # ω = 3 rad/s, ζ = 0.7: well inside the delayed inner loop.
+    kd_y: float = 4.2
+    kp_z: float = 16.0              # ω = 4 rad/s, ζ = 1.0: altitude held firmly (paper: ż_Q small).
+    kd_z: float = 8.0
+
+
+@dataclasses.dataclass
+class Gust:
+    """A horizontal 1−cos wind gust acting on quad and load; zero peak means still air."""
+    start: float = 0.0              # s
+    duration: float = 1.0           # s
+    peak_speed: float = 0.0         # m/s along +y
+
+
+@dataclasses.dataclass
+class Window:
+    """A wall at y = wall_y, its face of thickness ``thickness``, with a gap (paper Fig 6)."""
+    wall_y: float = 2.0             # m: the paper's window position.
+    thickness: float = 0.05         # m: wall thickness along y.
+    gap_bottom: float = 0.9         # m: lower edge of the gap.
+    gap_height: float = 1.0         # m: the paper's gap height.
+
+
+@dataclasses.dataclass
+class Simulation:
+    """Integrator settings (Drake's SimulatorConfig)."""
+    integrator: str = "runge_kutta3"  # error-controlled, so witness functions localise events.
+    accuracy: float = 1e-4          # relative; the 5 ms step bound dominates (1e-8 differs by < 1 µm).
+    max_step: float = 0.005         # s: the onboard loop period; steps never span two updates.
+
+
+@dataclasses.dataclass
+class World:
+    """Everything the simulator needs; ``World()`` is the ``hummingbird`` world."""
+    gravity: float = GRAVITY
+    quadrotor: Quadrotor = dataclasses.field(default_factory=Quadrotor)
+    load: Load = dataclasses.field(default_factory=Load)
+    cable: Cable = dataclasses.field(default_factory=Cable)
+    attitude_loop: AttitudeLoop = dataclasses.field(default_factory=AttitudeLoop)
+    motion_capture: MotionCapture = dataclasses.field(default_factory=MotionCapture)
+    command_link: CommandLink = dataclasses.field(default_factory=CommandLink)
+    hover: Hover = dataclasses.field(default_factory=Hover)
+    chirp: Chirp = dataclasses.field(default_factory=Chirp)
+    gains: PositionGains = dataclasses.field(default_factory=PositionGains)
+    gust: Gust = dataclasses.field(default_factory=Gust)
+    window: Window = dataclasses.field(default_factory=Window)
+    simulation: Simulation = dataclasses.field(default_factory=Simulation)
+
+    @property
+    def total_mass(self) -> float:
+        return self.quadrotor.mass + self.load.mass
+
+
+_POSITIVE = {
+    "gravity", "quadrotor.mass", "quadrotor.roll_inertia", "quadrotor.arm_length",
+    "quadrotor.body_height", "quadrotor.rotor_thrust_max", "quadrotor.tilt_max",
+    "load.mass", "load.radius", "cable.length", "attitude_loop.rate_hz",
+    "attitude_loop.natural_frequency", "attitude_loop.damping_ratio",
+    "attitude_loop.motor_time_constant", "motion_capture.rate_hz", "command_link.rate_hz",
+    "chirp.f_max", "chirp.duration", "gains.kp_y", "gains.kd_y", "gains.kp_z", "gains.kd_z",
+    "gust.duration", "window.thickness", "window.gap_height", "simulation.accuracy",
+    "simulation.max_step",
+}
+_NON_NEGATIVE = {
+    "quadrotor.linear_drag", "load.drag_coefficient", "load.drag_area", "load.air_density",
+    "cable.restitution", "motion_capture.noise_std", "motion_capture.latency_s",
+    "command_link.delay_s", "chirp.start", "chirp.settle", "gust.start",
+}
+_INTEGRATORS = {"runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implicit_euler"}
+
+
+def _check_keys(data, schema, prefix):
+    """Unknown keys and mistyped scalars, named by their dotted path (Drake's own message lacks it)."""
+    if not isinstance(data, dict):
+        raise InputError(f"'{prefix or 'world'}' must be a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(schema)}
+    for key, value in data.items():
+        path = f"{prefix}{key}"
+        if key not in fields:
+            raise InputError(f"unknown key '{path}' (known: {', '.join(fields)})")
+        ftype = fields[key].type
+        if dataclasses.is_dataclass(ftype):
+            _check_keys(value, ftype, path + ".")
+        elif ftype is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise InputError(f"'{path}' must be a number, got {value!r}")
+        elif ftype is int and (isinstance(value, bool) or not isinstance(value, int)):
+            raise InputError(f"'{path}' must be an integer, got {value!r}")
+        elif ftype is str and not isinstance(value, str):
+            raise InputError(f"'{path}' must be a string, got {value!r}")
+
+
+def _value(world, path):
+    obj = world
+    for part in path.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def validate(world: World) -> World:
+    """Reject unphysical worlds with an error naming the field; return the world unchanged."""
+    for path in sorted(_POSITIVE):
+        v = _value(world, path)
+        if not (math.isfinite(v) and v > 0):
+            raise InputError(f"'{path}' must be positive, got {v}")
+    for path in sorted(_NON_NEGATIVE):
+        v = _value(world, path)
+        if not (math.isfinite(v) and v >= 0):
+            raise InputError(f"'{path}' must be non-negative, got {v}")
+    if world.simulation.integrator not in _INTEGRATORS:
+        raise InputError(f"'simulation.integrator' must be one of {sorted(_INTEGRATORS)}, "
+                         f"got {world.simulation.integrator!r}")
+    if world.cable.restitution > 1:
+        raise InputError(f"'cable.restitution' must be at most 1, got {world.cable.restitution}")
+    if world.quadrotor.tilt_max >= math.pi / 2:
+        raise InputError(f"'quadrotor.tilt_max' must be below pi/2, got {world.quadrotor.tilt_max}")
+    hang = world.hover.z - world.cable.length - world.load.radius
+    if hang <= 0:
+        raise InputError(f"'hover.z' = {world.hover.z} m puts the load below the ground at hover "
+                         f"(cable.length {world.cable.length} m + load.radius {world.load.radius} m)")
+    weight = world.total_mass * world.gravity
+    if 4 * world.quadrotor.rotor_thrust_max <= weight:
+        raise InputError(f"'quadrotor.rotor_thrust_max' = {world.quadrotor.rotor_thrust_max} N: "
+                         f"four rotors cannot lift the {weight:.2f} N vehicle and load")
+    return world
+
+
+def load_world(source=None) -> World:
+    """Load a world: ``None`` or ``"hummingbird"`` is the default; otherwise a YAML file path.
+
+    The file overrides any subset of the default world. Errors are :class:`InputError`.
+    """
+    if source is None or str(source) == "hummingbird":
+        return validate(World())
+    path = Path(source)
+    if not path.is_file():
+        raise InputError(f"world file not found: {path}")
+    try:
+        text = path.read_text()
+        data = yaml.safe_load(text)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+        raise InputError(f"cannot read world file {path}: {str(e).splitlines()[0]}") from None
+    if data is None:
+        data = {}
+    _check_keys(data, World, "")
+    try:
+        world = yaml_load_typed(schema=World, data=text, defaults=World(),
+                                allow_schema_with_no_yaml=True)
+    except (RuntimeError, ValueError, TypeError) as e:
+        raise InputError(f"world file {path}: {str(e).splitlines()[0]}") from None
+    return validate(world)
+
+
+def world_to_yaml(world: World) -> str:
+    """The whole world as YAML (a starting point for a lab's own world file)."""
+    return yaml_dump_typed(world)
