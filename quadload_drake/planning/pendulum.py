@@ -1,0 +1,122 @@
+"""The nonlinear planar pendulum of paper Eq 7 (z_Q fixed), matched to a LOES.
+
+State (y_Q, ẏ_Q, θ, θ̇), input u = ÿ_Q, load offset y_e = L sin θ (y_e = y_P − y_Q, y forward):
+
+    L θ̈ = −ω_n² L sin θ − 2ζω_n L θ̇ + K u cos θ.
+
+With K = −1, ω_n² = g/L and ζ = 0 this is Eq 7 exactly (in θ instead of y_e, which avoids its
+singularity at |y_e| = L); its linearisation at hover is the LOES of Eq 9 for any L, so the
+difference between the two is the large-swing nonlinearity alone. By default L = L_eff = g/ω_n².
+"""
+
+import math
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder, LeafSystem_
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from quadload_drake.errors import InputError
+
+__all__ = ["Pendulum", "Pendulum_", "pendulum_for", "simulate_pendulum", "to_loes_state",
+           "from_loes_state"]
+
+
+def to_loes_state(x, length):
+    """(y_Q, ẏ_Q, θ, θ̇) → (y_Q, ẏ_Q, y_e, ẏ_e); works on columns of a 4×n array too."""
+    return np.array([x[0], x[1], length * np.sin(x[2]), length * np.cos(x[2]) * x[3]])
+
+
+def from_loes_state(x, length):
+    """(y_Q, ẏ_Q, y_e, ẏ_e) → (y_Q, ẏ_Q, θ, θ̇); InputError if |y_e| ≥ L (beyond the cable)."""
+    ratio = np.asarray(x[2], dtype=float) / length
+    if np.any(np.abs(ratio) >= 1):
+        raise InputError(f"infeasible: a load offset y_e = {np.max(np.abs(x[2])):.3g} m is beyond "
+                         f"the pendulum's reach L = {length:.3g} m (Eq 7)")
+    theta = np.arcsin(ratio)
+    return np.array([x[0], x[1], theta, x[3] / (length * np.cos(theta))])
+
+
+@TemplateSystem.define("Pendulum_", T_list=(float, AutoDiffXd))
+def Pendulum_(T):
+
+    class Impl(LeafSystem_[T]):
+        """Eq 7 as a Drake system: input ``y_Q_ddot``, outputs ``state`` and ``loes_state``."""
+
+        def _construct(self, length, wn, zeta, K, converter=None):
+            LeafSystem_[T].__init__(self, converter=converter)
+            self.length, self.wn, self.zeta, self.K = length, wn, zeta, K
+            self._u = self.DeclareVectorInputPort("y_Q_ddot", 1)
+            state = self.DeclareContinuousState(4)
+            self.DeclareStateOutputPort("state", state)
+            self.DeclareVectorOutputPort(
+                "loes_state", 4, self._calc_loes_state,
+                prerequisites_of_calc={self.all_state_ticket()})
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.length, other.wn, other.zeta, other.K,
+                            converter=converter)
+
+        def derivatives(self, x, u):
+            """ẋ of the state x for the input u (float or AutoDiffXd)."""
+            theta_ddot = (-self.wn ** 2 * np.sin(x[2]) - 2 * self.zeta * self.wn * x[3]
+                          + self.K / self.length * np.cos(x[2]) * u)
+            return np.array([x[1], u, x[3], theta_ddot])
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            x = context.get_continuous_state_vector().CopyToVector()
+            u = self._u.Eval(context)[0]
+            derivatives.get_mutable_vector().SetFromVector(self.derivatives(x, u))
+
+        def _calc_loes_state(self, context, output):
+            x = context.get_continuous_state_vector().CopyToVector()
+            output.SetFromVector([x[0], x[1], self.length * np.sin(x[2]),
+                                  self.length * np.cos(x[2]) * x[3]])
+
+    return Impl
+
+
+Pendulum = Pendulum_[None]
+
+
+def pendulum_for(loes, length=None):
+    """The pendulum whose linearisation is ``loes``; L defaults to L_eff = g/ω_n² (Eq 7)."""
+    if loes.b1 != 0:
+        raise InputError(f"the pendulum of Eq 7 has no numerator zero; the LOES has b1 = {loes.b1}")
+    length = loes.pendulum_length if length is None else float(length)
+    system = Pendulum(length, loes.wn, loes.zeta, loes.K)
+    system.set_name("pendulum")
+    return system
+
+
+def simulate_pendulum(loes, input_trajectory, x0_loes, length=None, max_step=1e-3,
+                      accuracy=1e-10):
+    """Integrate Eq 7 (``pendulum_for(loes, length)``) under ``input_trajectory`` from the
+    LOES-coordinate state ``x0_loes``, with Drake's error-controlled RK5.
+
+    Returns (t, X): X the (y_Q, ẏ_Q, y_e, ẏ_e) every ≤ ``max_step`` s over the input's span,
+    from the integrator's dense output (the last column is the integrated state at t_F).
+    """
+    builder = DiagramBuilder()
+    source = builder.AddSystem(TrajectorySource(input_trajectory))
+    plant = builder.AddSystem(pendulum_for(loes, length))
+    builder.Connect(source.get_output_port(), plant.get_input_port())
+    simulator = Simulator(builder.Build())
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=accuracy,
+                                         use_error_control=True), simulator)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant_context.SetContinuousState(from_loes_state(np.asarray(x0_loes, float), plant.length))
+    t0, tf = input_trajectory.start_time(), input_trajectory.end_time()
+    context.SetTime(t0)
+    simulator.Initialize()
+    integrator = simulator.get_mutable_integrator()
+    integrator.StartDenseIntegration()
+    simulator.AdvanceTo(tf)
+    dense = integrator.StopDenseIntegration()
+    t = np.linspace(t0, tf, math.ceil((tf - t0) / max_step - 1e-9) + 1)
+    X = dense.vector_values(t[:-1])
+    X = np.column_stack([X, plant_context.get_continuous_state_vector().CopyToVector()])
+    return t, to_loes_state(X, plant.length)
