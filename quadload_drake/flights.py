@@ -53,6 +53,13 @@ class FlightRecord:
     reference: np.ndarray    # (n, 4) y_r, ẏ_r, ÿ_r, z_r
     wall_time_s: float = 0.0
 
+    def flight_log(self):
+        """The mocap log as an identification :class:`FlightLog` (with the reference y_r)."""
+        from quadload_drake.identification.logs import FlightLog
+        y_r = None if self.reference is None else self.reference[:, 0]
+        return FlightLog.from_arrays(t=self.t, y_Q=self.markers[:, 0], z_Q=self.markers[:, 1],
+                                     y_P=self.markers[:, 2], z_P=self.markers[:, 3], y_r=y_r)
+
     @property
     def peak_swing_rad(self) -> float:
         return float(np.max(np.abs(self.state[:, 3])))

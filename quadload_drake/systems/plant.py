@@ -28,8 +28,9 @@ import math
 
 import numpy as np
 import pydrake.math
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (
-    BasicVector_, LeafSystem_, UnrestrictedUpdateEvent_, WitnessFunctionDirection,
+    BasicVector_, LeafSystem_, UnrestrictedUpdateEvent_, ValueProducer, WitnessFunctionDirection,
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.autodiffutils import AutoDiffXd
@@ -97,6 +98,11 @@ def PlanarQuadrotorLoad_(T):
                     self._length_witness, UnrestrictedUpdateEvent_[T](self._go_taut))
             x_ticket = {self.all_state_ticket()}
             xu_ticket = {self.all_state_ticket(), self.all_input_ports_ticket(), self.time_ticket()}
+            # Derivatives and the tension witness share one evaluation per context.
+            self._dynamics = self.DeclareCacheEntry(
+                "accelerations and tension",
+                ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_dynamics),
+                xu_ticket)
             self.DeclareVectorOutputPort("state", 10, self._calc_state, x_ticket)
             self.DeclareVectorOutputPort("positions", 4, self._calc_positions, x_ticket)
             self.DeclareVectorOutputPort("attitude", 2, self._calc_attitude, x_ticket)
@@ -142,14 +148,17 @@ def PlanarQuadrotorLoad_(T):
             thdd = (a0t - 2.0 * rd * thd) / r
             return (ydd, zdd, tau / self._J, thdd, rdd), T
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
+        def _calc_dynamics(self, context, value):
             x = context.get_continuous_state_vector().CopyToVector().tolist()
-            acc, _ = self._accelerations(context, x, self.mode(context) == TAUT)
-            derivatives.get_mutable_vector().SetFromVector(x[5:] + list(acc))
+            acc, T = self._accelerations(context, x, self.mode(context) == TAUT)
+            value.set_value((x[5:] + list(acc), T))
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            derivatives.get_mutable_vector().SetFromVector(self._dynamics.Eval(context)[0])
 
         def tension(self, context):
-            x = context.get_continuous_state_vector().CopyToVector().tolist()
-            return self._accelerations(context, x, self.mode(context) == TAUT)[1]
+            """Cable tension (N); 0 while slack."""
+            return self._dynamics.Eval(context)[1]
 
         # --- hybrid mode switching (witness functions) ------------------------------------------
         def DoGetWitnessFunctions(self, context):

@@ -1,0 +1,55 @@
+"""``quadload-drake diagrams``: each builder's Drake graph as NAME.dot (and NAME.svg with ``dot``)."""
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+from quadload_drake.outputs import write_bytes_atomically, write_text_atomically
+from quadload_drake.world import World
+
+__all__ = ["graphs"]
+
+
+def _builders():
+    from quadload_drake.flights import build_identification_flight
+    return {"identification_flight": build_identification_flight}
+
+
+def normalized(graphviz):
+    """Graphviz text that does not depend on the process: Drake's global system ids renumbered
+    from 1 in order of appearance, and the edges (listed in hash order) sorted."""
+    ids = {}
+    text = re.sub(r"(digraph _|cluster|\bs)(\d+)",
+                  lambda m: m.group(1) + ids.setdefault(m.group(2), str(len(ids) + 1)), graphviz)
+    lines = text.splitlines()
+    edges = [i for i, line in enumerate(lines) if " -> " in line]
+    for i, line in zip(edges, sorted(lines[i] for i in edges)):
+        lines[i] = line
+    return "\n".join(lines) + "\n"
+
+
+def graphs(world=None, max_depth=1):
+    """{name: dot text} for every diagram builder, on ``world`` (default hummingbird)."""
+    world = World() if world is None else world
+    return {name: normalized(build(world)[0].GetGraphvizString(max_depth=max_depth))
+            for name, build in _builders().items()}
+
+
+def add_arguments(parser):
+    parser.add_argument("--out", type=Path, default=Path("diagrams"), help="output folder (default diagrams/)")
+
+
+def run(args):
+    dot = shutil.which("dot")
+    for name, text in graphs().items():
+        write_text_atomically(args.out / f"{name}.dot", text)
+        written = [f"{name}.dot"]
+        if dot:
+            svg = subprocess.run([dot, "-Tsvg"], input=text.encode(), capture_output=True, check=True).stdout
+            write_bytes_atomically(args.out / f"{name}.svg", svg)
+            written.append(f"{name}.svg")
+        print(f"{args.out}/: {', '.join(written)}")
+    if not dot:
+        print("graphviz 'dot' not found: wrote .dot only")
+    return 0

@@ -1,0 +1,51 @@
+"""``quadload-drake idflight``: fly hover → chirp (Eq 23) → hover and write the 100 Hz mocap log."""
+
+import json
+from pathlib import Path
+
+from quadload_drake.flights import fly_identification
+from quadload_drake.outputs import write_text_atomically
+from quadload_drake.world import load_world
+
+
+def add_arguments(parser):
+    parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
+    parser.add_argument("--csv", required=True, type=Path, help="where to write the log t,y_Q,z_Q,y_P,z_P")
+    parser.add_argument("--identify", action="store_true", help="identify the LOES from the log too")
+    parser.add_argument("--json", type=Path, help="write the flight (and identification) report here")
+
+
+def flight_summary(record):
+    return {"duration_s": float(record.t[-1]), "samples": int(record.t.size),
+            "peak_swing_deg": float(record.peak_swing_rad * 57.29577951308232),
+            "min_tension_n": record.min_tension_n, "slack_samples": record.slack_samples,
+            "wall_time_s": record.wall_time_s,
+            "real_time_factor": float(record.t[-1] / record.wall_time_s)}
+
+
+def run(args):
+    world = load_world(args.world)
+    print(f"identification flight: chirp A = {world.chirp.amplitude} m, f_max = {world.chirp.f_max} Hz, "
+          f"{world.chirp.duration} s ...", flush=True)
+    record = fly_identification(world)
+    summary = flight_summary(record)
+    print(f"  flew {summary['duration_s']:.1f} s in {summary['wall_time_s']:.2f} s "
+          f"({summary['real_time_factor']:.0f}x real time); peak swing {summary['peak_swing_deg']:.1f} deg, "
+          f"min tension {summary['min_tension_n']:.3f} N, slack samples {summary['slack_samples']}")
+    log = record.flight_log()
+    report = {"flight": summary, "world": str(args.world)}
+    if args.identify:
+        from quadload_drake.identification.estimator import identify
+        estimate = identify(log, f_max=world.chirp.f_max)
+        report["identification"] = estimate.summary()
+        print(f"  identified: K = {estimate.K:.4f}, wn = {estimate.wn:.4f} rad/s, "
+              f"zeta = {estimate.zeta:.4f}, fit {estimate.fit_percent:.1f} % ({estimate.method})")
+        for warning in estimate.warnings:
+            print(f"  warning: {warning}")
+    from quadload_drake.identification.logs import write_log
+    write_log(args.csv, log)
+    print(f"  log: {args.csv}")
+    if args.json:
+        write_text_atomically(args.json, json.dumps(report, indent=2) + "\n")
+        print(f"  report: {args.json}")
+    return 0

@@ -1,0 +1,50 @@
+"""World files: strict typed loading, and one-line errors with exit status 2 for bad ones."""
+
+import pytest
+
+from quadload_drake.cli import main
+from quadload_drake.errors import InputError
+from quadload_drake.world import World, load_world, world_to_yaml
+
+
+def test_default_world_is_hummingbird_and_round_trips(tmp_path):
+    path = tmp_path / "w.yaml"
+    path.write_text(world_to_yaml(World()))
+    assert load_world(path) == load_world("hummingbird") == World()
+
+
+def test_partial_file_overrides_only_what_it_names(tmp_path):
+    path = tmp_path / "w.yaml"
+    path.write_text("cable: {length: 0.8}\nload: {mass: 0.05}\n")
+    world = load_world(path)
+    assert world.cable.length == 0.8 and world.load.mass == 0.05
+    assert world.quadrotor == World().quadrotor
+
+
+BAD = {
+    "unknown key": ("quadrotor: {mass: 0.5, masss: 1}\n", "quadrotor.masss"),
+    "unknown section": ("rotor: {mass: 0.5}\n", "rotor"),
+    "wrong type": ("load: {mass: heavy}\n", "load.mass"),
+    "negative length": ("cable: {length: -1.0}\n", "cable.length"),
+    "negative mass": ("load: {mass: -0.07}\n", "load.mass"),
+    "zero mass": ("quadrotor: {mass: 0}\n", "quadrotor.mass"),
+    "load under ground": ("hover: {z: 0.9}\n", "hover.z"),
+    "not a mapping": ("- 1\n- 2\n", "world"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_world_is_one_line_exit_2_and_writes_nothing(case, tmp_path, capsys):
+    text, field = BAD[case]
+    world = tmp_path / "bad.yaml"
+    world.write_text(text)
+    out = tmp_path / "log.csv"
+    assert main(["idflight", "--world", str(world), "--csv", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and field in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_missing_world_file_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        load_world(tmp_path / "nope.yaml")
