@@ -83,12 +83,14 @@ def fit_spectra(Ye, U, omega, rate_hz, numerator="k", method="transient") -> Spe
     wn = float(np.sqrt(-theta[1])) if theta[1] < 0.0 else float("nan")
     zero = numerator == "zero"
     singular_full = np.linalg.svd(A, compute_uv=False)
+
+    def condition(s):
+        return float((s[0] / s[-1]) ** 2) if s[-1] > 0.0 else float("inf")
     return SpectralFit(
         K=float(theta[3 if zero else 2]), wn=wn, zeta=float(-theta[0] / (2.0 * wn)),
         b1=float(theta[2]) if zero else 0.0, theta=theta,
-        condition_number=float((singular_full[0] / singular_full[-1]) ** 2),
-        condition_number_scaled=float((singular[0] / singular[-1]) ** 2),
-        residual=float(np.linalg.norm(b - A @ theta) / np.linalg.norm(b)))
+        condition_number=condition(singular_full), condition_number_scaled=condition(singular),
+        residual=float(np.linalg.norm(b - A @ theta) / max(np.linalg.norm(b), np.finfo(float).tiny)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -172,9 +174,9 @@ def diagnose(fit, band_hz, y, rate_hz, f_max, method, half_width, fit_percent):
     else:
         f_n = fit.wn / (2.0 * np.pi)
         if not band_hz[0] <= f_n <= band_hz[1] / RESONANCE_MARGIN:
-            warnings.append(f"the pendulum resonance {f_n:.3g} Hz is outside the band "
-                            f"{band_hz[0]:.3g}–{band_hz[1] / RESONANCE_MARGIN:.3g} Hz fitted with "
-                            f"margin (f_max {band_hz[1]:.3g} Hz ≥ {RESONANCE_MARGIN:g}·f_n needed)")
+            warnings.append(f"the pendulum resonance {f_n:.3g} Hz is outside the band with margin: "
+                            f"the band {band_hz[0]:.3g}–{band_hz[1]:.3g} Hz must reach "
+                            f"{RESONANCE_MARGIN:g}·f_n = {RESONANCE_MARGIN * f_n:.3g} Hz (raise f_max)")
     sigma = noise_std(y)
     swing = float(np.std(y))
     if swing < SWING_TO_NOISE * sigma:

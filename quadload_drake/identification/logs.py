@@ -94,7 +94,7 @@ class FlightLog:
         step = np.diff(t)
         if np.any(step <= 0.0):
             i = int(np.flatnonzero(step <= 0.0)[0])
-            raise InputError(f"time is not strictly increasing at sample {i + 1} "
+            raise InputError(f"time is not strictly increasing at sample index {i + 1} "
                              f"(t = {t[i]:.6g} s then {t[i + 1]:.6g} s)")
         h = float(np.median(step))
         if np.max(np.abs(step - h)) <= UNIFORM_JITTER * h:

@@ -1,0 +1,123 @@
+"""``quadload-drake identify``: answers, and every bad input is one line on stderr, exit 2, no JSON."""
+
+import json
+
+import numpy as np
+import pytest
+
+from quadload_drake import cli
+from quadload_drake.identification.logs import FlightLog, write_log
+from quadload_drake.identification.synthetic import synthetic_log
+from quadload_drake.loes import PAPER_LOES
+
+HEADER = "t,y_Q,z_Q,y_P,z_P"
+
+
+@pytest.fixture(autouse=True)
+def identify_verb_only(monkeypatch):
+    """The parser imports every verb's module; only ``identify`` is under test here."""
+    monkeypatch.setattr(cli, "VERBS", {"identify": cli.VERBS["identify"]})
+
+
+@pytest.fixture(scope="module")
+def flight_csv(tmp_path_factory):
+    log = synthetic_log(PAPER_LOES, noise=0.001, seed=5, f_max=0.7, chirp=20.0, settle=2.0)
+    return write_log(tmp_path_factory.mktemp("logs") / "flight.csv", log)
+
+
+def identify(*argv):
+    return cli.main(["identify", *map(str, argv)])
+
+
+def test_identify_writes_the_json_keys_and_the_figure(flight_csv, tmp_path, capsys):
+    out, fig = tmp_path / "id.json", tmp_path / "fig3.png"
+    assert identify(flight_csv, "--json", out, "--plot", fig) == 0
+    result = json.loads(out.read_text())
+    assert {"K", "wn", "zeta", "fit_percent", "band_hz", "n_samples", "warnings", "method"} <= result.keys()
+    assert result["K"] == pytest.approx(PAPER_LOES.K, rel=0.01) and result["warnings"] == []
+    assert fig.read_bytes().startswith(b"\x89PNG")
+    assert "ζ" in capsys.readouterr().out
+
+
+def write_rows(path, rows, header=HEADER):
+    path.write_text("\n".join([header] + rows) + "\n")
+    return path
+
+
+def rows_of(n=300, rate=100.0, t=None):
+    t = np.arange(n) / rate if t is None else t
+    y_Q = 0.05 * np.sin(2 * np.pi * 0.5 * t)
+    return [f"{a},{b},1.0,{b + 0.1 * np.sin(4.1 * a)},0.4" for a, b in zip(t, y_Q)]
+
+
+def nan_rows(tmp):
+    rows = rows_of()
+    rows[50] = rows[50].replace(",1.0,", ",nan,")
+    return write_rows(tmp / "log.csv", rows)
+
+
+def empty_rows(tmp):
+    rows = rows_of()
+    rows[60] = ",".join(rows[60].split(",")[:3] + ["", "0.4"])
+    return write_rows(tmp / "log.csv", rows)
+
+
+def backwards_rows(tmp):
+    t = np.arange(300) / 100.0
+    t[120] = t[119]
+    return write_rows(tmp / "log.csv", rows_of(t=t))
+
+
+def gap_rows(tmp):
+    rows = rows_of()
+    return write_rows(tmp / "log.csv", rows[:100] + rows[110:])
+
+
+BAD_INPUTS = {
+    "missing file": (lambda tmp: tmp / "nope.csv", [], "cannot read"),
+    "missing column": (lambda tmp: write_rows(tmp / "log.csv", [r.rsplit(",", 1)[0] for r in rows_of()],
+                                              "t,y_Q,z_Q,y_P"), [], "'z_P' is missing"),
+    "misnamed column": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--columns", "y_P=load_y"],
+                        "'load_y' is missing"),
+    "bad mapping": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--columns", "load=y"], "not one of"),
+    "NaN cell": (nan_rows, [], "not finite"),
+    "empty cell": (empty_rows, [], "empty cell"),
+    "time not increasing": (backwards_rows, [], "not strictly increasing"),
+    "too uneven": (gap_rows, [], "too uneven"),
+    "shorter than a period": (lambda tmp: write_rows(tmp / "log.csv", rows_of(n=50)), [], "one period"),
+    "f_max above Nyquist": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--f-max", "60"], "Nyquist"),
+}
+
+
+@pytest.mark.parametrize("case", BAD_INPUTS)
+def test_bad_input_is_one_line_exit_2_and_no_json(case, tmp_path, capsys):
+    make, options, message = BAD_INPUTS[case]
+    out = tmp_path / "id.json"
+    assert identify(make(tmp_path), *options, "--json", out) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def warnings_of(log, tmp_path, *options):
+    out = tmp_path / "id.json"
+    assert identify(write_log(tmp_path / "log.csv", log), "--json", out, *options) == 0
+    return " ".join(json.loads(out.read_text())["warnings"])
+
+
+def test_resonance_outside_the_band_warns(flight_csv, tmp_path):
+    out = tmp_path / "id.json"
+    assert identify(flight_csv, "--f-max", "0.5", "--json", out) == 0
+    assert "outside the band" in " ".join(json.loads(out.read_text())["warnings"])
+
+
+def test_a_tiny_swing_warns(tmp_path):
+    log = synthetic_log(PAPER_LOES, noise=0.001, seed=5, amplitude=-0.0003, f_max=0.7, settle=2.0)
+    assert "tiny swing" in warnings_of(log, tmp_path)
+
+
+def test_a_load_that_does_not_swing_is_ill_conditioned_and_still_answers(tmp_path):
+    t, y_Q = np.arange(2000) / 100.0, 0.05 * np.sin(np.arange(2000) / 30.0)
+    rigid = FlightLog.from_arrays(t, y_Q, np.ones(2000), y_Q, np.zeros(2000))
+    warnings = warnings_of(rigid, tmp_path)
+    assert "ill-conditioned" in warnings and "non-physical" in warnings
