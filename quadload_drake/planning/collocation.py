@@ -43,7 +43,7 @@ CONVEX_SOLVERS = ("clarabel", "osqp")
 MODELS = ("loes", "pendulum")
 
 PHASE_STEP = 0.3    # rad: ω_n·h per knot interval; Hermite–Simpson then lands within ~2e-4 of x_F
-CUT_TOLERANCE = 1e-4  # m, m/s, m/s²: bound excess of the trajectory that triggers a cut
+CUT_TOLERANCE = 1e-6  # m, m/s, m/s²: bound excess of the trajectory that triggers a cut
 NEAR_ACTIVE = 1e-3  # m, m/s, m/s²: how close to a bound a local maximum is cut along with it
 MAX_ROUNDS = 30     # solves per t_F (the first one and its refinements)
 FREE_TF_GRID = 5    # t_F values tried before the bounded Brent search of a free t_F

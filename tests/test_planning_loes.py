@@ -1,0 +1,124 @@
+"""Swing-up plans on the paper's LOES (Eq 9, 24–29), checked against physics, not the solver."""
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.linalg
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+
+from quadload_drake.loes import PAPER_LOES
+from quadload_drake.planning.collocation import plan_swing, sweep_tf
+from quadload_drake.planning.spec import SwingSpec, paper_cases
+
+CASES = paper_cases()
+
+
+@pytest.fixture(scope="module")
+def plans():
+    return {case: plan_swing(PAPER_LOES, spec, verify=False) for case, spec in CASES}
+
+
+def drake_simulation(loes, plan):
+    """The LOES as Drake's C++ LinearSystem under the plan's input, logged every 1 ms."""
+    builder = DiagramBuilder()
+    source = builder.AddSystem(TrajectorySource(plan.input_trajectory))
+    system = builder.AddSystem(loes.linear_system())
+    builder.Connect(source.get_output_port(), system.get_input_port())
+    logger = LogVectorOutput(system.get_output_port(), builder, 1e-3)
+    simulator = Simulator(builder.Build())
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-11,
+                                         max_step_size=1e-3), simulator)
+    context = simulator.get_mutable_context()
+    system.GetMyMutableContextFromRoot(context).SetContinuousState(plan.spec.x0)
+    simulator.AdvanceTo(plan.tf)
+    log = logger.FindLog(context)
+    final = system.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+    return log.sample_times(), log.data(), final
+
+
+def gramian_optimum(loes, spec, tf):
+    """J* = dᵀ W(t_F)⁻¹ d, W the controllability Gramian (Van Loan), d = x_F − e^{A t_F} x_0."""
+    A, B = loes.A, loes.B
+    M = np.block([[-A, B @ B.T], [np.zeros((4, 4)), A.T]])
+    E = scipy.linalg.expm(M * tf)
+    W = E[4:, 4:].T @ E[:4, 4:]
+    d = np.array(spec.xf) - scipy.linalg.expm(A * tf) @ np.array(spec.x0)
+    lam = np.linalg.solve(W, d)
+    return d @ lam, lam
+
+
+@pytest.mark.parametrize("case", [c for c, _ in CASES], ids=lambda c: f"y0={c[0]:g},tF={c[1]:g}")
+def test_every_paper_case_reaches_x_F_within_1mm_on_the_exact_loes(plans, case):
+    plan = plans[case]
+    _, _, final = drake_simulation(PAPER_LOES, plan)
+    np.testing.assert_allclose(final, plan.spec.xf, atol=1e-3)
+
+
+@pytest.mark.parametrize("case", [c for c, _ in CASES], ids=lambda c: f"y0={c[0]:g},tF={c[1]:g}")
+def test_every_paper_case_keeps_all_bounds_within_1mm_on_a_1ms_grid(plans, case):
+    plan = plans[case]
+    t, X, _ = drake_simulation(PAPER_LOES, plan)
+    assert np.all(np.diff(t) <= 1e-3 + 1e-9)
+    spec = plan.spec
+    assert np.all(X >= np.array(spec.x_min)[:, None] - 1e-3)
+    assert np.all(X <= np.array(spec.x_max)[:, None] + 1e-3)
+    u = plan.input_trajectory.vector_values(t)
+    assert np.all((u >= spec.u_min - 1e-3) & (u <= spec.u_max + 1e-3))
+
+
+def test_cost_is_the_continuous_optimum_within_0p1_percent_where_no_bound_is_active(plans):
+    spec = dict(CASES)[(0.0, 7.0)]
+    J_star, lam = gramian_optimum(PAPER_LOES, spec, 7.0)
+    # the unconstrained optimum u*(t) = Bᵀe^{Aᵀ(t_F−t)}W⁻¹d stays inside |u| <= 6: no active bound
+    u_star = [(PAPER_LOES.B.T @ scipy.linalg.expm(PAPER_LOES.A.T * (7.0 - t)) @ lam)[0]
+              for t in np.linspace(0, 7, 141)]
+    assert max(abs(np.array(u_star))) < spec.u_max
+    assert plans[(0.0, 7.0)].cost == pytest.approx(J_star, rel=1e-3)
+
+
+def test_cost_is_the_exact_integral_of_the_returned_input_squared(plans):
+    plan = plans[(1.0, 5.0)]
+    t = np.linspace(0, plan.tf, 200001)
+    u = plan.input_trajectory.vector_values(t)[0]
+    assert plan.cost == pytest.approx(scipy.integrate.trapezoid(u**2, t), rel=1e-7)
+
+
+def test_cost_falls_as_tf_grows():
+    costs = sweep_tf(PAPER_LOES, SwingSpec(), [3.0, 4.0, 5.0, 6.0, 7.0])
+    assert np.all(np.diff(costs) < 0)
+
+
+def test_default_solve_is_a_convex_qp_solved_without_snopt_or_ipopt(plans):
+    plan = plans[(0.0, 5.0)]
+    assert plan.program_type == "QP"
+    assert plan.solver == "Clarabel"
+
+
+def test_default_solve_agrees_with_snopt_on_the_same_transcription_to_1e6th():
+    spec = SwingSpec().with_y0(1.0)  # (1 m, 5 s): the load bound is active between knots
+    qp = plan_swing(PAPER_LOES, spec, verify=False)
+    nlp = plan_swing(PAPER_LOES, spec, solver="snopt", verify=False)
+    assert nlp.solver == "SNOPT" and nlp.program_type == "NLP"
+    assert qp.cost == pytest.approx(nlp.cost, rel=1e-6)
+
+
+def test_free_tf_is_in_range_and_no_worse_than_any_fixed_tf_on_a_grid():
+    spec = SwingSpec().with_tf(3.0, 7.0)
+    spec.time_cost = 0.5
+    free = plan_swing(PAPER_LOES, spec, verify=False)
+    assert 3.0 <= free.tf <= 7.0
+    for tf in np.linspace(3.0, 7.0, 9):
+        fixed = plan_swing(PAPER_LOES, spec.with_tf(tf), verify=False)
+        assert free.objective <= fixed.cost + spec.time_cost * tf + 1e-9
+
+
+def test_setpoints_are_the_plan_at_50_hz(plans):
+    plan = plans[(0.0, 5.0)]
+    rows = np.loadtxt(plan.setpoints_csv().splitlines(), delimiter=",", skiprows=1)
+    assert rows.shape == (251, 5)
+    np.testing.assert_allclose(np.diff(rows[:, 0]), 0.02)
+    np.testing.assert_allclose(rows[-1, 1:4], [1.2, 2.0, plan.input_trajectory.value(5.0)[0, 0]],
+                               atol=1e-6)
+    np.testing.assert_allclose(rows[-1, 4], 0.6, atol=1e-3)
