@@ -91,9 +91,10 @@ class Hover:
 @dataclasses.dataclass
 class Chirp:
     """The identification excitation, paper Eq 23."""
-    amplitude: float = -0.05        # m: deviation from the paper's A = −0.2 m, which at the pendulum
-                                    # resonance swings the load past 80° and slackens the cable; this
-                                    # keeps the peak swing within the small-angle LOES (see README).
+    amplitude: float = -0.04        # m: deviation from the paper's A = −0.2 m, which at the pendulum
+                                    # resonance swings the load to 67° here (README). −0.04 m keeps
+                                    # the peak near 20°, where the LOES gain stays within ~3 % of its
+                                    # small-angle value (K ∝ 1 − θ²/4).
     f_max: float = 0.7              # Hz: the paper's f_max.
     duration: float = 20.0          # s: the paper's t_max.
     start: float = 2.0              # s: hover before the chirp.

@@ -81,3 +81,19 @@ def test_idflight_command_writes_the_mocap_log(tmp_path, capsys):
     log = read_log(path)
     assert log.rate_hz == pytest.approx(100.0) and log.t[-1] == pytest.approx(25.0)
     assert "peak swing" in capsys.readouterr().out
+
+
+def test_identified_loes_matches_the_pendulum_it_flew(flight):
+    """On the hummingbird world: ω_n within 2 % of √(g/L)·(1 − θ_p²/16) — the small-angle
+    pendulum frequency lowered by the amplitude dependence of a pendulum at the flight's peak
+    swing θ_p (the resonance, where the estimate is made, is where the swing peaks); K within
+    5 % of the small-angle model's −1 (ÿ_e = −ÿ_Q − (g/L) y_e); fit ≥ 90 %."""
+    from quadload_drake.identification import identify
+    world = World()
+    estimate = identify(flight.flight_log(), f_max=world.chirp.f_max)
+    theta_p = flight.peak_swing_rad
+    expected_wn = math.sqrt(world.gravity / world.cable.length) * (1 - theta_p ** 2 / 16)
+    assert estimate.wn == pytest.approx(expected_wn, rel=0.02)
+    assert estimate.K == pytest.approx(-1.0, rel=0.05)
+    assert estimate.fit_percent >= 90.0
+    assert not estimate.warnings
