@@ -17,6 +17,7 @@ Two corrections make the numbers honest:
 """
 
 import dataclasses
+import logging
 import math
 import time
 from typing import Callable, Optional
@@ -66,15 +67,17 @@ def _solver(name):
         raise InputError(f"unknown or unavailable solver '{name}' "
                          f"(available: {', '.join(available)})")
     options = SolverOptions()
-    if name == "clarabel":  # a small, well-scaled QP: refinement and equilibration only cost time
-        options.SetOption(ClarabelSolver.id(), "iterative_refinement_enable", False)
-        options.SetOption(ClarabelSolver.id(), "equilibrate_enable", False)
+    if name == "clarabel":  # a small, well-scaled QP: refinement and equilibration only cost time;
+        fast = SolverOptions()  # on a failure the round is solved again with Clarabel's defaults
+        fast.SetOption(ClarabelSolver.id(), "iterative_refinement_enable", False)
+        fast.SetOption(ClarabelSolver.id(), "equilibrate_enable", False)
+        return SOLVERS[name](), [fast, options]
     if name == "osqp":  # OSQP's defaults (1e-3) are far looser than the accuracy asked here
         for key, value in (("eps_abs", 1e-9), ("eps_rel", 1e-9), ("max_iter", 100000)):
             options.SetOption(OsqpSolver.id(), key, value)
     if name == "ipopt":
         options.SetOption(IpoptSolver.id(), "print_level", 0)
-    return SOLVERS[name](), options
+    return SOLVERS[name](), [options]
 
 
 @dataclasses.dataclass
@@ -273,11 +276,17 @@ class _Transcription:
         return [(int(k), float(j / m - k), int(i)) for i, j, k in zip(i_s, j_s, k_s)]
 
     def solve(self, solver, options, guess=None):
-        """Solve, add cuts where bounds break, solve again until none do; (result, solve time)."""
+        """Solve, add cuts where bounds break, solve again until none do; (result, solve time).
+
+        ``options``: solver options to try in turn while a round fails.
+        """
         solve_time = 0.0
         for _ in range(MAX_ROUNDS):
             start = time.perf_counter()
-            result = solver.Solve(self.prog, guess, options)
+            for option in options:
+                result = solver.Solve(self.prog, guess, option)
+                if result.is_success():
+                    break
             solve_time += time.perf_counter() - start
             if not result.is_success():
                 break
@@ -420,6 +429,16 @@ def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, ver
     bounded Brent search over t_F, each a fixed-t_F program. Infeasible: :class:`InputError`.
     """
     spec.validate()
+    drake_log = logging.getLogger("drake")  # solver notes (e.g. "Clarabel returns ...") are
+    level = drake_log.level                 # reported in the plan or the error instead
+    drake_log.setLevel(logging.WARNING)
+    try:
+        return _plan(loes, spec, model, solver, knots, verify)
+    finally:
+        drake_log.setLevel(level)
+
+
+def _plan(loes, spec, model, solver, knots, verify):
     if model not in MODELS:
         raise InputError(f"unknown model '{model}' (known: {', '.join(MODELS)})")
     solver = solver or ("clarabel" if model == "loes" else "snopt")

@@ -1,0 +1,92 @@
+"""The nonlinear pendulum of Eq 7: its link to the LOES, and plans on it."""
+
+import numpy as np
+import pytest
+import scipy.integrate
+from pydrake.systems.primitives import Linearize
+
+from quadload_drake.errors import InputError
+from quadload_drake.loes import PAPER_LOES, Loes
+from quadload_drake.planning.collocation import plan_swing
+from quadload_drake.planning.pendulum import Pendulum, pendulum_for
+from quadload_drake.planning.spec import SwingSpec
+from quadload_drake.world import GRAVITY
+
+
+def eq7_y_e_ddot(y_e, y_e_dot, u, L, g=GRAVITY):
+    """Paper Eq 5–6 with z̈_Q = 0: ÿ_e = −(ÿ_Q + y_e (L² ẏ_e²/(L² − y_e²)² + g/√(L² − y_e²)))/M."""
+    M = L**2 / (L**2 - y_e**2)
+    return -(u + y_e * (L**2 * y_e_dot**2 / (L**2 - y_e**2) ** 2 + g / np.sqrt(L**2 - y_e**2))) / M
+
+
+def test_pendulum_linearises_to_the_loes_for_any_cable_length():
+    L = 0.8
+    system = pendulum_for(PAPER_LOES, length=L)
+    context = system.CreateDefaultContext()
+    system.get_input_port().FixValue(context, [0.0])
+    linear = Linearize(system, context, input_port_index=system.get_input_port().get_index(),
+                       output_port_index=system.GetOutputPort("state").get_index())
+    T = np.diag([1.0, 1.0, L, L])  # (y_Q, ẏ_Q, θ, θ̇) → (y_Q, ẏ_Q, y_e, ẏ_e) near hover
+    np.testing.assert_allclose(T @ linear.A() @ np.linalg.inv(T), PAPER_LOES.A, atol=1e-12)
+    np.testing.assert_allclose(T @ linear.B(), PAPER_LOES.B, atol=1e-12)
+
+
+def test_with_g_over_L_and_unit_gain_it_is_eq7():
+    L = 0.8
+    system = Pendulum(L, np.sqrt(GRAVITY / L), 0.0, -1.0)
+    theta, theta_dot, u = 0.6, -1.3, 2.5
+    x_dot = system.derivatives(np.array([0.0, 0.0, theta, theta_dot]), u)
+    y_e, y_e_dot = L * np.sin(theta), L * np.cos(theta) * theta_dot
+    y_e_ddot = L * np.cos(theta) * x_dot[3] - L * np.sin(theta) * theta_dot**2
+    assert y_e_ddot == pytest.approx(eq7_y_e_ddot(y_e, y_e_dot, u, L), rel=1e-12)
+
+
+def integrate_eq7(plan, loes, L):
+    """Eq 7 in the paper's own y_e form, with the LOES's gain and damping, by scipy's DOP853."""
+    K, wn, zeta = loes.K, loes.wn, loes.zeta
+    g = wn**2 * L  # the gravity term ω_n² L of the LOES-matched pendulum (g when L = g/ω_n²)
+
+    def f(t, x):
+        u = plan.input_trajectory.value(t)[0, 0]
+        y_e, y_e_dot = x[2], x[3]
+        # the input enters as −K·ÿ_Q (K = −1: Eq 7), damping as −2ζω_n ẏ_e
+        return [x[1], u, y_e_dot, eq7_y_e_ddot(y_e, y_e_dot, -K * u, L, g) - 2 * zeta * wn * y_e_dot]
+
+    knots = plan.input_trajectory.get_segment_times()
+    x = np.array(plan.spec.x0, float)
+    for a, b in zip(knots[:-1], knots[1:]):  # piecewise, so the FOH kinks are met exactly
+        x = scipy.integrate.solve_ivp(f, (a, b), x, method="DOP853", rtol=1e-11,
+                                      atol=1e-12).y[:, -1]
+    return x
+
+
+@pytest.fixture(scope="module")
+def pendulum_plan():
+    return plan_swing(PAPER_LOES, SwingSpec(), model="pendulum")
+
+
+def test_pendulum_plan_lands_on_x_F_on_eq7_within_1mm(pendulum_plan):
+    final = integrate_eq7(pendulum_plan, PAPER_LOES, SwingSpec().cable_length)
+    np.testing.assert_allclose(final, SwingSpec().xf, atol=1e-3)
+
+
+def test_pendulum_plan_is_checked_on_eq7_and_keeps_its_bounds(pendulum_plan):
+    assert np.max(np.abs(pendulum_plan.terminal_error)) < 1e-3
+    assert pendulum_plan.max_bound_violation < 1e-3
+    assert pendulum_plan.solver == "SNOPT"
+
+
+def test_loes_plan_misses_x_F_on_eq7_by_the_reported_amount():
+    plan = plan_swing(PAPER_LOES, SwingSpec())
+    final = integrate_eq7(plan, PAPER_LOES, SwingSpec().cable_length)
+    np.testing.assert_allclose(plan.pendulum_miss, final - SwingSpec().xf, atol=1e-5)
+    assert plan.pendulum_miss[2] == pytest.approx(-0.05, abs=0.01)  # lands near y_e = 0.55 m
+    assert plan.summary()["pendulum_miss"] == pytest.approx(list(plan.pendulum_miss))
+
+
+def test_pendulum_cannot_reach_a_load_offset_beyond_its_cable():
+    spec = SwingSpec()
+    spec.cable_length = None  # L_eff = g/ω_n² = 0.576 m < y_e(t_F) = 0.6 m
+    assert Loes(PAPER_LOES.K, PAPER_LOES.wn, PAPER_LOES.zeta).pendulum_length < 0.6
+    with pytest.raises(InputError, match="infeasible.*beyond"):
+        plan_swing(PAPER_LOES, spec, model="pendulum")
