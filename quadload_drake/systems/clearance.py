@@ -1,0 +1,276 @@
+"""Clearance of the quad, the cable and the load to the window's wall, and its Drake monitor.
+
+The solid wall (``wall_rectangles``) is two axis-aligned rectangles of the wall's thickness centred
+on ``window.wall_y``: the ``lower`` one from below the ground (z = −1 m) up to the gap's bottom and
+the ``upper`` one from the gap's top up high. The bodies, from a plant state (see
+``systems/plant.py``): the quad a box centred at (y_Q, z_Q), rolled by φ, 2·arm_length along its
+body y axis (cos φ, sin φ) and body_height across; the cable the straight segment from the quad's
+centre to the load's (also when slack: conservative); the load a circle of load.radius.
+
+A clearance is the exact signed distance of a body to the solid wall in m: positive when free
+(the least distance), negative when penetrating (minus the least translation that separates, the
+minimum separating-axis overlap, exact for convex polygons). Its time rate is exact too: n·v of
+the body's witness point, with n the unit direction that increases the clearance (Danskin).
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    EventStatus, LeafSystem, UnrestrictedUpdateEvent, ValueProducer, WitnessFunctionDirection,
+)
+
+__all__ = ["BODIES", "EDGES", "wall_rectangles", "body_geometry", "clearances", "ClearanceMonitor"]
+
+BODIES = ("quad", "cable", "load")
+EDGES = ("lower", "upper")
+_BELOW_GROUND = 1.0   # m: the lower rectangle reaches this far below z = 0.
+_ABOVE_GAP = 100.0    # m: height of the upper rectangle.
+
+
+def wall_rectangles(window):
+    """The solid wall as ``{"lower": (y0, y1, z0, z1), "upper": (...)}`` in m."""
+    y0, y1 = window.wall_y - 0.5 * window.thickness, window.wall_y + 0.5 * window.thickness
+    top = window.gap_bottom + window.gap_height
+    return {"lower": (y0, y1, -_BELOW_GROUND, window.gap_bottom),
+            "upper": (y0, y1, top, top + _ABOVE_GAP)}
+
+
+def _rectangle(y0, y1, z0, z1):
+    """(y0, y1, z0, z1, centre y, centre z, half width, half height) for the distance routines."""
+    return (y0, y1, z0, z1, 0.5 * (y0 + y1), 0.5 * (z0 + z1), 0.5 * (y1 - y0), 0.5 * (z1 - z0))
+
+
+def _box_to_rectangle(cy, cz, uy, uz, a, b, rect, bound):
+    """Signed distance of a box to an axis-aligned rectangle, or None if provably ≥ ``bound``.
+
+    The box: centre c, unit axis u, half-extents a along u and b across (b = 0: a segment).
+    Returns (d, wall point, body point, n): the wall point nearest the body (deepest inside it
+    when penetrating), the body's witness point and the unit direction n that increases d.
+    """
+    y0, y1, z0, z1, my, mz, hy, hz = rect
+    vy, vz = -uz, uy
+    au, av = abs(uy), abs(uz)
+    dy, dz = cy - my, cz - mz
+    # Separating-axis overlaps along y, z (the rectangle's axes) and u, v (the box's).
+    oy = a * au + b * av + hy - abs(dy)
+    oz = a * av + b * au + hz - abs(dz)
+    if oy < 0.0 or oz < 0.0:
+        gy, gz = min(oy, 0.0), min(oz, 0.0)
+        if bound <= 0.0 or gy * gy + gz * gz >= bound * bound:
+            return None
+    du, dv = dy * uy + dz * uz, dy * vy + dz * vz
+    ou = a + hy * au + hz * av - abs(du)
+    ov = b + hy * av + hz * au - abs(dv)
+    if oy > 0.0 and oz > 0.0 and ou > 0.0 and ov > 0.0:
+        ks, kt = math.copysign(1.0, du), math.copysign(1.0, dv)
+        depth, of_box, ny, nz = min((oy, False, math.copysign(1.0, dy), 0.0),
+                                    (oz, False, 0.0, math.copysign(1.0, dz)),
+                                    (ou, True, ks * uy, ks * uz), (ov, True, kt * vy, kt * vz))
+        if not of_box:   # a rectangle axis: the box's corner deepest in the wall
+            su = -a if ny * uy + nz * uz > 0.0 else a
+            sv = -b if ny * vy + nz * vz > 0.0 else b
+            py, pz = cy + su * uy + sv * vy, cz + su * uz + sv * vz
+        else:                        # a box axis: the wall's corner deepest in the box
+            py, pz = (y1 if ny > 0.0 else y0), (z1 if nz > 0.0 else z0)
+        return -depth, py, pz, py, pz, ny, nz
+    best = math.inf
+    for su in (a, -a):               # box corners to the rectangle
+        for sv in ((b, -b) if b > 0.0 else (0.0,)):
+            py, pz = cy + su * uy + sv * vy, cz + su * uz + sv * vz
+            qy, qz = min(max(py, y0), y1), min(max(pz, z0), z1)
+            d2 = (py - qy) ** 2 + (pz - qz) ** 2
+            if d2 < best:
+                best, wy, wz, by, bz = d2, qy, qz, py, pz
+    for qy, qz in ((y0, z0), (y0, z1), (y1, z0), (y1, z1)):   # rectangle corners to the box
+        s, t = (qy - cy) * uy + (qz - cz) * uz, (qy - cy) * vy + (qz - cz) * vz
+        sc, tc = min(max(s, -a), a), min(max(t, -b), b)
+        d2 = (s - sc) ** 2 + (t - tc) ** 2
+        if d2 < best:
+            best, wy, wz = d2, qy, qz
+            by, bz = cy + sc * uy + tc * vy, cz + sc * uz + tc * vz
+    d = math.sqrt(best)
+    if d > 0.0:
+        return d, wy, wz, by, bz, (by - wy) / d, (bz - wz) / d
+    ny, nz = (math.copysign(1.0, dy), 0.0) if oy < oz else (0.0, math.copysign(1.0, dz))
+    return 0.0, wy, wz, by, bz, ny, nz
+
+
+def _circle_to_rectangle(py, pz, radius, rect, bound):
+    """Signed distance of a circle to the rectangle, as :func:`_box_to_rectangle`."""
+    y0, y1, z0, z1 = rect[:4]
+    qy, qz = min(max(py, y0), y1), min(max(pz, z0), z1)
+    ey, ez = py - qy, pz - qz
+    e = math.sqrt(ey * ey + ez * ez)
+    if e > 0.0:
+        if e - radius >= bound:
+            return None
+        ny, nz = ey / e, ez / e
+        return e - radius, qy, qz, py - radius * ny, pz - radius * nz, ny, nz
+    depth, ny, nz = min((py - y0, -1.0, 0.0), (y1 - py, 1.0, 0.0),
+                        (pz - z0, 0.0, -1.0), (z1 - pz, 0.0, 1.0))
+    by, bz = py - radius * ny, pz - radius * nz
+    return -depth - radius, by, bz, by, bz, ny, nz
+
+
+def _nearest(rects, zc, distance, *shape):
+    """The closer of the two rectangles: (edge index, distance result); the nearer-looking first."""
+    first = 0 if zc < 0.5 * (rects[0][3] + rects[1][2]) else 1
+    near = distance(*shape, rects[first], math.inf)
+    far = distance(*shape, rects[1 - first], near[0])
+    if far is not None and far[0] < near[0]:
+        return 1 - first, far
+    return first, near
+
+
+class _Scene:
+    """The wall and body sizes of a world, ready for :meth:`evaluate`."""
+
+    def __init__(self, world):
+        self.rects = tuple(_rectangle(*r) for r in wall_rectangles(world.window).values())
+        self.arm = world.quadrotor.arm_length
+        self.half_height = 0.5 * world.quadrotor.body_height
+        self.radius = world.load.radius
+
+    def evaluate(self, x):
+        """Per body (quad, cable, load): (clearance m, its rate m/s, edge index, wall point y, z)."""
+        y, z, phi, th, r, yd, zd, phid, thd, rd = x.tolist()
+        rects = self.rects
+        c, s = math.cos(phi), math.sin(phi)
+        st, ct = math.sin(th), math.cos(th)
+        ly, lz = y + r * st, z - r * ct
+        lyd, lzd = yd + rd * st + r * thd * ct, zd - rd * ct + r * thd * st
+        out = []
+        edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
+            rects, z, _box_to_rectangle, y, z, c, s, self.arm, self.half_height)
+        out.append((d, ny * (yd - phid * (bz - z)) + nz * (zd + phid * (by - y)), edge, wy, wz))
+        edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
+            rects, 0.5 * (z + lz), _box_to_rectangle, 0.5 * (y + ly), 0.5 * (z + lz), st, -ct,
+            0.5 * r, 0.0)
+        f = ((by - y) * st - (bz - z) * ct) / r   # the witness point's place along the cable
+        out.append((d, ny * (yd + f * (lyd - yd)) + nz * (zd + f * (lzd - zd)), edge, wy, wz))
+        edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
+            rects, lz, _circle_to_rectangle, ly, lz, self.radius)
+        out.append((d, ny * lyd + nz * lzd, edge, wy, wz))
+        return out
+
+
+def clearances(world, x):
+    """Signed distances (quad, cable, load) in m of plant state ``x`` to the wall."""
+    return np.array([body[0] for body in _Scene(world).evaluate(np.asarray(x, dtype=float))])
+
+
+def body_geometry(world, x):
+    """The bodies' shapes at state ``x`` (m): quad corners (4×2), cable ends (2×2), load circle."""
+    y, z, phi, th, r = np.asarray(x, dtype=float)[:5]
+    u = np.array([math.cos(phi), math.sin(phi)])
+    v = np.array([-u[1], u[0]])
+    arm, half = world.quadrotor.arm_length, 0.5 * world.quadrotor.body_height
+    centre = np.array([y, z])
+    load = centre + r * np.array([math.sin(th), -math.cos(th)])
+    corners = np.array([centre + su * arm * u + sv * half * v
+                        for su, sv in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+    return {"quad": corners, "cable": np.array([centre, load]),
+            "load": {"centre": load, "radius": world.load.radius}}
+
+
+@dataclasses.dataclass(frozen=True)
+class _Record:
+    """What the monitor has seen: per body the least clearance (d, t, y, z) and whether it is in
+    contact now; the contacts as (t, body index, edge index, y, z)."""
+    least: tuple = ((math.inf, math.nan, math.nan, math.nan),) * len(BODIES)
+    touching: tuple = (False,) * len(BODIES)
+    contacts: tuple = ()
+
+
+class ClearanceMonitor(LeafSystem):
+    """Clearance of the quad, cable and load to the wall, checked continuously in time.
+
+    Input ``state`` (the plant's 10-vector); output ``clearance`` (quad, cable, load) in m.
+    Per body two witness functions: "contact" (clearance turns non-positive) and "closest
+    approach" (its exact time rate turns non-negative, a local minimum), plus a per-step update
+    (the ends of monotone stretches and state jumps). Each folds the current clearances into the
+    abstract state, so ``report`` gives the exact minima and every contact, also between samples.
+    The witnesses are functions of the plant's continuous state, isolated by the integrator: set
+    ``context.SetAccuracy(...)`` on the simulator's context. Drake then isolates to 1e-2·accuracy s
+    (error control; without an accuracy it raises) or 1e-2·accuracy·max step (fixed step, e.g. the
+    world's runge_kutta2; without an accuracy, silently not at all: events at the step's end —
+    ``ApplySimulatorConfig`` does not set it). A graze shorter than one integrator step is caught
+    at its closest approach and reported with that time.
+    """
+
+    def __init__(self, world):
+        super().__init__()
+        self._scene = _Scene(world)
+        self._state = self.DeclareVectorInputPort("state", 10)
+        self._evaluation = self.DeclareCacheEntry(
+            "clearances and their rates",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_evaluation),
+            {self._state.ticket()})
+        self._record = self.DeclareAbstractState(AbstractValue.Make(_Record()))
+        self.DeclareVectorOutputPort("clearance", len(BODIES), self._calc_clearance,
+                                     {self._state.ticket()})
+        self.DeclarePerStepUnrestrictedUpdateEvent(self._fold)
+        fold = UnrestrictedUpdateEvent(lambda context, event, state: self._fold(context, state))
+        self._witnesses = []
+        for i, body in enumerate(BODIES):
+            self._witnesses += [
+                self.MakeWitnessFunction(f"{body} contact",
+                                         WitnessFunctionDirection.kPositiveThenNonPositive,
+                                         lambda context, i=i: self._evaluation.Eval(context)[i][0],
+                                         fold),
+                self.MakeWitnessFunction(f"{body} closest approach",
+                                         WitnessFunctionDirection.kNegativeThenNonNegative,
+                                         lambda context, i=i: self._evaluation.Eval(context)[i][1],
+                                         fold)]
+
+    def _calc_evaluation(self, context, value):
+        value.set_value(self._scene.evaluate(self._state.Eval(context)))
+
+    def _calc_clearance(self, context, output):
+        output.SetFromVector([body[0] for body in self._evaluation.Eval(context)])
+
+    def DoGetWitnessFunctions(self, context):
+        return self._witnesses
+
+    def _folded(self, record, t, evaluation):
+        """``record`` with the clearances at time t folded in (the same object if nothing changed)."""
+        least, touching, contacts = list(record.least), list(record.touching), record.contacts
+        changed = False
+        for i, (d, _, edge, y, z) in enumerate(evaluation):
+            if d < least[i][0]:
+                least[i], changed = (d, t, y, z), True
+            if (d <= 0.0) != touching[i]:
+                if not touching[i]:
+                    contacts += ((t, i, edge, y, z),)
+                touching[i], changed = d <= 0.0, True
+        return _Record(tuple(least), tuple(touching), contacts) if changed else record
+
+    def _fold(self, context, state):
+        value = state.get_mutable_abstract_state(self._record)
+        record = value.get_value()
+        new = self._folded(record, context.get_time(), self._evaluation.Eval(context))
+        if new is record:
+            return EventStatus.DidNothing()
+        value.set_value(new)
+        return EventStatus.Succeeded()
+
+    def report(self, context):
+        """The monitor's findings up to the context's time (``context`` is this system's).
+
+        ``{"min_clearance_m": {body: m}, "min_clearance_time_s": {body: s},
+        "min_clearance_point_m": {body: [y, z]}, "contacts": [{"t", "body", "edge", "y", "z"}],
+        "collided": bool}``; the point is the wall's point nearest the body (deepest in it when
+        penetrating).
+        """
+        record = self._folded(context.get_abstract_state(self._record).get_value(),
+                              context.get_time(), self._evaluation.Eval(context))
+        contacts = [{"t": t, "body": BODIES[i], "edge": EDGES[edge], "y": y, "z": z}
+                    for t, i, edge, y, z in record.contacts]
+        return {"min_clearance_m": {b: least[0] for b, least in zip(BODIES, record.least)},
+                "min_clearance_time_s": {b: least[1] for b, least in zip(BODIES, record.least)},
+                "min_clearance_point_m": {b: [least[2], least[3]]
+                                          for b, least in zip(BODIES, record.least)},
+                "contacts": contacts, "collided": bool(contacts)}

@@ -1,0 +1,222 @@
+"""Clearance geometry against hand-computed distances, and the monitor against analytic passes."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+
+from quadload_drake.systems.clearance import (
+    ClearanceMonitor, _Scene, body_geometry, clearances, wall_rectangles,
+)
+from quadload_drake.systems.plant import hover_state
+from quadload_drake.world import World
+
+WORLD = World()
+WIN, QUAD, R = WORLD.window, WORLD.quadrotor, WORLD.load.radius
+Y0, Y1 = WIN.wall_y - WIN.thickness / 2, WIN.wall_y + WIN.thickness / 2
+BOTTOM, TOP = WIN.gap_bottom, WIN.gap_bottom + WIN.gap_height
+
+
+def state(y, z, phi=0.0, theta=0.0, r=1.0, velocity=(0.0,) * 5):
+    return np.array([y, z, phi, theta, r, *velocity])
+
+
+def load_at(py, pz, r=0.5):
+    """A hanging system whose load centre is at (py, pz)."""
+    return state(py, pz + r, r=r)
+
+
+@pytest.mark.parametrize("corner, direction", [((Y0, BOTTOM), (-3.0, 4.0)), ((Y1, TOP), (3.0, -4.0))])
+def test_load_near_a_corner_is_its_centre_distance_minus_radius(corner, direction):
+    offset = 0.05 * np.array(direction) / 5.0
+    x = load_at(*(np.array(corner) + offset), r=0.3)
+    assert clearances(WORLD, x)[2] == pytest.approx(0.05 - R, abs=1e-12)
+
+
+def test_tilted_quad_under_the_upper_face_clears_by_its_highest_corner():
+    phi, a, b = 0.3, QUAD.arm_length, QUAD.body_height / 2
+    corner_y = a * math.cos(phi) - b * math.sin(phi)   # the highest corner, relative to the centre
+    x = state(WIN.wall_y - corner_y, 1.7, phi=phi, r=0.5)
+    expected = TOP - (1.7 + a * math.sin(phi) + b * math.cos(phi))
+    assert clearances(WORLD, x)[0] == pytest.approx(expected, abs=1e-12)
+
+
+def test_cable_through_the_gap_clears_the_lower_corner_by_its_perpendicular_distance():
+    x = state(2.3, 1.5, theta=-0.5)
+    q, p = np.array([2.3, 1.5]), body_geometry(WORLD, x)["load"]["centre"]
+    u = (p - q) / np.linalg.norm(p - q)
+    to_corner = np.array([Y0, BOTTOM]) - q
+    expected = abs(u[0] * to_corner[1] - u[1] * to_corner[0])
+    assert clearances(WORLD, x)[1] == pytest.approx(expected, abs=1e-12)
+    assert expected < 0.01   # a close pass, through the gap
+
+
+def test_cable_hanging_inside_the_wall_penetrates_by_half_the_thickness():
+    assert clearances(WORLD, state(WIN.wall_y, 1.5))[1] == pytest.approx(-WIN.thickness / 2)
+
+
+def test_penetration_is_negative_by_the_least_separating_translation():
+    quad_into_upper = state(WIN.wall_y, TOP - QUAD.body_height / 2 + 0.01)
+    d_quad = clearances(WORLD, quad_into_upper)[0]
+    d_load = clearances(WORLD, load_at(WIN.wall_y, BOTTOM - 0.1))[2]
+    assert (d_quad, d_load) == pytest.approx((-0.01, -WIN.thickness / 2 - R))
+
+
+states = st.builds(state, st.floats(1.5, 2.5), st.floats(1.1, 2.3), st.floats(-0.7, 0.7),
+                   st.floats(-1.2, 1.2), st.floats(0.3, 1.0),
+                   st.tuples(*[st.floats(-2.0, 2.0)] * 5))
+
+
+def _point_to_wall(points):
+    """Signed distance of points (n×2) to the solid wall: exact per point, brute force overall."""
+    best = np.full(len(points), np.inf)
+    for y0, y1, z0, z1 in wall_rectangles(WIN).values():
+        dy = np.maximum(np.maximum(y0 - points[:, 0], points[:, 0] - y1), 0.0)
+        dz = np.maximum(np.maximum(z0 - points[:, 1], points[:, 1] - z1), 0.0)
+        inside = (dy == 0) & (dz == 0)
+        best = np.minimum(best, np.where(inside, -1.0, np.hypot(dy, dz)))
+    return best
+
+
+def _dense_boundaries(x, n=4000):
+    g = body_geometry(WORLD, x)
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    quad = np.concatenate([g["quad"][k] + s * (g["quad"][(k + 1) % 4] - g["quad"][k])
+                           for k in range(4)])
+    cable = g["cable"][0] + s * (g["cable"][1] - g["cable"][0])
+    angle = 2 * np.pi * s[:, 0]
+    load = g["load"]["centre"] + R * np.column_stack([np.cos(angle), np.sin(angle)])
+    return quad, cable, load
+
+
+@given(states)
+def test_clearance_matches_a_dense_point_brute_force(x):
+    for d, points in zip(clearances(WORLD, x), _dense_boundaries(x)):
+        brute = _point_to_wall(points).min()
+        if d > 1e-3:
+            assert brute == pytest.approx(d, abs=2e-4)
+        elif d < -1e-3:
+            assert brute < 0.0
+
+
+@given(states, st.floats(-0.2, 0.2), st.floats(-0.2, 0.2))
+def test_clearance_is_1_lipschitz_in_translation(x, dy, dz):
+    moved = x.copy()
+    moved[:2] += (dy, dz)
+    change = np.abs(clearances(WORLD, moved) - clearances(WORLD, x))
+    assert np.all(change <= math.hypot(dy, dz) + 1e-12)
+
+
+@given(states)
+def test_clearance_rate_is_its_time_derivative_along_the_velocities(x):
+    """Where the clearance has a kink (e.g. a body centred in the wall) the rate is one side's."""
+    h, now = 1e-8, clearances(WORLD, x)
+    ahead, behind = x.copy(), x.copy()
+    ahead[:5] += h * x[5:]
+    behind[:5] -= h * x[5:]
+    forward = (clearances(WORLD, ahead) - now) / h
+    backward = (now - clearances(WORLD, behind)) / h
+    rates = np.array([body[1] for body in _Scene(WORLD).evaluate(x)])
+    assert np.all(np.minimum(abs(rates - forward), abs(rates - backward)) < 1e-4)
+
+
+@given(st.floats(1.0 + 1.0 + R + 1e-3, 3.0))
+def test_a_level_hanging_system_collides_at_any_altitude(z):
+    """The scene's negative control: quad + L = 1 m cable + load is taller than the 1.0 m gap."""
+    assert clearances(WORLD, hover_state(WORLD, y=WIN.wall_y, z=z)).min() < 0.0
+
+
+class _Drift(LeafSystem):
+    """A plant state moving at constant velocities (straight lines, constant rates)."""
+
+    def __init__(self, x0):
+        super().__init__()
+        self.DeclareContinuousState(BasicVector(x0), 5, 5, 0)
+        self.DeclareVectorOutputPort(
+            "state", 10, lambda c, out: out.SetFromVector(c.get_continuous_state_vector().CopyToVector()),
+            {self.all_state_ticket()})
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        x = context.get_continuous_state_vector().CopyToVector()
+        derivatives.get_mutable_vector().SetFromVector(np.r_[x[5:], np.zeros(5)])
+
+
+SPEED, T_CLOSEST, CORNER = 2.0, 0.105, np.array([Y0, BOTTOM])
+DIRECTION, NORMAL = np.array([1.0, 1.0]) / math.sqrt(2), np.array([-1.0, 1.0]) / math.sqrt(2)
+
+
+def diagonal_pass(miss):
+    """The load (cable 0.5 m) flying up and forward past the lower edge's corner, whose centre
+    passes ``miss`` m from the corner at T_CLOSEST."""
+    load = CORNER + miss * NORMAL - SPEED * T_CLOSEST * DIRECTION
+    x0 = load_at(*load)
+    x0[5:7] = SPEED * DIRECTION
+    return x0
+
+
+def fly(x0, duration=0.2, max_step=0.005):
+    builder = DiagramBuilder()
+    source, monitor = builder.AddSystem(_Drift(x0)), builder.AddSystem(ClearanceMonitor(WORLD))
+    builder.Connect(source.get_output_port(), monitor.get_input_port())
+    simulator = Simulator(builder.Build())
+    simulator.get_mutable_integrator().set_fixed_step_mode(True)
+    simulator.get_mutable_integrator().set_maximum_step_size(max_step)
+    simulator.get_mutable_context().SetAccuracy(1e-4)
+    simulator.AdvanceTo(duration)
+    return monitor, monitor.GetMyContextFromRoot(simulator.get_context())
+
+
+def sampled_clearances(x0, rate_hz=100.0, duration=0.2):
+    times = np.arange(0.0, duration + 1e-9, 1.0 / rate_hz)
+    return np.array([clearances(WORLD, np.r_[x0[:5] + t * x0[5:], x0[5:]]) for t in times])
+
+
+def test_monitor_catches_a_touch_between_two_samples_at_its_first_instant():
+    miss = R - 1e-3   # a 1 mm deep touch lasting 7.7 ms, between the 0.10 s and 0.11 s samples
+    assert sampled_clearances(diagonal_pass(miss)).min() > 0.0
+    monitor, context = fly(diagonal_pass(miss))
+    (contact,) = monitor.report(context)["contacts"]
+    first_touch = T_CLOSEST - math.sqrt(R ** 2 - miss ** 2) / SPEED
+    assert (contact["body"], contact["edge"]) == ("load", "lower")
+    assert contact["t"] == pytest.approx(first_touch, abs=1e-6)
+    assert (contact["y"], contact["z"]) == pytest.approx(tuple(CORNER))
+
+
+def test_monitor_catches_a_graze_shorter_than_one_integrator_step():
+    monitor, context = fly(diagonal_pass(R - 1e-3), max_step=0.05)
+    (contact,) = monitor.report(context)["contacts"]
+    assert contact["body"] == "load" and T_CLOSEST - 0.004 < contact["t"] <= T_CLOSEST + 1e-6
+
+
+def test_monitor_minimum_is_the_analytic_closest_approach():
+    monitor, context = fly(diagonal_pass(0.05))
+    report = monitor.report(context)
+    assert report["min_clearance_m"]["load"] == pytest.approx(0.05 - R, abs=1e-6)
+    assert report["min_clearance_time_s"]["load"] == pytest.approx(T_CLOSEST, abs=1e-6)
+    assert report["min_clearance_point_m"]["load"] == pytest.approx(list(CORNER))
+    assert not report["collided"]
+
+
+def test_monitor_minimum_includes_the_ends_of_a_monotone_approach():
+    x0 = diagonal_pass(0.05)
+    monitor, context = fly(x0, duration=0.09)
+    end = np.r_[x0[:5] + 0.09 * x0[5:], x0[5:]]
+    assert monitor.report(context)["min_clearance_m"]["load"] == pytest.approx(clearances(WORLD, end)[2])
+
+
+def test_monitor_records_stay_in_their_own_context():
+    monitor, context = fly(diagonal_pass(R - 1e-3))
+    fresh = monitor.CreateDefaultContext()
+    monitor.get_input_port().FixValue(fresh, diagonal_pass(R - 1e-3))
+    assert monitor.report(context)["collided"] and not monitor.report(fresh)["collided"]
+
+
+def test_monitor_output_is_the_clearance_of_its_input():
+    monitor = ClearanceMonitor(WORLD)
+    context = monitor.CreateDefaultContext()
+    x = state(1.9, 1.4, phi=0.2, theta=0.3, r=0.9)
+    monitor.get_input_port().FixValue(context, x)
+    np.testing.assert_array_equal(monitor.get_output_port().Eval(context), clearances(WORLD, x))
