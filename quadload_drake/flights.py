@@ -20,7 +20,7 @@ from quadload_drake.systems.plant import PlanarQuadrotorLoad, hover_state
 from quadload_drake.systems.position_pd import PositionPD
 
 __all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "build_identification_flight",
-           "initialize", "simulate", "fly_identification"]
+           "initialize", "simulate", "fly_identification", "identification_flight_duration"]
 
 
 @dataclasses.dataclass
@@ -40,18 +40,24 @@ class VehicleHandles:
     mode_log: object
     reference: object = None
     reference_log: object = None
+    stage_log: object = None
+    clearance: object = None
+    online_identifier: object = None
 
 
 @dataclasses.dataclass
 class FlightRecord:
     """What a flight leaves behind, sampled at the capture rate (rows = time)."""
     t: np.ndarray            # s
-    markers: np.ndarray      # (n, 4) measured y_Q, z_Q, y_P, z_P (m), noise included
+    markers: np.ndarray      # (n, 4) captured y_Q, z_Q, y_P, z_P (m), noise included
     state: np.ndarray        # (n, 10) true plant state (see systems/plant.py)
     tension: np.ndarray      # (n,) N
     taut: np.ndarray         # (n,) bool
     reference: np.ndarray    # (n, 4) y_r, ẏ_r, ÿ_r, z_r
     wall_time_s: float = 0.0
+    stage: np.ndarray = None  # (n,) the mode switcher's stage, when there is one
+    clearance: dict = None    # the clearance monitor's report, when there is one
+    online_estimate: np.ndarray = None  # the online identifier's final (K, ω_n, ζ), when flown
 
     def flight_log(self):
         """The mocap log as an identification :class:`FlightLog` (with the reference y_r)."""
@@ -79,14 +85,14 @@ def _log(builder, port, period, name):
     return logger
 
 
-def add_vehicle(builder, world):
+def add_vehicle(builder, world, cable_feedforward=False):
     """Add plant, attitude loop, link, controller, motion capture and loggers.
 
-    The controller's ``reference`` input is left for the caller to connect.
+    The controller's ``reference`` (and optional ``feedback``) input is left to the caller.
     """
     plant = builder.AddNamedSystem("plant", PlanarQuadrotorLoad(world))
     attitude = builder.AddNamedSystem("attitude_loop", HummingbirdAttitudeLoop(world))
-    controller = builder.AddNamedSystem("position_pd", PositionPD(world))
+    controller = builder.AddNamedSystem("position_pd", PositionPD(world, cable_feedforward))
     builder.Connect(attitude.get_output_port(), plant.GetInputPort("thrust_torque"))
     builder.Connect(plant.GetOutputPort("attitude"), attitude.GetInputPort("attitude"))
     link = add_delay(builder, world.command_link.delay_s, 2, "command_link")
@@ -95,17 +101,24 @@ def add_vehicle(builder, world):
     else:
         builder.Connect(controller.GetOutputPort("command"), link.get_input_port())
         builder.Connect(link.get_output_port(), attitude.GetInputPort("command"))
-    captured, mocap, latency, estimator = add_motion_capture(
+    _, mocap, latency, estimator = add_motion_capture(
         builder, plant.GetOutputPort("positions"), world)
     builder.Connect(estimator.get_output_port(0), controller.GetInputPort("estimate"))
     period = 1.0 / world.motion_capture.rate_hz
     return VehicleHandles(
         world=world, plant=plant, attitude_loop=attitude, controller=controller, mocap=mocap,
         mocap_latency=latency, link_delay=link, estimator=estimator,
-        markers_log=_log(builder, captured, period, "markers_log"),
+        # The captured frames as held: a log publishes before the same instant's updates, so
+        # the entry at t_(k+1) is the frame captured at t_k (simulate() shifts it back).
+        markers_log=_log(builder, mocap.get_output_port(0), period, "markers_log"),
         state_log=_log(builder, plant.GetOutputPort("state"), period, "state_log"),
         tension_log=_log(builder, plant.GetOutputPort("tension"), period, "tension_log"),
         mode_log=_log(builder, plant.GetOutputPort("cable_mode"), period, "mode_log"))
+
+
+def log_port(builder, handles, port, name):
+    """Log ``port`` at the capture rate."""
+    return _log(builder, port, 1.0 / handles.world.motion_capture.rate_hz, name)
 
 
 def connect_reference(builder, handles, y_reference_port, z_r):
@@ -119,12 +132,25 @@ def connect_reference(builder, handles, y_reference_port, z_r):
                                  1.0 / handles.world.motion_capture.rate_hz, "reference_log")
 
 
+def identification_flight_duration(world):
+    c = world.chirp
+    return c.start + c.duration + c.settle
+
+
 def build_identification_flight(world):
-    """Hover → chirp of Eq 23 → hover (paper §IV-A, Fig 3). Returns ``(diagram, handles)``."""
+    """Hover → chirp of Eq 23 → hover (paper §IV-A, Fig 3), with the online identifier
+    (recursive DFT, Eq 14) fed by the motion capture. Returns ``(diagram, handles)``."""
+    from quadload_drake.identification.online import OnlineLoesIdentifier
     builder = DiagramBuilder()
     handles = add_vehicle(builder, world)
     handles.reference = builder.AddNamedSystem("chirp", ChirpSource.from_world(world))
     connect_reference(builder, handles, handles.reference.get_output_port(), world.hover.z)
+    period = 1.0 / world.motion_capture.rate_hz
+    samples = int(round(identification_flight_duration(world) / period)) + 1
+    handles.online_identifier = builder.AddNamedSystem("online_identifier", OnlineLoesIdentifier(
+        world.motion_capture.rate_hz, samples, f_max=world.chirp.f_max, offset=period / 2))
+    builder.Connect(handles.mocap.get_output_port(0),
+                    handles.online_identifier.GetInputPort("positions"))
     diagram = builder.Build()
     diagram.set_name("identification_flight")
     return diagram, handles
@@ -137,8 +163,9 @@ def initialize(diagram, context, handles, x0=None):
     x0 = hover_state(world) if x0 is None else np.asarray(x0, float)
     plant_context = handles.plant.GetMyMutableContextFromRoot(context)
     plant_context.SetContinuousState(x0)
-    markers = handles.plant.GetOutputPort("positions").Eval(plant_context)
-    handles.mocap.GetMyMutableContextFromRoot(context).SetDiscreteState(markers)
+    mocap_context = handles.mocap.GetMyMutableContextFromRoot(context)
+    markers = handles.mocap.get_input_port(0).Eval(mocap_context)  # the first capture, noise included
+    mocap_context.SetDiscreteState(markers)
     for delay, value in ((handles.mocap_latency, markers),
                          (handles.link_delay, handles.controller.command(0.0, 0.0))):
         if delay is not None:
@@ -150,9 +177,12 @@ def initialize(diagram, context, handles, x0=None):
 
 
 def simulate(diagram, handles, duration, x0=None):
-    """Run the diagram from hover (or ``x0``) for ``duration`` s; return a :class:`FlightRecord`."""
+    """Run the diagram from hover (or ``x0``) for ``duration`` s; return a :class:`FlightRecord`
+    sampled at the capture frames t = 0, h, …, duration (one frame more is flown, so that the
+    last capture is logged)."""
     import time
     world = handles.world
+    period = 1.0 / world.motion_capture.rate_hz
     simulator = Simulator(diagram)
     ApplySimulatorConfig(SimulatorConfig(
         integration_scheme=world.simulation.integrator, max_step_size=world.simulation.max_step,
@@ -161,23 +191,31 @@ def simulate(diagram, handles, duration, x0=None):
     context.SetAccuracy(world.simulation.accuracy)  # witness isolation needs it
     initialize(diagram, context, handles, x0)
     simulator.Initialize()
+    frames = int(round(duration / period))
     start = time.perf_counter()
-    simulator.AdvanceTo(duration)
+    simulator.AdvanceTo((frames + 1) * period)
     wall = time.perf_counter() - start
 
     def data(logger):
-        return logger.FindLog(context).data().T
+        return logger.FindLog(context).data().T[:frames + 1]
 
-    log = handles.markers_log.FindLog(context)
+    captured = handles.markers_log.FindLog(context)
     reference = data(handles.reference_log) if handles.reference_log is not None else None
-    return FlightRecord(t=log.sample_times().copy(), markers=log.data().T.copy(),
+    stage = data(handles.stage_log)[:, 0] if handles.stage_log is not None else None
+    clearance = (handles.clearance.report(handles.clearance.GetMyContextFromRoot(context))
+                 if handles.clearance is not None else None)
+    online = (handles.online_identifier.GetOutputPort("estimate").Eval(
+        handles.online_identifier.GetMyContextFromRoot(context)).copy()
+        if handles.online_identifier is not None else None)
+    return FlightRecord(t=captured.sample_times()[:frames + 1].copy(),
+                        markers=captured.data().T[1:frames + 2].copy(),
                         state=data(handles.state_log), tension=data(handles.tension_log)[:, 0],
                         taut=data(handles.mode_log)[:, 0] > 0.5, reference=reference,
-                        wall_time_s=wall)
+                        wall_time_s=wall, stage=stage, clearance=clearance,
+                        online_estimate=online)
 
 
 def fly_identification(world):
     """Build and fly the identification flight; return its :class:`FlightRecord`."""
     diagram, handles = build_identification_flight(world)
-    c = world.chirp
-    return simulate(diagram, handles, c.start + c.duration + c.settle)
+    return simulate(diagram, handles, identification_flight_duration(world))

@@ -17,7 +17,7 @@ from quadload_drake.errors import InputError
 
 __all__ = [
     "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
-    "Chirp", "PositionGains", "Gust", "Window", "Simulation", "World",
+    "Chirp", "PositionGains", "Gust", "Window", "Mission", "Simulation", "World",
     "load_world", "world_to_yaml", "GRAVITY",
 ]
 
@@ -128,6 +128,23 @@ class Window:
 
 
 @dataclasses.dataclass
+class Mission:
+    """The window pass (paper §IV-B/C): schedule, tracker, terminal-state choice and safety."""
+    start: float = 3.0              # s: stage I hover before the swing-up (the paper waited 25 s).
+    tf: float = 5.0                 # s: swing-up duration t_F (the paper's flown case, Eq 29).
+    planning_model: str = "pendulum"  # "loes" (paper Eq 9) or "pendulum" (Eq 7, exact at 35° swing).
+    terminal: str = "window"        # "paper": x_F = (1.2, 2.0, 0.6, 0); "window": chosen from the gap.
+    tracker: str = "feedforward"    # "paper" (Eq 18–20), "feedforward" (+ cable pull), "tvlqr".
+    abort_tracking_m: float = 0.3   # m: stage II aborts when |y_Q − y_r| exceeds this …
+    abort_terminal_m: float = 0.12  # m: … or the predicted y_e(t_F) misses the plan by this …
+    abort_commit_s: float = 1.0     # s: … checked up to this long before t_F (then committed).
+    abort_stop_m: float = 0.7       # m: an abort hovers at least this far before the wall.
+    pass_margin_m: float = 0.3      # m: stage III ends when the quad is this far past the wall.
+    hover_beyond_m: float = 1.0     # m: then it hovers this far beyond the wall.
+    settle: float = 3.0             # s: flown after the pass.
+
+
+@dataclasses.dataclass
 class Simulation:
     """Integrator settings (Drake's SimulatorConfig)."""
     integrator: str = "runge_kutta2"  # fixed 5 ms explicit midpoint: within 0.1 mm of a 1e-8-accurate
@@ -152,6 +169,7 @@ class World:
     gains: PositionGains = dataclasses.field(default_factory=PositionGains)
     gust: Gust = dataclasses.field(default_factory=Gust)
     window: Window = dataclasses.field(default_factory=Window)
+    mission: Mission = dataclasses.field(default_factory=Mission)
     simulation: Simulation = dataclasses.field(default_factory=Simulation)
 
     @property
@@ -167,14 +185,22 @@ _POSITIVE = {
     "attitude_loop.motor_time_constant", "motion_capture.rate_hz", "command_link.rate_hz",
     "chirp.f_max", "chirp.duration", "gains.kp_y", "gains.kd_y", "gains.kp_z", "gains.kd_z",
     "gust.duration", "window.thickness", "window.gap_height", "simulation.accuracy",
-    "simulation.max_step",
+    "simulation.max_step", "mission.tf", "mission.abort_tracking_m", "mission.abort_terminal_m",
+    "mission.abort_stop_m", "mission.pass_margin_m", "mission.hover_beyond_m",
 }
 _NON_NEGATIVE = {
     "quadrotor.linear_drag", "load.drag_coefficient", "load.drag_area", "load.air_density",
     "cable.restitution", "motion_capture.noise_std", "motion_capture.latency_s",
-    "command_link.delay_s", "chirp.start", "chirp.settle", "gust.start",
+    "command_link.delay_s", "chirp.start", "chirp.settle", "gust.start", "mission.start",
+    "mission.abort_commit_s", "mission.settle",
 }
-_INTEGRATORS = {"runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implicit_euler"}
+_CHOICES = {
+    "simulation.integrator": ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3",
+                              "implicit_euler"),
+    "mission.planning_model": ("loes", "pendulum"),
+    "mission.terminal": ("paper", "window"),
+    "mission.tracker": ("paper", "feedforward", "tvlqr"),
+}
 
 
 def _check_keys(data, schema, prefix):
@@ -214,9 +240,9 @@ def validate(world: World) -> World:
         v = _value(world, path)
         if not (math.isfinite(v) and v >= 0):
             raise InputError(f"'{path}' must be non-negative, got {v}")
-    if world.simulation.integrator not in _INTEGRATORS:
-        raise InputError(f"'simulation.integrator' must be one of {sorted(_INTEGRATORS)}, "
-                         f"got {world.simulation.integrator!r}")
+    for path, choices in _CHOICES.items():
+        if _value(world, path) not in choices:
+            raise InputError(f"'{path}' must be one of {', '.join(choices)}, got {_value(world, path)!r}")
     if world.cable.restitution > 1:
         raise InputError(f"'cable.restitution' must be at most 1, got {world.cable.restitution}")
     if world.quadrotor.tilt_max >= math.pi / 2:

@@ -97,3 +97,11 @@ def test_identified_loes_matches_the_pendulum_it_flew(flight):
     assert estimate.K == pytest.approx(-1.0, rel=0.05)
     assert estimate.fit_percent >= 90.0
     assert not estimate.warnings
+
+
+def test_online_identifier_ends_on_the_batch_estimate(flight):
+    """The recursive DFT running in the flight (Eq 14 at the mocap rate) ends where the batch
+    estimate on the same logged samples does."""
+    from quadload_drake.identification import identify
+    batch = identify(flight.flight_log(), f_max=World().chirp.f_max)
+    np.testing.assert_allclose(flight.online_estimate, [batch.K, batch.wn, batch.zeta], rtol=1e-9)

@@ -341,6 +341,10 @@ class SwingPlan:
     max_bound_violation: float = None
     pendulum_miss: np.ndarray = None
 
+    def loes_state(self, t):
+        """(y_Q, ẏ_Q, y_e, ẏ_e) rows at times t (clamped to [0, t_F]), whatever the model."""
+        return self._loes_state(t)[1]
+
     def _loes_state(self, t):
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.tf)
         x = self.state_trajectory.vector_values(t)
