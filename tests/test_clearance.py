@@ -29,7 +29,8 @@ def load_at(py, pz, r=0.5):
     return state(py, pz + r, r=r)
 
 
-@pytest.mark.parametrize("corner, direction", [((Y0, BOTTOM), (-3.0, 4.0)), ((Y1, TOP), (3.0, -4.0))])
+@pytest.mark.parametrize("corner, direction",
+                         [((Y0, BOTTOM), (-3.0, 4.0)), ((Y1, TOP), (3.0, -4.0))])
 def test_load_near_a_corner_is_its_centre_distance_minus_radius(corner, direction):
     offset = 0.05 * np.array(direction) / 5.0
     x = load_at(*(np.array(corner) + offset), r=0.3)
@@ -135,9 +136,10 @@ class _Drift(LeafSystem):
     def __init__(self, x0):
         super().__init__()
         self.DeclareContinuousState(BasicVector(x0), 5, 5, 0)
-        self.DeclareVectorOutputPort(
-            "state", 10, lambda c, out: out.SetFromVector(c.get_continuous_state_vector().CopyToVector()),
-            {self.all_state_ticket()})
+        self.DeclareVectorOutputPort("state", 10, self._output, {self.all_state_ticket()})
+
+    def _output(self, context, output):
+        output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         x = context.get_continuous_state_vector().CopyToVector()
@@ -204,7 +206,8 @@ def test_monitor_minimum_includes_the_ends_of_a_monotone_approach():
     x0 = diagonal_pass(0.05)
     monitor, context = fly(x0, duration=0.09)
     end = np.r_[x0[:5] + 0.09 * x0[5:], x0[5:]]
-    assert monitor.report(context)["min_clearance_m"]["load"] == pytest.approx(clearances(WORLD, end)[2])
+    least = monitor.report(context)["min_clearance_m"]["load"]
+    assert least == pytest.approx(clearances(WORLD, end)[2])
 
 
 def test_monitor_records_stay_in_their_own_context():

@@ -77,31 +77,37 @@ def _box_to_rectangle(cy, cz, uy, uz, a, b, rect, bound):
             py, pz = (y1 if ny > 0.0 else y0), (z1 if nz > 0.0 else z0)
         return -depth, py, pz, py, pz, ny, nz
     best = math.inf
-    for su in (a, -a):               # box corners to the rectangle
-        for sv in ((b, -b) if b > 0.0 else (0.0,)):
-            py, pz = cy + su * uy + sv * vy, cz + su * uz + sv * vz
-            qy, qz = min(max(py, y0), y1), min(max(pz, z0), z1)
-            d2 = (py - qy) ** 2 + (pz - qz) ** 2
-            if d2 < best:
-                best, wy, wz, by, bz = d2, qy, qz, py, pz
+    ay, az, bvy, bvz = a * uy, a * uz, b * vy, b * vz
+    corners = (((cy + ay + bvy, cz + az + bvz), (cy - ay + bvy, cz - az + bvz),
+                (cy - ay - bvy, cz - az - bvz), (cy + ay - bvy, cz + az - bvz)) if b > 0.0 else
+               ((cy + ay, cz + az), (cy - ay, cz - az)))
+    for py, pz in corners:           # box corners to the rectangle
+        qy = y0 if py < y0 else (y1 if py > y1 else py)
+        qz = z0 if pz < z0 else (z1 if pz > z1 else pz)
+        d2 = (py - qy) * (py - qy) + (pz - qz) * (pz - qz)
+        if d2 < best:
+            best, wy, wz, bpy, bpz = d2, qy, qz, py, pz
     for qy, qz in ((y0, z0), (y0, z1), (y1, z0), (y1, z1)):   # rectangle corners to the box
-        s, t = (qy - cy) * uy + (qz - cz) * uz, (qy - cy) * vy + (qz - cz) * vz
-        sc, tc = min(max(s, -a), a), min(max(t, -b), b)
-        d2 = (s - sc) ** 2 + (t - tc) ** 2
+        ey, ez = qy - cy, qz - cz
+        s, t = ey * uy + ez * uz, ey * vy + ez * vz
+        sc = -a if s < -a else (a if s > a else s)
+        tc = -b if t < -b else (b if t > b else t)
+        d2 = (s - sc) * (s - sc) + (t - tc) * (t - tc)
         if d2 < best:
             best, wy, wz = d2, qy, qz
-            by, bz = cy + sc * uy + tc * vy, cz + sc * uz + tc * vz
+            bpy, bpz = cy + sc * uy + tc * vy, cz + sc * uz + tc * vz
     d = math.sqrt(best)
     if d > 0.0:
-        return d, wy, wz, by, bz, (by - wy) / d, (bz - wz) / d
+        return d, wy, wz, bpy, bpz, (bpy - wy) / d, (bpz - wz) / d
     ny, nz = (math.copysign(1.0, dy), 0.0) if oy < oz else (0.0, math.copysign(1.0, dz))
-    return 0.0, wy, wz, by, bz, ny, nz
+    return 0.0, wy, wz, bpy, bpz, ny, nz
 
 
 def _circle_to_rectangle(py, pz, radius, rect, bound):
     """Signed distance of a circle to the rectangle, as :func:`_box_to_rectangle`."""
     y0, y1, z0, z1 = rect[:4]
-    qy, qz = min(max(py, y0), y1), min(max(pz, z0), z1)
+    qy = y0 if py < y0 else (y1 if py > y1 else py)
+    qz = z0 if pz < z0 else (z1 if pz > z1 else pz)
     ey, ez = py - qy, pz - qz
     e = math.sqrt(ey * ey + ez * ez)
     if e > 0.0:
@@ -135,7 +141,7 @@ class _Scene:
         self.radius = world.load.radius
 
     def evaluate(self, x):
-        """Per body (quad, cable, load): (clearance m, its rate m/s, edge index, wall point y, z)."""
+        """Per body (quad, cable, load): (clearance m, its rate m/s, edge index, wall y, z)."""
         y, z, phi, th, r, yd, zd, phid, thd, rd = x.tolist()
         rects = self.rects
         c, s = math.cos(phi), math.sin(phi)
@@ -183,6 +189,9 @@ class _Record:
     least: tuple = ((math.inf, math.nan, math.nan, math.nan),) * len(BODIES)
     touching: tuple = (False,) * len(BODIES)
     contacts: tuple = ()
+
+    def __deepcopy__(self, memo):
+        return self   # immutable: Drake clones abstract state by deepcopy at every update
 
 
 class ClearanceMonitor(LeafSystem):
@@ -236,7 +245,7 @@ class ClearanceMonitor(LeafSystem):
         return self._witnesses
 
     def _folded(self, record, t, evaluation):
-        """``record`` with the clearances at time t folded in (the same object if nothing changed)."""
+        """``record`` with the clearances at time t folded in (itself if nothing changed)."""
         least, touching, contacts = list(record.least), list(record.touching), record.contacts
         changed = False
         for i, (d, _, edge, y, z) in enumerate(evaluation):
