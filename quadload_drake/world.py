@@ -41,8 +41,8 @@ class Load:
     """Point-mass payload (paper assumption 2) with quadratic air drag."""
     mass: float = 0.07              # kg: ≪ the quad (paper assumption 3); issue range 0.05–0.09 kg.
     radius: float = 0.03            # m: collision sphere of the payload core.
-    drag_coefficient: float = 1.0   # -: bluff body (a bag-like payload, not a smooth sphere).
-    drag_area: float = 0.01         # m²: silhouette of the bag; gives swing damping of order 1 %.
+    drag_coefficient: float = 0.47  # -: a sphere at Re ~ 1e4 (the load is the collision sphere).
+    drag_area: float = 2.83e-3      # m²: its silhouette, π·(0.03 m)².
     air_density: float = 1.2        # kg/m³: indoor air at ~20 °C.
 
 

@@ -28,6 +28,8 @@ BODIES = ("quad", "cable", "load")
 EDGES = ("lower", "upper")
 _BELOW_GROUND = 1.0   # m: the lower rectangle reaches this far below z = 0.
 _ABOVE_GAP = 100.0    # m: height of the upper rectangle.
+_WATCH = 0.3          # m: the witnesses run only while some body is this close (no body moves
+                      # 0.3 m in one step; far from the wall the per-step fold suffices).
 
 
 def wall_rectangles(window):
@@ -242,7 +244,8 @@ class ClearanceMonitor(LeafSystem):
         output.SetFromVector([body[0] for body in self._evaluation.Eval(context)])
 
     def DoGetWitnessFunctions(self, context):
-        return self._witnesses
+        near = min(body[0] for body in self._evaluation.Eval(context)) < _WATCH
+        return self._witnesses if near else []
 
     def _folded(self, record, t, evaluation):
         """``record`` with the clearances at time t folded in (itself if nothing changed)."""
