@@ -14,6 +14,9 @@ __all__ = ["main"]
 
 # verb -> (module, one-line help)
 VERBS = {
+    "demo": ("quadload_drake.commands.demo", "the whole mission: identify, plan, fly through the window, report"),
+    "fly": ("quadload_drake.commands.fly", "fly one window pass (a given plan, or planning itself)"),
+    "sweep": ("quadload_drake.commands.sweep", "Monte Carlo robustness of the mission, per tracker"),
     "idflight": ("quadload_drake.commands.idflight", "fly the chirp identification flight and log it"),
     "identify": ("quadload_drake.identification.command", "identify the LOES from a flight log CSV"),
     "plan": ("quadload_drake.planning.command", "plan the swing-up trajectory on a LOES"),

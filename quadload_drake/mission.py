@@ -16,12 +16,12 @@ from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.planning.terminal import PAPER_XF, choose_terminal
+from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal
 from quadload_drake.systems.mode_switcher import ABORT, PASSED
 from quadload_drake.window_flight import TRACKERS, fly_window
 
-__all__ = ["PASS_CLEARANCE_M", "MissionPlan", "MissionResult", "plan_mission", "evaluate_flight",
-           "run_mission", "trial"]
+__all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "centred_altitude",
+           "plan_mission", "evaluate_flight", "run_mission", "trial"]
 
 PASS_CLEARANCE_M = 0.02  # m: a pass counts when every body clears every edge by this much.
 
@@ -66,12 +66,7 @@ def plan_mission(world, loes, terminal=None):
     terminal = terminal or world.mission.terminal
     model = world.mission.planning_model
     if terminal == "paper":
-        spec = _spec(world, PAPER_XF)
-        z_e = math.sqrt(world.cable.length ** 2 - PAPER_XF[2] ** 2)
-        w = world.window  # centre quad top and load bottom in the gap
-        z = (w.gap_bottom + 0.5 * w.gap_height
-             + 0.5 * (z_e + world.load.radius - 0.5 * world.quadrotor.body_height))
-        predicted = math.nan
+        spec, z, predicted = _spec(world, PAPER_XF), centred_altitude(world, PAPER_XF[2]), math.nan
     else:
         choice, spec, _ = choose_terminal(world, loes, _spec(world, PAPER_XF),
                                           lambda s: plan_swing(loes, s, verify=False))
@@ -123,8 +118,15 @@ def evaluate_flight(world, record, plan):
     }
 
 
-def run_mission(world, trackers=None, progress=None, terminal=None):
-    """Identify, plan and fly: the default tracker (or each of ``trackers``)."""
+PAPER_BASELINE = "paper PD, paper x_F"  # the paper's experiment as it was flown (Eq 18–20, Eq 26)
+
+
+def run_mission(world, trackers=None, progress=None, terminal=None, paper_baseline=False):
+    """Identify, plan and fly: the default tracker (or each of ``trackers``).
+
+    ``paper_baseline`` also flies the paper's own experiment on the same identified LOES: its PD
+    (Eq 18–20) on its hand-picked x_F (Eq 26), reported under ``PAPER_BASELINE``.
+    """
     say = progress or (lambda message: None)
     trackers = trackers or (world.mission.tracker,)
     timings = {}
@@ -155,6 +157,13 @@ def run_mission(world, trackers=None, progress=None, terminal=None):
         say(f"  {'PASSED' if o['passed'] else 'FAILED'}: clearance quad "
             f"{o['min_clearance_m']['quad'] * 100:.1f} cm, cable {o['min_clearance_m']['cable'] * 100:.1f} cm, "
             f"load {o['min_clearance_m']['load'] * 100:.1f} cm" + (f" ({o['cause']})" if o["cause"] else ""))
+    if paper_baseline:
+        say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")
+        baseline = plan_mission(world, estimate.loes, terminal="paper")
+        flights[PAPER_BASELINE] = fly_window(world, baseline.plan, estimate.loes, baseline.z_cruise,
+                                             "paper")
+        o = outcomes[PAPER_BASELINE] = evaluate_flight(world, flights[PAPER_BASELINE], baseline.plan)
+        say(f"  {'PASSED' if o['passed'] else 'FAILED'}" + (f" ({o['cause']})" if o["cause"] else ""))
     timings["window_flights_s"] = sum(f.wall_time_s for f in flights.values())
     timings["total_s"] = time.perf_counter() - start
     return MissionResult(world, record, estimate, mission_plan, flights, outcomes, timings)

@@ -21,7 +21,8 @@ def test_committed_graph_is_current(name):
 
 
 def test_graphs_name_every_system():
-    text = GRAPHS["identification_flight"]
-    for name in ("plant", "attitude_loop", "position_pd", "chirp", "mocap", "state_estimate",
-                 "command_link"):
-        assert f"name={name}" in text
+    common = ("plant", "attitude_loop", "position_pd", "mocap", "state_estimate", "command_link")
+    for name in common + ("chirp", "online_identifier"):
+        assert f"name={name}" in GRAPHS["identification_flight"]
+    for name in common + ("mode_switcher", "clearance"):
+        assert f"name={name}" in GRAPHS["window_flight"]

@@ -11,9 +11,19 @@ from quadload_drake.world import World
 __all__ = ["graphs"]
 
 
+def _window_flight(world):
+    """The window flight's diagram, flying the paper's plan (its structure does not depend on it)."""
+    from quadload_drake.loes import PAPER_LOES
+    from quadload_drake.planning.collocation import plan_swing
+    from quadload_drake.planning.spec import SwingSpec
+    from quadload_drake.window_flight import build_window_flight
+    plan = plan_swing(PAPER_LOES, SwingSpec(), verify=False)
+    return build_window_flight(world, plan, PAPER_LOES, world.hover.z)
+
+
 def _builders():
     from quadload_drake.flights import build_identification_flight
-    return {"identification_flight": build_identification_flight}
+    return {"identification_flight": build_identification_flight, "window_flight": _window_flight}
 
 
 def normalized(graphviz):

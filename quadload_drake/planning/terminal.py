@@ -24,7 +24,7 @@ from scipy.integrate import solve_ivp
 from quadload_drake.errors import InputError
 from quadload_drake.systems.clearance import clearances
 
-__all__ = ["TerminalChoice", "choose_terminal", "predict_clearance", "PAPER_XF"]
+__all__ = ["TerminalChoice", "choose_terminal", "centred_altitude", "predict_clearance", "PAPER_XF"]
 
 PAPER_XF = (1.2, 2.0, 0.6, 0.0)  # paper Eq 26
 SWING_AMPLITUDES = (0.45, 0.5, 0.55, 0.6, 0.65)     # y_eF, m (within the |y_e| ≤ 0.7 m bound)
@@ -41,6 +41,15 @@ class TerminalChoice:
     z_cruise: float
     predicted_clearance_m: float
     candidates: int
+
+
+def centred_altitude(world, y_e):
+    """Cruise altitude (m) that centres the quad's top and the load's bottom in the gap for a
+    load offset y_e (cable taut)."""
+    z_e = math.sqrt(max(world.cable.length ** 2 - y_e ** 2, 0.0))
+    w = world.window
+    return (w.gap_bottom + 0.5 * w.gap_height
+            + 0.5 * (z_e + world.load.radius - 0.5 * world.quadrotor.body_height))
 
 
 def _plant_states(world, y_q, ydd_q, y_e, yd_q, yd_e, z):
@@ -96,10 +105,14 @@ def _predicted_states(world, loes, plan, xf):
     return y[near], ydd[near], e[near], yd[near], ed[near]
 
 
+def _least(world, predicted, z):
+    return min((clearances(world, x).min() for x in _plant_states(world, *predicted, z)),
+               default=math.inf)
+
+
 def predict_clearance(world, loes, plan, xf, z):
     """Least predicted clearance (m) of any body at cruise altitude ``z``."""
-    states = _plant_states(world, *_predicted_states(world, loes, plan, xf), z)
-    return min((clearances(world, x).min() for x in states), default=math.inf)
+    return _least(world, _predicted_states(world, loes, plan, xf), z)
 
 
 def _best_altitude(world, loes, plan, xf, z_mid):
@@ -107,8 +120,7 @@ def _best_altitude(world, loes, plan, xf, z_mid):
     only widens its gap to the lower wall and narrows it to the upper, so the least clearance is
     unimodal in z. Returns (z, clearance)."""
     predicted = _predicted_states(world, loes, plan, xf)
-    score = lambda z: min((clearances(world, x).min()  # noqa: E731
-                           for x in _plant_states(world, *predicted, z)), default=math.inf)
+    score = lambda z: _least(world, predicted, z)  # noqa: E731
     lo, hi = z_mid - ALTITUDE_SPAN, z_mid + ALTITUDE_SPAN
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
@@ -132,12 +144,9 @@ def choose_terminal(world, loes, spec, plan_fn):
     :class:`InputError` and are skipped. Returns ``(choice, spec, plan)`` of the best.
     """
     w = world.window
-    middle = w.gap_bottom + 0.5 * w.gap_height
     best, tried = None, 0
     for y_ef in SWING_AMPLITUDES:
-        z_e = math.sqrt(max(world.cable.length ** 2 - y_ef ** 2, 0.0))
-        # the altitude that centres quad top and load bottom in the gap, then ± around it
-        z_mid = middle + 0.5 * (z_e + world.load.radius - 0.5 * world.quadrotor.body_height)
+        z_mid = centred_altitude(world, y_ef)  # quad top and load bottom centred, then ± around
         for offset in APEX_OFFSETS:
             for speed in SPEEDS:
                 xf = (w.wall_y + offset - y_ef, speed, y_ef, 0.0)

@@ -1,0 +1,39 @@
+"""``quadload-drake demo``: the mission end to end, written into a fresh output folder.
+
+Identification flight → identify → plan (from the identified LOES) → the three-stage window
+flight with every tracker, and the paper's own experiment → report. Exit status 0 when the
+default tracker passed, 1 when it did not, 2 for bad input.
+"""
+
+import time
+from pathlib import Path
+
+from quadload_drake.errors import InputError
+from quadload_drake.mission import run_mission
+from quadload_drake.window_flight import TRACKERS
+from quadload_drake.world import load_world
+
+
+def add_arguments(parser):
+    parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
+    parser.add_argument("--out", type=Path, help="output folder (default: out/<timestamp>/; never overwritten)")
+
+
+def run(args):
+    world = load_world(args.world)
+    out = args.out or Path("out") / time.strftime("%Y%m%d-%H%M%S")
+    if out.exists() and any(out.iterdir()):
+        raise InputError(f"output folder {out} exists and is not empty (a demo never overwrites one)")
+    from quadload_drake.report import write_mission_outputs
+    result = run_mission(world, trackers=TRACKERS, progress=lambda m: print(m, flush=True),
+                         paper_baseline=True)
+    written = write_mission_outputs(result, out)
+    print(f"wrote {len(written)} files into {out}/")
+    outcome = result.default
+    verdict = "PASSED" if outcome["passed"] else "FAILED"
+    least = outcome["min_clearance_m"]
+    print(f"{verdict} with tracker '{world.mission.tracker}': least clearance quad "
+          f"{least['quad'] * 100:.1f} cm, cable {least['cable'] * 100:.1f} cm, load {least['load'] * 100:.1f} cm"
+          + (f" — {outcome['cause']}" if outcome["cause"] else "")
+          + f" ({result.timings['total_s']:.1f} s)")
+    return 0 if outcome["passed"] else 1

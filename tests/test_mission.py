@@ -1,0 +1,102 @@
+"""The window mission (paper §IV-B/C) on the hybrid plant: the claims of issue 5."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from quadload_drake.flights import fly_identification
+from quadload_drake.identification import identify
+from quadload_drake.loes import Loes
+from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, evaluate_flight,
+                                    plan_mission, run_mission)
+from quadload_drake.planning.collocation import plan_swing
+from quadload_drake.planning.setpoints import SetpointPlan
+from quadload_drake.planning.terminal import PAPER_XF, centred_altitude
+from quadload_drake.systems.mode_switcher import ABORT
+from quadload_drake.window_flight import TRACKERS, fly_window
+from quadload_drake.world import Load, World
+
+NOMINAL_LOES = Loes(K=-1.0, wn=3.13, zeta=0.01)
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return run_mission(World(), trackers=TRACKERS, paper_baseline=True)
+
+
+def level_traverse(y0, y1, duration, rate=50.0):
+    """Setpoints of a smooth (quintic) level move from y0 to y1 with the load hanging."""
+    t = np.arange(0.0, duration + 1e-9, 1.0 / rate)
+    s = t / duration
+    d = y1 - y0
+    y = y0 + d * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)
+    yd = d * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / duration
+    ydd = d * (60 * s - 180 * s ** 2 + 120 * s ** 3) / duration ** 2
+    return SetpointPlan(t, y, yd, ydd, np.zeros_like(t))
+
+
+def test_level_flight_without_swing_hits_the_lower_edge(demo):
+    """Negative control: at the mission's cruise altitude, flown level with the load hanging
+    (the system, 1.08 m tall, is taller than the 1.0 m gap), the load hits the lower edge."""
+    world = demo.world
+    plan = level_traverse(0.0, world.window.wall_y + 1.0, 6.0)
+    record = fly_window(world, plan, NOMINAL_LOES, demo.mission_plan.z_cruise, "paper")
+    report = record.clearance
+    assert report["collided"]
+    assert report["contacts"][0]["edge"] == "lower"
+
+
+def test_default_mission_passes_with_margin(demo):
+    outcome = demo.default
+    assert outcome["passed"], outcome["cause"]
+    assert all(v >= PASS_CLEARANCE_M for v in outcome["min_clearance_m"].values())
+    assert not outcome["contacts"] and not outcome["aborted"]
+
+
+def test_system_hovers_past_the_wall_afterwards(demo):
+    hover = demo.default["hover_after"]
+    world = demo.world
+    assert hover["beyond_wall"] and hover["speed"] < 0.2
+    assert hover["y"] == pytest.approx(world.window.wall_y + world.mission.hover_beyond_m, abs=0.1)
+
+
+def test_cable_events_are_logged(demo):
+    record = demo.flights[demo.world.mission.tracker]
+    events = demo.default["cable_events"]
+    transitions = np.count_nonzero(np.diff(record.taut.astype(int)))
+    assert len(events) == transitions
+    assert record.min_tension_n >= 0.0
+
+
+def test_paper_experiment_is_measured_and_reported_as_it_is(demo):
+    baseline = demo.outcomes[PAPER_BASELINE]
+    assert set(baseline) >= {"passed", "cause", "min_clearance_m"}
+    assert baseline["passed"] or baseline["cause"]
+
+
+def test_plan_comes_from_the_identified_loes_not_the_truth():
+    """Change only the truth's dynamics (the load's drag, which no planner input reads): the
+    identification sees it, and the plan changes through the identified LOES alone."""
+    base, draggy = World(), World(load=Load(drag_coefficient=4.0))
+    estimates = [identify(fly_identification(w).flight_log(), f_max=w.chirp.f_max) for w in (base, draggy)]
+    assert estimates[1].zeta > 2 * estimates[0].zeta
+    plans = [plan_mission(w, e.loes, terminal="paper").plan for w, e in zip((base, draggy), estimates)]
+    assert abs(plans[0].cost - plans[1].cost) > 1e-3
+    replanned = plan_mission(base, estimates[1].loes, terminal="paper").plan
+    assert replanned.cost == pytest.approx(plans[1].cost, rel=1e-9)
+
+
+def test_plan_too_fast_for_the_vehicle_is_aborted_before_the_wall():
+    """t_F = 2 s needs ~15 m/s² (a 57° tilt); the vehicle tilts 40° at most: abort, hover."""
+    world = World()
+    spec = plan_mission(world, NOMINAL_LOES, terminal="paper").spec
+    fast = dataclasses.replace(spec, tf_min=2.0, tf_max=2.0, u_min=-15.0, u_max=15.0,
+                               x_min=[-3.0, -6.0, -0.7, -6.0], x_max=[3.0, 6.0, 0.7, 6.0])
+    plan = plan_swing(NOMINAL_LOES, fast)
+    record = fly_window(world, plan, NOMINAL_LOES, centred_altitude(world, PAPER_XF[2]))
+    outcome = evaluate_flight(world, record, plan)
+    assert outcome["aborted"] and np.any(record.stage == ABORT)
+    assert not record.clearance["collided"]
+    front = record.state[:, 0] + world.quadrotor.arm_length
+    assert front.max() < world.window.wall_y - 0.5 * world.window.thickness
