@@ -1,0 +1,69 @@
+"""``quadload-drake sweep``: Monte Carlo robustness of the mission, every tracker side by side."""
+
+import json
+from pathlib import Path
+
+from quadload_drake.errors import InputError
+from quadload_drake.outputs import write_text_atomically
+from quadload_drake.world import load_world
+
+__all__ = ["add_arguments", "run", "summary_table"]
+
+
+def add_arguments(parser):
+    parser.add_argument("--trials", type=int, required=True, help="number of perturbed trials")
+    parser.add_argument("--seed", type=int, default=0, help="sweep seed; trial seeds derive from it (default 0)")
+    parser.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+    parser.add_argument("--world", default="hummingbird", help="base world YAML file (default: hummingbird)")
+    parser.add_argument("--json", type=Path, required=True, help="where to write summary and records")
+
+
+def summary_table(result):
+    """The per-tracker summary as lines of text (least clearance over the crossings, in cm)."""
+    keys = ("min", "q05", "q25", "median", "q95")
+    lines = [f"{result['trials']} trials, seed {result['seed']}, {result['jobs']} jobs, "
+             f"{result['wall_time_s']:.0f} s wall; pass = no contact, not aborted, hovering "
+             f"beyond, every clearance >= {result['pass_clearance_m'] * 100:g} cm",
+             f"{'tracker':<12} {'passed':>9} {'95% CI':>9} {'crossed':>7} "
+             + " ".join(f"{k:>6}" for k in keys) + "  (least clearance, cm)"]
+    for name, s in result["trackers"].items():
+        c = s["least_clearance_m"]
+        low, high = s["pass_rate_95ci"]
+        quantiles = " ".join(f"{c[k] * 100:6.1f}" if c["crossings"] else f"{'-':>6}" for k in keys)
+        lines.append(f"{name:<12} {s['passed']:>4}/{s['trials']:<4} {low * 100:3.0f}-{high * 100:3.0f} % "
+                     f"{c['crossings']:>7} {quantiles}")
+    for name, s in result["trackers"].items():
+        if s["causes"]:
+            lines.append(f"{name} failures: " + "; ".join(f"{k} x{v}" for k, v in s["causes"].items()))
+    return lines
+
+
+def run(args):
+    if args.trials < 1:
+        raise InputError(f"--trials must be at least 1, got {args.trials}")
+    if args.jobs < 1:
+        raise InputError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.seed < 0:
+        raise InputError(f"--seed must be non-negative, got {args.seed}")
+    world = load_world(args.world)
+    from quadload_drake.sweep import cause_category, sweep
+    from quadload_drake.window_flight import TRACKERS
+    print(f"sweep: {args.trials} trials of world {args.world}, seed {args.seed}, {args.jobs} jobs, "
+          f"trackers {', '.join(TRACKERS)} ...", flush=True)
+
+    def progress(i, record):
+        if "error" in record:
+            verdicts = f"error: {record['error']}"
+        else:
+            verdicts = ", ".join(f"{name} {'pass' if o['passed'] else 'FAIL'} "
+                                 f"{o['least_clearance_m'] * 100:.1f} cm"
+                                 + ("" if o["passed"] else f" ({cause_category(o['cause'])})")
+                                 for name, o in record["trackers"].items())
+        print(f"  trial {i}/{args.trials} (seed {record['seed']}): {verdicts}", flush=True)
+
+    result = sweep(world, args.trials, seed=args.seed, jobs=args.jobs, progress=progress)
+    for line in summary_table(result):
+        print(line)
+    write_text_atomically(args.json, json.dumps(result, indent=2) + "\n")
+    print(f"  report: {args.json}")
+    return 0

@@ -1,0 +1,168 @@
+"""Robustness: Monte Carlo over what a real flight gets wrong, each trial the whole mission.
+
+A trial perturbs the world (cable length, load mass and drag, motion-capture noise and latency,
+link delay, a gust), then identifies that world, plans on what it identified and flies every
+tracker on the same plan (:func:`quadload_drake.mission.trial`). :func:`run_trial` is a pure
+function of (world, seed) returning a small JSON-able record, so any executor with a ``map``
+(a process pool here; Dask's ``Client.get_executor()``, Ray's ``ray.util.multiprocessing.Pool``
+or MPI's ``MPIPoolExecutor`` for thousands) can run the trials; :func:`summarise` turns the
+records into pass rates, clearance quantiles and failure causes per tracker.
+"""
+
+import concurrent.futures
+import dataclasses
+import functools
+import math
+import multiprocessing
+import re
+import time
+from collections import Counter
+
+import numpy as np
+
+from quadload_drake.mission import PASS_CLEARANCE_M, trial
+from quadload_drake.window_flight import TRACKERS
+from quadload_drake.world import validate, world_to_yaml
+
+__all__ = ["PERTURBATIONS", "perturbed_world", "run_trial", "trial_seeds", "cause_category",
+           "wilson_interval", "summarise", "sweep", "QUANTILES"]
+
+# What a flight gets wrong, as (dotted world field, how it is drawn). Relative draws scale the
+# base value, absolute ones replace it. Delays are drawn continuous; the flight rounds them to
+# its 5 ms tick (systems/motion_capture.py DELAY_TICK).
+PERTURBATIONS = {
+    "cable.length": ("relative", 0.95, 1.05),            # ±5 % (issue 5)
+    "load.mass": ("relative", 0.70, 1.30),               # ±30 %
+    "load.drag_coefficient": ("relative", 0.50, 1.50),   # ±50 %: the independent study's main cause
+    "motion_capture.noise_std": ("absolute", 0.0005, 0.002),  # m: 0.5–2 mm marker noise
+    "motion_capture.latency_s": ("absolute", 0.0, 0.020),     # s: 0–2 mocap frames
+    "command_link.delay_s": ("absolute", 0.0, 0.040),         # s: 0–2 command periods
+    "gust.peak_speed": ("absolute", -1.0, 1.0),               # m/s along ±y, 1−cos profile
+    "gust.duration": ("absolute", 0.5, 2.0),                  # s
+}
+GUST_LATE_S = 1.0   # s: the gust starts in [mission.start, mission.start + t_F + this] (swing-up or pass)
+QUANTILES = {"q05": 0.05, "q25": 0.25, "median": 0.5, "q75": 0.75, "q95": 0.95}
+
+
+def _replace(world, path, value):
+    """``world`` with the dotted field ``path`` set to ``value`` (the dataclasses are copied)."""
+    head, _, rest = path.partition(".")
+    inner = getattr(world, head)
+    return dataclasses.replace(world, **{head: _replace(inner, rest, value) if rest else value})
+
+
+def _get(world, path):
+    return functools.reduce(getattr, path.split("."), world)
+
+
+def perturbed_world(world, rng):
+    """A world as a real flight gets it wrong, drawn from the numpy Generator ``rng``.
+
+    Returns ``(world, draws)``: ``draws`` maps each perturbed dotted field (``PERTURBATIONS``
+    and ``gust.start``) to the value it got (SI units), in draw order.
+    """
+    draws = {}
+    for path, (kind, low, high) in PERTURBATIONS.items():
+        u = float(rng.uniform(low, high))
+        draws[path] = u * _get(world, path) if kind == "relative" else u
+    start = world.mission.start
+    draws["gust.start"] = float(rng.uniform(start, start + world.mission.tf + GUST_LATE_S))
+    for path, value in draws.items():
+        world = _replace(world, path, value)
+    return validate(world), draws
+
+
+def run_trial(base_world, seed, trackers=TRACKERS):
+    """One trial, a pure function of (``base_world``, ``seed``): perturb, identify, plan, fly.
+
+    ``seed`` seeds both the perturbation (``np.random.default_rng(seed)``) and the mocap noise.
+    The record: ``seed``, ``draws``, the identified LOES (``K``, ``wn`` rad/s, ``zeta``), the
+    chosen ``xf`` and ``z_cruise`` (m), and per tracker ``passed``, ``cause``, ``aborted``,
+    ``min_clearance_m`` per body and ``least_clearance_m``; or ``error`` if the mission failed.
+    """
+    world, draws = perturbed_world(base_world, np.random.default_rng(seed))
+    result = trial(world, seed, trackers=trackers)
+    record = {"seed": int(seed), "draws": draws}
+    if "error" in result:
+        return {**record, "error": result["error"]}
+    record.update({k: float(result[k]) for k in ("K", "wn", "zeta", "z_cruise")})
+    record["xf"] = [float(v) for v in result["xf"]]
+    record["trackers"] = {}
+    for name, o in result["trackers"].items():
+        clearance = {body: float(v) for body, v in o["min_clearance_m"].items()}
+        record["trackers"][name] = {
+            "passed": bool(o["passed"]), "cause": o["cause"], "aborted": bool(o["aborted"]),
+            "min_clearance_m": clearance, "least_clearance_m": min(clearance.values()),
+            "y_e_at_tf": float(o["y_e_at_tf"])}
+    return record
+
+
+def trial_seeds(seed, trials):
+    """Seeds of the trials of a sweep: trial i's is fixed by (``seed``, i) alone, so a longer
+    sweep extends a shorter one and any trial can be rerun by itself with :func:`run_trial`."""
+    return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(trials)]
+
+
+def cause_category(cause):
+    """A failure cause without its numbers (time, centimetres), so that causes can be counted."""
+    cause = re.sub(r" at t = .*$", "", cause)
+    return re.sub(r"cleared by only .*$", f"cleared by < {PASS_CLEARANCE_M * 100:g} cm", cause)
+
+
+def wilson_interval(passed, n, z=1.96):
+    """95 % Wilson score interval of a pass rate of ``passed`` out of ``n``."""
+    p = passed / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def summarise(records, trackers):
+    """Per tracker: passes out of all trials (a trial that could not plan fails every tracker),
+    the pass rate and its 95 % interval, quantiles of the least clearance (m, over flights that
+    reached the wall, i.e. not aborted), and the failure causes counted."""
+    summary = {}
+    n = len(records)
+    for name in trackers:
+        flown = [r["trackers"][name] for r in records if "error" not in r]
+        passed = sum(o["passed"] for o in flown)
+        causes = Counter(cause_category(o["cause"]) for o in flown if not o["passed"])
+        causes.update(f"mission error: {r['error'].split(':')[0]}" for r in records if "error" in r)
+        least = np.array([o["least_clearance_m"] for o in flown if not o["aborted"]])
+        clearance = ({"crossings": int(least.size), "min": float(least.min()),
+                      **{k: float(np.quantile(least, q)) for k, q in QUANTILES.items()},
+                      "max": float(least.max())} if least.size else {"crossings": 0})
+        low, high = wilson_interval(passed, n)
+        summary[name] = {"trials": n, "passed": int(passed), "pass_rate": passed / n,
+                         "pass_rate_95ci": [low, high], "least_clearance_m": clearance,
+                         "causes": dict(causes.most_common())}
+    return summary
+
+
+def sweep(base_world, trials, seed=0, jobs=1, trackers=TRACKERS, executor=None, progress=None):
+    """Run ``trials`` trials of ``base_world`` and summarise them per tracker.
+
+    Trials run on ``executor`` (anything with ``map(fn, iterable)`` yielding results in order)
+    or else on a pool of ``jobs`` fresh (spawned) processes. ``progress(i, record)`` is called
+    as each record arrives. Returns the summary (``trackers``), the ``records``, the base world
+    as YAML, the seeds' origin and the wall time (s).
+    """
+    if trials < 1 or jobs < 1:
+        raise ValueError(f"trials and jobs must be at least 1, got {trials} and {jobs}")
+    seeds = trial_seeds(seed, trials)
+    one = functools.partial(run_trial, base_world, trackers=tuple(trackers))
+    start = time.perf_counter()
+    records = []
+    pool = executor or concurrent.futures.ProcessPoolExecutor(
+        max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        for record in pool.map(one, seeds):
+            records.append(record)
+            if progress:
+                progress(len(records), record)
+    finally:
+        if executor is None:
+            pool.shutdown(cancel_futures=True)
+    return {"trials": trials, "seed": seed, "jobs": jobs, "pass_clearance_m": PASS_CLEARANCE_M,
+            "wall_time_s": time.perf_counter() - start, "trackers": summarise(records, trackers),
+            "records": records, "world": world_to_yaml(base_world)}

@@ -1,0 +1,171 @@
+"""The Monte Carlo sweep: perturbations in their stated ranges, a trial a pure function of
+(world, seed), pass rates counted from the records, and the verb's one-line errors."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from quadload_drake import cli, sweep as sweep_module
+from quadload_drake.sweep import (PERTURBATIONS, perturbed_world, run_trial, summarise, sweep,
+                                  trial_seeds, wilson_interval)
+from quadload_drake.world import World
+
+BASE = World()
+UNPERTURBED = ("quadrotor", "attitude_loop", "hover", "chirp", "gains", "window", "mission",
+               "simulation")
+
+
+@settings(max_examples=10)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_perturbed_world_is_deterministic_for_a_seed(seed):
+    first = perturbed_world(BASE, np.random.default_rng(seed))
+    again = perturbed_world(BASE, np.random.default_rng(seed))
+    assert first == again
+
+
+@settings(max_examples=10)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_perturbed_world_stays_within_the_stated_ranges(seed):
+    world, draws = perturbed_world(BASE, np.random.default_rng(seed))
+    assert 0.95 * BASE.cable.length <= world.cable.length <= 1.05 * BASE.cable.length
+    assert 0.7 * BASE.load.mass <= world.load.mass <= 1.3 * BASE.load.mass
+    assert 0.5 * BASE.load.drag_coefficient <= world.load.drag_coefficient <= 1.5 * BASE.load.drag_coefficient
+    assert 0.0005 <= world.motion_capture.noise_std <= 0.002
+    assert 0.0 <= world.motion_capture.latency_s <= 0.020
+    assert 0.0 <= world.command_link.delay_s <= 0.040
+    assert abs(world.gust.peak_speed) <= 1.0
+    assert 0.5 <= world.gust.duration <= 2.0
+    m = BASE.mission
+    assert m.start <= world.gust.start <= m.start + m.tf + 1.0
+    assert set(draws) == set(PERTURBATIONS) | {"gust.start"}
+    assert draws["cable.length"] == world.cable.length and draws["gust.start"] == world.gust.start
+    for name in UNPERTURBED:
+        assert getattr(world, name) == getattr(BASE, name), name
+    assert BASE == World()  # the base world is not touched
+
+
+def test_trial_seeds_extend_and_differ():
+    assert trial_seeds(7, 40) == trial_seeds(7, 100)[:40]
+    assert len(set(trial_seeds(7, 100))) == 100
+    assert trial_seeds(7, 5) != trial_seeds(8, 5)
+
+
+def flown(passed, clearance, cause=None, aborted=False):
+    return {"passed": passed, "cause": cause, "aborted": aborted, "y_e_at_tf": 0.6,
+            "min_clearance_m": {"quad": clearance, "cable": 0.5, "load": 0.5},
+            "least_clearance_m": clearance}
+
+
+RECORDS = [
+    {"seed": 1, "draws": {}, "trackers": {"paper": flown(True, 0.05), "tvlqr": flown(True, 0.03)}},
+    {"seed": 2, "draws": {}, "trackers": {
+        "paper": flown(False, -0.01, "quad hit the upper edge at t = 8.21 s"),
+        "tvlqr": flown(True, 0.04)}},
+    {"seed": 3, "draws": {}, "trackers": {
+        "paper": flown(False, 0.01, "load cleared by only 1.0 cm"),
+        "tvlqr": flown(False, 0.4, "aborted before the wall", aborted=True)}},
+    {"seed": 4, "draws": {}, "error": "RuntimeError: the QP is infeasible"},
+]
+
+
+def test_summary_counts_passes_over_all_trials_and_names_the_causes():
+    s = summarise(RECORDS, ("paper", "tvlqr"))
+    assert (s["paper"]["passed"], s["paper"]["trials"], s["paper"]["pass_rate"]) == (1, 4, 0.25)
+    assert (s["tvlqr"]["passed"], s["tvlqr"]["pass_rate"]) == (2, 0.5)
+    assert s["paper"]["causes"] == {"quad hit the upper edge": 1, "load cleared by < 2 cm": 1,
+                                    "mission error: RuntimeError": 1}
+    assert s["tvlqr"]["causes"] == {"aborted before the wall": 1, "mission error: RuntimeError": 1}
+
+
+def test_summary_clearance_distribution_is_over_the_crossings():
+    s = summarise(RECORDS, ("paper", "tvlqr"))
+    paper, tvlqr = s["paper"]["least_clearance_m"], s["tvlqr"]["least_clearance_m"]
+    assert (paper["crossings"], paper["min"], paper["median"], paper["max"]) == (3, -0.01, 0.01, 0.05)
+    assert (tvlqr["crossings"], tvlqr["min"], tvlqr["max"]) == (2, 0.03, 0.04)  # the abort is left out
+
+
+def test_wilson_interval_brackets_the_rate():
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
+    low, high = wilson_interval(95, 100)
+    assert low < 0.95 < high
+    np.testing.assert_allclose((low, high), (0.8882, 0.9785), atol=1e-4)  # Wilson (1927) by hand
+
+
+class InlineExecutor:
+    """An executor in this process, standing in for a pool or a Dask client."""
+    map = staticmethod(map)
+
+
+def test_sweep_runs_the_derived_seeds_on_the_given_executor(monkeypatch):
+    calls = []
+
+    def fake_trial(world, seed, trackers):
+        calls.append(seed)
+        passed = seed % 2 == 0
+        verdict = flown(passed, 0.05, None if passed else "did not come to hover beyond the wall")
+        return {"seed": seed, "draws": {}, "trackers": {t: verdict for t in trackers}}
+
+    monkeypatch.setattr(sweep_module, "run_trial", fake_trial)
+    progress = []
+    result = sweep(BASE, 6, seed=3, executor=InlineExecutor(), trackers=("paper",),
+                   progress=lambda i, r: progress.append(i))
+    assert calls == trial_seeds(3, 6) and progress == [1, 2, 3, 4, 5, 6]
+    assert result["trackers"] == summarise(result["records"], ("paper",))
+    assert result["trackers"]["paper"]["passed"] == sum(s % 2 == 0 for s in calls)
+    json.dumps(result)
+
+
+def test_a_trial_is_a_pure_function_of_world_and_seed():
+    """The only two trials of this file (one tracker each, ~7 s apiece)."""
+    first = run_trial(BASE, 12345, trackers=("paper",))
+    again = run_trial(BASE, 12345, trackers=("paper",))
+    assert first == again
+    assert json.loads(json.dumps(first)) == first
+    assert first["draws"] == perturbed_world(BASE, np.random.default_rng(12345))[1]
+    assert "error" not in first and set(first["trackers"]) == {"paper"}
+    o = first["trackers"]["paper"]
+    assert o["least_clearance_m"] == min(o["min_clearance_m"].values())
+
+
+@pytest.fixture
+def sweep_verb(monkeypatch):
+    monkeypatch.setitem(cli.VERBS, "sweep", ("quadload_drake.commands.sweep", "Monte Carlo sweep"))
+
+
+def bad_world(tmp_path):
+    path = tmp_path / "world.yaml"
+    path.write_text("cable:\n  lenght: 1.0\n")
+    return ["--world", str(path)]
+
+
+BAD_INPUT = {
+    "--trials 0": lambda tmp: ["--trials", "0"],
+    "--jobs 0": lambda tmp: ["--trials", "1", "--jobs", "0"],
+    "--seed -1": lambda tmp: ["--trials", "1", "--seed", "-1"],
+    "unknown world key": lambda tmp: ["--trials", "1", *bad_world(tmp)],
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_INPUT))
+def test_bad_input_is_one_line_exit_2_and_nothing_written(sweep_verb, tmp_path, capsys, name):
+    out = tmp_path / "sweep.json"
+    code = cli.main(["sweep", *BAD_INPUT[name](tmp_path), "--json", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and "error" in err
+    assert not out.exists()
+
+
+def test_unknown_world_key_is_named(sweep_verb, tmp_path, capsys):
+    cli.main(["sweep", "--trials", "1", *bad_world(tmp_path), "--json", str(tmp_path / "s.json")])
+    assert "cable.lenght" in capsys.readouterr().err
+
+
+def test_perturbed_fields_are_world_fields():
+    for path in PERTURBATIONS:
+        head, field = path.split(".")
+        assert field in {f.name for f in dataclasses.fields(getattr(BASE, head))}
