@@ -1,0 +1,50 @@
+"""Wall time of the whole mission pipeline on the default world, every tracker flown.
+
+    python bench/bench_mission.py [--repeat N]
+
+run_mission(World(), trackers=TRACKERS): identification flight → identify → plan → one window
+flight per tracker. Median of N (default 3) runs, the split of where the time goes, and each
+window flight's real-time factor (simulated s per wall s). Goal (issue 5): demo ≤ 60 s.
+"""
+
+import argparse
+import statistics
+
+from quadload_drake.mission import run_mission
+from quadload_drake.window_flight import TRACKERS
+from quadload_drake.world import World
+
+STAGES = (("identification flight", "identification_flight_s"), ("identify", "identify_s"),
+          ("planning", "planning_s"), ("window flights", "window_flights_s"), ("total", "total_s"))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="runs to take the median of (default 3)")
+    args = parser.parse_args()
+    world = World()
+    results = [run_mission(world, trackers=TRACKERS) for _ in range(args.repeat)]
+    print(f"mission pipeline, default world, trackers {', '.join(TRACKERS)}: median of {args.repeat}")
+    for label, key in STAGES:
+        runs = [r.timings[key] for r in results]
+        print(f"  {label:<22} {statistics.median(runs):7.2f} s   (runs: "
+              f"{', '.join(f'{v:.2f}' for v in runs)})")
+    print(f"  goal: total <= 60 s")
+    identification = [r.identification for r in results]
+    print(f"  identification flight: {identification[0].t[-1]:.1f} s simulated, real-time factor "
+          f"{statistics.median(f.t[-1] / f.wall_time_s for f in identification):.1f}x")
+    print("window flights (median of runs):")
+    for tracker in TRACKERS:
+        flights = [r.flights[tracker] for r in results]
+        o = results[-1].outcomes[tracker]
+        c = o["min_clearance_m"]
+        print(f"  {tracker:<12} {flights[0].t[-1]:.1f} s simulated in "
+              f"{statistics.median(f.wall_time_s for f in flights):.2f} s, real-time factor "
+              f"{statistics.median(f.t[-1] / f.wall_time_s for f in flights):5.1f}x;  "
+              f"{'PASSED' if o['passed'] else 'FAILED'}, clearance quad {c['quad'] * 100:.1f} / "
+              f"cable {c['cable'] * 100:.1f} / load {c['load'] * 100:.1f} cm"
+              + (f" ({o['cause']})" if o["cause"] else ""))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,78 @@
+"""Monte Carlo robustness of the mission: pass rate per tracker over perturbed worlds.
+
+    python bench/bench_sweep.py --trials 100 --jobs 2 [--seed S] [--json OUT]
+
+Each trial perturbs the default world (quadload_drake.sweep.PERTURBATIONS), identifies it, plans
+on what it identified and flies every tracker. Prints the pass rate at >= 2 cm per tracker with
+its 95 % interval, least-clearance quantiles, failure causes, wall time, and which perturbation
+the least clearance follows (Spearman rank correlation over the crossings). Goal (issue 5):
+>= 95 % for the default tracker.
+"""
+
+import argparse
+import json
+import time
+
+from scipy.stats import spearmanr
+
+from quadload_drake.commands.sweep import summary_table
+from quadload_drake.outputs import write_text_atomically
+from quadload_drake.sweep import cause_category, sweep
+from quadload_drake.window_flight import TRACKERS
+from quadload_drake.world import World
+
+LABELS = {"cable.length": "L", "load.mass": "m_load", "load.drag_coefficient": "C_d",
+          "motion_capture.noise_std": "noise", "motion_capture.latency_s": "latency",
+          "command_link.delay_s": "link", "gust.peak_speed": "gust v", "gust.duration": "gust T",
+          "gust.start": "gust t0"}
+
+
+def correlations(records, tracker):
+    """Spearman ρ of the least clearance against each draw, over the flights that crossed."""
+    crossed = [r for r in records if "error" not in r and not r["trackers"][tracker]["aborted"]]
+    if len(crossed) < 3:
+        return {}
+    least = [r["trackers"][tracker]["least_clearance_m"] for r in crossed]
+    return {k: float(spearmanr([r["draws"][k] for r in crossed], least)[0]) for k in crossed[0]["draws"]}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=100)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", help="also write the summary and records here")
+    args = parser.parse_args()
+    world = World()
+    print(f"sweep: {args.trials} trials, {args.jobs} jobs, seed {args.seed}, default tracker "
+          f"'{world.mission.tracker}'", flush=True)
+    start = time.perf_counter()
+
+    def progress(i, record):
+        if "error" in record:
+            print(f"  {i:3d} seed {record['seed']:>10}: error {record['error']}", flush=True)
+            return
+        verdicts = "  ".join(f"{t} {'ok  ' if o['passed'] else 'FAIL'} {o['least_clearance_m'] * 100:6.1f}"
+                             + ("" if o["passed"] else f" [{cause_category(o['cause'])}]")
+                             for t, o in record["trackers"].items())
+        print(f"  {i:3d} {time.perf_counter() - start:6.0f} s  {verdicts}", flush=True)
+
+    result = sweep(world, args.trials, seed=args.seed, jobs=args.jobs, progress=progress)
+    print()
+    for line in summary_table(result):
+        print(line)
+    print(f"wall time {result['wall_time_s']:.0f} s = {result['wall_time_s'] / args.trials:.1f} s per trial "
+          f"with {args.jobs} jobs")
+    print("Spearman rho of the least clearance with each draw (crossings only):")
+    print(f"  {'tracker':<12}" + "".join(f"{label:>9}" for label in LABELS.values()))
+    for tracker in TRACKERS:
+        rho = correlations(result["records"], tracker)
+        if rho:
+            print(f"  {tracker:<12}" + "".join(f"{rho[k]:9.2f}" for k in LABELS))
+    if args.json:
+        write_text_atomically(args.json, json.dumps(result, indent=2) + "\n")
+        print(f"records: {args.json}")
+
+
+if __name__ == "__main__":
+    main()
