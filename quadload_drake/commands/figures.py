@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 from quadload_drake.errors import InputError  # noqa: E402
 from quadload_drake.outputs import write_bytes_atomically  # noqa: E402
 
-__all__ = ["add_arguments", "run", "swing_figure", "figure_png", "fig7", "FIGURES"]
+__all__ = ["add_arguments", "run", "swing_figure", "figure_png", "fig7", "fig8", "FIGURES"]
 
 Y0_COLOURS = {1.0: "red", 0.0: "green", -1.0: "blue"}       # Fig 7 caption
 TF_STYLES = {3.0: "dotted", 5.0: "dashed", 7.0: "solid"}     # Fig 7 caption
@@ -64,7 +64,18 @@ def fig7():
     return fig
 
 
-FIGURES = {"fig7": ("Fig 7: nine planned swing-ups, load path, y_Q, ẏ_Q, ÿ_Q", fig7)}
+def fig8():
+    """Fig 8: desired vs flown y_Q, ẏ_Q, ÿ_Q, y_e of the default world's mission (identify → plan →
+    fly with its default tracker, ~10 s)."""
+    from quadload_drake.mission import run_mission
+    from quadload_drake.report import fig8_figure
+    from quadload_drake.world import World
+    result = run_mission(World())
+    return fig8_figure(result, result.world.mission.tracker)
+
+
+FIGURES = {"fig7": ("Fig 7: nine planned swing-ups, load path, y_Q, ẏ_Q, ÿ_Q", fig7),
+           "fig8": ("Fig 8: the mission's desired vs flown y_Q, ẏ_Q, ÿ_Q, y_e", fig8)}
 
 
 def add_arguments(parser):
