@@ -175,9 +175,10 @@ def pass_figure(result, tracker):
                     textcoords="offset points", fontsize=8, color="m")
     for contact in clearance["contacts"]:
         ax.plot(contact["y"], contact["z"], "rX", ms=10)
-        ax.annotate(f"{contact['body']} hit the {contact['edge']} edge at {contact['t']:.2f} s",
-                    (contact["y"], contact["z"]), xytext=(8, -12), textcoords="offset points",
-                    fontsize=8, color="r")
+    if clearance["contacts"]:  # listed in a corner: contacts and closest approaches coincide
+        ax.text(0.98, 0.02, "\n".join(f"{c['body']} hit the {c['edge']} edge at {c['t']:.2f} s"
+                                      for c in clearance["contacts"]),
+                transform=ax.transAxes, ha="right", va="bottom", fontsize=8, color="r")
     ax.set(xlim=(w.wall_y - 1.6, w.wall_y + 1.6), ylim=(0.0, top + 0.8), aspect="equal",
            xlabel="y (m)", ylabel="z (m)")
     verdict = "passed" if outcome["passed"] else f"failed: {outcome['cause']}"
