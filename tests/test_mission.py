@@ -100,3 +100,14 @@ def test_plan_too_fast_for_the_vehicle_is_aborted_before_the_wall():
     assert not record.clearance["collided"]
     front = record.state[:, 0] + world.quadrotor.arm_length
     assert front.max() < world.window.wall_y - 0.5 * world.window.thickness
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.05, 0.7, 1.0, 2.0])
+def test_abort_prediction_is_the_loes_free_response(zeta):
+    """The mode switcher's terminal prediction equals e^{A t} of Eq 9 on the load's error."""
+    import scipy.linalg
+    from quadload_drake.systems.mode_switcher import free_swing
+    loes = Loes(K=-1.0, wn=3.1, zeta=zeta)
+    for t in (0.0, 0.3, 1.7):
+        expected = (scipy.linalg.expm(loes.A * t) @ [0.0, 0.0, 0.05, -0.2])[2]
+        assert free_swing(loes.wn, loes.zeta, 0.05, -0.2, t) == pytest.approx(expected, abs=1e-12)

@@ -10,16 +10,28 @@
              predicts y_e(t_F) off the plan by more than ``abort_terminal_m`` (checked until
              ``abort_commit_s`` before t_F); hover before the wall.
 The prediction is exact for the LOES under the plan's input: e(t_F) = e^{A(t_F − τ)} e(τ) for the
-error e = x̂ − x_plan (Eq 9). The stage is state (flags set by a periodic update), logged.
+error e = x̂ − x_plan (Eq 9), whose load block is the damped oscillator ÿ_e + 2ζω_n ẏ_e + ω_n² y_e
+= 0. The stage is state (flags set by a periodic update), logged.
 """
 
+import cmath
+import math
+
 import numpy as np
-import scipy.linalg
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-__all__ = ["ModeSwitcher", "ABORT", "HOVER", "SWING", "FOLLOW", "PASSED"]
+__all__ = ["ModeSwitcher", "free_swing", "ABORT", "HOVER", "SWING", "FOLLOW", "PASSED"]
 
 ABORT, HOVER, SWING, FOLLOW, PASSED = 0, 1, 2, 3, 4
+
+
+def free_swing(wn, zeta, y_e, yd_e, t):
+    """y_e(t) of ÿ_e + 2ζω_n ẏ_e + ω_n² y_e = 0 from (y_e, ẏ_e): the first row of e^{At} on the
+    LOES's load block (complex ω_d covers ζ ≥ 1; the result is real)."""
+    sigma = zeta * wn
+    wd = cmath.sqrt(wn * wn * (1.0 - zeta * zeta)) or 1e-12
+    c, s = cmath.cos(wd * t), cmath.sin(wd * t)
+    return (math.exp(-sigma * t) * ((c + sigma / wd * s) * y_e + s / wd * yd_e)).real
 
 
 class ModeSwitcher(LeafSystem):
@@ -34,7 +46,7 @@ class ModeSwitcher(LeafSystem):
         super().__init__()
         self._lead = lead
         m, w, k = world.mission, world.window, world.gains
-        self._plan, self._gains, self._A = plan, gains, loes.A
+        self._plan, self._gains, self._loes = plan, gains, loes
         self._t_start, self._tf = m.start, plan.tf
         self._y0, self._z = y0, z_cruise
         self._mission = m
@@ -82,11 +94,11 @@ class ModeSwitcher(LeafSystem):
         if stage == SWING and not flags.GetAtIndex(0):
             tau = t - self._t_start
             y_r, yd_r, _, y_e, yd_e = self._plan_state(tau)
-            error = x - np.array([y_r, yd_r, y_e, yd_e])
-            predicted = scipy.linalg.expm(self._A * (self._tf - tau)) @ error
+            predicted = free_swing(self._loes.wn, self._loes.zeta, x[2] - y_e, x[3] - yd_e,
+                                   self._tf - tau)
             checking = tau <= self._tf - self._mission.abort_commit_s
-            if abs(error[0]) > self._mission.abort_tracking_m or (
-                    checking and abs(predicted[2]) > self._mission.abort_terminal_m):
+            if abs(x[0] - y_r) > self._mission.abort_tracking_m or (
+                    checking and abs(predicted) > self._mission.abort_terminal_m):
                 flags.SetAtIndex(0, 1.0)
                 flags.SetAtIndex(1, min(x[0], self._stop_y))
                 flags.SetAtIndex(2, t)
