@@ -4,7 +4,6 @@ Each flown tracker's outcome is reported side by side; the figures show the repo
 world's default (``world.mission.tracker``) when it was flown, else the first one flown.
 """
 
-import argparse
 import dataclasses
 import json
 import math
@@ -339,6 +338,5 @@ def write_mission_outputs(result, out_dir) -> list:
     for name, data in files.items():
         write = write_text_atomically if isinstance(data, str) else write_bytes_atomically
         written.append(write(out / name, data))
-    diagrams.run(argparse.Namespace(out=out / "diagrams"))
-    written += sorted((out / "diagrams").iterdir())
+    written += diagrams.write_graphs(out / "diagrams")
     return written

@@ -8,7 +8,7 @@ from pathlib import Path
 from quadload_drake.outputs import write_bytes_atomically, write_text_atomically
 from quadload_drake.world import World
 
-__all__ = ["graphs"]
+__all__ = ["graphs", "write_graphs"]
 
 
 def _window_flight(world):
@@ -50,16 +50,21 @@ def add_arguments(parser):
     parser.add_argument("--out", type=Path, default=Path("diagrams"), help="output folder (default diagrams/)")
 
 
-def run(args):
+def write_graphs(out):
+    """Write every graph into folder ``out`` (.dot, and .svg where ``dot`` exists); the paths."""
     dot = shutil.which("dot")
+    written = []
     for name, text in graphs().items():
-        write_text_atomically(args.out / f"{name}.dot", text)
-        written = [f"{name}.dot"]
+        written.append(write_text_atomically(out / f"{name}.dot", text))
         if dot:
             svg = subprocess.run([dot, "-Tsvg"], input=text.encode(), capture_output=True, check=True).stdout
-            write_bytes_atomically(args.out / f"{name}.svg", svg)
-            written.append(f"{name}.svg")
-        print(f"{args.out}/: {', '.join(written)}")
-    if not dot:
+            written.append(write_bytes_atomically(out / f"{name}.svg", svg))
+    return written
+
+
+def run(args):
+    written = write_graphs(args.out)
+    print(f"{args.out}/: {', '.join(p.name for p in written)}")
+    if not shutil.which("dot"):
         print("graphviz 'dot' not found: wrote .dot only")
     return 0
