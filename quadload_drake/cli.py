@@ -6,6 +6,7 @@ Bad input is one line on stderr and exit status 2; nothing is written then.
 
 import argparse
 import importlib
+import re
 import sys
 
 from quadload_drake.errors import InputError
@@ -27,6 +28,11 @@ VERBS = {
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # "-1.35,4.1,0.06" (a LOES with negative K) is a value, not an option.
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
     def error(self, message):
         print(f"{self.prog}: error: {message}", file=sys.stderr)
         sys.exit(2)

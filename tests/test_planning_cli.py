@@ -65,3 +65,9 @@ def test_free_tf_range_from_the_cli(capsys):
 def test_figures_fig7_writes_one_png(tmp_path):
     assert main(["figures", "--fig7", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "fig7.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_negative_gain_needs_no_equals_sign(capsys):
+    """`--loes -1.35,4.13,0.06` reads as a value (K < 0 is the usual sign)."""
+    assert main(["plan", "--loes", "-1.3477,4.1268,0.0634", "--json", "-"]) == 0
+    assert '"success": true' in capsys.readouterr().out
