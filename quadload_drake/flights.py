@@ -6,6 +6,7 @@ command link delay → onboard attitude loop → plant (hybrid, with drag and gu
 """
 
 import dataclasses
+import time
 
 import numpy as np
 from pydrake.common import RandomGenerator
@@ -180,7 +181,6 @@ def simulate(diagram, handles, duration, x0=None):
     """Run the diagram from hover (or ``x0``) for ``duration`` s; return a :class:`FlightRecord`
     sampled at the capture frames t = 0, h, …, duration (one frame more is flown, so that the
     last capture is logged)."""
-    import time
     world = handles.world
     period = 1.0 / world.motion_capture.rate_hz
     simulator = Simulator(diagram)
