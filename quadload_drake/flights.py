@@ -44,6 +44,7 @@ class VehicleHandles:
     stage_log: object = None
     clearance: object = None
     online_identifier: object = None
+    mode_switcher: object = None
 
 
 @dataclasses.dataclass
@@ -59,6 +60,7 @@ class FlightRecord:
     stage: np.ndarray = None  # (n,) the mode switcher's stage, when there is one
     clearance: dict = None    # the clearance monitor's report, when there is one
     online_estimate: np.ndarray = None  # the online identifier's final (K, ω_n, ζ), when flown
+    abort_reason: int = 0     # the mode switcher's (systems/mode_switcher.py), when there is one
 
     def flight_log(self):
         """The mocap log as an identification :class:`FlightLog` (with the reference y_r)."""
@@ -207,12 +209,14 @@ def simulate(diagram, handles, duration, x0=None):
     online = (handles.online_identifier.GetOutputPort("estimate").Eval(
         handles.online_identifier.GetMyContextFromRoot(context)).copy()
         if handles.online_identifier is not None else None)
+    abort = (handles.mode_switcher.abort_reason(handles.mode_switcher.GetMyContextFromRoot(context))
+             if handles.mode_switcher is not None else 0)
     return FlightRecord(t=captured.sample_times()[:frames + 1].copy(),
                         markers=captured.data().T[1:frames + 2].copy(),
                         state=data(handles.state_log), tension=data(handles.tension_log)[:, 0],
                         taut=data(handles.mode_log)[:, 0] > 0.5, reference=reference,
                         wall_time_s=wall, stage=stage, clearance=clearance,
-                        online_estimate=online)
+                        online_estimate=online, abort_reason=abort)
 
 
 def fly_identification(world):

@@ -17,13 +17,16 @@ from quadload_drake.identification import identify
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal
-from quadload_drake.systems.mode_switcher import ABORT, PASSED
+from quadload_drake.systems.mode_switcher import (ABORT, ABORT_INFEASIBLE, ABORT_SWING,
+                                                  ABORT_TRACKING, PASSED)
 from quadload_drake.window_flight import TRACKERS, fly_window
 
 __all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "centred_altitude",
            "plan_mission", "evaluate_flight", "run_mission", "trial"]
 
 PASS_CLEARANCE_M = 0.02  # m: a pass counts when every body clears every edge by this much.
+ABORT_CAUSES = {ABORT_TRACKING: "tracking error", ABORT_SWING: "swing predicted off the plan",
+                ABORT_INFEASIBLE: "plan beyond the vehicle's acceleration"}
 
 
 @dataclasses.dataclass
@@ -91,7 +94,7 @@ def evaluate_flight(world, record, plan):
     passed = (not clearance["collided"] and not aborted and beyond and final_speed < 0.2
               and min(least.values()) >= PASS_CLEARANCE_M)
     if aborted:
-        cause = "aborted before the wall"
+        cause = "aborted before the wall: " + ABORT_CAUSES[record.abort_reason]
     elif clearance["collided"]:
         first = clearance["contacts"][0]
         cause = f"{first['body']} hit the {first['edge']} edge at t = {first['t']:.2f} s"

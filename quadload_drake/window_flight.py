@@ -77,7 +77,7 @@ def build_window_flight(world, plan, loes, z_cruise, tracker=None):
     builder.Connect(handles.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
     builder.Connect(switcher.GetOutputPort("reference"), handles.controller.GetInputPort("reference"))
     builder.Connect(switcher.GetOutputPort("feedback"), handles.controller.GetInputPort("feedback"))
-    handles.reference = switcher
+    handles.reference = handles.mode_switcher = switcher
     handles.reference_log = log_port(builder, handles, switcher.GetOutputPort("reference"), "reference_log")
     handles.stage_log = log_port(builder, handles, switcher.GetOutputPort("stage"), "stage_log")
     try:

@@ -88,7 +88,7 @@ def test_plan_comes_from_the_identified_loes_not_the_truth():
 
 
 def test_plan_too_fast_for_the_vehicle_is_aborted_before_the_wall():
-    """t_F = 2 s needs ~15 m/s² (a 57° tilt); the vehicle tilts 40° at most: abort, hover."""
+    """t_F = 2 s needs ~10 m/s² (a 44° tilt); the vehicle tilts 40° at most: abort, hover."""
     world = World()
     spec = plan_mission(world, NOMINAL_LOES, terminal="paper").spec
     fast = dataclasses.replace(spec, tf_min=2.0, tf_max=2.0, u_min=-15.0, u_max=15.0,
@@ -97,17 +97,26 @@ def test_plan_too_fast_for_the_vehicle_is_aborted_before_the_wall():
     record = fly_window(world, plan, NOMINAL_LOES, centred_altitude(world, PAPER_XF[2]))
     outcome = evaluate_flight(world, record, plan)
     assert outcome["aborted"] and np.any(record.stage == ABORT)
+    assert "beyond the vehicle" in outcome["cause"]
     assert not record.clearance["collided"]
     front = record.state[:, 0] + world.quadrotor.arm_length
     assert front.max() < world.window.wall_y - 0.5 * world.window.thickness
 
 
-@pytest.mark.parametrize("zeta", [0.0, 0.05, 0.7, 1.0, 2.0])
-def test_abort_prediction_is_the_loes_free_response(zeta):
-    """The mode switcher's terminal prediction equals e^{A t} of Eq 9 on the load's error."""
-    import scipy.linalg
-    from quadload_drake.systems.mode_switcher import free_swing
-    loes = Loes(K=-1.0, wn=3.1, zeta=zeta)
-    for t in (0.0, 0.3, 1.7):
-        expected = (scipy.linalg.expm(loes.A * t) @ [0.0, 0.0, 0.05, -0.2])[2]
-        assert free_swing(loes.wn, loes.zeta, 0.05, -0.2, t) == pytest.approx(expected, abs=1e-12)
+@pytest.mark.parametrize("tracker", ["paper", "tvlqr"])
+def test_abort_prediction_is_the_closed_loop_loes(tracker):
+    """The mode switcher's terminal prediction r(τ)·e(τ) equals the LOES closed by the
+    tracker's gains, simulated from the error e(τ) to t_F."""
+    from scipy.integrate import solve_ivp
+    from quadload_drake.systems.mode_switcher import terminal_sensitivity
+    from quadload_drake.window_flight import tracker_gains
+    world, tf = World(), 5.0
+    gains = tracker_gains(world, NOMINAL_LOES, tf, tracker)
+    rows = terminal_sensitivity(NOMINAL_LOES, gains, tf, 0.02)
+    A, B = NOMINAL_LOES.A, NOMINAL_LOES.B[:, 0]
+    error = np.array([0.05, -0.1, 0.04, 0.2])
+    for tau in (0.0, 2.0, 4.5):
+        sol = solve_ivp(lambda t, e: (A - np.outer(B, gains(t))) @ e, (tau, tf), error,
+                        rtol=1e-10, atol=1e-12)
+        k = int(round(tau / 0.02))
+        assert rows[k] @ error == pytest.approx(sol.y[2, -1], abs=1e-6)

@@ -6,32 +6,46 @@
     stage 3  follow the load: the load's measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), until
              the quad is ``pass_margin_m`` past the wall;
     stage 4  hover ``hover_beyond_m`` beyond the wall;
-    stage 0  abort: in stage 2 the tracking error exceeded ``abort_tracking_m``, or the LOES
+    stage 0  abort: the plan asks for more acceleration than the vehicle's tilt limit allows
+             (g·tan φ_max, checked as stage 2 starts), or in stage 2 the tracking error exceeded
+             ``abort_tracking_m``, or the LOES
              predicts y_e(t_F) off the plan by more than ``abort_terminal_m`` (checked until
              ``abort_commit_s`` before t_F); hover before the wall.
-The prediction is exact for the LOES under the plan's input: e(t_F) = e^{A(t_F − τ)} e(τ) for the
-error e = x̂ − x_plan (Eq 9), whose load block is the damped oscillator ÿ_e + 2ζω_n ẏ_e + ω_n² y_e
-= 0. The stage is state (flags set by a periodic update), logged.
+The prediction is the LOES (Eq 9) closed by the tracker's own feedback: the error e = x̂ − x_plan
+obeys ė = (A − B K(τ)) e, so y_e(t_F) − y_eF = r(τ)·e(τ) with the adjoint row dr/dτ = −r (A − BK),
+r(t_F) = (0, 0, 1, 0), integrated once at construction. The stage and the abort's reason are
+state (flags set by a periodic update), logged.
 """
-
-import cmath
-import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-__all__ = ["ModeSwitcher", "free_swing", "ABORT", "HOVER", "SWING", "FOLLOW", "PASSED"]
+__all__ = ["ModeSwitcher", "terminal_sensitivity", "ABORT", "HOVER", "SWING", "FOLLOW", "PASSED",
+           "ABORT_TRACKING", "ABORT_SWING", "ABORT_INFEASIBLE"]
 
 ABORT, HOVER, SWING, FOLLOW, PASSED = 0, 1, 2, 3, 4
 
 
-def free_swing(wn, zeta, y_e, yd_e, t):
-    """y_e(t) of ÿ_e + 2ζω_n ẏ_e + ω_n² y_e = 0 from (y_e, ẏ_e): the first row of e^{At} on the
-    LOES's load block (complex ω_d covers ζ ≥ 1; the result is real)."""
-    sigma = zeta * wn
-    wd = cmath.sqrt(wn * wn * (1.0 - zeta * zeta)) or 1e-12
-    c, s = cmath.cos(wd * t), cmath.sin(wd * t)
-    return (math.exp(-sigma * t) * ((c + sigma / wd * s) * y_e + s / wd * yd_e)).real
+ABORT_TRACKING, ABORT_SWING, ABORT_INFEASIBLE = 1, 2, 3  # why stage 2 aborted
+
+
+def terminal_sensitivity(loes, gains, tf, period):
+    """Rows r(τ_k), τ_k = k·period ≤ t_F, with y_e(t_F) − y_eF = r(τ_k)·e(τ_k) on the LOES closed
+    by ``gains(τ)`` = K(τ): the adjoint of ė = (A − B K) e, integrated back from t_F by RK4."""
+    A, B = loes.A, loes.B[:, 0]
+    closed = lambda tau: A - np.outer(B, gains(tau))  # noqa: E731
+    steps = int(round(tf / period))
+    rows = np.zeros((steps + 1, 4))
+    rows[steps] = (0.0, 0.0, 1.0, 0.0)
+    h = -tf / steps
+    for k in range(steps, 0, -1):
+        tau, r = k * tf / steps, rows[k]
+        k1 = -r @ closed(tau)
+        k2 = -(r + 0.5 * h * k1) @ closed(tau + 0.5 * h)
+        k3 = -(r + 0.5 * h * k2) @ closed(tau + 0.5 * h)
+        k4 = -(r + h * k3) @ closed(tau + h)
+        rows[k - 1] = r + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return rows
 
 
 class ModeSwitcher(LeafSystem):
@@ -46,8 +60,13 @@ class ModeSwitcher(LeafSystem):
         super().__init__()
         self._lead = lead
         m, w, k = world.mission, world.window, world.gains
-        self._plan, self._gains, self._loes = plan, gains, loes
+        self._plan, self._gains = plan, gains
         self._t_start, self._tf = m.start, plan.tf
+        self._period = 1.0 / world.command_link.rate_hz
+        self._sensitivity = terminal_sensitivity(loes, gains, plan.tf, self._period)
+        grid = np.arange(0.0, plan.tf + 1e-9, self._period)
+        self._beyond_vehicle = (np.max(np.abs(plan.reference(grid)[2]))
+                                > world.gravity * np.tan(world.quadrotor.tilt_max))
         self._y0, self._z = y0, z_cruise
         self._mission = m
         self._pd_gains = np.array([k.kp_y, k.kd_y, 0.0, 0.0, 0.0, 0.0])
@@ -55,14 +74,18 @@ class ModeSwitcher(LeafSystem):
         self._beyond_y = w.wall_y + m.hover_beyond_m
         self._stop_y = w.wall_y - m.abort_stop_m
         self._estimate = self.DeclareVectorInputPort("estimate", 8)
-        # flags: aborted, abort hover y, abort time, passed, pass time
+        # flags: abort reason (0: none), abort hover y, abort time, passed, pass time
         self._flags = self.DeclareDiscreteState(BasicVector([0.0, 0.0, np.nan, 0.0, np.nan]))
-        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / world.command_link.rate_hz, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         deps = {self.time_ticket(), self.discrete_state_ticket(self._flags),
                 self._estimate.ticket()}
         self.DeclareVectorOutputPort("reference", 4, self._calc_reference, deps)
         self.DeclareVectorOutputPort("feedback", 6, self._calc_feedback, deps)
         self.DeclareVectorOutputPort("stage", 1, self._calc_stage, deps)
+
+    def abort_reason(self, context):
+        """0, ABORT_TRACKING or ABORT_SWING."""
+        return int(context.get_discrete_state(self._flags).GetAtIndex(0))
 
     def stage(self, context):
         aborted, _, _, passed, _ = context.get_discrete_state(self._flags).value()
@@ -94,12 +117,15 @@ class ModeSwitcher(LeafSystem):
         if stage == SWING and not flags.GetAtIndex(0):
             tau = t - self._t_start
             y_r, yd_r, _, y_e, yd_e = self._plan_state(tau)
-            predicted = free_swing(self._loes.wn, self._loes.zeta, x[2] - y_e, x[3] - yd_e,
-                                   self._tf - tau)
+            k = min(int(round(tau / self._period)), len(self._sensitivity) - 1)
+            predicted = self._sensitivity[k] @ (x - (y_r, yd_r, y_e, yd_e))
             checking = tau <= self._tf - self._mission.abort_commit_s
-            if abs(x[0] - y_r) > self._mission.abort_tracking_m or (
-                    checking and abs(predicted) > self._mission.abort_terminal_m):
-                flags.SetAtIndex(0, 1.0)
+            reason = (ABORT_INFEASIBLE if self._beyond_vehicle else
+                      ABORT_TRACKING if abs(x[0] - y_r) > self._mission.abort_tracking_m else
+                      ABORT_SWING if checking and abs(predicted) > self._mission.abort_terminal_m
+                      else 0)
+            if reason:
+                flags.SetAtIndex(0, float(reason))
                 flags.SetAtIndex(1, min(x[0], self._stop_y))
                 flags.SetAtIndex(2, t)
         elif stage == FOLLOW and x[0] > self._pass_y:
