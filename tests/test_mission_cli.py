@@ -1,0 +1,41 @@
+"""demo and fly: bad input is one line, exit status 2, nothing written."""
+
+import pytest
+
+from quadload_drake.cli import main
+
+
+def one_line_error(capsys):
+    err = capsys.readouterr().err
+    return err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_demo_never_overwrites_an_earlier_run(tmp_path, capsys):
+    (tmp_path / "report.json").write_text("{}")
+    assert main(["demo", "--out", str(tmp_path)]) == 2
+    assert one_line_error(capsys)
+    assert [p.name for p in tmp_path.iterdir()] == ["report.json"]
+
+
+def test_demo_rejects_a_bad_world(tmp_path, capsys):
+    world = tmp_path / "w.yaml"
+    world.write_text("mission: {tracker: pid}\n")
+    out = tmp_path / "out"
+    assert main(["demo", "--world", str(world), "--out", str(out)]) == 2
+    assert one_line_error(capsys) and not out.exists()
+
+
+@pytest.mark.parametrize("text", ["", "t,y_r\n0,0\n", "t,y_r,yd_r,ydd_r,y_e_pred\n0,0,0,0,x\n",
+                                  "t,y_r,yd_r,ydd_r,y_e_pred\n0,0,0,0,0\n0,0,0,0,0\n"])
+def test_fly_rejects_a_bad_plan(text, tmp_path, capsys):
+    plan = tmp_path / "plan.csv"
+    plan.write_text(text)
+    out = tmp_path / "fly.json"
+    assert main(["fly", "--plan", str(plan), "--loes", "-1,3.1,0.01", "--json", str(out)]) == 2
+    assert one_line_error(capsys) and not out.exists()
+
+
+def test_fly_rejects_a_bad_loes(tmp_path, capsys):
+    out = tmp_path / "fly.json"
+    assert main(["fly", "--loes", "-1,0,0.01", "--json", str(out)]) == 2
+    assert one_line_error(capsys) and not out.exists()
