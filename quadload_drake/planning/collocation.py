@@ -45,6 +45,10 @@ MODELS = ("loes", "pendulum")
 
 PHASE_STEP = 0.3    # rad: ω_n·h per knot interval; Hermite–Simpson then lands within ~2e-4 of x_F
 CUT_TOLERANCE = 1e-6  # m, m/s, m/s²: bound excess of the trajectory that triggers a cut
+NLP_ROUNDS = 4      # the same for an NLP solver: on Eq 7 the interpolant's peaks drift between
+                    # rounds and the cuts need not settle (seen: 30 rounds, 160 s with SNOPT on a
+                    # 47° swing, when the simulated violation was 6e-6 after the first few);
+                    # the verification's simulated violation is what the plan reports
 NEAR_ACTIVE = 1e-3  # m, m/s, m/s²: how close to a bound a local maximum is cut along with it
 MAX_ROUNDS = 30     # solves per t_F (the first one and its refinements)
 FREE_TF_GRID = 5    # t_F values tried before the bounded Brent search of a free t_F
@@ -281,7 +285,7 @@ class _Transcription:
         ``options``: solver options to try in turn while a round fails.
         """
         solve_time = 0.0
-        for _ in range(MAX_ROUNDS):
+        for _ in range(MAX_ROUNDS if self.convex else NLP_ROUNDS):
             start = time.perf_counter()
             for option in options:
                 result = solver.Solve(self.prog, guess, option)
