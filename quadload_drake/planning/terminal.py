@@ -27,9 +27,9 @@ from quadload_drake.systems.clearance import clearances
 __all__ = ["TerminalChoice", "choose_terminal", "centred_altitude", "predict_clearance", "PAPER_XF"]
 
 PAPER_XF = (1.2, 2.0, 0.6, 0.0)  # paper Eq 26
-SWING_AMPLITUDES = (0.45, 0.5, 0.55, 0.6, 0.65)     # y_eF, m (within the |y_e| ≤ 0.7 m bound)
+SWING_AMPLITUDES = (0.5, 0.55, 0.6, 0.65, 0.7)      # y_eF, m (up to the |y_e| ≤ 0.7 m bound)
 APEX_OFFSETS = (-0.2, -0.1, -0.05, 0.0, 0.05, 0.1)  # load at apex relative to the wall, m
-SPEEDS = (1.5, 2.0, 2.5)                            # ẏ_QF, m/s
+SPEEDS = (2.0, 2.5, 3.0)                            # ẏ_QF, m/s
 ALTITUDE_SPAN = 0.25                                # m: z searched ± this around the centred one
 TIME_STEP = 0.01                                    # s: prediction sampling
 
