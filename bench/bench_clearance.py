@@ -18,6 +18,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from quadload_drake.systems.clearance import ClearanceMonitor, clearances
 from quadload_drake.systems.plant import PlanarQuadrotorLoad, hover_state
 from quadload_drake.world import World
+from timing import median_seconds  # bench/timing.py
 
 STATES = {
     "far from the wall": lambda w: hover_state(w, y=0.0),
@@ -25,15 +26,6 @@ STATES = {
     "in the gap, swung up": lambda w: np.array([2.0, 1.75, -0.2, 0.7, 1.0, 1, 0, 0.1, -0.5, 0]),
     "level, penetrating": lambda w: hover_state(w, y=2.0),
 }
-
-
-def median(run, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def hover_seconds(world, with_monitor, swing, duration=5.0):
@@ -70,7 +62,7 @@ def main():
     n = 5000
     for name, make in STATES.items():
         x = make(world)
-        per = median(lambda: [clearances(world, x) for _ in range(n)], args.repeats) / n
+        per = median_seconds(lambda: [clearances(world, x) for _ in range(n)], args.repeats) / n
         print(f"clearances(), {name:22s}: {per * 1e6:5.1f} µs  {np.round(clearances(world, x), 4)}")
     for swing in (0.0, 0.9):
         bare = [hover_seconds(world, False, swing) for _ in range(args.repeats)]

@@ -21,15 +21,7 @@ from quadload_drake.identification import identify, read_log, write_log
 from quadload_drake.identification.online import OnlineLoesIdentifier
 from quadload_drake.identification.synthetic import synthetic_log
 from quadload_drake.loes import PAPER_LOES
-
-
-def median_seconds(run, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+from timing import median_seconds  # bench/timing.py
 
 
 def replay_seconds(log, with_identifier):
