@@ -15,6 +15,7 @@ from pydrake.systems.controllers import (
 from pydrake.systems.framework import DiagramBuilder
 
 from quadload_drake.flights import add_vehicle, log_port, simulate
+from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import ModeSwitcher
 from quadload_drake.systems.plant import hover_state
 
@@ -64,8 +65,8 @@ def flight_duration(world, plan):
 def build_window_flight(world, plan, loes, z_cruise, tracker=None):
     """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``).
 
-    Returns ``(diagram, handles)``; handles add ``mode_switcher``, ``stage_log`` and, when the
-    world has a wall, the ``clearance`` monitor.
+    Returns ``(diagram, handles)``; handles add ``mode_switcher``, ``stage_log`` and the
+    ``clearance`` monitor.
     """
     tracker = tracker or world.mission.tracker
     builder = DiagramBuilder()
@@ -80,13 +81,8 @@ def build_window_flight(world, plan, loes, z_cruise, tracker=None):
     handles.reference = handles.mode_switcher = switcher
     handles.reference_log = log_port(builder, handles, switcher.GetOutputPort("reference"), "reference_log")
     handles.stage_log = log_port(builder, handles, switcher.GetOutputPort("stage"), "stage_log")
-    try:
-        from quadload_drake.systems.clearance import ClearanceMonitor
-    except ImportError:
-        ClearanceMonitor = None
-    if ClearanceMonitor is not None:
-        handles.clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(world))
-        builder.Connect(handles.plant.GetOutputPort("state"), handles.clearance.GetInputPort("state"))
+    handles.clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(world))
+    builder.Connect(handles.plant.GetOutputPort("state"), handles.clearance.GetInputPort("state"))
     diagram = builder.Build()
     diagram.set_name("window_flight")
     return diagram, handles
