@@ -24,7 +24,7 @@ def main():
     runs = [one_flight(world) for _ in range(5)]
     build = statistics.median(r[0] for r in runs)
     sim = statistics.median(r[1] for r in runs)
-    print(f"identification flight, 25 s simulated, median of 5")
+    print("identification flight, 25 s simulated, median of 5")
     print(f"  build   {build * 1e3:7.1f} ms")
     print(f"  simulate {sim:6.3f} s   real-time factor {25.0 / sim:5.1f}x   (goal >= 30x)")
     profile = cProfile.Profile()

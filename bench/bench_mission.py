@@ -29,7 +29,7 @@ def main():
         runs = [r.timings[key] for r in results]
         print(f"  {label:<22} {statistics.median(runs):7.2f} s   (runs: "
               f"{', '.join(f'{v:.2f}' for v in runs)})")
-    print(f"  goal: total <= 60 s")
+    print("  goal: total <= 60 s")
     identification = [r.identification for r in results]
     print(f"  identification flight: {identification[0].t[-1]:.1f} s simulated, real-time factor "
           f"{statistics.median(f.t[-1] / f.wall_time_s for f in identification):.1f}x")

@@ -1,6 +1,5 @@
 """The hybrid plant against physics: energy, momentum, linearisation, slack flight."""
 
-import dataclasses
 
 import numpy as np
 import pytest

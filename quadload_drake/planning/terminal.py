@@ -24,7 +24,7 @@ from scipy.integrate import solve_ivp
 from quadload_drake.errors import InputError
 from quadload_drake.systems.clearance import clearances
 
-__all__ = ["TerminalChoice", "choose_terminal", "centred_altitude", "predict_clearance", "PAPER_XF"]
+__all__ = ["TerminalChoice", "choose_terminal", "centred_altitude", "PAPER_XF"]
 
 PAPER_XF = (1.2, 2.0, 0.6, 0.0)  # paper Eq 26
 SWING_AMPLITUDES = (0.5, 0.55, 0.6, 0.65, 0.7)      # y_eF, m (up to the |y_e| ≤ 0.7 m bound)
@@ -64,7 +64,7 @@ def _plant_states(world, y_q, ydd_q, y_e, yd_q, yd_e, z):
 
 def _stage_three(world, loes, xf, u_max):
     """Predicted (t, y_Q, ÿ_Q, y_e, ẏ_Q, ẏ_e) after t_F (t from 0), until the quad is past."""
-    L, g = world.cable.length, world.gravity
+    L = world.cable.length
     kp, kd = world.gains.kp_y, world.gains.kd_y
     wn2, c = loes.wn ** 2, 2.0 * loes.zeta * loes.wn
     end_y = world.window.wall_y + world.mission.pass_margin_m
@@ -108,11 +108,6 @@ def _predicted_states(world, loes, plan, xf):
 def _least(world, predicted, z):
     return min((clearances(world, x).min() for x in _plant_states(world, *predicted, z)),
                default=math.inf)
-
-
-def predict_clearance(world, loes, plan, xf, z):
-    """Least predicted clearance (m) of any body at cruise altitude ``z``."""
-    return _least(world, _predicted_states(world, loes, plan, xf), z)
 
 
 def _best_altitude(world, loes, plan, xf, z_mid):
