@@ -3,6 +3,10 @@
 Every builder returns ``(diagram, handles)``; the handles name the subsystems and loggers.
 The vehicle loop is: markers → motion capture → estimate → outer PD (Eq 18–20, link rate) →
 command link delay → onboard attitude loop → plant (hybrid, with drag and gusts).
+
+Builders take a :class:`~quadload_drake.world.Scenario` (or a world the lab knows exactly): the
+plant, the onboard loop, the markers' noise and latency and the link are built from its
+``truth``; the estimator, the outer PD and everything else on the desktop from its ``lab``.
 """
 
 import dataclasses
@@ -19,6 +23,7 @@ from quadload_drake.systems.chirp import ChirpSource
 from quadload_drake.systems.motion_capture import add_delay, add_motion_capture
 from quadload_drake.systems.plant import PlanarQuadrotorLoad, hover_state
 from quadload_drake.systems.position_pd import PositionPD
+from quadload_drake.world import as_scenario
 
 __all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "build_identification_flight",
            "initialize", "simulate", "fly_identification", "identification_flight_duration"]
@@ -26,8 +31,10 @@ __all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "build_identificatio
 
 @dataclasses.dataclass
 class VehicleHandles:
-    """Named subsystems and loggers of a flight diagram."""
+    """Named subsystems and loggers of a flight diagram; ``world`` is the simulated truth and
+    ``lab`` what the desktop side believes."""
     world: object
+    lab: object
     plant: object
     attitude_loop: object
     controller: object
@@ -88,14 +95,18 @@ def _log(builder, port, period, name):
     return logger
 
 
-def add_vehicle(builder, world, cable_feedforward=False):
+def add_vehicle(builder, scenario, cable_feedforward=False):
     """Add plant, attitude loop, link, controller, motion capture and loggers.
 
-    The controller's ``reference`` (and optional ``feedback``) input is left to the caller.
+    The truth builds the plant, the onboard loop, the link and the markers; the lab the
+    controller and the state estimator. The controller's ``reference`` (and optional
+    ``feedback``) input is left to the caller.
     """
+    scenario = as_scenario(scenario)
+    world, lab = scenario.truth, scenario.lab
     plant = builder.AddNamedSystem("plant", PlanarQuadrotorLoad(world))
     attitude = builder.AddNamedSystem("attitude_loop", HummingbirdAttitudeLoop(world))
-    controller = builder.AddNamedSystem("position_pd", PositionPD(world, cable_feedforward))
+    controller = builder.AddNamedSystem("position_pd", PositionPD(lab, cable_feedforward))
     builder.Connect(attitude.get_output_port(), plant.GetInputPort("thrust_torque"))
     builder.Connect(plant.GetOutputPort("attitude"), attitude.GetInputPort("attitude"))
     link = add_delay(builder, world.command_link.delay_s, 2, "command_link")
@@ -105,11 +116,11 @@ def add_vehicle(builder, world, cable_feedforward=False):
         builder.Connect(controller.GetOutputPort("command"), link.get_input_port())
         builder.Connect(link.get_output_port(), attitude.GetInputPort("command"))
     _, mocap, latency, estimator = add_motion_capture(
-        builder, plant.GetOutputPort("positions"), world)
+        builder, plant.GetOutputPort("positions"), world, lab)
     builder.Connect(estimator.get_output_port(0), controller.GetInputPort("estimate"))
     period = 1.0 / world.motion_capture.rate_hz
     return VehicleHandles(
-        world=world, plant=plant, attitude_loop=attitude, controller=controller, mocap=mocap,
+        world=world, lab=lab, plant=plant, attitude_loop=attitude, controller=controller, mocap=mocap,
         mocap_latency=latency, link_delay=link, estimator=estimator,
         # The captured frames as held: a log publishes before the same instant's updates, so
         # the entry at t_(k+1) is the frame captured at t_k (simulate() shifts it back).
@@ -140,18 +151,21 @@ def identification_flight_duration(world):
     return c.start + c.duration + c.settle
 
 
-def build_identification_flight(world):
+def build_identification_flight(scenario):
     """Hover → chirp of Eq 23 → hover (paper §IV-A, Fig 3), with the online identifier
-    (recursive DFT, Eq 14) fed by the motion capture. Returns ``(diagram, handles)``."""
+    (recursive DFT, Eq 14) fed by the motion capture. Returns ``(diagram, handles)``.
+
+    The chirp, the hover point and the identifier are the lab's (its flight plan)."""
     from quadload_drake.identification.online import OnlineLoesIdentifier
     builder = DiagramBuilder()
-    handles = add_vehicle(builder, world)
-    handles.reference = builder.AddNamedSystem("chirp", ChirpSource.from_world(world))
-    connect_reference(builder, handles, handles.reference.get_output_port(), world.hover.z)
-    period = 1.0 / world.motion_capture.rate_hz
-    samples = int(round(identification_flight_duration(world) / period)) + 1
+    handles = add_vehicle(builder, scenario)
+    lab = handles.lab
+    handles.reference = builder.AddNamedSystem("chirp", ChirpSource.from_world(lab))
+    connect_reference(builder, handles, handles.reference.get_output_port(), lab.hover.z)
+    period = 1.0 / lab.motion_capture.rate_hz
+    samples = int(round(identification_flight_duration(lab) / period)) + 1
     handles.online_identifier = builder.AddNamedSystem("online_identifier", OnlineLoesIdentifier(
-        world.motion_capture.rate_hz, samples, f_max=world.chirp.f_max, offset=period / 2))
+        lab.motion_capture.rate_hz, samples, f_max=lab.chirp.f_max, offset=period / 2))
     builder.Connect(handles.mocap.get_output_port(0),
                     handles.online_identifier.GetInputPort("positions"))
     diagram = builder.Build()
@@ -163,7 +177,7 @@ def initialize(diagram, context, handles, x0=None):
     """Seed the noise, then put plant and every sampled signal at the hover state ``x0``."""
     world = handles.world
     diagram.SetRandomContext(context, RandomGenerator(world.motion_capture.seed))
-    x0 = hover_state(world) if x0 is None else np.asarray(x0, float)
+    x0 = hover_state(world, y=handles.lab.hover.y, z=handles.lab.hover.z) if x0 is None else np.asarray(x0, float)
     plant_context = handles.plant.GetMyMutableContextFromRoot(context)
     plant_context.SetContinuousState(x0)
     mocap_context = handles.mocap.GetMyMutableContextFromRoot(context)
@@ -219,7 +233,7 @@ def simulate(diagram, handles, duration, x0=None):
                         online_estimate=online, abort_reason=abort)
 
 
-def fly_identification(world):
+def fly_identification(scenario):
     """Build and fly the identification flight; return its :class:`FlightRecord`."""
-    diagram, handles = build_identification_flight(world)
-    return simulate(diagram, handles, identification_flight_duration(world))
+    diagram, handles = build_identification_flight(scenario)
+    return simulate(diagram, handles, identification_flight_duration(handles.lab))

@@ -1,8 +1,9 @@
 """The mission end to end (paper §IV): identification flight → identify → plan → window pass.
 
-Everything the planner knows comes from the identification log (the LOES) and the measured
-geometry (cable length, bodies, wall); the plant's own dynamics parameters are never read.
-``trial(world, seed)`` is a pure function of its arguments returning a small record, so a
+Everything the desktop side knows comes from the identification log (the LOES) and the lab's
+beliefs (``scenario.lab``: the measured geometry, the weighed masses, the datasheet delays); the
+simulated truth (``scenario.truth``) is flown and judged, never read by the planner.
+``trial(scenario, seed)`` is a pure function of its arguments returning a small record, so a
 process pool (or a distributed executor) can run many.
 """
 
@@ -20,6 +21,7 @@ from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_
 from quadload_drake.systems.mode_switcher import (ABORT, ABORT_INFEASIBLE, ABORT_SWING,
                                                   ABORT_TRACKING, PASSED)
 from quadload_drake.window_flight import TRACKERS, fly_window
+from quadload_drake.world import as_scenario
 
 __all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "centred_altitude",
            "plan_mission", "evaluate_flight", "run_mission", "trial"]
@@ -43,8 +45,10 @@ class MissionPlan:
 
 @dataclasses.dataclass
 class MissionResult:
-    """The whole mission: identification, plan, and one evaluated flight per tracker."""
+    """The whole mission: identification, plan, and one evaluated flight per tracker.
+    ``world`` is the simulated truth, ``lab`` what the desktop believed."""
     world: object
+    lab: object
     identification: object        # FlightRecord of the chirp flight
     estimate: object              # LoesEstimate
     mission_plan: MissionPlan
@@ -54,7 +58,7 @@ class MissionResult:
 
     @property
     def default(self):
-        return self.outcomes[self.world.mission.tracker]
+        return self.outcomes[self.lab.mission.tracker]
 
 
 def _spec(world, xf):
@@ -64,7 +68,8 @@ def _spec(world, xf):
 
 
 def plan_mission(world, loes, terminal=None):
-    """Plan the swing-up on the identified ``loes`` (x_F from the window or the paper's)."""
+    """Plan the swing-up on the identified ``loes`` (x_F from the window or the paper's);
+    ``world`` is what the lab believes (its window, its cable, its mission)."""
     start = time.perf_counter()
     terminal = terminal or world.mission.terminal
     model = world.mission.planning_model
@@ -79,7 +84,8 @@ def plan_mission(world, loes, terminal=None):
 
 
 def evaluate_flight(world, record, plan):
-    """Did the flight pass? Clearances, contacts, stages, cable events, the hover after."""
+    """Did the flight pass? Clearances, contacts, stages, cable events, the hover after.
+    The referee: ``world`` is the truth (where the wall really is)."""
     clearance = record.clearance
     stage = record.stage
     least = clearance["min_clearance_m"]
@@ -124,28 +130,34 @@ def evaluate_flight(world, record, plan):
 PAPER_BASELINE = "paper PD, paper x_F"  # the paper's experiment as it was flown (Eq 18–20, Eq 26)
 
 
-def run_mission(world, trackers=None, progress=None, terminal=None, paper_baseline=False):
+def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_baseline=False):
     """Identify, plan and fly: the default tracker (or each of ``trackers``).
+
+    ``scenario``: a :class:`~quadload_drake.world.Scenario` (or a world known exactly). The
+    identification, the plan and the trackers use the lab's side; the flights are judged on the
+    truth.
 
     ``paper_baseline`` also flies the paper's own experiment on the same identified LOES: its PD
     (Eq 18–20) on its hand-picked x_F (Eq 26), reported under ``PAPER_BASELINE``.
     """
+    scenario = as_scenario(scenario)
+    world, lab = scenario.truth, scenario.lab
     say = progress or (lambda message: None)
-    trackers = trackers or (world.mission.tracker,)
+    trackers = trackers or (lab.mission.tracker,)
     timings = {}
     start = time.perf_counter()
     say("identification flight (chirp, Eq 23) ...")
-    record = fly_identification(world)
+    record = fly_identification(scenario)
     timings["identification_flight_s"] = time.perf_counter() - start
-    estimate = identify(record.flight_log(), f_max=world.chirp.f_max)
+    estimate = identify(record.flight_log(), f_max=lab.chirp.f_max)
     timings["identify_s"] = time.perf_counter() - start - timings["identification_flight_s"]
     say(f"identified LOES: K = {estimate.K:.4f}, wn = {estimate.wn:.4f} rad/s, "
         f"zeta = {estimate.zeta:.4f}, fit {estimate.fit_percent:.1f} %")
     for warning in estimate.warnings:
         say(f"  warning: {warning}")
-    say(f"planning the swing-up ({world.mission.planning_model} model, "
-        f"x_F from the {terminal or world.mission.terminal}) ...")
-    mission_plan = plan_mission(world, estimate.loes, terminal)
+    say(f"planning the swing-up ({lab.mission.planning_model} model, "
+        f"x_F from the {terminal or lab.mission.terminal}) ...")
+    mission_plan = plan_mission(lab, estimate.loes, terminal)
     timings["planning_s"] = mission_plan.planning_time_s
     plan = mission_plan.plan
     say(f"  x_F = ({', '.join(f'{v:.2f}' for v in mission_plan.spec.xf)}), cruise z = "
@@ -154,7 +166,7 @@ def run_mission(world, trackers=None, progress=None, terminal=None, paper_baseli
     flights, outcomes = {}, {}
     for tracker in trackers:
         say(f"window flight, tracker '{tracker}' ...")
-        flights[tracker] = fly_window(world, plan, estimate.loes, mission_plan.z_cruise, tracker)
+        flights[tracker] = fly_window(scenario, plan, estimate.loes, mission_plan.z_cruise, tracker)
         outcomes[tracker] = evaluate_flight(world, flights[tracker], plan)
         o = outcomes[tracker]
         say(f"  {'PASSED' if o['passed'] else 'FAILED'}: clearance quad "
@@ -162,21 +174,23 @@ def run_mission(world, trackers=None, progress=None, terminal=None, paper_baseli
             f"load {o['min_clearance_m']['load'] * 100:.1f} cm" + (f" ({o['cause']})" if o["cause"] else ""))
     if paper_baseline:
         say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")
-        baseline = plan_mission(world, estimate.loes, terminal="paper")
-        flights[PAPER_BASELINE] = fly_window(world, baseline.plan, estimate.loes, baseline.z_cruise,
+        baseline = plan_mission(lab, estimate.loes, terminal="paper")
+        flights[PAPER_BASELINE] = fly_window(scenario, baseline.plan, estimate.loes, baseline.z_cruise,
                                              "paper")
         o = outcomes[PAPER_BASELINE] = evaluate_flight(world, flights[PAPER_BASELINE], baseline.plan)
         say(f"  {'PASSED' if o['passed'] else 'FAILED'}" + (f" ({o['cause']})" if o["cause"] else ""))
     timings["window_flights_s"] = sum(f.wall_time_s for f in flights.values())
     timings["total_s"] = time.perf_counter() - start
-    return MissionResult(world, record, estimate, mission_plan, flights, outcomes, timings)
+    return MissionResult(world, lab, record, estimate, mission_plan, flights, outcomes, timings)
 
 
-def trial(world, seed, trackers=TRACKERS):
-    """One Monte Carlo trial on ``world`` with mocap noise seed ``seed``: a small record."""
-    world = dataclasses.replace(world, motion_capture=dataclasses.replace(world.motion_capture, seed=seed))
+def trial(scenario, seed, trackers=TRACKERS):
+    """One Monte Carlo trial on ``scenario`` with mocap noise seed ``seed``: a small record."""
+    scenario = as_scenario(scenario)
+    truth = scenario.truth
+    truth = dataclasses.replace(truth, motion_capture=dataclasses.replace(truth.motion_capture, seed=seed))
     try:
-        result = run_mission(world, trackers=trackers)
+        result = run_mission(dataclasses.replace(scenario, truth=truth), trackers=trackers)
     except Exception as e:  # a trial that cannot plan is a failed trial with its reason
         return {"seed": seed, "error": f"{type(e).__name__}: {str(e).splitlines()[0]}"}
     est = result.estimate

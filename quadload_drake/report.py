@@ -21,6 +21,7 @@ from quadload_drake.outputs import write_bytes_atomically, write_text_atomically
 from quadload_drake.systems.clearance import BODIES, body_geometry, wall_rectangles  # noqa: E402
 from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, HOVER, PASSED, SWING  # noqa: E402
 from quadload_drake.window_flight import TRACKERS  # noqa: E402
+from quadload_drake.world import Scenario, lab_differences  # noqa: E402
 
 __all__ = ["reported_tracker", "fig8_figure", "fig8_png", "pass_figure", "pass_png", "report_json",
            "report_markdown", "write_mission_outputs"]
@@ -39,7 +40,7 @@ FIGURE_CAPTIONS = {
 
 def reported_tracker(result):
     """The tracker the report and figures show: the world's default if flown, else the first."""
-    default = result.world.mission.tracker
+    default = result.lab.mission.tracker
     return default if default in result.flights else next(iter(result.flights))
 
 
@@ -70,7 +71,7 @@ def fig8_figure(result, tracker):
     flown = (x[:, 0], x[:, 5], np.gradient(x[:, 5], t), x[:, 4] * np.sin(x[:, 3]))
     desired = [record.reference[:, 0], record.reference[:, 1], record.reference[:, 2], None]
     if plan is not None:
-        tau = t - result.world.mission.start
+        tau = t - result.lab.mission.start
         desired[3] = np.where((tau >= 0.0) & (tau <= plan.tf), plan.y_e_pred(tau), np.nan)
     fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8.0, 9.0), constrained_layout=True)
     labels = ("(a) $y_Q$ (m)", r"(b) $\dot y_Q$ (m/s)", r"(c) $\ddot y_Q$ (m/s$^2$)", "(d) $y_e$ (m)")
@@ -242,6 +243,7 @@ def report_json(result) -> dict:
         "trackers": result.outcomes,
         "timings": result.timings,
         "world": dataclasses.asdict(result.world.window) | {"cable_length": result.world.cable.length},
+        "lab_beliefs": lab_differences(Scenario(result.world, result.lab)),
     })
 
 
@@ -258,8 +260,8 @@ def report_markdown(result, figures) -> str:
     lines += [f"**Tracker `{tracker}`: {verdict}.** Least clearance: quad {_cm(r['min_clearance_m']['quad'])} cm, "
               f"cable {_cm(r['min_clearance_m']['cable'])} cm, load {_cm(r['min_clearance_m']['load'])} cm "
               f"(a pass needs every body ≥ 2 cm from every edge, no contact, hover beyond the wall)."]
-    if tracker != result.world.mission.tracker:
-        lines += ["", f"The world's default tracker `{result.world.mission.tracker}` was not flown; "
+    if tracker != result.lab.mission.tracker:
+        lines += ["", f"The world's default tracker `{result.lab.mission.tracker}` was not flown; "
                       f"this report shows `{tracker}`."]
     for c in r["contacts"]:
         lines += [f"- contact: {c['body']} hit the {c['edge']} edge at t = {c['t']:.3f} s, "

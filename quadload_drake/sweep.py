@@ -1,8 +1,10 @@
 """Robustness: Monte Carlo over what a real flight gets wrong, each trial the whole mission.
 
-A trial perturbs the world (cable length, load mass and drag, motion-capture noise and latency,
-link delay, a gust), then identifies that world, plans on what it identified and flies every
-tracker on the same plan (:func:`quadload_drake.mission.trial`). :func:`run_trial` is a pure
+A trial perturbs the truth (cable length, load mass and drag, motion-capture noise and latency,
+link delay, a gust); the lab measures what a lab measures (cable, masses, the window) with
+errors of its instruments and keeps the nominal values of what it cannot measure (delays,
+noise, drag). It then identifies the true world, plans on what it identified and believes, and
+flies every tracker on the same plan (:func:`quadload_drake.mission.trial`). :func:`run_trial` is a pure
 function of (world, seed) returning a small JSON-able record, so any executor with a ``map``
 (a process pool here; Dask's ``Client.get_executor()``, Ray's ``ray.util.multiprocessing.Pool``
 or MPI's ``MPIPoolExecutor`` for thousands) can run the trials; :func:`summarise` turns the
@@ -22,9 +24,9 @@ import numpy as np
 
 from quadload_drake.mission import PASS_CLEARANCE_M, trial
 from quadload_drake.window_flight import TRACKERS
-from quadload_drake.world import validate, world_to_yaml
+from quadload_drake.world import Scenario, validate, world_to_yaml
 
-__all__ = ["PERTURBATIONS", "perturbed_world", "run_trial", "trial_seeds", "cause_category",
+__all__ = ["PERTURBATIONS", "MEASUREMENT_ERRORS", "perturbed_scenario", "run_trial", "trial_seeds", "cause_category",
            "wilson_interval", "summarise", "sweep", "QUANTILES"]
 
 # What a flight gets wrong, as (dotted world field, how it is drawn). Relative draws scale the
@@ -39,6 +41,16 @@ PERTURBATIONS = {
     "command_link.delay_s": ("absolute", 0.0, 0.040),         # s: 0–2 command periods
     "gust.peak_speed": ("absolute", -1.0, 1.0),               # m/s along ±y, 1−cos profile
     "gust.duration": ("absolute", 0.5, 2.0),                  # s
+}
+# What the lab measures, and how well (± m or kg, uniform): a tape-measured cable, weighed
+# masses, the window's edges and position. Everything else the lab believes at its nominal value.
+MEASUREMENT_ERRORS = {
+    "cable.length": 0.01,
+    "quadrotor.mass": 0.003,
+    "load.mass": 0.003,
+    "window.wall_y": 0.005,
+    "window.gap_bottom": 0.005,
+    "window.gap_top": 0.005,      # the upper edge: gap_bottom + gap_height
 }
 GUST_LATE_S = 1.0   # s: the gust starts in [mission.start, mission.start + t_F + this] (swing-up or pass)
 QUANTILES = {"q05": 0.05, "q25": 0.25, "median": 0.5, "q75": 0.75, "q95": 0.95}
@@ -55,11 +67,26 @@ def _get(world, path):
     return functools.reduce(getattr, path.split("."), world)
 
 
-def perturbed_world(world, rng):
-    """A world as a real flight gets it wrong, drawn from the numpy Generator ``rng``.
+def _measured(base, truth, rng):
+    """The lab's world: ``base`` with the measured fields of MEASUREMENT_ERRORS read off
+    ``truth`` with an instrument error each; returns (world, errors)."""
+    errors = {path: float(rng.uniform(-e, e)) for path, e in MEASUREMENT_ERRORS.items()}
+    lab = base
+    for path in ("cable.length", "quadrotor.mass", "load.mass", "window.wall_y", "window.gap_bottom"):
+        lab = _replace(lab, path, _get(truth, path) + errors[path])
+    w = truth.window
+    top = w.gap_bottom + w.gap_height + errors["window.gap_top"]
+    lab = _replace(lab, "window.gap_height", top - lab.window.gap_bottom)
+    return validate(lab), errors
 
-    Returns ``(world, draws)``: ``draws`` maps each perturbed dotted field (``PERTURBATIONS``
-    and ``gust.start``) to the value it got (SI units), in draw order.
+
+def perturbed_scenario(world, rng):
+    """The truth as a real flight gets it wrong and the lab's measurement of it, drawn from the
+    numpy Generator ``rng`` about the base ``world``.
+
+    Returns ``(scenario, draws)``: ``draws`` maps each perturbed dotted field (``PERTURBATIONS``
+    and ``gust.start``) to the value it got (SI units), in draw order, and each measured field
+    to the lab's error (keys ``lab.<field>``).
     """
     draws = {}
     for path, (kind, low, high) in PERTURBATIONS.items():
@@ -67,21 +94,26 @@ def perturbed_world(world, rng):
         draws[path] = u * _get(world, path) if kind == "relative" else u
     start = world.mission.start
     draws["gust.start"] = float(rng.uniform(start, start + world.mission.tf + GUST_LATE_S))
+    truth = world
     for path, value in draws.items():
-        world = _replace(world, path, value)
-    return validate(world), draws
+        truth = _replace(truth, path, value)
+    truth = validate(truth)
+    lab, errors = _measured(world, truth, rng)
+    draws.update({f"lab.{path}": e for path, e in errors.items()})
+    return Scenario(truth, lab), draws
 
 
 def run_trial(base_world, seed, trackers=TRACKERS):
-    """One trial, a pure function of (``base_world``, ``seed``): perturb, identify, plan, fly.
+    """One trial, a pure function of (``base_world``, ``seed``): perturb the truth, measure it
+    as a lab would, identify, plan, fly.
 
     ``seed`` seeds both the perturbation (``np.random.default_rng(seed)``) and the mocap noise.
     The record: ``seed``, ``draws``, the identified LOES (``K``, ``wn`` rad/s, ``zeta``), the
     chosen ``xf`` and ``z_cruise`` (m), and per tracker ``passed``, ``cause``, ``aborted``,
     ``min_clearance_m`` per body and ``least_clearance_m``; or ``error`` if the mission failed.
     """
-    world, draws = perturbed_world(base_world, np.random.default_rng(seed))
-    result = trial(world, seed, trackers=trackers)
+    scenario, draws = perturbed_scenario(base_world, np.random.default_rng(seed))
+    result = trial(scenario, seed, trackers=trackers)
     record = {"seed": int(seed), "draws": draws}
     if "error" in result:
         return {**record, "error": result["error"]}

@@ -18,6 +18,7 @@ from quadload_drake.flights import add_vehicle, log_port, simulate
 from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import ModeSwitcher
 from quadload_drake.systems.plant import hover_state
+from quadload_drake.world import as_scenario
 
 __all__ = ["TRACKERS", "tracker_gains", "build_window_flight", "fly_window", "flight_duration"]
 
@@ -62,35 +63,39 @@ def flight_duration(world, plan):
     return m.start + plan.tf + 2.0 + m.settle
 
 
-def build_window_flight(world, plan, loes, z_cruise, tracker=None):
+def build_window_flight(scenario, plan, loes, z_cruise, tracker=None):
     """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``).
 
+    The mode switcher and the tracker are the lab's (its window, its mission, its beliefs of
+    the vehicle); the clearance monitor is the referee and watches the true wall.
     Returns ``(diagram, handles)``; handles add ``mode_switcher``, ``stage_log`` and the
     ``clearance`` monitor.
     """
-    tracker = tracker or world.mission.tracker
+    scenario = as_scenario(scenario)
+    lab = scenario.lab
+    tracker = tracker or lab.mission.tracker
     builder = DiagramBuilder()
-    handles = add_vehicle(builder, world, cable_feedforward=tracker != "paper")
+    handles = add_vehicle(builder, scenario, cable_feedforward=tracker != "paper")
     y0 = float(plan.loes_state(0.0)[0][0])
-    lead = 0.0 if tracker == "paper" else actuation_latency(world)
+    lead = 0.0 if tracker == "paper" else actuation_latency(lab)
     switcher = builder.AddNamedSystem("mode_switcher", ModeSwitcher(
-        world, plan, loes, tracker_gains(world, loes, plan.tf, tracker), y0, z_cruise, lead))
+        lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead))
     builder.Connect(handles.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
     builder.Connect(switcher.GetOutputPort("reference"), handles.controller.GetInputPort("reference"))
     builder.Connect(switcher.GetOutputPort("feedback"), handles.controller.GetInputPort("feedback"))
     handles.reference = handles.mode_switcher = switcher
     handles.reference_log = log_port(builder, handles, switcher.GetOutputPort("reference"), "reference_log")
     handles.stage_log = log_port(builder, handles, switcher.GetOutputPort("stage"), "stage_log")
-    handles.clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(world))
+    handles.clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(scenario.truth))
     builder.Connect(handles.plant.GetOutputPort("state"), handles.clearance.GetInputPort("state"))
     diagram = builder.Build()
     diagram.set_name("window_flight")
     return diagram, handles
 
 
-def fly_window(world, plan, loes, z_cruise, tracker=None):
+def fly_window(scenario, plan, loes, z_cruise, tracker=None):
     """Build and fly the window pass; return its :class:`FlightRecord`."""
-    diagram, handles = build_window_flight(world, plan, loes, z_cruise, tracker)
+    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker)
     y0 = float(plan.loes_state(0.0)[0][0])
-    return simulate(diagram, handles, flight_duration(world, plan),
-                    x0=hover_state(world, y=y0, z=z_cruise))
+    return simulate(diagram, handles, flight_duration(handles.lab, plan),
+                    x0=hover_state(handles.world, y=y0, z=z_cruise))

@@ -1,11 +1,18 @@
-"""The simulated world: a typed configuration, strict YAML loading and validation.
+"""The simulated world and what the lab believes of it: typed configurations, strict YAML loading.
 
 Every number of the default world (``World()``, named ``hummingbird``) is documented where it is
 defined, with its source or reasoning. A world file is YAML that overrides any part of it; an
 unknown key, a wrong type or an unphysical value is an :class:`InputError` naming the field.
 Units are SI throughout (m, kg, s, N, rad). Sign convention: see ``systems/plant.py``.
+
+A world file describes the **truth**: what is simulated. Its optional ``lab:`` mapping, with the
+same keys as a world (any subset), holds what the lab **believes** where that differs (a
+tape-measured cable, a weighed load, a datasheet delay); keys it leaves out are believed as they
+are. A :class:`Scenario` carries the two: the plant, the sensors and the link read ``truth``;
+everything on the desktop side (planner, trackers, estimator, verdict) reads ``lab`` only.
 """
 
+import copy
 import dataclasses
 import math
 from pathlib import Path
@@ -17,8 +24,9 @@ from quadload_drake.errors import InputError
 
 __all__ = [
     "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
-    "Chirp", "PositionGains", "Gust", "Window", "Mission", "Simulation", "World",
-    "load_world", "world_to_yaml", "GRAVITY",
+    "Chirp", "PositionGains", "Gust", "Window", "Mission", "Simulation", "World", "Scenario",
+    "as_scenario", "load_scenario", "load_world", "world_to_yaml", "scenario_to_yaml",
+    "lab_differences", "GRAVITY",
 ]
 
 GRAVITY = 9.81  # m/s², standard gravity rounded as in the paper's Eq 20 use.
@@ -179,6 +187,25 @@ class World:
         return self.quadrotor.mass + self.load.mass
 
 
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """The simulated ``truth`` and the ``lab``'s belief of it (a world each).
+
+    Builders take a scenario and hand each system only its side: the plant, the onboard loop,
+    the motion capture's noise and latency, the command link and the gust read ``truth``; the
+    desktop (planner, trackers, state estimator, verdict) reads ``lab``.
+    """
+    truth: World
+    lab: World
+
+
+def as_scenario(world_or_scenario) -> Scenario:
+    """A scenario as it is, or a world that the lab knows exactly (truth and belief the same)."""
+    if isinstance(world_or_scenario, Scenario):
+        return world_or_scenario
+    return Scenario(world_or_scenario, world_or_scenario)
+
+
 _POSITIVE = {
     "gravity", "quadrotor.mass", "quadrotor.roll_inertia", "quadrotor.arm_length",
     "quadrotor.body_height", "quadrotor.rotor_thrust_max", "quadrotor.tilt_max",
@@ -260,32 +287,77 @@ def validate(world: World) -> World:
     return world
 
 
-def load_world(source=None) -> World:
-    """Load a world: ``None`` or ``"hummingbird"`` is the default; otherwise a YAML file path.
+def _typed(data, defaults, path, where):
+    """``data`` (a checked mapping) over ``defaults`` as a World."""
+    try:
+        return yaml_load_typed(schema=World, data=yaml.safe_dump(data), defaults=copy.deepcopy(defaults),
+                               allow_schema_with_no_yaml=True)
+    except (RuntimeError, ValueError, TypeError) as e:
+        raise InputError(f"world file {path}{where}: {str(e).splitlines()[0]}") from None
 
-    The file overrides any subset of the default world. Errors are :class:`InputError`.
+
+def load_scenario(source=None) -> Scenario:
+    """Load a world file as the truth and the lab's belief: ``None`` or ``"hummingbird"`` is the
+    default world (known exactly); otherwise a YAML file path.
+
+    The file overrides any subset of the default world; its ``lab:`` mapping overrides any
+    subset of that for the lab. Errors are :class:`InputError` naming the field.
     """
     if source is None or str(source) == "hummingbird":
-        return validate(World())
+        return as_scenario(validate(World()))
     path = Path(source)
     if not path.is_file():
         raise InputError(f"world file not found: {path}")
     try:
-        text = path.read_text()
-        data = yaml.safe_load(text)
+        data = yaml.safe_load(path.read_text())
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
         raise InputError(f"cannot read world file {path}: {str(e).splitlines()[0]}") from None
     if data is None:
         data = {}
+    if not isinstance(data, dict):
+        raise InputError(f"'world' must be a mapping, got {type(data).__name__}")
+    data = dict(data)
+    lab = data.pop("lab", None) or {}
     _check_keys(data, World, "")
+    _check_keys(lab, World, "lab.")
+    truth = validate(_typed(data, World(), path, ""))
     try:
-        world = yaml_load_typed(schema=World, data=text, defaults=World(),
-                                allow_schema_with_no_yaml=True)
-    except (RuntimeError, ValueError, TypeError) as e:
-        raise InputError(f"world file {path}: {str(e).splitlines()[0]}") from None
-    return validate(world)
+        belief = validate(_typed(lab, truth, path, " (lab)"))
+    except InputError as e:
+        raise InputError(f"lab: {e}") from None
+    return Scenario(truth, belief)
+
+
+def load_world(source=None) -> World:
+    """The truth of a world file (see :func:`load_scenario`; a ``lab:`` mapping is allowed)."""
+    return load_scenario(source).truth
 
 
 def world_to_yaml(world: World) -> str:
     """The whole world as YAML (a starting point for a lab's own world file)."""
     return yaml_dump_typed(world)
+
+
+def lab_differences(scenario: Scenario) -> dict:
+    """The lab's beliefs that differ from the truth, as a nested mapping (empty: known exactly)."""
+    def diff(truth, lab):
+        out = {}
+        for key, value in lab.items():
+            if isinstance(value, dict):
+                inner = diff(truth[key], value)
+                if inner:
+                    out[key] = inner
+            elif value != truth[key]:
+                out[key] = value
+        return out
+    return diff(dataclasses.asdict(scenario.truth), dataclasses.asdict(scenario.lab))
+
+
+def scenario_to_yaml(scenario: Scenario) -> str:
+    """The truth as YAML, then the ``lab:`` mapping of what the lab believes differently: a world
+    file that loads back to the same scenario."""
+    text = world_to_yaml(scenario.truth)
+    differences = lab_differences(scenario)
+    if differences:
+        text += yaml.safe_dump({"lab": differences}, sort_keys=False)
+    return text

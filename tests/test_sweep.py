@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from quadload_drake import cli, sweep as sweep_module
-from quadload_drake.sweep import (PERTURBATIONS, perturbed_world, run_trial, summarise, sweep,
+from quadload_drake.sweep import (MEASUREMENT_ERRORS, PERTURBATIONS, perturbed_scenario, run_trial, summarise, sweep,
                                   trial_seeds, wilson_interval)
 from quadload_drake.world import World
 
@@ -21,16 +21,17 @@ UNPERTURBED = ("quadrotor", "attitude_loop", "hover", "chirp", "gains", "window"
 
 @settings(max_examples=10)
 @given(seed=st.integers(0, 2**32 - 1))
-def test_perturbed_world_is_deterministic_for_a_seed(seed):
-    first = perturbed_world(BASE, np.random.default_rng(seed))
-    again = perturbed_world(BASE, np.random.default_rng(seed))
+def test_perturbed_scenario_is_deterministic_for_a_seed(seed):
+    first = perturbed_scenario(BASE, np.random.default_rng(seed))
+    again = perturbed_scenario(BASE, np.random.default_rng(seed))
     assert first == again
 
 
 @settings(max_examples=10)
 @given(seed=st.integers(0, 2**32 - 1))
-def test_perturbed_world_stays_within_the_stated_ranges(seed):
-    world, draws = perturbed_world(BASE, np.random.default_rng(seed))
+def test_perturbed_scenario_stays_within_the_stated_ranges(seed):
+    scenario, draws = perturbed_scenario(BASE, np.random.default_rng(seed))
+    world = scenario.truth
     assert 0.95 * BASE.cable.length <= world.cable.length <= 1.05 * BASE.cable.length
     assert 0.7 * BASE.load.mass <= world.load.mass <= 1.3 * BASE.load.mass
     assert 0.5 * BASE.load.drag_coefficient <= world.load.drag_coefficient <= 1.5 * BASE.load.drag_coefficient
@@ -41,11 +42,29 @@ def test_perturbed_world_stays_within_the_stated_ranges(seed):
     assert 0.5 <= world.gust.duration <= 2.0
     m = BASE.mission
     assert m.start <= world.gust.start <= m.start + m.tf + 1.0
-    assert set(draws) == set(PERTURBATIONS) | {"gust.start"}
+    assert set(draws) == (set(PERTURBATIONS) | {"gust.start"}
+                          | {f"lab.{path}" for path in MEASUREMENT_ERRORS})
     assert draws["cable.length"] == world.cable.length and draws["gust.start"] == world.gust.start
     for name in UNPERTURBED:
         assert getattr(world, name) == getattr(BASE, name), name
     assert BASE == World()  # the base world is not touched
+
+
+@settings(max_examples=10)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_lab_measures_what_a_lab_can_and_believes_the_rest_nominal(seed):
+    """Cable, masses and window read off the truth within the instruments' errors; delays,
+    noise, drag and gust unknown to the lab, so believed at the base world's values."""
+    scenario = perturbed_scenario(BASE, np.random.default_rng(seed))[0]
+    truth, lab = scenario.truth, scenario.lab
+    assert abs(lab.cable.length - truth.cable.length) <= 0.01
+    assert abs(lab.load.mass - truth.load.mass) <= 0.003
+    assert abs(lab.quadrotor.mass - truth.quadrotor.mass) <= 0.003
+    for edge in (lambda w: w.wall_y, lambda w: w.gap_bottom, lambda w: w.gap_bottom + w.gap_height):
+        assert abs(edge(lab.window) - edge(truth.window)) <= 0.005 + 1e-12
+    assert lab.command_link == BASE.command_link and lab.motion_capture == BASE.motion_capture
+    assert lab.load.drag_coefficient == BASE.load.drag_coefficient and lab.gust == BASE.gust
+    assert truth.command_link != BASE.command_link  # the truth was perturbed, the lab not told
 
 
 def test_trial_seeds_extend_and_differ():
@@ -125,7 +144,7 @@ def test_a_trial_is_a_pure_function_of_world_and_seed():
     again = run_trial(BASE, 12345, trackers=("paper",))
     assert first == again
     assert json.loads(json.dumps(first)) == first
-    assert first["draws"] == perturbed_world(BASE, np.random.default_rng(12345))[1]
+    assert first["draws"] == perturbed_scenario(BASE, np.random.default_rng(12345))[1]
     assert "error" not in first and set(first["trackers"]) == {"paper"}
     o = first["trackers"]["paper"]
     assert o["least_clearance_m"] == min(o["min_clearance_m"].values())

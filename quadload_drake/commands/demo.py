@@ -11,7 +11,7 @@ from pathlib import Path
 from quadload_drake.errors import InputError
 from quadload_drake.mission import run_mission
 from quadload_drake.window_flight import TRACKERS
-from quadload_drake.world import load_world
+from quadload_drake.world import load_scenario
 
 
 def add_arguments(parser):
@@ -20,19 +20,19 @@ def add_arguments(parser):
 
 
 def run(args):
-    world = load_world(args.world)
+    scenario = load_scenario(args.world)
     out = args.out or Path("out") / time.strftime("%Y%m%d-%H%M%S")
     if out.exists() and any(out.iterdir()):
         raise InputError(f"output folder {out} exists and is not empty (a demo never overwrites one)")
     from quadload_drake.report import write_mission_outputs
-    result = run_mission(world, trackers=TRACKERS, progress=lambda m: print(m, flush=True),
+    result = run_mission(scenario, trackers=TRACKERS, progress=lambda m: print(m, flush=True),
                          paper_baseline=True)
     written = write_mission_outputs(result, out)
     print(f"wrote {len(written)} files into {out}/")
     outcome = result.default
     verdict = "PASSED" if outcome["passed"] else "FAILED"
     least = outcome["min_clearance_m"]
-    print(f"{verdict} with tracker '{world.mission.tracker}': least clearance quad "
+    print(f"{verdict} with tracker '{scenario.lab.mission.tracker}': least clearance quad "
           f"{least['quad'] * 100:.1f} cm, cable {least['cable'] * 100:.1f} cm, load {least['load'] * 100:.1f} cm"
           + (f" — {outcome['cause']}" if outcome["cause"] else "")
           + f" ({result.timings['total_s']:.1f} s)")

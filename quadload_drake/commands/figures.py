@@ -71,7 +71,7 @@ def fig8():
     from quadload_drake.report import fig8_figure
     from quadload_drake.world import World
     result = run_mission(World())
-    return fig8_figure(result, result.world.mission.tracker)
+    return fig8_figure(result, result.lab.mission.tracker)
 
 
 FIGURES = {"fig7": ("Fig 7: nine planned swing-ups, load path, y_Q, ẏ_Q, ÿ_Q", fig7),

@@ -12,7 +12,7 @@ from quadload_drake.mission import centred_altitude, evaluate_flight, plan_missi
 from quadload_drake.outputs import write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
 from quadload_drake.window_flight import TRACKERS, fly_window
-from quadload_drake.world import load_world
+from quadload_drake.world import load_scenario
 
 
 def add_arguments(parser):
@@ -36,24 +36,25 @@ def _loes(text):
 
 
 def run(args):
-    world = load_world(args.world)
+    scenario = load_scenario(args.world)
+    world, lab = scenario.truth, scenario.lab
     plan = read_setpoints(args.plan) if args.plan else None
     if args.loes:
         loes = _loes(args.loes)
     else:
         print("identification flight ...", flush=True)
-        estimate = identify(fly_identification(world).flight_log(), f_max=world.chirp.f_max)
+        estimate = identify(fly_identification(scenario).flight_log(), f_max=lab.chirp.f_max)
         loes = estimate.loes
         print(f"  K = {loes.K:.4f}, wn = {loes.wn:.4f} rad/s, zeta = {loes.zeta:.4f}")
     if plan is None:
-        mission_plan = plan_mission(world, loes)
+        mission_plan = plan_mission(lab, loes)
         plan, z = mission_plan.plan, mission_plan.z_cruise
     else:
-        z = centred_altitude(world, float(plan.y_e_pred[-1]))
+        z = centred_altitude(lab, float(plan.y_e_pred[-1]))
     z = args.z if args.z is not None else z
-    tracker = args.tracker or world.mission.tracker
+    tracker = args.tracker or lab.mission.tracker
     print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m ...", flush=True)
-    outcome = evaluate_flight(world, fly_window(world, plan, loes, z, tracker), plan)
+    outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker), plan)
     outcome.update({"tracker": tracker, "z_cruise": z, "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})
     write_text_atomically(args.json, json.dumps(outcome, indent=2) + "\n")
     print(f"{'PASSED' if outcome['passed'] else 'FAILED'}" + (f": {outcome['cause']}" if outcome["cause"] else ""))

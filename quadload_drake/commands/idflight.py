@@ -5,7 +5,7 @@ from pathlib import Path
 
 from quadload_drake.flights import fly_identification
 from quadload_drake.outputs import write_text_atomically
-from quadload_drake.world import load_world
+from quadload_drake.world import load_scenario
 
 
 def add_arguments(parser):
@@ -24,10 +24,11 @@ def flight_summary(record):
 
 
 def run(args):
-    world = load_world(args.world)
+    scenario = load_scenario(args.world)
+    world = scenario.lab  # the chirp and its band are the lab's flight plan
     print(f"identification flight: chirp A = {world.chirp.amplitude} m, f_max = {world.chirp.f_max} Hz, "
           f"{world.chirp.duration} s ...", flush=True)
-    record = fly_identification(world)
+    record = fly_identification(scenario)
     summary = flight_summary(record)
     print(f"  flew {summary['duration_s']:.1f} s in {summary['wall_time_s']:.2f} s "
           f"({summary['real_time_factor']:.0f}x real time); peak swing {summary['peak_swing_deg']:.1f} deg, "

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from quadload_drake.errors import InputError
 from quadload_drake.outputs import write_text_atomically
-from quadload_drake.world import load_world
+from quadload_drake.world import load_scenario
 
 __all__ = ["add_arguments", "run", "summary_table"]
 
@@ -45,7 +45,11 @@ def run(args):
         raise InputError(f"--jobs must be at least 1, got {args.jobs}")
     if args.seed < 0:
         raise InputError(f"--seed must be non-negative, got {args.seed}")
-    world = load_world(args.world)
+    scenario = load_scenario(args.world)
+    if scenario.lab != scenario.truth:
+        raise InputError(f"sweep: the world file {args.world} has a 'lab:' mapping; a sweep draws the "
+                         "lab's beliefs itself (measurement errors about the base world)")
+    world = scenario.truth
     from quadload_drake.sweep import cause_category, sweep
     from quadload_drake.window_flight import TRACKERS
     print(f"sweep: {args.trials} trials of world {args.world}, seed {args.seed}, {args.jobs} jobs, "

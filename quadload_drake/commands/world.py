@@ -1,6 +1,10 @@
-"""``quadload-drake world``: print a world as YAML, the starting point of a lab's own file."""
+"""``quadload-drake world``: print a world as YAML, the starting point of a lab's own file.
 
-from quadload_drake.world import load_world, world_to_yaml
+The truth first (what is simulated), then a ``lab:`` mapping of what the lab believes
+differently (absent when the lab knows the world exactly); the output loads back as it was.
+"""
+
+from quadload_drake.world import load_scenario, scenario_to_yaml
 
 
 def add_arguments(parser):
@@ -8,5 +12,5 @@ def add_arguments(parser):
 
 
 def run(args):
-    print(world_to_yaml(load_world(args.world)), end="")
+    print(scenario_to_yaml(load_scenario(args.world)), end="")
     return 0

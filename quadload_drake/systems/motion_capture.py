@@ -49,8 +49,11 @@ def add_delay(builder, seconds, size, name):
     return builder.AddNamedSystem(name, DiscreteTimeDelay(DELAY_TICK, steps, size))
 
 
-def add_motion_capture(builder, positions_port, world):
+def add_motion_capture(builder, positions_port, world, lab=None):
     """Wire noise → sampling → latency → estimator after ``positions_port``.
+
+    The cameras (noise, rate, latency) are ``world``'s, the truth; the estimator is tuned to the
+    noise the ``lab`` believes (default: ``world``'s).
 
     Returns ``(captured, sampler, latency, estimator)``: ``captured`` is the output port of what
     the cameras see (noise included, before sampling), ``latency`` is None without latency, and
@@ -75,6 +78,8 @@ def add_motion_capture(builder, positions_port, world):
     if latency is not None:
         builder.Connect(sample, latency.get_input_port())
         sample = latency.get_output_port()
-    estimator = builder.AddNamedSystem("state_estimate", tracking_filter(period, mc.noise_std))
+    believed = (lab or world).motion_capture
+    estimator = builder.AddNamedSystem("state_estimate", tracking_filter(1.0 / believed.rate_hz,
+                                                                         believed.noise_std))
     builder.Connect(sample, estimator.get_input_port(0))
     return source, sampler, latency, estimator
