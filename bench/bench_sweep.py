@@ -5,8 +5,10 @@
 Each trial perturbs the default world (quadload_drake.sweep.PERTURBATIONS), identifies it, plans
 on what it identified and flies every tracker. Prints the pass rate at >= 2 cm per tracker with
 its 95 % interval, least-clearance quantiles, failure causes, wall time, and which perturbation
-the least clearance follows (Spearman rank correlation over the crossings). Goal (issue 5):
->= 95 % for the default tracker.
+the least clearance follows (Spearman rank correlation over the crossings). The truth is
+perturbed; the lab measures cable, masses and window with instrument errors and believes the
+nominal delays and noise. Goal: >= 99 % for the default tracker, >= 95 % in every delay bin up to
+50 ms, no contact by a flight that was neither refused nor aborted.
 """
 
 import argparse
@@ -29,7 +31,7 @@ LABELS = {"cable.length": "L", "load.mass": "m_load", "load.drag_coefficient": "
 
 def correlations(records, tracker):
     """Spearman ρ of the least clearance against each draw, over the flights that crossed."""
-    crossed = [r for r in records if "error" not in r and not r["trackers"][tracker]["aborted"]]
+    crossed = [r for r in records if "error" not in r and r["trackers"][tracker]["least_clearance_m"] is not None]
     if len(crossed) < 3:
         return {}
     least = [r["trackers"][tracker]["least_clearance_m"] for r in crossed]
@@ -52,7 +54,8 @@ def main():
         if "error" in record:
             print(f"  {i:3d} seed {record['seed']:>10}: error {record['error']}", flush=True)
             return
-        verdicts = "  ".join(f"{t} {'ok  ' if o['passed'] else 'FAIL'} {o['least_clearance_m'] * 100:6.1f}"
+        verdicts = "  ".join(f"{t} {'ok  ' if o['passed'] else 'FAIL'} "
+                             + (f"{'-':>6}" if o["least_clearance_m"] is None else f"{o['least_clearance_m'] * 100:6.1f}")
                              + ("" if o["passed"] else f" [{cause_category(o['cause'])}]")
                              for t, o in record["trackers"].items())
         print(f"  {i:3d} {time.perf_counter() - start:6.0f} s  {verdicts}", flush=True)

@@ -17,30 +17,38 @@ from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal
-from quadload_drake.systems.mode_switcher import (ABORT, ABORT_INFEASIBLE, ABORT_SWING,
-                                                  ABORT_TRACKING, PASSED)
+from quadload_drake.errors import Refusal
+from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
+from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING, PASSED
+from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import as_scenario
 
 __all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "centred_altitude",
-           "plan_mission", "evaluate_flight", "run_mission", "trial"]
+           "plan_mission", "evaluate_flight", "outcome_line", "run_mission", "trial"]
 
-PASS_CLEARANCE_M = 0.02  # m: a pass counts when every body clears every edge by this much.
 ABORT_CAUSES = {ABORT_TRACKING: "tracking error", ABORT_SWING: "swing predicted off the plan",
-                ABORT_INFEASIBLE: "plan beyond the vehicle's acceleration"}
+                ABORT_REPLAN: "no feasible re-plan to x_F"}
+REST_SPEED = 0.1  # m/s: the vehicle has come to rest when its speed is under this at the end
 
 
 @dataclasses.dataclass
 class MissionPlan:
     """What the planner chose: the spec (Eq 25–29), the plan, the cruise altitude (m), how x_F
-    was chosen and the predicted least clearance (m, for a window-chosen x_F)."""
+    was chosen, the predicted least clearance (m) and the verdict before stage II. A mission
+    refused while planning (no terminal state gets through) has ``plan`` None."""
     spec: SwingSpec
     plan: object
     z_cruise: float
     terminal: str
     predicted_clearance_m: float
     planning_time_s: float
+    verdict: object = None
+    refusal: str = None
+
+    @property
+    def refused(self) -> bool:
+        return self.refusal is not None
 
 
 @dataclasses.dataclass
@@ -61,43 +69,97 @@ class MissionResult:
         return self.outcomes[self.lab.mission.tracker]
 
 
-def _spec(world, xf):
+def _spec(world, xf, terminal):
+    """The swing spec from the lab's hover point. The paper's terminal keeps its Eq 27 bounds;
+    a window-chosen one bounds the swing by the cable (``swing_bound``), and y_Q by the room
+    behind the wall and 2 m behind the start."""
     m = world.mission
-    return dataclasses.replace(SwingSpec(), x0=[world.hover.y, 0.0, 0.0, 0.0], xf=list(xf),
+    spec = dataclasses.replace(SwingSpec(), x0=[world.hover.y, 0.0, 0.0, 0.0], xf=list(xf),
                                tf_min=m.tf, tf_max=m.tf, cable_length=world.cable.length)
+    if terminal == "paper":
+        return spec
+    w, bound = world.window, swing_bound(world.cable.length)
+    front = w.wall_y - 0.5 * w.thickness - world.quadrotor.arm_length
+    return dataclasses.replace(spec, x_min=[world.hover.y - 2.0, -4.0, -bound, -4.0],
+                               x_max=[front, 4.0, bound, 4.0])
 
 
-def plan_mission(world, loes, terminal=None):
-    """Plan the swing-up on the identified ``loes`` (x_F from the window or the paper's);
-    ``world`` is what the lab believes (its window, its cable, its mission)."""
+def plan_mission(world, loes, terminal=None, z_cruise=None):
+    """Plan the swing-up on the identified ``loes`` (x_F from the window or the paper's) and
+    judge it before stage II; ``world`` is what the lab believes (its window, its cable, its
+    mission). ``z_cruise`` overrides the chosen altitude."""
     start = time.perf_counter()
     terminal = terminal or world.mission.terminal
     model = world.mission.planning_model
     if terminal == "paper":
-        spec, z, predicted = _spec(world, PAPER_XF), centred_altitude(world, PAPER_XF[2]), math.nan
+        spec = _spec(world, PAPER_XF, terminal)
+        z, predicted = centred_altitude(world, PAPER_XF[2]), math.nan
     else:
-        choice, spec, _ = choose_terminal(world, loes, _spec(world, PAPER_XF),
-                                          lambda s: plan_swing(loes, s, verify=False))
+        try:
+            choice, spec, _ = choose_terminal(world, loes, _spec(world, PAPER_XF, terminal),
+                                              lambda s: plan_swing(loes, s, verify=False))
+        except Refusal as refusal:
+            return MissionPlan(None, None, math.nan, terminal, math.nan,
+                               time.perf_counter() - start, refusal=str(refusal))
         z, predicted = choice.z_cruise, choice.predicted_clearance_m
+    z = z if z_cruise is None else z_cruise
     plan = plan_swing(loes, spec, model=model)
-    return MissionPlan(spec, plan, z, terminal, predicted, time.perf_counter() - start)
+    verdict = preflight(world, loes, plan, z)
+    if z_cruise is not None or terminal == "paper":
+        predicted = verdict.passage.least_clearance_m
+    return MissionPlan(spec, plan, z, terminal, predicted, time.perf_counter() - start, verdict,
+                       None if verdict.go else verdict.reason)
+
+
+def _after_the_pass(world, record):
+    """How the flight ended after the quad's rear passed the wall's far face (the truth): the
+    pass time, the stopping distance beyond the far face (m), the peak speed (m/s), the largest
+    swing (deg), the time the swing last exceeded the settle bound, and the verdicts."""
+    m, far = world.mission, world.window.wall_y + 0.5 * world.window.thickness
+    x = record.state
+    past = x[:, 0] - world.quadrotor.arm_length > far
+    speed = np.hypot(x[:, 5], x[:, 6])
+    if not past.any():
+        return {"t_pass": None, "beyond_wall": False, "at_rest": bool(speed[-1] < REST_SPEED)}
+    i = int(np.argmax(past))
+    swing = np.degrees(np.abs(x[i:, 3]))
+    over = np.flatnonzero(swing >= m.settle_swing_deg)
+    t_swing = float(record.t[i + over[-1]]) if over.size else float(record.t[i])
+    t_pass = float(record.t[i])
+    return {
+        "t_pass": t_pass, "beyond_wall": bool(past[-1]),
+        "stopping_distance_m": float(np.max(x[i:, 0]) - far),
+        "peak_speed_after_pass": float(np.max(speed[i:])),
+        "largest_swing_deg_after_pass": float(np.max(swing)),
+        "swing_settled_at_s": t_swing if t_swing < record.t[-1] else None,
+        "at_rest": bool(speed[-1] < REST_SPEED),
+        "swing_settled": bool(t_swing - t_pass <= m.settle_time_s and record.t[-1] - t_pass >= m.settle_time_s),
+    }
 
 
 def evaluate_flight(world, record, plan):
-    """Did the flight pass? Clearances, contacts, stages, cable events, the hover after.
-    The referee: ``world`` is the truth (where the wall really is)."""
+    """Did the flight pass? Clearances, contacts, stages, cable events, and the stop after.
+    The referee: ``world`` is the truth (where the wall really is).
+
+    A pass: no contact, not aborted, every clearance ≥ PASS_CLEARANCE_M, and after the wall the
+    vehicle comes to rest (speed < REST_SPEED at the end) beyond it, no more than
+    ``mission.stop_room_m`` past its far face, with the load's swing under
+    ``mission.settle_swing_deg`` within ``mission.settle_time_s`` of the pass and after it.
+    An aborted flight reports no clearance (it never came to the wall).
+    """
     clearance = record.clearance
     stage = record.stage
     least = clearance["min_clearance_m"]
-    final_speed = float(np.hypot(record.state[-1, 5], record.state[-1, 6]))
-    beyond = bool(record.state[-1, 0] > world.window.wall_y + 0.5 * world.window.thickness
-                  + world.quadrotor.arm_length)
     aborted = bool(np.any(stage == ABORT))
     slack = np.flatnonzero(np.diff(record.taut.astype(int)) != 0)
     t_f = world.mission.start + plan.tf
     i_f = int(np.argmin(np.abs(record.t - t_f)))
     x_f = record.state[i_f]
-    passed = (not clearance["collided"] and not aborted and beyond and final_speed < 0.2
+    after = _after_the_pass(world, record)
+    room = world.mission.stop_room_m
+    stopped = (after["beyond_wall"] and after["at_rest"] and after["swing_settled"]
+               and after["stopping_distance_m"] <= room)
+    passed = (not clearance["collided"] and not aborted and stopped
               and min(least.values()) >= PASS_CLEARANCE_M)
     if aborted:
         cause = "aborted before the wall: " + ABORT_CAUSES[record.abort_reason]
@@ -107,19 +169,30 @@ def evaluate_flight(world, record, plan):
     elif min(least.values()) < PASS_CLEARANCE_M:
         body = min(least, key=least.get)
         cause = f"{body} cleared by only {least[body] * 100:.1f} cm"
-    elif not beyond or final_speed >= 0.2:
-        cause = "did not come to hover beyond the wall"
+    elif not after["beyond_wall"]:
+        cause = "did not settle: not beyond the wall at the end"
+    elif after["stopping_distance_m"] > room:
+        cause = (f"did not settle: ran {after['stopping_distance_m']:.2f} m past the wall "
+                 f"(room {room:g} m)")
+    elif not after["at_rest"]:
+        cause = "did not settle: still moving at the end"
+    elif not after["swing_settled"]:
+        cause = (f"did not settle: swing over {world.mission.settle_swing_deg:g} deg "
+                 f"{world.mission.settle_time_s:g} s after the pass")
     else:
         cause = None
     return {
-        "passed": passed, "cause": cause,
-        "min_clearance_m": {k: float(v) for k, v in least.items()},
-        "min_clearance_time_s": {k: float(v) for k, v in clearance["min_clearance_time_s"].items()},
+        "passed": passed, "refused": False, "cause": cause,
+        "min_clearance_m": None if aborted else {k: float(v) for k, v in least.items()},
+        "min_clearance_time_s": None if aborted else {k: float(v) for k, v in
+                                                      clearance["min_clearance_time_s"].items()},
         "contacts": clearance["contacts"], "aborted": aborted,
         "abort_time_s": float(record.t[np.argmax(stage == ABORT)]) if aborted else None,
-        "passed_wall_time_s": (float(record.t[np.argmax(stage == PASSED)])
-                               if np.any(stage == PASSED) else None),
-        "hover_after": {"y": float(record.state[-1, 0]), "speed": final_speed, "beyond_wall": beyond},
+        "passed_wall_time_s": after["t_pass"],
+        "after_pass": after,
+        "hover_after": {"y": float(record.state[-1, 0]),
+                        "speed": float(np.hypot(record.state[-1, 5], record.state[-1, 6])),
+                        "beyond_wall": after["beyond_wall"]},
         "cable_events": [{"t": float(record.t[i + 1]),
                           "to": "taut" if record.taut[i + 1] else "slack"} for i in slack],
         "y_e_at_tf": float(x_f[4] * math.sin(x_f[3])), "y_q_at_tf": float(x_f[0]),
@@ -160,28 +233,49 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
     mission_plan = plan_mission(lab, estimate.loes, terminal)
     timings["planning_s"] = mission_plan.planning_time_s
     plan = mission_plan.plan
-    say(f"  x_F = ({', '.join(f'{v:.2f}' for v in mission_plan.spec.xf)}), cruise z = "
-        f"{mission_plan.z_cruise:.3f} m, cost {plan.cost:.3f}, t_F {plan.tf:.1f} s, "
-        f"solved by {plan.solver} in {plan.solve_time_s * 1e3:.1f} ms")
+    if plan is not None:
+        say(f"  x_F = ({', '.join(f'{v:.2f}' for v in mission_plan.spec.xf)}), cruise z = "
+            f"{mission_plan.z_cruise:.3f} m, cost {plan.cost:.3f}, t_F {plan.tf:.1f} s, "
+            f"solved by {plan.solver} in {plan.solve_time_s * 1e3:.1f} ms; predicted least "
+            f"clearance {mission_plan.predicted_clearance_m * 100:.1f} cm")
+    say("verdict before stage II: " + ("GO" if not mission_plan.refused
+                                       else f"REFUSED — {mission_plan.refusal}"))
     flights, outcomes = {}, {}
     for tracker in trackers:
+        if mission_plan.refused:
+            outcomes[tracker] = refused_outcome(mission_plan.refusal, mission_plan.verdict)
+            continue
         say(f"window flight, tracker '{tracker}' ...")
         flights[tracker] = fly_window(scenario, plan, estimate.loes, mission_plan.z_cruise, tracker)
         outcomes[tracker] = evaluate_flight(world, flights[tracker], plan)
-        o = outcomes[tracker]
-        say(f"  {'PASSED' if o['passed'] else 'FAILED'}: clearance quad "
-            f"{o['min_clearance_m']['quad'] * 100:.1f} cm, cable {o['min_clearance_m']['cable'] * 100:.1f} cm, "
-            f"load {o['min_clearance_m']['load'] * 100:.1f} cm" + (f" ({o['cause']})" if o["cause"] else ""))
-    if paper_baseline:
+        say("  " + outcome_line(outcomes[tracker]))
+    if paper_baseline:  # the paper had no verdict: its experiment is flown as it was
         say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")
         baseline = plan_mission(lab, estimate.loes, terminal="paper")
         flights[PAPER_BASELINE] = fly_window(scenario, baseline.plan, estimate.loes, baseline.z_cruise,
                                              "paper")
         o = outcomes[PAPER_BASELINE] = evaluate_flight(world, flights[PAPER_BASELINE], baseline.plan)
-        say(f"  {'PASSED' if o['passed'] else 'FAILED'}" + (f" ({o['cause']})" if o["cause"] else ""))
+        o["verdict"] = baseline.verdict.summary()
+        say("  " + outcome_line(o))
     timings["window_flights_s"] = sum(f.wall_time_s for f in flights.values())
     timings["total_s"] = time.perf_counter() - start
     return MissionResult(world, lab, record, estimate, mission_plan, flights, outcomes, timings)
+
+
+def outcome_line(outcome):
+    """One line of an outcome: the verdict, the clearances (or why there are none) and the stop."""
+    if outcome["refused"]:
+        return f"REFUSED before take-off: {outcome['reason']}"
+    verdict = "PASSED" if outcome["passed"] else "FAILED"
+    least = outcome["min_clearance_m"]
+    text = verdict + (f": clearance quad {least['quad'] * 100:.1f} cm, cable {least['cable'] * 100:.1f} cm, "
+                      f"load {least['load'] * 100:.1f} cm" if least else "")
+    after = outcome.get("after_pass") or {}
+    if after.get("t_pass") is not None:
+        text += (f"; stopped {after['stopping_distance_m']:.2f} m past the wall, peak speed "
+                 f"{after['peak_speed_after_pass']:.2f} m/s, largest swing "
+                 f"{after['largest_swing_deg_after_pass']:.0f} deg")
+    return text + (f" ({outcome['cause']})" if outcome["cause"] else "")
 
 
 def trial(scenario, seed, trackers=TRACKERS):
@@ -193,9 +287,10 @@ def trial(scenario, seed, trackers=TRACKERS):
         result = run_mission(dataclasses.replace(scenario, truth=truth), trackers=trackers)
     except Exception as e:  # a trial that cannot plan is a failed trial with its reason
         return {"seed": seed, "error": f"{type(e).__name__}: {str(e).splitlines()[0]}"}
-    est = result.estimate
+    est, mp = result.estimate, result.mission_plan
+    keys = ("passed", "refused", "cause", "min_clearance_m", "aborted", "y_e_at_tf", "after_pass")
     return {"seed": seed, "K": est.K, "wn": est.wn, "zeta": est.zeta,
-            "xf": list(result.mission_plan.spec.xf), "z_cruise": result.mission_plan.z_cruise,
-            "trackers": {name: {k: o[k] for k in ("passed", "cause", "min_clearance_m", "aborted",
-                                                  "y_e_at_tf")}
+            "xf": None if mp.spec is None else list(mp.spec.xf), "z_cruise": mp.z_cruise,
+            "predicted_clearance_m": mp.predicted_clearance_m, "refusal": mp.refusal,
+            "trackers": {name: {**{k: o.get(k) for k in keys}, "contacts": len(o["contacts"])}
                          for name, o in result.outcomes.items()}}

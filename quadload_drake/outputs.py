@@ -4,7 +4,18 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["write_text_atomically", "write_bytes_atomically"]
+__all__ = ["write_text_atomically", "write_bytes_atomically", "check_writable"]
+
+
+def check_writable(path, option):
+    """Raise :class:`InputError` now if ``path`` cannot be written (checked before the work)."""
+    from quadload_drake.errors import InputError
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise InputError(f"{option} {path}: is a folder, not a file")
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise InputError(f"{option} {path}: cannot write there (no such folder, or not writable)")
 
 
 def write_bytes_atomically(path, data: bytes) -> Path:

@@ -17,6 +17,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
 from quadload_drake.errors import InputError  # noqa: E402
+from quadload_drake.mission import outcome_line  # noqa: E402
 from quadload_drake.outputs import write_bytes_atomically, write_text_atomically  # noqa: E402
 from quadload_drake.systems.clearance import BODIES, body_geometry, wall_rectangles  # noqa: E402
 from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, HOVER, PASSED, SWING  # noqa: E402
@@ -39,9 +40,10 @@ FIGURE_CAPTIONS = {
 
 
 def reported_tracker(result):
-    """The tracker the report and figures show: the world's default if flown, else the first."""
+    """The tracker the report and figures show: the world's default if flown, else the first
+    flown; the default when nothing was flown (the pass was refused before take-off)."""
     default = result.lab.mission.tracker
-    return default if default in result.flights else next(iter(result.flights))
+    return default if default in result.flights or not result.flights else next(iter(result.flights))
 
 
 def _plan_of(result, tracker):
@@ -224,20 +226,28 @@ def report_json(result) -> dict:
     tracker = reported_tracker(result)
     outcome = result.outcomes[tracker]
     mp, plan, est = result.mission_plan, result.mission_plan.plan, result.estimate
+    least = outcome["min_clearance_m"]
+    planned = None if plan is None else {
+        "cost": plan.cost, "tf": plan.tf, "x0": list(mp.spec.x0), "xf": list(mp.spec.xf),
+        "z_cruise": mp.z_cruise, "terminal": mp.terminal,
+        "predicted_clearance_m": mp.predicted_clearance_m, "model": plan.model,
+        "solver": plan.solver, "status": plan.status, "details": plan.summary()}
     return _jsonable({
         "tracker": tracker,
         "passed": outcome["passed"],
+        "refused": outcome["refused"],
+        "reason": outcome.get("reason"),
+        "verdict": None if mp.verdict is None else mp.verdict.summary(),
         "cause": outcome["cause"],
-        "min_clearance_m": {body: outcome["min_clearance_m"][body] for body in BODIES},
+        "min_clearance_m": None if least is None else {body: least[body] for body in BODIES},
         "min_clearance_time_s": outcome["min_clearance_time_s"],
         "contacts": outcome["contacts"],
+        "after_pass": outcome.get("after_pass"),
         "identified": {"K": est.K, "wn": est.wn, "zeta": est.zeta, "fit_percent": est.fit_percent,
                        "warnings": list(est.warnings), "details": est.summary()},
-        "plan": {"cost": plan.cost, "tf": plan.tf, "x0": list(mp.spec.x0), "xf": list(mp.spec.xf),
-                 "z_cruise": mp.z_cruise, "terminal": mp.terminal,
-                 "predicted_clearance_m": mp.predicted_clearance_m, "model": plan.model,
-                 "solver": plan.solver, "status": plan.status, "details": plan.summary()},
-        "solve_times_s": {"plan_solve": plan.solve_time_s, "plan_build": plan.build_time_s,
+        "plan": planned,
+        "solve_times_s": {"plan_solve": None if plan is None else plan.solve_time_s,
+                          "plan_build": None if plan is None else plan.build_time_s,
                           "planning_total": mp.planning_time_s,
                           "identify": result.timings.get("identify_s")},
         "trackers": result.outcomes,
@@ -256,10 +266,10 @@ def report_markdown(result, figures) -> str:
     r = report_json(result)
     tracker, ident, plan = r["tracker"], r["identified"], r["plan"]
     lines = ["# Through the window: mission report", ""]
-    verdict = "PASSED" if r["passed"] else f"FAILED — {r['cause']}"
-    lines += [f"**Tracker `{tracker}`: {verdict}.** Least clearance: quad {_cm(r['min_clearance_m']['quad'])} cm, "
-              f"cable {_cm(r['min_clearance_m']['cable'])} cm, load {_cm(r['min_clearance_m']['load'])} cm "
-              f"(a pass needs every body ≥ 2 cm from every edge, no contact, hover beyond the wall)."]
+    verdict = ("REFUSED before take-off" if r["refused"] else "PASSED" if r["passed"] else "FAILED")
+    lines += [f"**Tracker `{tracker}`: {verdict}** — {outcome_line(r['trackers'][tracker])} "
+              f"(a pass needs every body ≥ 2 cm from every edge, no contact, and the vehicle at rest "
+              f"within the room beyond the wall with the swing settled)."]
     if tracker != result.lab.mission.tracker:
         lines += ["", f"The world's default tracker `{result.lab.mission.tracker}` was not flown; "
                       f"this report shows `{tracker}`."]
@@ -270,25 +280,23 @@ def report_markdown(result, figures) -> str:
               "| flight | verdict | quad cm | cable cm | load cm | y_e(t_F) m | real-time factor | why |",
               "|---|---|---|---|---|---|---|---|"]
     for name, o in r["trackers"].items():
-        least = o["min_clearance_m"]
-        lines.append(f"| `{name}` | {'passed' if o['passed'] else '**failed**'} | {_cm(least['quad'])} | "
-                     f"{_cm(least['cable'])} | {_cm(least['load'])} | {o['y_e_at_tf']:.3f} | "
-                     f"{o['real_time_factor']:.1f} | {o['cause'] or ''} |")
+        least = o["min_clearance_m"] or {body: None for body in BODIES}
+        flown = not o["refused"]
+        lines.append(f"| `{name}` | {'refused' if not flown else 'passed' if o['passed'] else '**failed**'} | "
+                     f"{_cm(least['quad'])} | {_cm(least['cable'])} | {_cm(least['load'])} | "
+                     f"{o['y_e_at_tf']:.3f} | {o['real_time_factor']:.1f} | {o['cause'] or ''} |" if flown else
+                     f"| `{name}` | refused | — | — | — | — | — | {o['cause']} |")
     failed = [name for name, o in r["trackers"].items() if not o["passed"]]
     lines += ["", ("Failed: " + "; ".join(f"`{n}` — {r['trackers'][n]['cause']}" for n in failed) + "."
                    if failed else "Every flight passed.")]
     warnings = "; ".join(ident["warnings"]) or "none"
     lines += ["", "## Identification (paper §IV-A, Eq 10–17)", "",
               f"LOES from the chirp flight's log: K = {ident['K']:.4f}, ω_n = {ident['wn']:.4f} rad/s, "
-              f"ζ = {ident['zeta']:.4f}; fit {ident['fit_percent']:.1f} %; warnings: {warnings}.",
-              "", "## Plan (Eq 21, 25–29)", "",
-              f"From y_0 = {plan['x0'][0]:.2f} m to x_F = ({', '.join(f'{v:.2f}' for v in plan['xf'])}) "
-              f"(chosen from the {plan['terminal']}) at cruise z = {plan['z_cruise']:.3f} m; "
-              f"t_F = {plan['tf']:.2f} s, cost ∫ÿ² = {plan['cost']:.3f} m²/s³, {plan['model']} model, "
-              f"{plan['solver']} ({plan['status']}) in {r['solve_times_s']['plan_solve'] * 1e3:.1f} ms "
-              f"(planning in all {r['solve_times_s']['planning_total']:.2f} s)."]
-    if plan["predicted_clearance_m"] is not None:
-        lines[-1] += f" Predicted least clearance {_cm(plan['predicted_clearance_m'])} cm."
+              f"ζ = {ident['zeta']:.4f}; fit {ident['fit_percent']:.1f} %; warnings: {warnings}."]
+    if plan is None:
+        lines += ["", "## Plan", "", f"None: {r['reason']}."]
+    else:
+        lines += _plan_lines(r, plan)
     lines += ["", "## Figures", ""]
     for name, caption in figures.items():
         lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
@@ -299,6 +307,21 @@ def report_markdown(result, figures) -> str:
               "flight's mocap log with stage and reference; `plan.csv`: the 50 Hz set-points",
               "- `diagrams/`: the Drake diagrams' graphs", "", "## Timings", "", timings, ""]
     return "\n".join(lines)
+
+
+def _plan_lines(r, plan):
+    lines = ["", "## Plan (Eq 21, 25–29)", "",
+              f"From y_0 = {plan['x0'][0]:.2f} m to x_F = ({', '.join(f'{v:.2f}' for v in plan['xf'])}) "
+              f"(chosen from the {plan['terminal']}) at cruise z = {plan['z_cruise']:.3f} m; "
+              f"t_F = {plan['tf']:.2f} s, cost ∫ÿ² = {plan['cost']:.3f} m²/s³, {plan['model']} model, "
+              f"{plan['solver']} ({plan['status']}) in {r['solve_times_s']['plan_solve'] * 1e3:.1f} ms "
+              f"(planning in all {r['solve_times_s']['planning_total']:.2f} s)."]
+    if plan["predicted_clearance_m"] is not None:
+        lines[-1] += f" Predicted least clearance {_cm(plan['predicted_clearance_m'])} cm."
+    if r["verdict"] is not None:
+        lines[-1] += " Verdict before stage II: " + ("go." if r["verdict"]["go"] else
+                                                     f"refused — {r['verdict']['reason']}.")
+    return lines
 
 
 def _window_flight_csv(record):
@@ -324,18 +347,22 @@ def write_mission_outputs(result, out_dir) -> list:
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError(f"output folder {out} exists and is not empty (never overwritten)")
     tracker = reported_tracker(result)
-    record = result.flights[tracker]
+    record = result.flights.get(tracker)  # None: refused before take-off, nothing flown
     files = {
         "fig3.png": identification_figure_png(result.identification.flight_log(), result.estimate),
         "fig7.png": _png(FIGURES["fig7"][1]()),
-        "fig8.png": fig8_png(result, tracker),
-        "pass.png": pass_png(result, tracker),
     }
+    if record is not None:
+        files["fig8.png"] = fig8_png(result, tracker)
+        files["pass.png"] = pass_png(result, tracker)
+    captions = {n: FIGURE_CAPTIONS[n] for n in FIGURE_CAPTIONS if n in files}
     files["report.json"] = json.dumps(report_json(result), indent=2, allow_nan=False) + "\n"
-    files["report.md"] = report_markdown(result, {n: FIGURE_CAPTIONS[n] for n in FIGURE_CAPTIONS})
-    files["window_flight.csv"] = _window_flight_csv(record)
-    files["plan.csv"] = result.mission_plan.plan.setpoints_csv()
-    files["replay.html"] = replay_html(result.world, record, _plan_of(result, tracker))
+    files["report.md"] = report_markdown(result, captions)
+    if record is not None:
+        files["window_flight.csv"] = _window_flight_csv(record)
+        files["replay.html"] = replay_html(result.world, record, _plan_of(result, tracker))
+    if result.mission_plan.plan is not None:
+        files["plan.csv"] = result.mission_plan.plan.setpoints_csv()
     written = [write_log(out / "idflight.csv", result.identification.flight_log())]
     for name, data in files.items():
         write = write_text_atomically if isinstance(data, str) else write_bytes_atomically

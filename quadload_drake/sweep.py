@@ -117,15 +117,26 @@ def run_trial(base_world, seed, trackers=TRACKERS):
     record = {"seed": int(seed), "draws": draws}
     if "error" in result:
         return {**record, "error": result["error"]}
-    record.update({k: float(result[k]) for k in ("K", "wn", "zeta", "z_cruise")})
-    record["xf"] = [float(v) for v in result["xf"]]
+    record.update({k: float(result[k]) for k in ("K", "wn", "zeta")})
+    record["z_cruise"] = None if not math.isfinite(result["z_cruise"]) else float(result["z_cruise"])
+    record["xf"] = None if result["xf"] is None else [float(v) for v in result["xf"]]
+    predicted = result["predicted_clearance_m"]
+    record["predicted_clearance_m"] = float(predicted) if math.isfinite(predicted) else None
+    record["refusal"] = result["refusal"]
     record["trackers"] = {}
     for name, o in result["trackers"].items():
-        clearance = {body: float(v) for body, v in o["min_clearance_m"].items()}
+        clearance = (None if o["min_clearance_m"] is None else
+                     {body: float(v) for body, v in o["min_clearance_m"].items()})
+        after = o.get("after_pass") or {}
         record["trackers"][name] = {
-            "passed": bool(o["passed"]), "cause": o["cause"], "aborted": bool(o["aborted"]),
-            "min_clearance_m": clearance, "least_clearance_m": min(clearance.values()),
-            "y_e_at_tf": float(o["y_e_at_tf"])}
+            "passed": bool(o["passed"]), "refused": bool(o["refused"]), "cause": o["cause"],
+            "aborted": bool(o["aborted"]), "contacts": int(o.get("contacts") or 0),
+            "min_clearance_m": clearance,
+            "least_clearance_m": None if clearance is None else min(clearance.values()),
+            "y_e_at_tf": None if o.get("y_e_at_tf") is None else float(o["y_e_at_tf"]),
+            "stopping_distance_m": after.get("stopping_distance_m"),
+            "peak_speed_after_pass": after.get("peak_speed_after_pass"),
+            "largest_swing_deg_after_pass": after.get("largest_swing_deg_after_pass")}
     return record
 
 
@@ -138,7 +149,20 @@ def trial_seeds(seed, trials):
 def cause_category(cause):
     """A failure cause without its numbers (time, centimetres), so that causes can be counted."""
     cause = re.sub(r" at t = .*$", "", cause)
-    return re.sub(r"cleared by only .*$", f"cleared by < {PASS_CLEARANCE_M * 100:g} cm", cause)
+    cause = re.sub(r"cleared by only .*$", f"cleared by < {PASS_CLEARANCE_M * 100:g} cm", cause)
+    if cause.startswith("refused: "):  # the binding check, without its numbers and units
+        check = re.sub(r"[-+]?\d+(\.\d+)?", "…", cause[len("refused: "):])
+        check = re.sub(r"… ?(cm|m/s²|m/s|m|N|rad|s)(?=[\s,;)]|$)", "…", check)
+        return "refused: " + check
+    return re.sub(r"^did not settle: (ran) .*$", r"did not settle: ran past the room", cause)
+
+
+DELAY_BINS = ((0.0, 0.020), (0.020, 0.035), (0.035, 0.050), (0.050, math.inf))  # s
+
+
+def total_delay(record):
+    """The trial's true link delay plus capture latency (s)."""
+    return record["draws"]["command_link.delay_s"] + record["draws"]["motion_capture.latency_s"]
 
 
 def wilson_interval(passed, n, z=1.96):
@@ -151,8 +175,9 @@ def wilson_interval(passed, n, z=1.96):
 
 def summarise(records, trackers):
     """Per tracker: passes out of all trials (a trial that could not plan fails every tracker),
-    the pass rate and its 95 % interval, quantiles of the least clearance (m, over flights that
-    reached the wall, i.e. not aborted), and the failure causes counted."""
+    the pass rate and its 95 % interval, refusals, aborts and flights that touched the wall,
+    quantiles of the least clearance (m, over flights that reached the wall: neither refused nor
+    aborted), the pass rate per total-delay bin (``DELAY_BINS``) and the failure causes counted."""
     summary = {}
     n = len(records)
     for name in trackers:
@@ -160,14 +185,23 @@ def summarise(records, trackers):
         passed = sum(o["passed"] for o in flown)
         causes = Counter(cause_category(o["cause"]) for o in flown if not o["passed"])
         causes.update(f"mission error: {r['error'].split(':')[0]}" for r in records if "error" in r)
-        least = np.array([o["least_clearance_m"] for o in flown if not o["aborted"]])
+        crossed = [o for o in flown if not o["aborted"] and not o.get("refused")]
+        least = np.array([o["least_clearance_m"] for o in crossed])
+        bins = []
+        for low, high in DELAY_BINS:
+            inside = [r for r in records if low <= total_delay(r) < high]
+            ok = sum(1 for r in inside if "error" not in r and r["trackers"][name]["passed"])
+            bins.append({"delay_s": [low, high], "trials": len(inside), "passed": ok})
         clearance = ({"crossings": int(least.size), "min": float(least.min()),
                       **{k: float(np.quantile(least, q)) for k, q in QUANTILES.items()},
                       "max": float(least.max())} if least.size else {"crossings": 0})
         low, high = wilson_interval(passed, n)
         summary[name] = {"trials": n, "passed": int(passed), "pass_rate": passed / n,
                          "pass_rate_95ci": [low, high], "least_clearance_m": clearance,
-                         "causes": dict(causes.most_common())}
+                         "refused": sum(1 for o in flown if o.get("refused")),
+                         "aborted": sum(1 for o in flown if o["aborted"]),
+                         "touched_wall": sum(1 for o in crossed if o.get("contacts")),
+                         "by_total_delay": bins, "causes": dict(causes.most_common())}
     return summary
 
 

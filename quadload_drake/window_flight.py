@@ -5,24 +5,38 @@ Trackers (stage II's outer loop; the same Eq 18 PD in stages I and III):
     feedforward  the PD, with the cable's pull cancelled in the thrust (``PositionPD``);
     tvlqr        feed-forward, and feedback on the swing itself: a finite-horizon LQR about the
                  plan on the identified LOES (Drake ``FiniteHorizonLinearQuadraticRegulator``),
-                 ÿ_des = ÿ_plan − K(τ)(x̂ − x_plan), x = (y_Q, ẏ_Q, y_e, ẏ_e).
+                 ÿ_des = ÿ_plan − K(τ)(x̂ − x_plan), x = (y_Q, ẏ_Q, y_e, ẏ_e);
+    replan       the cable's pull cancelled, and at every command tick the swing-up re-solved
+                 from the current estimate to the same x_F at the same t_F (a shrinking horizon,
+                 ``planning.replan.SwingReplanner``: the Eq 7 pendulum on the identified LOES,
+                 with the onboard loop's lag), the estimate first predicted forward over the
+                 lab's nominal capture latency and link delay with the commands in flight.
+Every tracker's numbers are the lab's: its gains, its delays, its identified LOES.
 """
+
+import dataclasses
+import math
+
 
 import numpy as np
 from pydrake.systems.controllers import (
     FiniteHorizonLinearQuadraticRegulator, FiniteHorizonLinearQuadraticRegulatorOptions,
+    LinearQuadraticRegulator,
 )
 from pydrake.systems.framework import DiagramBuilder
 
 from quadload_drake.flights import add_vehicle, log_port, simulate
+from quadload_drake.planning.replan import SwingReplanner
+from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.systems.clearance import ClearanceMonitor
-from quadload_drake.systems.mode_switcher import ModeSwitcher
+from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S, ModeSwitcher
 from quadload_drake.systems.plant import hover_state
 from quadload_drake.world import as_scenario
 
-__all__ = ["TRACKERS", "tracker_gains", "build_window_flight", "fly_window", "flight_duration"]
+__all__ = ["TRACKERS", "tracker_gains", "stop_gains", "ReplanTracker", "build_window_flight",
+           "fly_window", "flight_duration"]
 
-TRACKERS = ("paper", "feedforward", "tvlqr")
+TRACKERS = ("paper", "feedforward", "tvlqr", "replan")
 # LQR weights on (y_Q, ẏ_Q, y_e, ẏ_e) and ÿ_Q: position weight as the PD's K_p² (so the LQR's
 # position loop matches Eq 18's), the swing weighted to correct a 5 cm load error about as hard
 # as a 5 cm position error; the terminal weight pins x_F.
@@ -47,6 +61,115 @@ def tracker_gains(world, loes, tf, tracker):
     result = FiniteHorizonLinearQuadraticRegulator(system, context, 0.0, tf, LQR_Q, LQR_R, options)
     K = result.K
     return lambda tau: K.value(min(max(tau, 0.0), tf))[0]
+
+
+STOP_R = np.array([[4.0]])  # the stop's input weight: four times the tracker's, so that its loop
+                            # stays damped (ζ ≥ 0.24 on the LOES with the onboard lag) up to 60 ms
+                            # of delay, where R = 1 falls to ζ = 0.11
+
+
+def stop_gains(loes):
+    """Gains (k_y, k_ẏ, k_e, k_ė) of the stop and the hover after it, or after an abort: the
+    infinite-horizon LQR on the identified LOES (weights LQR_Q, STOP_R), so that the load's swing
+    (ζ ≈ 0.01 by itself) is damped by moving the quad (Drake ``LinearQuadraticRegulator``)."""
+    K, _ = LinearQuadraticRegulator(loes.A, loes.B, LQR_Q, STOP_R)
+    return K[0]
+
+
+REPLAN_COMMIT_S = 0.4   # s: the last re-solve is this long before t_F; its commands then play out
+                        # (a shorter horizon cannot meet x_F exactly with bounded commands)
+REPLAN_FAILURES = 3     # consecutive failed re-solves before the commit: abort
+BOUND_MARGIN = np.array([0.05, 0.2, 0.05, 0.2])  # the re-solve's state bounds: the plan's, this
+                        # much wider (m, m/s), so that noise on a state the plan holds at a bound
+                        # does not make the re-solve infeasible
+
+
+@dataclasses.dataclass(frozen=True)
+class _ReplanMemory:
+    """What the replanning tracker remembers between ticks (the mode switcher's abstract state):
+    the command sent at each tick (NaN: not yet), the last solution and its tick, and the count
+    of consecutive failed re-solves."""
+    sent: np.ndarray
+    solution: np.ndarray = None
+    solved_at: int = -1
+    failures: int = 0
+
+
+class ReplanTracker:
+    """The ``replan`` tracker: a shrinking-horizon re-solve at every command tick.
+
+    At tick k (τ = k·h + COMPUTE_OFFSET_S into stage II) the estimate is of the state one capture
+    latency ago; the tracker predicts it forward to s_k = D + k·h, when this tick's command will
+    act (D: the link's sampling tick plus its nominal delay), through the commands already sent,
+    with the actual acceleration a from its own lag model of them; then re-solves c_k, …, c_{N−1}
+    to x_F at t_F and sends c_k. A failed re-solve keeps the last solution's command; the last
+    REPLAN_COMMIT_S play the last solution out. ``update`` and ``command`` are called by the
+    mode switcher.
+    """
+
+    def __init__(self, lab, plan, loes):
+        a, link = lab.attitude_loop, lab.command_link
+        self.period = 1.0 / link.rate_hz
+        self.lead = DELAY_TICK + link.delay_s
+        self.lag = 2.0 * a.damping_ratio / a.natural_frequency + a.motor_time_constant
+        self.age = lab.motion_capture.latency_s + COMPUTE_OFFSET_S
+        spec = plan.spec
+        self.replanner = SwingReplanner(
+            plan, loes, plan.pendulum_length, self.lag, period=self.period, lead_s=self.lead,
+            u_max=0.9 * lab.gravity * math.tan(lab.quadrotor.tilt_max),
+            x_min=np.array(spec.x_min) - BOUND_MARGIN, x_max=np.array(spec.x_max) + BOUND_MARGIN,
+            xf=spec.xf, model="pendulum" if plan.model == "pendulum" else "loes")
+        self.commit_tick = int(math.floor((plan.tf - REPLAN_COMMIT_S - self.lead) / self.period))
+
+    def initial_memory(self):
+        return _ReplanMemory(sent=np.full(self.replanner.num_ticks, np.nan))
+
+    def _tick(self, tau):
+        return int(round((tau - COMPUTE_OFFSET_S) / self.period))
+
+    def _sent(self, memory, t):
+        """The command acting at swing-up time t (0 before the first, hover)."""
+        k = math.floor((t - self.lead) / self.period + 1e-9)
+        return memory.sent[k] if 0 <= k < memory.sent.size and np.isfinite(memory.sent[k]) else 0.0
+
+    def _acceleration(self, memory, t):
+        """a(t) of the lag model under the commands sent (a = 0 in the hover before)."""
+        a, s, decay = 0.0, self.lead, math.exp(-self.period / self.lag)
+        for c in memory.sent[np.isfinite(memory.sent)]:
+            if s + self.period > t:
+                return c + (a - c) * math.exp(-(t - s) / self.lag) if t > s else a
+            a, s = c + (a - c) * decay, s + self.period
+        return a
+
+    def update(self, memory, tau, x):
+        """Re-solve at the tick of ``tau`` from the LOES estimate ``x``; (memory, ok)."""
+        k = self._tick(tau)
+        n = self.replanner.num_ticks
+        if k >= n:
+            return memory, True
+        solution, solved_at, failures = memory.solution, memory.solved_at, memory.failures
+        if k <= self.commit_tick or solution is None:
+            t_est = tau - self.age
+            xi = np.r_[x, self._acceleration(memory, t_est)]
+            xi = self.replanner.predict(xi, t_est, self.replanner.grid[k], lambda t: self._sent(memory, t))
+            result = self.replanner.solve(k, xi)
+            if result.success:
+                solution, solved_at, failures = result.commands, k, 0
+            else:
+                failures += 1
+        if solution is not None and 0 <= k - solved_at < solution.size:
+            command = float(solution[k - solved_at])
+        else:
+            command = self.replanner.nominal_command(k)
+        sent = memory.sent.copy()
+        sent[k] = command
+        memory = _ReplanMemory(sent, solution, solved_at, failures)
+        return memory, failures < REPLAN_FAILURES
+
+    def command(self, memory, tau):
+        """The command of the tick of ``tau`` (the last one sent; hover before the first)."""
+        k = min(self._tick(tau), memory.sent.size - 1)
+        return float(memory.sent[k]) if np.isfinite(memory.sent[k]) else 0.0
 
 
 def actuation_latency(world):
@@ -77,9 +200,11 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None):
     builder = DiagramBuilder()
     handles = add_vehicle(builder, scenario, cable_feedforward=tracker != "paper")
     y0 = float(plan.loes_state(0.0)[0][0])
-    lead = 0.0 if tracker == "paper" else actuation_latency(lab)
+    lead = 0.0 if tracker in ("paper", "replan") else actuation_latency(lab)
+    replanner = ReplanTracker(lab, plan, loes) if tracker == "replan" else None
     switcher = builder.AddNamedSystem("mode_switcher", ModeSwitcher(
-        lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead))
+        lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead,
+        replanner=replanner, stop_gains=stop_gains(loes)))
     builder.Connect(handles.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
     builder.Connect(switcher.GetOutputPort("reference"), handles.controller.GetInputPort("reference"))
     builder.Connect(switcher.GetOutputPort("feedback"), handles.controller.GetInputPort("feedback"))

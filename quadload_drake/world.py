@@ -26,10 +26,11 @@ __all__ = [
     "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
     "Chirp", "PositionGains", "Gust", "Window", "Mission", "Simulation", "World", "Scenario",
     "as_scenario", "load_scenario", "load_world", "world_to_yaml", "scenario_to_yaml",
-    "lab_differences", "GRAVITY",
+    "lab_differences", "GRAVITY", "TF_MAX_S",
 ]
 
 GRAVITY = 9.81  # m/s², standard gravity rounded as in the paper's Eq 20 use.
+TF_MAX_S = 30.0  # s: the longest swing-up planned (the paper's are 3–7 s; ~15 pendulum periods)
 
 
 @dataclasses.dataclass
@@ -142,16 +143,20 @@ class Mission:
     tf: float = 5.0                 # s: swing-up duration t_F (the paper's flown case, Eq 29).
     planning_model: str = "pendulum"  # "loes" (paper Eq 9) or "pendulum" (Eq 7, exact at 35° swing).
     terminal: str = "window"        # "paper": x_F = (1.2, 2.0, 0.6, 0); "window": chosen from the gap.
-    tracker: str = "paper"          # "paper" (Eq 18–20), "feedforward" (+ cable pull), "tvlqr"
+    tracker: str = "replan"         # "paper" (Eq 18–20), "feedforward" (+ cable pull), "tvlqr"
                                     # (+ swing feedback). The default by the 100-trial sweep: the
                                     # paper's PD passed 77 %, never touching; tvlqr 53 %, ff 2 %.
     abort_tracking_m: float = 0.3   # m: stage II aborts when |y_Q − y_r| exceeds this …
     abort_terminal_m: float = 0.12  # m: … or the predicted y_e(t_F) misses the plan by this …
     abort_commit_s: float = 1.0     # s: … checked up to this long before t_F (then committed).
     abort_stop_m: float = 0.7       # m: an abort hovers at least this far before the wall.
-    pass_margin_m: float = 0.3      # m: stage III ends when the quad is this far past the wall.
-    hover_beyond_m: float = 1.0     # m: then it hovers this far beyond the wall.
-    settle: float = 3.0             # s: flown after the pass.
+    pass_margin_m: float = 0.05     # m: stage III ends when quad and load are this far past the
+                                    # wall's far face (their near edges); then the stop begins …
+    hover_beyond_m: float = 0.8     # m: … to rest this far beyond the wall (its centre plane) …
+    stop_room_m: float = 1.5        # m: … never more than this beyond its far face.
+    settle_time_s: float = 5.0      # s: the load's swing must be under settle_swing_deg this long
+    settle_swing_deg: float = 10.0  # deg: after the quad passed the wall (and stay so).
+    settle: float = 6.0             # s: flown after t_F + 2 s (the pass, the stop, the settle).
 
 
 @dataclasses.dataclass
@@ -216,6 +221,7 @@ _POSITIVE = {
     "gust.duration", "window.thickness", "window.gap_height", "simulation.accuracy",
     "simulation.max_step", "mission.tf", "mission.abort_tracking_m", "mission.abort_terminal_m",
     "mission.abort_stop_m", "mission.pass_margin_m", "mission.hover_beyond_m",
+    "mission.stop_room_m", "mission.settle_time_s", "mission.settle_swing_deg",
 }
 _NON_NEGATIVE = {
     "quadrotor.linear_drag", "load.drag_coefficient", "load.drag_area", "load.air_density",
@@ -228,7 +234,7 @@ _CHOICES = {
                               "implicit_euler"),
     "mission.planning_model": ("loes", "pendulum"),
     "mission.terminal": ("paper", "window"),
-    "mission.tracker": ("paper", "feedforward", "tvlqr"),
+    "mission.tracker": ("paper", "feedforward", "tvlqr", "replan"),
 }
 
 
@@ -272,6 +278,12 @@ def validate(world: World) -> World:
     for path, choices in _CHOICES.items():
         if _value(world, path) not in choices:
             raise InputError(f"'{path}' must be one of {', '.join(choices)}, got {_value(world, path)!r}")
+    m = world.mission
+    if not m.hover_beyond_m < m.stop_room_m + 0.5 * world.window.thickness:
+        raise InputError(f"'mission.hover_beyond_m' = {m.hover_beyond_m} m must rest inside the stop room "
+                         f"(mission.stop_room_m = {m.stop_room_m} m beyond the wall's far face)")
+    if m.tf > TF_MAX_S:
+        raise InputError(f"'mission.tf' = {m.tf} s is beyond the longest swing-up planned, {TF_MAX_S:g} s")
     if world.cable.restitution > 1:
         raise InputError(f"'cable.restitution' must be at most 1, got {world.cable.restitution}")
     if world.quadrotor.tilt_max >= math.pi / 2:

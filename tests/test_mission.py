@@ -1,10 +1,12 @@
 """The window mission (paper §IV-B/C) on the hybrid plant: the claims of issue 5."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
 
+from quadload_drake import cli
 from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
@@ -14,6 +16,7 @@ from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude
 from quadload_drake.systems.mode_switcher import ABORT
+from quadload_drake.verdict import preflight
 from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import Load, World
 
@@ -87,20 +90,22 @@ def test_plan_comes_from_the_identified_loes_not_the_truth():
     assert replanned.cost == pytest.approx(plans[1].cost, rel=1e-9)
 
 
-def test_plan_too_fast_for_the_vehicle_is_aborted_before_the_wall():
-    """t_F = 2 s needs ~10 m/s² (a 44° tilt); the vehicle tilts 40° at most: abort, hover."""
+def test_plan_too_fast_for_the_vehicle_is_refused_before_stage_two(tmp_path):
+    """t_F = 2 s needs ~10 m/s² (a 44° tilt); the vehicle tilts 40° at most: the verdict refuses
+    it, naming the tilt with its numbers, and ``fly`` exits 3 without flying into the wall."""
     world = World()
     spec = plan_mission(world, NOMINAL_LOES, terminal="paper").spec
     fast = dataclasses.replace(spec, tf_min=2.0, tf_max=2.0, u_min=-15.0, u_max=15.0,
                                x_min=[-3.0, -6.0, -0.7, -6.0], x_max=[3.0, 6.0, 0.7, 6.0])
     plan = plan_swing(NOMINAL_LOES, fast)
-    record = fly_window(world, plan, NOMINAL_LOES, centred_altitude(world, PAPER_XF[2]))
-    outcome = evaluate_flight(world, record, plan)
-    assert outcome["aborted"] and np.any(record.stage == ABORT)
-    assert "beyond the vehicle" in outcome["cause"]
-    assert not record.clearance["collided"]
-    front = record.state[:, 0] + world.quadrotor.arm_length
-    assert front.max() < world.window.wall_y - 0.5 * world.window.thickness
+    verdict = preflight(world, NOMINAL_LOES, plan, centred_altitude(world, PAPER_XF[2]))
+    assert not verdict.go and not verdict.checks["tilt"][2]
+    assert "tilt limit 0.70 rad allows 8.26 m/s²" in verdict.reason
+    csv, out = tmp_path / "fast.csv", tmp_path / "out.json"
+    csv.write_text(plan.setpoints_csv())
+    assert cli.main(["fly", "--plan", str(csv), "--loes", "-1.0,3.13,0.01", "--json", str(out)]) == 3
+    outcome = json.loads(out.read_text())
+    assert outcome["refused"] and outcome["min_clearance_m"] is None and "tilt" in outcome["reason"]
 
 
 @pytest.mark.parametrize("tracker", ["paper", "tvlqr"])

@@ -63,7 +63,8 @@ def test_nan_and_inf_become_null(result):
 def test_markdown_says_which_flight_failed_and_why(result):
     failed = _with_outcome(result, passed=False, cause="load hit the lower edge at t = 7.90 s")
     text = report_markdown(failed, {})
-    assert "FAILED — load hit the lower edge at t = 7.90 s" in text
+    headline = text.splitlines()[2]
+    assert "FAILED" in headline and "(load hit the lower edge at t = 7.90 s)" in headline
     assert "Failed: `tvlqr` — load hit the lower edge" in text
 
 

@@ -79,25 +79,44 @@ def flown(passed, clearance, cause=None, aborted=False):
             "least_clearance_m": clearance}
 
 
+def delays(link, latency):
+    return {"command_link.delay_s": link, "motion_capture.latency_s": latency}
+
+
+REFUSED = {"passed": False, "refused": True, "aborted": False, "contacts": 0, "y_e_at_tf": None,
+           "cause": "refused: predicted least clearance 1.2 cm (load) is under the 2 cm pass margin",
+           "min_clearance_m": None, "least_clearance_m": None}
 RECORDS = [
-    {"seed": 1, "draws": {}, "trackers": {"paper": flown(True, 0.05), "tvlqr": flown(True, 0.03)}},
-    {"seed": 2, "draws": {}, "trackers": {
-        "paper": flown(False, -0.01, "quad hit the upper edge at t = 8.21 s"),
+    {"seed": 1, "draws": delays(0.01, 0.0), "trackers": {"paper": flown(True, 0.05),
+                                                         "tvlqr": flown(True, 0.03)}},
+    {"seed": 2, "draws": delays(0.02, 0.01), "trackers": {
+        "paper": {**flown(False, -0.01, "quad hit the upper edge at t = 8.21 s"), "contacts": 1},
         "tvlqr": flown(True, 0.04)}},
-    {"seed": 3, "draws": {}, "trackers": {
+    {"seed": 3, "draws": delays(0.03, 0.01), "trackers": {
         "paper": flown(False, 0.01, "load cleared by only 1.0 cm"),
         "tvlqr": flown(False, 0.4, "aborted before the wall", aborted=True)}},
-    {"seed": 4, "draws": {}, "error": "RuntimeError: the QP is infeasible"},
+    {"seed": 4, "draws": delays(0.04, 0.02), "error": "RuntimeError: the QP is infeasible"},
+    {"seed": 5, "draws": delays(0.0, 0.0), "trackers": {"paper": REFUSED, "tvlqr": REFUSED}},
 ]
 
 
 def test_summary_counts_passes_over_all_trials_and_names_the_causes():
     s = summarise(RECORDS, ("paper", "tvlqr"))
-    assert (s["paper"]["passed"], s["paper"]["trials"], s["paper"]["pass_rate"]) == (1, 4, 0.25)
-    assert (s["tvlqr"]["passed"], s["tvlqr"]["pass_rate"]) == (2, 0.5)
+    assert (s["paper"]["passed"], s["paper"]["trials"], s["paper"]["pass_rate"]) == (1, 5, 0.2)
+    assert (s["tvlqr"]["passed"], s["tvlqr"]["pass_rate"]) == (2, 0.4)
+    refused = "refused: predicted least clearance … (load) is under the … pass margin"
     assert s["paper"]["causes"] == {"quad hit the upper edge": 1, "load cleared by < 2 cm": 1,
-                                    "mission error: RuntimeError": 1}
-    assert s["tvlqr"]["causes"] == {"aborted before the wall": 1, "mission error: RuntimeError": 1}
+                                    "mission error: RuntimeError": 1, refused: 1}
+    assert s["tvlqr"]["causes"] == {"aborted before the wall": 1, "mission error: RuntimeError": 1,
+                                    refused: 1}
+    assert (s["paper"]["refused"], s["paper"]["aborted"], s["paper"]["touched_wall"]) == (1, 0, 1)
+    assert (s["tvlqr"]["refused"], s["tvlqr"]["aborted"], s["tvlqr"]["touched_wall"]) == (1, 1, 0)
+
+
+def test_summary_bins_the_pass_rate_by_the_total_delay():
+    """Link delay plus capture latency: 10, 30, 40, 60 and 0 ms in the records above."""
+    bins = summarise(RECORDS, ("paper", "tvlqr"))["tvlqr"]["by_total_delay"]
+    assert [(b["trials"], b["passed"]) for b in bins] == [(2, 1), (1, 1), (1, 0), (1, 0)]
 
 
 def test_summary_clearance_distribution_is_over_the_crossings():
@@ -126,7 +145,7 @@ def test_sweep_runs_the_derived_seeds_on_the_given_executor(monkeypatch):
         calls.append(seed)
         passed = seed % 2 == 0
         verdict = flown(passed, 0.05, None if passed else "did not come to hover beyond the wall")
-        return {"seed": seed, "draws": {}, "trackers": {t: verdict for t in trackers}}
+        return {"seed": seed, "draws": delays(0.02, 0.01), "trackers": {t: verdict for t in trackers}}
 
     monkeypatch.setattr(sweep_module, "run_trial", fake_trial)
     progress = []

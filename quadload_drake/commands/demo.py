@@ -2,19 +2,22 @@
 
 Identification flight → identify → plan (from the identified LOES) → the three-stage window
 flight with every tracker, and the paper's own experiment → report. Exit status 0 when the
-default tracker passed, 1 when it did not, 2 for bad input.
+default tracker passed, 1 when it flew and failed, 2 for bad input, 3 when the pass was refused
+before take-off (the verdict, ``quadload_drake.verdict``).
 """
 
 import time
 from pathlib import Path
 
 from quadload_drake.errors import InputError
-from quadload_drake.mission import run_mission
+from quadload_drake.commands.fly import EXIT_CODES, EXIT_FAILED, EXIT_PASSED, EXIT_REFUSED
+from quadload_drake.mission import outcome_line, run_mission
 from quadload_drake.window_flight import TRACKERS
 from quadload_drake.world import load_scenario
 
 
 def add_arguments(parser):
+    parser.epilog = EXIT_CODES
     parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
     parser.add_argument("--out", type=Path, help="output folder (default: out/<timestamp>/; never overwritten)")
 
@@ -30,10 +33,8 @@ def run(args):
     written = write_mission_outputs(result, out)
     print(f"wrote {len(written)} files into {out}/")
     outcome = result.default
-    verdict = "PASSED" if outcome["passed"] else "FAILED"
-    least = outcome["min_clearance_m"]
-    print(f"{verdict} with tracker '{scenario.lab.mission.tracker}': least clearance quad "
-          f"{least['quad'] * 100:.1f} cm, cable {least['cable'] * 100:.1f} cm, load {least['load'] * 100:.1f} cm"
-          + (f" — {outcome['cause']}" if outcome["cause"] else "")
-          + f" ({result.timings['total_s']:.1f} s)")
-    return 0 if outcome["passed"] else 1
+    print(f"tracker '{scenario.lab.mission.tracker}': {outcome_line(outcome)} "
+          f"({result.timings['total_s']:.1f} s)")
+    if outcome["refused"]:
+        return EXIT_REFUSED
+    return EXIT_PASSED if outcome["passed"] else EXIT_FAILED

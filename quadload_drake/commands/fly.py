@@ -1,4 +1,8 @@
-"""``quadload-drake fly``: one window pass — of a given setpoint plan, or planning itself."""
+"""``quadload-drake fly``: one window pass — of a given setpoint plan, or planning itself.
+
+The pass is judged before stage II on what the lab knows (``quadload_drake.verdict``). Exit
+status: 0 passed, 1 flown and failed (an abort included), 2 bad input, 3 refused before take-off.
+"""
 
 import json
 import math
@@ -8,14 +12,21 @@ from quadload_drake.errors import InputError
 from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
-from quadload_drake.mission import centred_altitude, evaluate_flight, plan_mission
-from quadload_drake.outputs import write_text_atomically
+from quadload_drake.mission import centred_altitude, evaluate_flight, outcome_line, plan_mission
+from quadload_drake.outputs import check_writable, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
+from quadload_drake.verdict import preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
-from quadload_drake.world import load_scenario
+from quadload_drake.world import TF_MAX_S, load_scenario
+
+EXIT_PASSED, EXIT_FAILED, EXIT_REFUSED = 0, 1, 3
+
+
+EXIT_CODES = "exit status: 0 passed, 1 flown and failed (an abort included), 2 bad input, 3 refused before take-off"
 
 
 def add_arguments(parser):
+    parser.epilog = EXIT_CODES
     parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
     parser.add_argument("--plan", type=Path, help="setpoint CSV t,y_r,yd_r,ydd_r,y_e_pred (default: plan now)")
     parser.add_argument("--loes", help="K,wn,zeta of the LOES (default: fly the chirp and identify)")
@@ -35,10 +46,28 @@ def _loes(text):
     return Loes(K, wn, zeta)
 
 
+def check_altitude(lab, z):
+    """A cruise altitude must put the quad's centre inside the gap and the hanging load above the
+    ground (the lab's window and cable): otherwise it is bad input."""
+    w = lab.window
+    top = w.gap_bottom + w.gap_height
+    if not w.gap_bottom < z < top:
+        raise InputError(f"--z {z:g} m is outside the gap ({w.gap_bottom:g} to {top:g} m): the quad "
+                         "would fly into the wall")
+    if z - lab.cable.length - lab.load.radius <= 0.0:
+        raise InputError(f"--z {z:g} m puts the hanging load below the ground (cable "
+                         f"{lab.cable.length:g} m + load radius {lab.load.radius:g} m)")
+
+
 def run(args):
     scenario = load_scenario(args.world)
     world, lab = scenario.truth, scenario.lab
+    check_writable(args.json, "--json")
+    if args.z is not None:
+        check_altitude(lab, args.z)
     plan = read_setpoints(args.plan) if args.plan else None
+    if plan is not None and plan.tf > TF_MAX_S:
+        raise InputError(f"{args.plan}: t_F = {plan.tf:g} s is beyond the longest swing-up flown, {TF_MAX_S:g} s")
     if args.loes:
         loes = _loes(args.loes)
     else:
@@ -47,15 +76,23 @@ def run(args):
         loes = estimate.loes
         print(f"  K = {loes.K:.4f}, wn = {loes.wn:.4f} rad/s, zeta = {loes.zeta:.4f}")
     if plan is None:
-        mission_plan = plan_mission(lab, loes)
-        plan, z = mission_plan.plan, mission_plan.z_cruise
+        mission_plan = plan_mission(lab, loes, z_cruise=args.z)
+        plan, z, verdict, refusal = (mission_plan.plan, mission_plan.z_cruise, mission_plan.verdict,
+                                     mission_plan.refusal)
     else:
-        z = centred_altitude(lab, float(plan.y_e_pred[-1]))
-    z = args.z if args.z is not None else z
+        z = args.z if args.z is not None else centred_altitude(lab, float(plan.y_e_pred[-1]))
+        verdict = preflight(lab, loes, plan, z)
+        refusal = None if verdict.go else verdict.reason
     tracker = args.tracker or lab.mission.tracker
-    print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m ...", flush=True)
-    outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker), plan)
-    outcome.update({"tracker": tracker, "z_cruise": z, "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})
+    if refusal is not None:
+        outcome = refused_outcome(refusal, verdict)
+    else:
+        print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m ...", flush=True)
+        outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker), plan)
+        outcome["verdict"] = verdict.summary()
+    outcome.update({"tracker": tracker, "z_cruise": z if math.isfinite(z) else None, "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})
     write_text_atomically(args.json, json.dumps(outcome, indent=2) + "\n")
-    print(f"{'PASSED' if outcome['passed'] else 'FAILED'}" + (f": {outcome['cause']}" if outcome["cause"] else ""))
-    return 0 if outcome["passed"] else 1
+    print(outcome_line(outcome))
+    if outcome["refused"]:
+        return EXIT_REFUSED
+    return EXIT_PASSED if outcome["passed"] else EXIT_FAILED

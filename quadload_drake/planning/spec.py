@@ -16,6 +16,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
+from quadload_drake.world import TF_MAX_S
 
 __all__ = ["SwingSpec", "PAPER_Y0", "PAPER_TF", "paper_cases", "load_spec"]
 
@@ -84,6 +85,9 @@ class SwingSpec:
         if not (0 < self.tf_min <= self.tf_max and math.isfinite(self.tf_max)):
             raise InputError(f"spec t_F range [{self.tf_min}, {self.tf_max}] s must satisfy "
                              "0 < tf_min <= tf_max")
+        if self.tf_max > TF_MAX_S:
+            raise InputError(f"spec t_F = {self.tf_max:g} s is beyond the longest swing-up planned, "
+                             f"{TF_MAX_S:g} s")
         if not (math.isfinite(self.time_cost) and self.time_cost >= 0):
             raise InputError(f"spec 'time_cost' must be non-negative, got {self.time_cost}")
         if self.cable_length is not None and not self.cable_length > 0:

@@ -9,10 +9,16 @@ How the passage is predicted (from the identified LOES and the measured geometry
   - after t_F stage III: the load swings on the nonlinear pendulum of Eq 7 with the LOES's
     (K, ω_n, ζ) and the cable's measured length, while the quad follows the load as the
     stage-III PD would with perfect tracking, ÿ_Q = K_p(y_P − y_Q) + K_d(ẏ_P − ẏ_Q) (clipped to
-    the plan's |u| bound), at constant altitude, rolled by φ = −atan(ÿ_Q/g);
-  - the clearances of the predicted bodies (``systems/clearance.py``) until the quad is past the
-    wall; the candidate's score is the least of them, maximised over z (golden section, 1 mm).
-The best-scoring candidates are planned in turn until one is feasible.
+    the tilt limit's g·tan φ_max), at constant altitude, rolled by φ = −atan(ÿ_Q/g);
+  - the clearances of the predicted bodies (``systems/clearance.py``) until quad and load are
+    past the wall (the stop begins); the candidate's score is the least of them, maximised over
+    z (golden section, 1 mm);
+  - the stop (stage IV): from the predicted state as quad and load are past, a minimum-∫ÿ²
+    stop on the LOES to rest at ``mission.hover_beyond_m`` with the load still, within
+    ``mission.stop_room_m`` of the wall's far face and the tilt-limited acceleration
+    (``stop_spec``). A candidate whose stop does not fit the room is not flown.
+The swing the plan may ask for is the pendulum's, from the cable length (``swing_bound``), not
+the paper vehicle's |y_e| ≤ 0.7 m of Eq 27.
 """
 
 import dataclasses
@@ -21,17 +27,25 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from quadload_drake.errors import InputError
-from quadload_drake.systems.clearance import clearances
+from quadload_drake.errors import InputError, Refusal
+from quadload_drake.planning.spec import SwingSpec
+from quadload_drake.systems.clearance import BODIES, clearances
 
-__all__ = ["TerminalChoice", "choose_terminal", "centred_altitude", "PAPER_XF"]
+__all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "swing_bound",
+           "predict_passage", "stop_spec", "plan_stop", "stop_accel", "past_the_wall", "PAPER_XF",
+           "SWING_LIMIT_RAD"]
 
 PAPER_XF = (1.2, 2.0, 0.6, 0.0)  # paper Eq 26
-SWING_AMPLITUDES = (0.5, 0.55, 0.6, 0.65, 0.7)      # y_eF, m (up to the |y_e| ≤ 0.7 m bound)
+SWING_LIMIT_RAD = math.radians(60.0)  # the largest cable angle a plan may ask for: at rest
+                                      # there the cable still carries half the load's weight
+SWING_FRACTIONS = (0.5, 0.6, 0.7, 0.8)              # y_eF / L, up to L·sin(SWING_LIMIT_RAD)
 APEX_OFFSETS = (-0.2, -0.1, -0.05, 0.0, 0.05, 0.1)  # load at apex relative to the wall, m
 SPEEDS = (2.0, 2.5, 3.0)                            # ẏ_QF, m/s
 ALTITUDE_SPAN = 0.25                                # m: z searched ± this around the centred one
 TIME_STEP = 0.01                                    # s: prediction sampling
+STOP_TIME = 3.0                                     # s: the stop's duration (1.5 pendulum periods)
+STOP_ACCEL_SHARE = 0.8                              # the stop plans with this share of g·tan φ_max
+STOP_ROOM_MARGIN = 0.3                              # m: the stop plan stays this far inside the room
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +66,42 @@ def centred_altitude(world, y_e):
             + 0.5 * (z_e + world.load.radius - 0.5 * world.quadrotor.body_height))
 
 
+def swing_bound(length):
+    """The largest load offset |y_e| (m) a plan may ask for with a cable of ``length``: the
+    Eq 7 pendulum at SWING_LIMIT_RAD (exact at large angles, unlike the LOES)."""
+    return length * math.sin(SWING_LIMIT_RAD)
+
+
+def _far_face(world):
+    return world.window.wall_y + 0.5 * world.window.thickness
+
+
+def past_the_wall(world, y_q, y_p):
+    """Whether quad (centre y_q) and load (centre y_p) are both past the wall's far face by
+    ``mission.pass_margin_m``: the end of stage III, the start of the stop."""
+    margin = _far_face(world) + world.mission.pass_margin_m
+    return min(y_q - world.quadrotor.arm_length, y_p - world.load.radius) > margin
+
+
+def stop_accel(world):
+    """The acceleration (m/s²) a stop plans with: a share of the tilt-limited g·tan φ_max."""
+    return STOP_ACCEL_SHARE * world.gravity * math.tan(world.quadrotor.tilt_max)
+
+
+def stop_spec(world, entry):
+    """The stop (stage IV) as a swing spec on the LOES: from ``entry`` (y_Q, ẏ_Q, y_e, ẏ_e) as
+    quad and load are past the wall, to rest at wall_y + hover_beyond_m with the load still, in
+    STOP_TIME, never back towards the wall nor beyond ``mission.stop_room_m`` of its far face."""
+    m, far = world.mission, _far_face(world)
+    a = stop_accel(world)
+    bound = swing_bound(world.cable.length)
+    return SwingSpec(x0=[float(v) for v in entry], xf=[world.window.wall_y + m.hover_beyond_m, 0.0, 0.0, 0.0],
+                     x_min=[far + world.quadrotor.arm_length, -10.0, -bound, -10.0],
+                     x_max=[far + m.stop_room_m - STOP_ROOM_MARGIN, 10.0, bound, 10.0],
+                     u_min=-a, u_max=a, tf_min=STOP_TIME, tf_max=STOP_TIME,
+                     cable_length=world.cable.length)
+
+
 def _plant_states(world, y_q, ydd_q, y_e, yd_q, yd_e, z):
     """Plant 10-vectors for predicted (y_Q, ÿ_Q, y_e, ẏ_Q, ẏ_e) at altitude z (taut cable)."""
     L = world.cable.length
@@ -63,11 +113,13 @@ def _plant_states(world, y_q, ydd_q, y_e, yd_q, yd_e, z):
 
 
 def _stage_three(world, loes, xf, u_max):
-    """Predicted (t, y_Q, ÿ_Q, y_e, ẏ_Q, ẏ_e) after t_F (t from 0), until the quad is past."""
+    """Predicted (t, y_Q, ÿ_Q, y_e, ẏ_Q, ẏ_e) after t_F (t from 0), until quad and load are past
+    the wall (``past_the_wall``; the last sample is then the stop's entry) or 2 s have gone."""
     L = world.cable.length
     kp, kd = world.gains.kp_y, world.gains.kd_y
     wn2, c = loes.wn ** 2, 2.0 * loes.zeta * loes.wn
-    end_y = world.window.wall_y + world.mission.pass_margin_m
+    far = _far_face(world) + world.mission.pass_margin_m
+    arm, radius = world.quadrotor.arm_length, world.load.radius
 
     def ydd(x):
         y, yd, th, thd = x
@@ -79,43 +131,66 @@ def _stage_three(world, loes, xf, u_max):
         u = ydd(x)
         return [yd, u, thd, -wn2 * math.sin(th) - c * thd + loes.K * u * math.cos(th) / L]
 
-    passed = lambda _, x: x[0] - end_y  # noqa: E731
+    passed = lambda _, x: min(x[0] - arm, x[0] + L * math.sin(x[2]) - radius) - far  # noqa: E731
     passed.terminal = True
+    passed.direction = 1
     theta = math.asin(min(xf[2] / L, 1.0))
     x0 = [xf[0], xf[1], theta, xf[3] / (L * math.cos(theta))]
     sol = solve_ivp(rhs, (0.0, 2.0), x0, max_step=TIME_STEP, events=passed,
                     t_eval=np.arange(0.0, 2.0, TIME_STEP), rtol=1e-6, atol=1e-8)
-    y, yd, th, thd = sol.y
-    u = np.array([ydd(col) for col in sol.y.T])
-    return sol.t, y, u, L * np.sin(th), yd, L * thd * np.cos(th)
+    t, states = sol.t, sol.y
+    if sol.t_events[0].size:  # end on the event itself: the stop's entry state
+        t, states = np.append(t, sol.t_events[0][0]), np.column_stack([states, sol.y_events[0][0]])
+    y, yd, th, thd = states
+    u = np.array([ydd(col) for col in states.T])
+    return t, y, u, L * np.sin(th), yd, L * thd * np.cos(th)
 
 
 def _predicted_states(world, loes, plan, xf):
     """Predicted (y_Q, ÿ_Q, y_e, ẏ_Q, ẏ_e) over the plan and stage III, where a body is near
-    the wall (within 0.3 m along y of the quad's span or the load)."""
+    the wall (within 0.3 m along y of the quad's span or the load), and the stop's entry state
+    (y_Q, ẏ_Q, y_e, ẏ_e), or None if stage III does not get quad and load past the wall."""
     t = np.arange(0.0, plan.tf, TIME_STEP)
     y_q, yd_q, y_e, yd_e = plan.loes_state(t)
     ydd_q = plan.reference(t)[2]
-    _, y3, u3, e3, yd3, ed3 = _stage_three(world, loes, xf, plan.spec.u_max)
+    u_max = world.gravity * math.tan(world.quadrotor.tilt_max)  # the onboard loop's roll limit
+    _, y3, u3, e3, yd3, ed3 = _stage_three(world, loes, xf, u_max)
+    entry = ((y3[-1], yd3[-1], e3[-1], ed3[-1])
+             if past_the_wall(world, y3[-1] + 1e-9, y3[-1] + e3[-1] + 1e-9) else None)
     y, ydd, e, yd, ed = (np.concatenate(pair) for pair in
                          ((y_q, y3), (ydd_q, u3), (y_e, e3), (yd_q, yd3), (yd_e, ed3)))
     reach = world.quadrotor.arm_length + 0.3
     near = ((np.minimum(y, y + e) - reach < world.window.wall_y)
             & (np.maximum(y, y + e) + reach > world.window.wall_y))
-    return y[near], ydd[near], e[near], yd[near], ed[near]
+    return (y[near], ydd[near], e[near], yd[near], ed[near]), entry
+
+
+@dataclasses.dataclass(frozen=True)
+class Passage:
+    """The lab's prediction of a pass at one altitude: the least clearance (m) and its body, the
+    stop's entry state (y_Q, ẏ_Q, y_e, ẏ_e) or None, and the stop plan or None (it does not fit)."""
+    least_clearance_m: float
+    body: str
+    entry: tuple
+    stop: object
 
 
 def _least(world, predicted, z):
-    return min((clearances(world, x).min() for x in _plant_states(world, *predicted, z)),
-               default=math.inf)
+    """(least clearance, body index) over the predicted states at altitude z."""
+    best = (math.inf, 0)
+    for x in _plant_states(world, *predicted, z):
+        d = clearances(world, x)
+        i = int(np.argmin(d))
+        if d[i] < best[0]:
+            best = (float(d[i]), i)
+    return best
 
 
-def _best_altitude(world, loes, plan, xf, z_mid):
+def _best_altitude(world, predicted, z_mid):
     """The altitude of the largest least clearance, by golden-section search: raising the system
     only widens its gap to the lower wall and narrows it to the upper, so the least clearance is
     unimodal in z. Returns (z, clearance)."""
-    predicted = _predicted_states(world, loes, plan, xf)
-    score = lambda z: _least(world, predicted, z)  # noqa: E731
+    score = lambda z: _least(world, predicted, z)[0]  # noqa: E731
     lo, hi = z_mid - ALTITUDE_SPAN, z_mid + ALTITUDE_SPAN
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
@@ -132,15 +207,39 @@ def _best_altitude(world, loes, plan, xf, z_mid):
     return (a, fa) if fa > fb else (b, fb)
 
 
+def plan_stop(world, loes, entry):
+    """The stop plan (``stop_spec``) from ``entry`` on the LOES, or None when it does not fit."""
+    from quadload_drake.planning.collocation import plan_swing
+    if entry is None:
+        return None
+    try:
+        return plan_swing(loes, stop_spec(world, entry), verify=False)
+    except InputError:
+        return None
+
+
+def predict_passage(world, loes, plan, z):
+    """The lab's prediction of flying ``plan`` at altitude ``z``: clearances through stage III
+    and the stop (see the module docstring). ``world`` is the lab's."""
+    xf = tuple(float(v[0]) for v in plan.loes_state(plan.tf))
+    predicted, entry = _predicted_states(world, loes, plan, xf)
+    least, body = _least(world, predicted, z)
+    return Passage(least, BODIES[body], entry, plan_stop(world, loes, entry))
+
+
 def choose_terminal(world, loes, spec, plan_fn):
-    """Search x_F and the cruise altitude for the largest predicted clearance.
+    """Search x_F and the cruise altitude for the largest predicted clearance whose stop fits.
 
     ``plan_fn(spec) -> plan`` plans (on the LOES: cheap) a candidate; infeasible ones raise
-    :class:`InputError` and are skipped. Returns ``(choice, spec, plan)`` of the best.
+    :class:`InputError` and are skipped. Returns ``(choice, spec, plan)`` of the best; raises
+    :class:`Refusal` when no candidate gets through and stops in the room.
     """
-    w = world.window
-    best, tried = None, 0
-    for y_ef in SWING_AMPLITUDES:
+    w, L = world.window, world.cable.length
+    scored, tried = [], 0
+    for fraction in SWING_FRACTIONS:
+        y_ef = fraction * L
+        if y_ef > swing_bound(L) + 1e-9:
+            continue
         z_mid = centred_altitude(world, y_ef)  # quad top and load bottom centred, then ± around
         for offset in APEX_OFFSETS:
             for speed in SPEEDS:
@@ -151,10 +250,16 @@ def choose_terminal(world, loes, spec, plan_fn):
                 except InputError:
                     continue
                 tried += 1
-                z, score = _best_altitude(world, loes, plan, xf, z_mid)
-                if best is None or score > best[0].predicted_clearance_m:
-                    best = (TerminalChoice(xf, float(z), float(score), 0), candidate, plan)
-    if best is None:
-        raise InputError("no terminal state through the window is feasible for this LOES and spec")
-    choice = dataclasses.replace(best[0], candidates=tried)
-    return choice, best[1], best[2]
+                predicted, entry = _predicted_states(world, loes, plan, xf)
+                if entry is None:
+                    continue
+                z, score = _best_altitude(world, predicted, z_mid)
+                scored.append((score, xf, z, candidate, plan, entry))
+    scored.sort(key=lambda item: -item[0])
+    for score, xf, z, candidate, plan, entry in scored:
+        if plan_stop(world, loes, entry) is not None:
+            return TerminalChoice(xf, float(z), float(score), tried), candidate, plan
+    raise Refusal(f"no swing-up through the window is feasible: of {tried} planned terminal states, "
+                  f"{len(scored)} get quad and load past the wall and none of them can stop within "
+                  f"{world.mission.stop_room_m:g} m of the wall's far face at "
+                  f"{stop_accel(world):.1f} m/s²")

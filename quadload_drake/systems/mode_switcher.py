@@ -4,29 +4,46 @@
     stage 2  track the plan: (y_r, ẏ_r, ÿ_r) = plan(τ), τ = t − t_start ∈ [0, t_F], with the
              tracker's feedback gains on the LOES state (y_Q, ẏ_Q, y_e, ẏ_e);
     stage 3  follow the load: the load's measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), until
-             the quad is ``pass_margin_m`` past the wall;
-    stage 4  hover ``hover_beyond_m`` beyond the wall;
-    stage 0  abort: the plan asks for more acceleration than the vehicle's tilt limit allows
-             (g·tan φ_max, checked as stage 2 starts), or in stage 2 the tracking error exceeded
-             ``abort_tracking_m``, or the LOES
+             quad and load are ``pass_margin_m`` past the wall's far face;
+    stage 4  the stop: from the estimate at that instant, a minimum-∫ÿ² stop on the LOES to rest
+             at ``hover_beyond_m`` beyond the wall with the load still, inside the room
+             (``planning.terminal.stop_spec``; planned once, as stage 4 begins), then hover there;
+    stage 0  abort: in stage 2 the tracking error exceeded ``abort_tracking_m``, or the LOES
              predicts y_e(t_F) off the plan by more than ``abort_terminal_m`` (checked until
-             ``abort_commit_s`` before t_F); hover before the wall.
+             ``abort_commit_s`` before t_F), or a replanning tracker found no way to x_F;
+             hover before the wall.
+(A plan beyond the vehicle is refused before stage 2: ``quadload_drake.verdict``.)
+Everything here is the lab's: its window, its mission, its identified LOES.
 The prediction is the LOES (Eq 9) closed by the tracker's own feedback: the error e = x̂ − x_plan
 obeys ė = (A − B K(τ)) e, so y_e(t_F) − y_eF = r(τ)·e(τ) with the adjoint row dr/dτ = −r (A − BK),
 r(t_F) = (0, 0, 1, 0), integrated once at construction. The stage and the abort's reason are
-state (flags set by a periodic update), logged.
+state (flags set by a periodic update, ``COMPUTE_OFFSET_S`` after each capture frame), logged;
+the stop plan and a replanning tracker's memory are abstract state.
 """
 
+import dataclasses
+
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from quadload_drake.planning.terminal import past_the_wall, plan_stop
+
 __all__ = ["ModeSwitcher", "terminal_sensitivity", "ABORT", "HOVER", "SWING", "FOLLOW", "PASSED",
-           "ABORT_TRACKING", "ABORT_SWING", "ABORT_INFEASIBLE"]
+           "ABORT_TRACKING", "ABORT_SWING", "ABORT_REPLAN", "COMPUTE_OFFSET_S"]
 
 ABORT, HOVER, SWING, FOLLOW, PASSED = 0, 1, 2, 3, 4
+ABORT_TRACKING, ABORT_SWING, ABORT_REPLAN = 1, 2, 3  # why stage 2 aborted
+COMPUTE_OFFSET_S = 0.001  # s: the desktop decides this long after a capture frame arrives; the
+                          # outer PD sends its command after it (``PositionPD``), in the same tick
 
 
-ABORT_TRACKING, ABORT_SWING, ABORT_INFEASIBLE = 1, 2, 3  # why stage 2 aborted
+@dataclasses.dataclass(frozen=True)
+class _Memory:
+    """Abstract state: the stop plan and its start time, a replanning tracker's memory."""
+    stop: object = None
+    stop_start: float = np.nan
+    tracker: object = None
 
 
 def terminal_sensitivity(loes, gains, tf, period):
@@ -53,38 +70,42 @@ class ModeSwitcher(LeafSystem):
     (k_y, k_ẏ, k_e, k_ė, y_e_r, ẏ_e_r) for :class:`PositionPD`, and ``stage``.
 
     ``plan`` offers ``reference(τ)``, ``y_e_pred(τ)``, ``tf`` and LOES states (``loes_state``);
-    ``gains(τ)`` gives the stage-2 feedback gains (k_y, k_ẏ, k_e, k_ė); ``loes`` predicts.
+    ``gains(τ)`` gives the stage-2 feedback gains (k_y, k_ẏ, k_e, k_ė); ``loes`` predicts;
+    ``stop_gains`` (k_y, k_ẏ, k_e, k_ė) hold the stop and an abort's hover, the swing damped
+    (default: Eq 18's PD alone); ``replanner`` (optional) re-solves stage 2 at each tick.
     """
 
-    def __init__(self, world, plan, loes, gains, y0, z_cruise, lead=0.0):
+    def __init__(self, world, plan, loes, gains, y0, z_cruise, lead=0.0, replanner=None,
+                 stop_gains=None):
         super().__init__()
         self._lead = lead
         m, w, k = world.mission, world.window, world.gains
+        self._world, self._loes = world, loes
         self._plan, self._gains = plan, gains
+        self._replanner = replanner
         self._t_start, self._tf = m.start, plan.tf
         self._period = 1.0 / world.command_link.rate_hz
         self._sensitivity = terminal_sensitivity(loes, gains, plan.tf, self._period)
-        grid = np.arange(0.0, plan.tf + 1e-9, self._period)
-        self._beyond_vehicle = (np.max(np.abs(plan.reference(grid)[2]))
-                                > world.gravity * np.tan(world.quadrotor.tilt_max))
         self._y0, self._z = y0, z_cruise
         self._mission = m
         self._pd_gains = np.array([k.kp_y, k.kd_y, 0.0, 0.0, 0.0, 0.0])
-        self._pass_y = w.wall_y + m.pass_margin_m
+        self._stop_gains = self._pd_gains[:4] if stop_gains is None else np.asarray(stop_gains)
         self._beyond_y = w.wall_y + m.hover_beyond_m
         self._stop_y = w.wall_y - m.abort_stop_m
         self._estimate = self.DeclareVectorInputPort("estimate", 8)
         # flags: abort reason (0: none), abort hover y, abort time, passed, pass time
         self._flags = self.DeclareDiscreteState(BasicVector([0.0, 0.0, np.nan, 0.0, np.nan]))
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self._memory = self.DeclareAbstractState(AbstractValue.Make(
+            _Memory(tracker=None if replanner is None else replanner.initial_memory())))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, COMPUTE_OFFSET_S, self._update)
         deps = {self.time_ticket(), self.discrete_state_ticket(self._flags),
-                self._estimate.ticket()}
+                self.abstract_state_ticket(self._memory), self._estimate.ticket()}
         self.DeclareVectorOutputPort("reference", 4, self._calc_reference, deps)
         self.DeclareVectorOutputPort("feedback", 6, self._calc_feedback, deps)
         self.DeclareVectorOutputPort("stage", 1, self._calc_stage, deps)
 
     def abort_reason(self, context):
-        """0, ABORT_TRACKING or ABORT_SWING."""
+        """0, ABORT_TRACKING, ABORT_SWING or ABORT_REPLAN."""
         return int(context.get_discrete_state(self._flags).GetAtIndex(0))
 
     def stage(self, context):
@@ -109,49 +130,82 @@ class ModeSwitcher(LeafSystem):
         y_e, yd_e = (float(v[0]) for v in self._plan.loes_state(tau)[2:])
         return y_r, yd_r, ydd_r, y_e, yd_e
 
-    def _update(self, context, discrete_state):
-        flags = discrete_state.get_mutable_vector()
+    def _memory_of(self, context):
+        return context.get_abstract_state(self._memory).get_value()
+
+    def _update(self, context, state):
+        flags = state.get_mutable_discrete_state(self._flags).get_mutable_value()
+        memory = self._memory_of(context)
         stage = self.stage(context)
-        x = self.loes_state(self._estimate.Eval(context))
+        estimate = self._estimate.Eval(context)
+        x = self.loes_state(estimate)
         t = context.get_time()
-        if stage == SWING and not flags.GetAtIndex(0):
+        reason = 0
+        if stage == SWING and not flags[0]:
             tau = t - self._t_start
             y_r, yd_r, _, y_e, yd_e = self._plan_state(tau)
-            k = min(int(round(tau / self._period)), len(self._sensitivity) - 1)
-            predicted = self._sensitivity[k] @ (x - (y_r, yd_r, y_e, yd_e))
             checking = tau <= self._tf - self._mission.abort_commit_s
-            reason = (ABORT_INFEASIBLE if self._beyond_vehicle else
-                      ABORT_TRACKING if abs(x[0] - y_r) > self._mission.abort_tracking_m else
-                      ABORT_SWING if checking and abs(predicted) > self._mission.abort_terminal_m
-                      else 0)
+            if self._replanner is not None:
+                tracker, ok = self._replanner.update(memory.tracker, tau, x)
+                memory = dataclasses.replace(memory, tracker=tracker)
+                reason = ABORT_REPLAN if checking and not ok else 0
+            else:
+                k = min(int(round(tau / self._period)), len(self._sensitivity) - 1)
+                predicted = self._sensitivity[k] @ (x - (y_r, yd_r, y_e, yd_e))
+                reason = ABORT_SWING if checking and abs(predicted) > self._mission.abort_terminal_m else 0
+            if abs(x[0] - y_r) > self._mission.abort_tracking_m:
+                reason = ABORT_TRACKING
             if reason:
-                flags.SetAtIndex(0, float(reason))
-                flags.SetAtIndex(1, min(x[0], self._stop_y))
-                flags.SetAtIndex(2, t)
-        elif stage == FOLLOW and x[0] > self._pass_y:
-            flags.SetAtIndex(3, 1.0)
-            flags.SetAtIndex(4, t)
+                flags[0], flags[1], flags[2] = float(reason), min(x[0], self._stop_y), t
+        elif stage == FOLLOW and past_the_wall(self._world, estimate[0], estimate[2]):
+            flags[3], flags[4] = 1.0, t
+            memory = dataclasses.replace(memory, stop=plan_stop(self._world, self._loes, x),
+                                         stop_start=t)
+        state.get_mutable_abstract_state(self._memory).set_value(memory)
 
     def _calc_reference(self, context, output):
         stage = self.stage(context)
+        t = context.get_time()
         if stage == SWING:
-            tau = context.get_time() - self._t_start
+            tau = t - self._t_start
             y_r, yd_r, _, _, _ = self._plan_state(tau)
-            ydd_r = float(self._plan.reference(tau + self._lead)[2][0])
+            if self._replanner is not None:
+                ydd_r = self._replanner.command(self._memory_of(context).tracker, tau)
+            else:
+                ydd_r = float(self._plan.reference(tau + self._lead)[2][0])
             output.SetFromVector([y_r, yd_r, ydd_r, self._z])
         elif stage == FOLLOW:
             estimate = self._estimate.Eval(context)
             output.SetFromVector([estimate[2], estimate[6], 0.0, self._z])
+        elif stage == PASSED and self._memory_of(context).stop is not None:
+            memory = self._memory_of(context)
+            tau = t - memory.stop_start
+            y_r, yd_r, ydd_r = (float(v[0]) for v in memory.stop.reference(tau))
+            if tau > memory.stop.tf:  # at rest: hold the end point (the plan's last ÿ is not 0)
+                ydd_r = 0.0
+            output.SetFromVector([y_r, yd_r, ydd_r, self._z])
         else:
             y = {HOVER: self._y0, PASSED: self._beyond_y,
                  ABORT: context.get_discrete_state(self._flags).GetAtIndex(1)}[stage]
             output.SetFromVector([y, 0.0, 0.0, self._z])
 
     def _calc_feedback(self, context, output):
-        if self.stage(context) != SWING:
+        stage = self.stage(context)
+        if stage in (PASSED, ABORT):  # stop and hover with the swing damped
+            memory = self._memory_of(context)
+            y_e = yd_e = 0.0
+            if stage == PASSED and memory.stop is not None:
+                _, _, y_e, yd_e = (float(v[0]) for v in
+                                   memory.stop.loes_state(context.get_time() - memory.stop_start))
+            output.SetFromVector([*self._stop_gains, y_e, yd_e])
+            return
+        if stage != SWING:
             output.SetFromVector(self._pd_gains)
             return
         tau = context.get_time() - self._t_start
+        if self._replanner is not None:
+            output.SetFromVector(np.zeros(6))  # the re-solved command is the whole law
+            return
         _, _, _, y_e, yd_e = self._plan_state(tau)
         output.SetFromVector([*self._gains(tau), y_e, yd_e])
 

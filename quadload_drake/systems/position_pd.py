@@ -3,8 +3,9 @@
     ÿ_des = ÿ_r + K_p,y (y_r − y_Q) + K_d,y (ẏ_r − ẏ_Q)          (Eq 18)
     z̈_des =       K_p,z (z_r − z_Q) + K_d,z (0 − ż_Q)            (Eq 19, planar: no x)
     F_des = m (g + z̈_des),   φ_des = −ÿ_des / g                  (Eq 20, ψ_r = 0, K_p,φ = 1)
-with m the total mass of quad and load (the vehicle lifts both). The quad's position and velocity
-come from the motion-capture estimate, as in the paper. The command is held between updates.
+with m the total mass of quad and load (the vehicle lifts both; the lab's weighed masses). The
+quad's position and velocity come from the motion-capture estimate, as in the paper. The command
+is held between updates.
 
 Two extensions, both off by default (then the law is exactly Eq 18–20):
 - ``feedback`` input (k_y, k_ẏ, k_e, k_ė, y_e_r, ẏ_e_r): Eq 18 with scheduled gains and the
@@ -20,7 +21,10 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-__all__ = ["PositionPD"]
+__all__ = ["PositionPD", "COMPUTE_OFFSET_S"]
+
+COMPUTE_OFFSET_S = 0.002  # s: the command is computed and sent this long after a capture frame,
+                          # after the mode switcher's decision of the same tick
 
 
 class PositionPD(LeafSystem):
@@ -39,7 +43,7 @@ class PositionPD(LeafSystem):
         self._reference = self.DeclareVectorInputPort("reference", 4)
         self._feedback = self.DeclareVectorInputPort("feedback", 6)
         state = self.DeclareDiscreteState(BasicVector(self.command(0.0, 0.0)))
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, COMPUTE_OFFSET_S, self._update)
         self.DeclareStateOutputPort("command", state)
 
     def desired_acceleration(self, estimate, reference, feedback=None):

@@ -1,0 +1,82 @@
+"""The verdict before stage II: go, or refuse with the binding constraint, on what the lab knows.
+
+Every check reads the lab's world (its window, cable, vehicle and mission) and the identified
+LOES, never the simulated truth:
+
+    tilt       the plan's largest |ÿ_r| against g·tan φ_max, the onboard loop's roll limit;
+    thrust     the thrust the plan asks for, m·√(ÿ_r² + g²) with m the weighed quad and load,
+               against THRUST_SHARE of the rotors' 4·f_max (the rest is the attitude loop's);
+    clearance  the least clearance to the wall predicted through stage III
+               (``planning.terminal.predict_passage``) against the pass margin;
+    room       the stop after the wall (stage IV): it must fit within ``mission.stop_room_m`` of
+               the wall's far face at the tilt-limited acceleration (``planning.terminal.stop_spec``).
+
+A refused flight is not flown: the vehicle stays in hover and the outcome says why
+(``refused_outcome``), with exit status 3 from the verbs.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from quadload_drake.planning.terminal import predict_passage, stop_accel
+
+__all__ = ["Verdict", "preflight", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
+
+PASS_CLEARANCE_M = 0.02  # m: a pass counts when every body clears every edge by this much.
+THRUST_SHARE = 0.9       # of the rotors' total thrust a plan may ask for (10 % left for attitude)
+CHECK_STEP = 0.01        # s: the plan is checked on this grid
+
+
+@dataclasses.dataclass(frozen=True)
+class Verdict:
+    """``go`` or not; ``reason`` names the first binding check with its numbers; ``checks`` maps
+    each check to (value, limit, ok); ``passage`` is the prediction the clearance check used."""
+    go: bool
+    reason: str
+    checks: dict
+    passage: object
+
+    def summary(self) -> dict:
+        return {"go": self.go, "reason": self.reason,
+                "checks": {name: {"value": value, "limit": limit, "ok": ok}
+                           for name, (value, limit, ok) in self.checks.items()}}
+
+
+def preflight(lab, loes, plan, z_cruise):
+    """Judge flying ``plan`` at ``z_cruise`` on the lab's world ``lab`` and the identified ``loes``."""
+    g = lab.gravity
+    t = np.arange(0.0, plan.tf + 1e-9, CHECK_STEP)
+    accel = float(np.max(np.abs(plan.reference(t)[2])))
+    tilt_accel = g * math.tan(lab.quadrotor.tilt_max)
+    thrust = lab.total_mass * math.hypot(accel, g)
+    thrust_max = THRUST_SHARE * 4.0 * lab.quadrotor.rotor_thrust_max
+    passage = predict_passage(lab, loes, plan, z_cruise)
+    checks = {
+        "tilt": (accel, tilt_accel, accel <= tilt_accel),
+        "thrust": (thrust, thrust_max, thrust <= thrust_max),
+        "clearance": (passage.least_clearance_m, PASS_CLEARANCE_M,
+                      passage.least_clearance_m >= PASS_CLEARANCE_M),
+        "room": (1.0 if passage.stop is not None else 0.0, 1.0, passage.stop is not None),
+    }
+    reasons = {
+        "tilt": f"the plan asks for {accel:.2f} m/s² but the tilt limit "
+                f"{lab.quadrotor.tilt_max:.2f} rad allows {tilt_accel:.2f} m/s²",
+        "thrust": f"the plan asks for {thrust:.2f} N of thrust, beyond {thrust_max:.2f} N "
+                  f"({THRUST_SHARE:.0%} of the rotors' {4 * lab.quadrotor.rotor_thrust_max:.1f} N)",
+        "clearance": f"predicted least clearance {passage.least_clearance_m * 100:.1f} cm ({passage.body}) "
+                     f"is under the {PASS_CLEARANCE_M * 100:g} cm pass margin",
+        "room": ("quad and load are not predicted past the wall" if passage.entry is None else
+                 f"the stop from {passage.entry[1]:.2f} m/s does not fit within "
+                 f"{lab.mission.stop_room_m:g} m beyond the wall at {stop_accel(lab):.1f} m/s²"),
+    }
+    failed = [name for name, (_, _, ok) in checks.items() if not ok]
+    return Verdict(not failed, reasons[failed[0]] if failed else None, checks, passage)
+
+
+def refused_outcome(reason, verdict=None):
+    """The outcome of a flight refused before stage II: not flown, no clearance to the wall."""
+    return {"passed": False, "refused": True, "reason": reason, "cause": f"refused: {reason}",
+            "aborted": False, "min_clearance_m": None, "min_clearance_time_s": None,
+            "contacts": [], "verdict": None if verdict is None else verdict.summary()}
