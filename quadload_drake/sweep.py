@@ -12,7 +12,6 @@ records into pass rates, clearance quantiles and failure causes per tracker.
 """
 
 import concurrent.futures
-import dataclasses
 import functools
 import math
 import multiprocessing
@@ -24,7 +23,7 @@ import numpy as np
 
 from quadload_drake.mission import PASS_CLEARANCE_M, trial
 from quadload_drake.window_flight import TRACKERS
-from quadload_drake.world import Scenario, validate, world_to_yaml
+from quadload_drake.world import Scenario, get_field, replace_field, validate, world_to_yaml
 
 __all__ = ["PERTURBATIONS", "MEASUREMENT_ERRORS", "perturbed_scenario", "run_trial", "trial_seeds", "cause_category",
            "wilson_interval", "summarise", "sweep", "QUANTILES"]
@@ -56,27 +55,16 @@ GUST_LATE_S = 1.0   # s: the gust starts in [mission.start, mission.start + t_F 
 QUANTILES = {"q05": 0.05, "q25": 0.25, "median": 0.5, "q75": 0.75, "q95": 0.95}
 
 
-def _replace(world, path, value):
-    """``world`` with the dotted field ``path`` set to ``value`` (the dataclasses are copied)."""
-    head, _, rest = path.partition(".")
-    inner = getattr(world, head)
-    return dataclasses.replace(world, **{head: _replace(inner, rest, value) if rest else value})
-
-
-def _get(world, path):
-    return functools.reduce(getattr, path.split("."), world)
-
-
 def _measured(base, truth, rng):
     """The lab's world: ``base`` with the measured fields of MEASUREMENT_ERRORS read off
     ``truth`` with an instrument error each; returns (world, errors)."""
     errors = {path: float(rng.uniform(-e, e)) for path, e in MEASUREMENT_ERRORS.items()}
     lab = base
     for path in ("cable.length", "quadrotor.mass", "load.mass", "window.wall_y", "window.gap_bottom"):
-        lab = _replace(lab, path, _get(truth, path) + errors[path])
+        lab = replace_field(lab, path, get_field(truth, path) + errors[path])
     w = truth.window
     top = w.gap_bottom + w.gap_height + errors["window.gap_top"]
-    lab = _replace(lab, "window.gap_height", top - lab.window.gap_bottom)
+    lab = replace_field(lab, "window.gap_height", top - lab.window.gap_bottom)
     return validate(lab), errors
 
 
@@ -91,12 +79,12 @@ def perturbed_scenario(world, rng):
     draws = {}
     for path, (kind, low, high) in PERTURBATIONS.items():
         u = float(rng.uniform(low, high))
-        draws[path] = u * _get(world, path) if kind == "relative" else u
+        draws[path] = u * get_field(world, path) if kind == "relative" else u
     start = world.mission.start
     draws["gust.start"] = float(rng.uniform(start, start + world.mission.tf + GUST_LATE_S))
     truth = world
     for path, value in draws.items():
-        truth = _replace(truth, path, value)
+        truth = replace_field(truth, path, value)
     truth = validate(truth)
     lab, errors = _measured(world, truth, rng)
     draws.update({f"lab.{path}": e for path, e in errors.items()})

@@ -76,8 +76,9 @@ def stop_gains(loes):
     return K[0]
 
 
-REPLAN_COMMIT_S = 0.4   # s: the last re-solve is this long before t_F; its commands then play out
-                        # (a shorter horizon cannot meet x_F exactly with bounded commands)
+REPLAN_COMMIT_S = 2.0   # s: the last re-solve is this long before t_F; then its trajectory is
+                        # tracked with the tvlqr gains (a shorter horizon meets x_F only with
+                        # commands that swing from bound to bound, and not at all near the end)
 REPLAN_FAILURES = 3     # consecutive failed re-solves before the commit: abort
 BOUND_MARGIN = np.array([0.05, 0.2, 0.05, 0.2])  # the re-solve's state bounds: the plan's, this
                         # much wider (m, m/s), so that noise on a state the plan holds at a bound
@@ -87,10 +88,12 @@ BOUND_MARGIN = np.array([0.05, 0.2, 0.05, 0.2])  # the re-solve's state bounds: 
 @dataclasses.dataclass(frozen=True)
 class _ReplanMemory:
     """What the replanning tracker remembers between ticks (the mode switcher's abstract state):
-    the command sent at each tick (NaN: not yet), the last solution and its tick, and the count
-    of consecutive failed re-solves."""
+    the command sent at each tick (NaN: not yet), the last solution (commands, and the predicted
+    states ξ at the grid points from its tick on) and its tick, and the count of consecutive failed
+    re-solves."""
     sent: np.ndarray
     solution: np.ndarray = None
+    states: np.ndarray = None
     solved_at: int = -1
     failures: int = 0
 
@@ -102,8 +105,9 @@ class ReplanTracker:
     latency ago; the tracker predicts it forward to s_k = D + k·h, when this tick's command will
     act (D: the link's sampling tick plus its nominal delay), through the commands already sent,
     with the actual acceleration a from its own lag model of them; then re-solves c_k, …, c_{N−1}
-    to x_F at t_F and sends c_k. A failed re-solve keeps the last solution's command; the last
-    REPLAN_COMMIT_S play the last solution out. ``update`` and ``command`` are called by the
+    to x_F at t_F and sends c_k. A failed re-solve keeps the last solution's command. For the
+    last REPLAN_COMMIT_S the last solution is tracked: its commands, and the tvlqr gains on the
+    error to its predicted states. ``update``, ``reference`` and ``feedback`` are called by the
     mode switcher.
     """
 
@@ -120,6 +124,8 @@ class ReplanTracker:
             x_min=np.array(spec.x_min) - BOUND_MARGIN, x_max=np.array(spec.x_max) + BOUND_MARGIN,
             xf=spec.xf, model="pendulum" if plan.model == "pendulum" else "loes")
         self.commit_tick = int(math.floor((plan.tf - REPLAN_COMMIT_S - self.lead) / self.period))
+        self.plan = plan
+        self.gains = tracker_gains(lab, loes, plan.tf, "tvlqr")
 
     def initial_memory(self):
         return _ReplanMemory(sent=np.full(self.replanner.num_ticks, np.nan))
@@ -147,14 +153,15 @@ class ReplanTracker:
         n = self.replanner.num_ticks
         if k >= n:
             return memory, True
-        solution, solved_at, failures = memory.solution, memory.solved_at, memory.failures
+        solution, states = memory.solution, memory.states
+        solved_at, failures = memory.solved_at, memory.failures
         if k <= self.commit_tick or solution is None:
             t_est = tau - self.age
             xi = np.r_[x, self._acceleration(memory, t_est)]
             xi = self.replanner.predict(xi, t_est, self.replanner.grid[k], lambda t: self._sent(memory, t))
             result = self.replanner.solve(k, xi)
             if result.success:
-                solution, solved_at, failures = result.commands, k, 0
+                solution, states, solved_at, failures = result.commands, result.states, k, 0
             else:
                 failures += 1
         if solution is not None and 0 <= k - solved_at < solution.size:
@@ -163,13 +170,35 @@ class ReplanTracker:
             command = self.replanner.nominal_command(k)
         sent = memory.sent.copy()
         sent[k] = command
-        memory = _ReplanMemory(sent, solution, solved_at, failures)
+        memory = _ReplanMemory(sent, solution, states, solved_at, failures)
         return memory, failures < REPLAN_FAILURES
 
-    def command(self, memory, tau):
-        """The command of the tick of ``tau`` (the last one sent; hover before the first)."""
-        k = min(self._tick(tau), memory.sent.size - 1)
-        return float(memory.sent[k]) if np.isfinite(memory.sent[k]) else 0.0
+    def _committed(self, memory, tau):
+        return memory.states is not None and self._tick(tau) > self.commit_tick
+
+    def _predicted(self, memory, tau):
+        """The last solution's (y_Q, ẏ_Q, y_e, ẏ_e) at the time the estimate of ``tau`` is of."""
+        times = self.replanner.grid[memory.solved_at:]
+        return np.array([np.interp(tau - self.age, times, column) for column in memory.states[:, :4].T])
+
+    def reference(self, memory, tau):
+        """(y_r, ẏ_r, ÿ_r): the last command sent (hover before the first) and the position and
+        velocity it is tracked about (after the commit; the plan's before, where no gain acts)."""
+        sent = memory.sent[:self._tick(tau) + 1]
+        sent = sent[np.isfinite(sent)]
+        command = float(sent[-1]) if sent.size else 0.0
+        if self._committed(memory, tau):
+            y_r, yd_r = self._predicted(memory, tau)[:2]
+        else:
+            y_r, yd_r = (float(v[0]) for v in self.plan.reference(tau)[:2])
+        return y_r, yd_r, command
+
+    def feedback(self, memory, tau):
+        """(k_y, k_ẏ, k_e, k_ė, y_e_r, ẏ_e_r) for the outer PD: none while re-solving (the
+        command is the whole law), the tvlqr gains about the last solution after the commit."""
+        if not self._committed(memory, tau):
+            return np.zeros(6)
+        return np.r_[self.gains(tau), self._predicted(memory, tau)[2:]]
 
 
 def actuation_latency(world):

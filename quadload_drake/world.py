@@ -26,7 +26,7 @@ __all__ = [
     "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
     "Chirp", "PositionGains", "Gust", "Window", "Mission", "Simulation", "World", "Scenario",
     "as_scenario", "load_scenario", "load_world", "world_to_yaml", "scenario_to_yaml",
-    "lab_differences", "GRAVITY", "TF_MAX_S",
+    "lab_differences", "get_field", "replace_field", "GRAVITY", "TF_MAX_S",
 ]
 
 GRAVITY = 9.81  # m/s², standard gravity rounded as in the paper's Eq 20 use.
@@ -258,26 +258,34 @@ def _check_keys(data, schema, prefix):
             raise InputError(f"'{path}' must be a string, got {value!r}")
 
 
-def _value(world, path):
+def get_field(world, path):
+    """The value of the dotted field ``path`` (e.g. ``"cable.length"``) of ``world``."""
     obj = world
     for part in path.split("."):
         obj = getattr(obj, part)
     return obj
 
 
+def replace_field(world, path, value):
+    """``world`` with the dotted field ``path`` set to ``value`` (the dataclasses are copied)."""
+    head, _, rest = path.partition(".")
+    inner = getattr(world, head)
+    return dataclasses.replace(world, **{head: replace_field(inner, rest, value) if rest else value})
+
+
 def validate(world: World) -> World:
     """Reject unphysical worlds with an error naming the field; return the world unchanged."""
     for path in sorted(_POSITIVE):
-        v = _value(world, path)
+        v = get_field(world, path)
         if not (math.isfinite(v) and v > 0):
             raise InputError(f"'{path}' must be positive, got {v}")
     for path in sorted(_NON_NEGATIVE):
-        v = _value(world, path)
+        v = get_field(world, path)
         if not (math.isfinite(v) and v >= 0):
             raise InputError(f"'{path}' must be non-negative, got {v}")
     for path, choices in _CHOICES.items():
-        if _value(world, path) not in choices:
-            raise InputError(f"'{path}' must be one of {', '.join(choices)}, got {_value(world, path)!r}")
+        if get_field(world, path) not in choices:
+            raise InputError(f"'{path}' must be one of {', '.join(choices)}, got {get_field(world, path)!r}")
     m = world.mission
     if not m.hover_beyond_m < m.stop_room_m + 0.5 * world.window.thickness:
         raise InputError(f"'mission.hover_beyond_m' = {m.hover_beyond_m} m must rest inside the stop room "

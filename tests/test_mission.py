@@ -15,7 +15,8 @@ from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, evaluate_f
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude
-from quadload_drake.systems.mode_switcher import ABORT
+from quadload_drake.flights import FlightRecord
+from quadload_drake.systems.mode_switcher import ABORT, PASSED
 from quadload_drake.verdict import preflight
 from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import Load, World
@@ -125,3 +126,57 @@ def test_abort_prediction_is_the_closed_loop_loes(tracker):
                         rtol=1e-10, atol=1e-12)
         k = int(round(tau / 0.02))
         assert rows[k] @ error == pytest.approx(sol.y[2, -1], abs=1e-6)
+
+
+def settled_record(world, stop_at, swing_deg, decay_s):
+    """A synthetic flight: the quad crosses the wall at t = 1 s at 2 m/s, brakes to rest at
+    ``stop_at`` m past the far face by t = 3 s, the load swinging with amplitude ``swing_deg``
+    decaying with time constant ``decay_s``; clear of the wall by 10 cm throughout."""
+    t = np.arange(0.0, 10.0, 0.01)
+    far = world.window.wall_y + 0.5 * world.window.thickness
+    y_pass = far + world.quadrotor.arm_length
+    s = np.clip((t - 1.0) / 2.0, 0.0, 1.0)
+    y = np.where(t < 1.0, y_pass - 2.0 * (1.0 - t),
+                 y_pass + (far + stop_at - y_pass) * (10 * s**3 - 15 * s**4 + 6 * s**5))
+    state = np.zeros((t.size, 10))
+    state[:, 0], state[:, 1], state[:, 4] = y, 1.7, world.cable.length
+    state[:, 5] = np.gradient(y, t)
+    state[:, 3] = np.radians(swing_deg) * np.exp(-np.maximum(t - 1.0, 0.0) / decay_s) * np.sin(3.1 * t)
+    clearance = {"min_clearance_m": {"quad": 0.1, "cable": 0.1, "load": 0.1},
+                 "min_clearance_time_s": {"quad": 1.0, "cable": 1.0, "load": 1.0},
+                 "contacts": [], "collided": False}
+    return FlightRecord(t=t, markers=state[:, [0, 1, 0, 1]], state=state, tension=np.ones(t.size),
+                        taut=np.ones(t.size, bool), reference=np.zeros((t.size, 4)), wall_time_s=1.0,
+                        stage=np.full(t.size, PASSED), clearance=clearance)
+
+
+PLAN = SetpointPlan(np.array([0.0, 1.0]), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+
+
+@pytest.mark.parametrize("stop_at, swing_deg, decay_s, cause", [
+    (1.0, 30.0, 1.0, None),                                # rest 1.0 m past, swing 30° → 2° in 3 s
+    (1.7, 30.0, 1.0, "did not settle: ran 1.70 m past"),   # beyond the 1.5 m room
+    (1.0, 30.0, 20.0, "did not settle: swing over 10 deg"),  # barely damped: still 23° after 5 s
+])
+def test_the_pass_ends_in_a_stop(stop_at, swing_deg, decay_s, cause):
+    """A pass needs the vehicle at rest within 1.5 m of the wall's far face and the swing under
+    10° within 5 s of the pass; the stopping distance, the peak speed and the swing are reported."""
+    world = World()
+    world.mission.start = 0.0
+    outcome = evaluate_flight(world, settled_record(world, stop_at, swing_deg, decay_s), PLAN)
+    after = outcome["after_pass"]
+    assert after["stopping_distance_m"] == pytest.approx(stop_at, abs=1e-6)
+    assert after["peak_speed_after_pass"] == pytest.approx(1.875 * (stop_at - 0.17) / 2.0, rel=0.02)  # quintic
+    assert after["largest_swing_deg_after_pass"] <= swing_deg
+    assert outcome["passed"] == (cause is None)
+    if cause:
+        assert outcome["cause"].startswith(cause)
+
+
+def test_an_aborted_flight_reports_no_clearance():
+    world = World()
+    record = settled_record(world, 1.0, 30.0, 1.0)
+    record.stage[:] = ABORT
+    record.abort_reason = 1
+    outcome = evaluate_flight(world, record, PLAN)
+    assert outcome["aborted"] and outcome["min_clearance_m"] is None and not outcome["passed"]

@@ -39,3 +39,41 @@ def test_fly_rejects_a_bad_loes(tmp_path, capsys):
     out = tmp_path / "fly.json"
     assert main(["fly", "--loes", "-1,0,0.01", "--json", str(out)]) == 2
     assert one_line_error(capsys) and not out.exists()
+
+
+def test_a_gap_the_vehicle_cannot_fit_is_refused_before_take_off(tmp_path, capsys):
+    """A 0.1 m gap: exit 3, the outcome says refused with the binding check and no clearance,
+    and nothing was flown (so nothing touched the wall)."""
+    import json
+    world = tmp_path / "w.yaml"
+    world.write_text("window: {gap_bottom: 1.4, gap_height: 0.1}\n")
+    out = tmp_path / "fly.json"
+    assert main(["fly", "--world", str(world), "--loes", "-1,3.13,0.01", "--json", str(out)]) == 3
+    outcome = json.loads(out.read_text())
+    assert outcome["refused"] and not outcome["passed"] and outcome["min_clearance_m"] is None
+    assert "clearance" in outcome["reason"] and outcome["contacts"] == []
+    assert "REFUSED" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("z, why", [("2.5", "outside the gap"), ("0.5", "outside the gap"),
+                                    ("-1", "outside the gap")])
+def test_fly_rejects_an_altitude_outside_the_gap(z, why, tmp_path, capsys):
+    out = tmp_path / "fly.json"
+    assert main(["fly", "--loes", "-1,3.13,0.01", "--z", z, "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and why in err and not out.exists()
+
+
+def test_fly_rejects_an_altitude_that_puts_the_load_below_the_ground(tmp_path, capsys):
+    world = tmp_path / "w.yaml"
+    world.write_text("window: {gap_bottom: 0.2, gap_height: 1.0}\nhover: {z: 1.5}\n")
+    out = tmp_path / "fly.json"
+    assert main(["fly", "--world", str(world), "--loes", "-1,3.13,0.01", "--z", "0.9",
+                 "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "below the ground" in err and not out.exists()
+
+
+def test_fly_rejects_an_unwritable_outcome_path_before_flying(tmp_path, capsys):
+    assert main(["fly", "--loes", "-1,3.13,0.01", "--json", str(tmp_path / "no" / "fly.json")]) == 2
+    assert one_line_error(capsys)

@@ -71,3 +71,11 @@ def test_negative_gain_needs_no_equals_sign(capsys):
     """`--loes -1.35,4.13,0.06` reads as a value (K < 0 is the usual sign)."""
     assert main(["plan", "--loes", "-1.3477,4.1268,0.0634", "--json", "-"]) == 0
     assert '"success": true' in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("tf", ["31", "1e6"])
+def test_a_swing_up_beyond_the_stated_longest_is_bad_input_at_once(tf, capsys):
+    """t_F is bounded (30 s): a huge one is one line and exit 2, not all the memory."""
+    assert main(["plan", "--tf", tf]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "longest swing-up planned, 30 s" in err

@@ -30,6 +30,10 @@ BAD = {
     "zero mass": ("quadrotor: {mass: 0}\n", "quadrotor.mass"),
     "load under ground": ("hover: {z: 0.9}\n", "hover.z"),
     "not a mapping": ("- 1\n- 2\n", "world"),
+    "swing-up too long": ("mission: {tf: 31}\n", "mission.tf"),
+    "rest outside the room": ("mission: {hover_beyond_m: 2.0}\n", "mission.hover_beyond_m"),
+    "unknown tracker": ("mission: {tracker: mpc}\n", "mission.tracker"),
+    "unknown lab key": ("lab: {cable: {lenght: 1.0}}\n", "lab.cable.lenght"),
 }
 
 

@@ -12,7 +12,9 @@ How the passage is predicted (from the identified LOES and the measured geometry
     the tilt limit's g·tan φ_max), at constant altitude, rolled by φ = −atan(ÿ_Q/g);
   - the clearances of the predicted bodies (``systems/clearance.py``) until quad and load are
     past the wall (the stop begins); the candidate's score is the least of them, maximised over
-    z (golden section, 1 mm);
+    z (golden section, 1 mm); of the candidates that score CLEARANCE_ENOUGH, the one of least
+    ∫ÿ² is chosen (the gentlest swing-up: least pumping, least speed at the wall), else the one
+    of the largest score;
   - the stop (stage IV): from the predicted state as quad and load are past, a minimum-∫ÿ²
     stop on the LOES to rest at ``mission.hover_beyond_m`` with the load still, within
     ``mission.stop_room_m`` of the wall's far face and the tilt-limited acceleration
@@ -43,6 +45,8 @@ APEX_OFFSETS = (-0.2, -0.1, -0.05, 0.0, 0.05, 0.1)  # load at apex relative to t
 SPEEDS = (2.0, 2.5, 3.0)                            # ẏ_QF, m/s
 ALTITUDE_SPAN = 0.25                                # m: z searched ± this around the centred one
 TIME_STEP = 0.01                                    # s: prediction sampling
+CLEARANCE_ENOUGH = 0.10                             # m: of the candidates predicted to clear by
+                                                    # this much, the gentlest (least ∫ÿ²) is flown
 STOP_TIME = 3.0                                     # s: the stop's duration (1.5 pendulum periods)
 STOP_ACCEL_SHARE = 0.8                              # the stop plans with this share of g·tan φ_max
 STOP_ROOM_MARGIN = 0.3                              # m: the stop plan stays this far inside the room
@@ -83,21 +87,22 @@ def past_the_wall(world, y_q, y_p):
     return min(y_q - world.quadrotor.arm_length, y_p - world.load.radius) > margin
 
 
-def stop_accel(world):
+def stop_accel(world, share=STOP_ACCEL_SHARE):
     """The acceleration (m/s²) a stop plans with: a share of the tilt-limited g·tan φ_max."""
-    return STOP_ACCEL_SHARE * world.gravity * math.tan(world.quadrotor.tilt_max)
+    return share * world.gravity * math.tan(world.quadrotor.tilt_max)
 
 
-def stop_spec(world, entry):
+def stop_spec(world, entry, margin=STOP_ROOM_MARGIN, share=STOP_ACCEL_SHARE):
     """The stop (stage IV) as a swing spec on the LOES: from ``entry`` (y_Q, ẏ_Q, y_e, ẏ_e) as
     quad and load are past the wall, to rest at wall_y + hover_beyond_m with the load still, in
-    STOP_TIME, never back towards the wall nor beyond ``mission.stop_room_m`` of its far face."""
+    STOP_TIME, never back towards the wall, staying ``margin`` inside ``mission.stop_room_m`` of
+    its far face, braking with ``share`` of the tilt-limited acceleration."""
     m, far = world.mission, _far_face(world)
-    a = stop_accel(world)
+    a = stop_accel(world, share)
     bound = swing_bound(world.cable.length)
     return SwingSpec(x0=[float(v) for v in entry], xf=[world.window.wall_y + m.hover_beyond_m, 0.0, 0.0, 0.0],
                      x_min=[far + world.quadrotor.arm_length, -10.0, -bound, -10.0],
-                     x_max=[far + m.stop_room_m - STOP_ROOM_MARGIN, 10.0, bound, 10.0],
+                     x_max=[far + m.stop_room_m - margin, 10.0, bound, 10.0],
                      u_min=-a, u_max=a, tf_min=STOP_TIME, tf_max=STOP_TIME,
                      cable_length=world.cable.length)
 
@@ -207,15 +212,22 @@ def _best_altitude(world, predicted, z_mid):
     return (a, fa) if fa > fb else (b, fb)
 
 
-def plan_stop(world, loes, entry):
-    """The stop plan (``stop_spec``) from ``entry`` on the LOES, or None when it does not fit."""
+def plan_stop(world, loes, entry, in_flight=False):
+    """The stop plan (``stop_spec``) from ``entry`` on the LOES, or None when it does not fit.
+
+    ``in_flight``: the stop is needed now, so when the planned one does not fit, the whole room
+    and the whole tilt-limited acceleration are tried before giving up (then the hover's LQR
+    brakes as it can)."""
     from quadload_drake.planning.collocation import plan_swing
     if entry is None:
         return None
-    try:
-        return plan_swing(loes, stop_spec(world, entry), verify=False)
-    except InputError:
-        return None
+    tries = [{}] + ([{"margin": 0.05, "share": 1.0}] if in_flight else [])
+    for relaxed in tries:
+        try:
+            return plan_swing(loes, stop_spec(world, entry, **relaxed), verify=False)
+        except InputError:
+            continue
+    return None
 
 
 def predict_passage(world, loes, plan, z):
@@ -228,7 +240,8 @@ def predict_passage(world, loes, plan, z):
 
 
 def choose_terminal(world, loes, spec, plan_fn):
-    """Search x_F and the cruise altitude for the largest predicted clearance whose stop fits.
+    """Search x_F and the cruise altitude: of the candidates whose stop fits, the gentlest that
+    is predicted to clear by CLEARANCE_ENOUGH, else the one of the largest predicted clearance.
 
     ``plan_fn(spec) -> plan`` plans (on the LOES: cheap) a candidate; infeasible ones raise
     :class:`InputError` and are skipped. Returns ``(choice, spec, plan)`` of the best; raises
@@ -255,7 +268,9 @@ def choose_terminal(world, loes, spec, plan_fn):
                     continue
                 z, score = _best_altitude(world, predicted, z_mid)
                 scored.append((score, xf, z, candidate, plan, entry))
-    scored.sort(key=lambda item: -item[0])
+    # the gentlest of those that clear by CLEARANCE_ENOUGH (the least ∫ÿ²: the least swing
+    # pumping and speed to go wrong), else the largest predicted clearance
+    scored.sort(key=lambda item: (-min(item[0], CLEARANCE_ENOUGH), item[4].cost))
     for score, xf, z, candidate, plan, entry in scored:
         if plan_stop(world, loes, entry) is not None:
             return TerminalChoice(xf, float(z), float(score), tried), candidate, plan

@@ -8,7 +8,8 @@
     stage 4  the stop: from the estimate at that instant, a minimum-∫ÿ² stop on the LOES to rest
              at ``hover_beyond_m`` beyond the wall with the load still, inside the room
              (``planning.terminal.stop_spec``; planned once, as stage 4 begins), then hover there;
-    stage 0  abort: in stage 2 the tracking error exceeded ``abort_tracking_m``, or the LOES
+    stage 0  abort: in stage 2 the tracking error exceeded ``abort_tracking_m`` (not for a
+             replanning tracker, which leaves the plan on purpose), or the LOES
              predicts y_e(t_F) off the plan by more than ``abort_terminal_m`` (checked until
              ``abort_commit_s`` before t_F), or a replanning tracker found no way to x_F;
              hover before the wall.
@@ -153,13 +154,13 @@ class ModeSwitcher(LeafSystem):
                 k = min(int(round(tau / self._period)), len(self._sensitivity) - 1)
                 predicted = self._sensitivity[k] @ (x - (y_r, yd_r, y_e, yd_e))
                 reason = ABORT_SWING if checking and abs(predicted) > self._mission.abort_terminal_m else 0
-            if abs(x[0] - y_r) > self._mission.abort_tracking_m:
-                reason = ABORT_TRACKING
+            if self._replanner is None and abs(x[0] - y_r) > self._mission.abort_tracking_m:
+                reason = ABORT_TRACKING  # (a replanning tracker leaves the plan on purpose)
             if reason:
                 flags[0], flags[1], flags[2] = float(reason), min(x[0], self._stop_y), t
         elif stage == FOLLOW and past_the_wall(self._world, estimate[0], estimate[2]):
             flags[3], flags[4] = 1.0, t
-            memory = dataclasses.replace(memory, stop=plan_stop(self._world, self._loes, x),
+            memory = dataclasses.replace(memory, stop=plan_stop(self._world, self._loes, x, in_flight=True),
                                          stop_start=t)
         state.get_mutable_abstract_state(self._memory).set_value(memory)
 
@@ -168,10 +169,10 @@ class ModeSwitcher(LeafSystem):
         t = context.get_time()
         if stage == SWING:
             tau = t - self._t_start
-            y_r, yd_r, _, _, _ = self._plan_state(tau)
             if self._replanner is not None:
-                ydd_r = self._replanner.command(self._memory_of(context).tracker, tau)
+                y_r, yd_r, ydd_r = self._replanner.reference(self._memory_of(context).tracker, tau)
             else:
+                y_r, yd_r, _, _, _ = self._plan_state(tau)
                 ydd_r = float(self._plan.reference(tau + self._lead)[2][0])
             output.SetFromVector([y_r, yd_r, ydd_r, self._z])
         elif stage == FOLLOW:
@@ -204,7 +205,7 @@ class ModeSwitcher(LeafSystem):
             return
         tau = context.get_time() - self._t_start
         if self._replanner is not None:
-            output.SetFromVector(np.zeros(6))  # the re-solved command is the whole law
+            output.SetFromVector(self._replanner.feedback(self._memory_of(context).tracker, tau))
             return
         _, _, _, y_e, yd_e = self._plan_state(tau)
         output.SetFromVector([*self._gains(tau), y_e, yd_e])
