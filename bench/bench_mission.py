@@ -10,7 +10,7 @@ window flight's real-time factor (simulated s per wall s). Goal (issue 5): demo 
 import argparse
 import statistics
 
-from quadload_drake.mission import run_mission
+from quadload_drake.mission import outcome_line, run_mission
 from quadload_drake.window_flight import TRACKERS
 from quadload_drake.world import World
 
@@ -36,14 +36,10 @@ def main():
     print("window flights (median of runs):")
     for tracker in TRACKERS:
         flights = [r.flights[tracker] for r in results]
-        o = results[-1].outcomes[tracker]
-        c = o["min_clearance_m"]
         print(f"  {tracker:<12} {flights[0].t[-1]:.1f} s simulated in "
               f"{statistics.median(f.wall_time_s for f in flights):.2f} s, real-time factor "
               f"{statistics.median(f.t[-1] / f.wall_time_s for f in flights):5.1f}x;  "
-              f"{'PASSED' if o['passed'] else 'FAILED'}, clearance quad {c['quad'] * 100:.1f} / "
-              f"cable {c['cable'] * 100:.1f} / load {c['load'] * 100:.1f} cm"
-              + (f" ({o['cause']})" if o["cause"] else ""))
+              + outcome_line(results[-1].outcomes[tracker]))
 
 
 if __name__ == "__main__":

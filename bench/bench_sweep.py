@@ -19,7 +19,7 @@ from scipy.stats import spearmanr
 
 from quadload_drake.commands.sweep import summary_table
 from quadload_drake.outputs import write_text_atomically
-from quadload_drake.sweep import cause_category, sweep
+from quadload_drake.sweep import PERTURBATIONS, cause_category, sweep
 from quadload_drake.window_flight import TRACKERS
 from quadload_drake.world import World
 
@@ -44,7 +44,13 @@ def main():
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", help="also write the summary and records here")
+    parser.add_argument("--link-delay", help="LO,HI: draw the true link delay (s) from this range "
+                        "instead (a stress beyond the stated 0-40 ms; the lab still believes 20 ms)")
     args = parser.parse_args()
+    perturbations = dict(PERTURBATIONS)
+    if args.link_delay:
+        low, high = (float(v) for v in args.link_delay.split(","))
+        perturbations["command_link.delay_s"] = ("absolute", low, high)
     world = World()
     print(f"sweep: {args.trials} trials, {args.jobs} jobs, seed {args.seed}, default tracker "
           f"'{world.mission.tracker}'", flush=True)
@@ -60,7 +66,8 @@ def main():
                              for t, o in record["trackers"].items())
         print(f"  {i:3d} {time.perf_counter() - start:6.0f} s  {verdicts}", flush=True)
 
-    result = sweep(world, args.trials, seed=args.seed, jobs=args.jobs, progress=progress)
+    result = sweep(world, args.trials, seed=args.seed, jobs=args.jobs, progress=progress,
+                   perturbations=perturbations)
     print()
     for line in summary_table(result):
         print(line)

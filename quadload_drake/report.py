@@ -28,7 +28,7 @@ __all__ = ["reported_tracker", "fig8_figure", "fig8_png", "pass_figure", "pass_p
            "report_markdown", "write_mission_outputs"]
 
 STAGE_NAMES = {HOVER: "I hover", SWING: "II swing-up", FOLLOW: "III follow the load",
-               PASSED: "hover beyond", ABORT: "abort"}
+               PASSED: "IV stop beyond", ABORT: "abort"}
 SNAPSHOTS = 7           # body outlines drawn around the crossing in the pass picture
 NEAR_WALL_M = 0.6       # m: the crossing is while quad or load is this close to the wall (in y)
 FIGURE_CAPTIONS = {

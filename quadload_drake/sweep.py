@@ -68,16 +68,16 @@ def _measured(base, truth, rng):
     return validate(lab), errors
 
 
-def perturbed_scenario(world, rng):
+def perturbed_scenario(world, rng, perturbations=None):
     """The truth as a real flight gets it wrong and the lab's measurement of it, drawn from the
-    numpy Generator ``rng`` about the base ``world``.
+    numpy Generator ``rng`` about the base ``world`` (``perturbations``: default PERTURBATIONS).
 
     Returns ``(scenario, draws)``: ``draws`` maps each perturbed dotted field (``PERTURBATIONS``
     and ``gust.start``) to the value it got (SI units), in draw order, and each measured field
     to the lab's error (keys ``lab.<field>``).
     """
     draws = {}
-    for path, (kind, low, high) in PERTURBATIONS.items():
+    for path, (kind, low, high) in (perturbations or PERTURBATIONS).items():
         u = float(rng.uniform(low, high))
         draws[path] = u * get_field(world, path) if kind == "relative" else u
     start = world.mission.start
@@ -91,7 +91,7 @@ def perturbed_scenario(world, rng):
     return Scenario(truth, lab), draws
 
 
-def run_trial(base_world, seed, trackers=TRACKERS):
+def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
     """One trial, a pure function of (``base_world``, ``seed``): perturb the truth, measure it
     as a lab would, identify, plan, fly.
 
@@ -100,7 +100,7 @@ def run_trial(base_world, seed, trackers=TRACKERS):
     chosen ``xf`` and ``z_cruise`` (m), and per tracker ``passed``, ``cause``, ``aborted``,
     ``min_clearance_m`` per body and ``least_clearance_m``; or ``error`` if the mission failed.
     """
-    scenario, draws = perturbed_scenario(base_world, np.random.default_rng(seed))
+    scenario, draws = perturbed_scenario(base_world, np.random.default_rng(seed), perturbations)
     result = trial(scenario, seed, trackers=trackers)
     record = {"seed": int(seed), "draws": draws}
     if "error" in result:
@@ -193,7 +193,8 @@ def summarise(records, trackers):
     return summary
 
 
-def sweep(base_world, trials, seed=0, jobs=1, trackers=TRACKERS, executor=None, progress=None):
+def sweep(base_world, trials, seed=0, jobs=1, trackers=TRACKERS, executor=None, progress=None,
+          perturbations=None):
     """Run ``trials`` trials of ``base_world`` and summarise them per tracker.
 
     Trials run on ``executor`` (anything with ``map(fn, iterable)`` yielding results in order)
@@ -204,7 +205,7 @@ def sweep(base_world, trials, seed=0, jobs=1, trackers=TRACKERS, executor=None, 
     if trials < 1 or jobs < 1:
         raise ValueError(f"trials and jobs must be at least 1, got {trials} and {jobs}")
     seeds = trial_seeds(seed, trials)
-    one = functools.partial(run_trial, base_world, trackers=tuple(trackers))
+    one = functools.partial(run_trial, base_world, trackers=tuple(trackers), perturbations=perturbations)
     start = time.perf_counter()
     records = []
     pool = executor or concurrent.futures.ProcessPoolExecutor(
@@ -218,5 +219,6 @@ def sweep(base_world, trials, seed=0, jobs=1, trackers=TRACKERS, executor=None, 
         if executor is None:
             pool.shutdown(cancel_futures=True)
     return {"trials": trials, "seed": seed, "jobs": jobs, "pass_clearance_m": PASS_CLEARANCE_M,
+            "perturbations": {k: list(v) for k, v in (perturbations or PERTURBATIONS).items()},
             "wall_time_s": time.perf_counter() - start, "trackers": summarise(records, trackers),
             "records": records, "world": world_to_yaml(base_world)}

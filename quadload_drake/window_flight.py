@@ -27,6 +27,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from quadload_drake.flights import add_vehicle, log_port, simulate
 from quadload_drake.planning.replan import SwingReplanner
+from quadload_drake.planning.terminal import plan_stop
 from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S, ModeSwitcher
@@ -233,7 +234,8 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None):
     replanner = ReplanTracker(lab, plan, loes) if tracker == "replan" else None
     switcher = builder.AddNamedSystem("mode_switcher", ModeSwitcher(
         lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead,
-        replanner=replanner, stop_gains=stop_gains(loes)))
+        replanner=replanner, stop_gains=stop_gains(loes),
+        stop_planner=lambda entry: plan_stop(lab, loes, entry, in_flight=True)))
     builder.Connect(handles.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
     builder.Connect(switcher.GetOutputPort("reference"), handles.controller.GetInputPort("reference"))
     builder.Connect(switcher.GetOutputPort("feedback"), handles.controller.GetInputPort("feedback"))

@@ -19,7 +19,7 @@ from quadload_drake.flights import FlightRecord
 from quadload_drake.systems.mode_switcher import ABORT, PASSED
 from quadload_drake.verdict import preflight
 from quadload_drake.window_flight import TRACKERS, fly_window
-from quadload_drake.world import Load, World
+from quadload_drake.world import Load, Scenario, World
 
 NOMINAL_LOES = Loes(K=-1.0, wn=3.13, zeta=0.01)
 
@@ -180,3 +180,16 @@ def test_an_aborted_flight_reports_no_clearance():
     record.abort_reason = 1
     outcome = evaluate_flight(world, record, PLAN)
     assert outcome["aborted"] and outcome["min_clearance_m"] is None and not outcome["passed"]
+
+
+def test_the_replanning_tracker_holds_under_a_delay_the_lab_does_not_know():
+    """60 ms of link delay and capture latency where the lab believes 30 ms: the replanning
+    tracker (the default) still passes with margin, at rest in the room beyond the wall."""
+    truth = World()
+    truth.command_link.delay_s, truth.motion_capture.latency_s = 0.04, 0.02
+    result = run_mission(Scenario(truth, World()), trackers=("replan",))
+    outcome = result.outcomes["replan"]
+    assert World().mission.tracker == "replan"
+    assert outcome["passed"], outcome["cause"]
+    assert min(outcome["min_clearance_m"].values()) >= 2 * PASS_CLEARANCE_M
+    assert outcome["after_pass"]["stopping_distance_m"] <= truth.mission.stop_room_m

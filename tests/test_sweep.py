@@ -141,7 +141,7 @@ class InlineExecutor:
 def test_sweep_runs_the_derived_seeds_on_the_given_executor(monkeypatch):
     calls = []
 
-    def fake_trial(world, seed, trackers):
+    def fake_trial(world, seed, trackers, perturbations):
         calls.append(seed)
         passed = seed % 2 == 0
         verdict = flown(passed, 0.05, None if passed else "did not come to hover beyond the wall")

@@ -31,10 +31,10 @@ from scipy.integrate import solve_ivp
 
 from quadload_drake.errors import InputError, Refusal
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.systems.clearance import BODIES, clearances
+from quadload_drake.systems.clearance import BODIES, clearances, past_the_wall
 
 __all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "swing_bound",
-           "predict_passage", "stop_spec", "plan_stop", "stop_accel", "past_the_wall", "PAPER_XF",
+           "predict_passage", "stop_spec", "plan_stop", "stop_accel", "PAPER_XF",
            "SWING_LIMIT_RAD"]
 
 PAPER_XF = (1.2, 2.0, 0.6, 0.0)  # paper Eq 26
@@ -78,13 +78,6 @@ def swing_bound(length):
 
 def _far_face(world):
     return world.window.wall_y + 0.5 * world.window.thickness
-
-
-def past_the_wall(world, y_q, y_p):
-    """Whether quad (centre y_q) and load (centre y_p) are both past the wall's far face by
-    ``mission.pass_margin_m``: the end of stage III, the start of the stop."""
-    margin = _far_face(world) + world.mission.pass_margin_m
-    return min(y_q - world.quadrotor.arm_length, y_p - world.load.radius) > margin
 
 
 def stop_accel(world, share=STOP_ACCEL_SHARE):

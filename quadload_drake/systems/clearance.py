@@ -22,7 +22,8 @@ from pydrake.systems.framework import (
     EventStatus, LeafSystem, UnrestrictedUpdateEvent, ValueProducer, WitnessFunctionDirection,
 )
 
-__all__ = ["BODIES", "EDGES", "wall_rectangles", "body_geometry", "clearances", "ClearanceMonitor"]
+__all__ = ["BODIES", "EDGES", "wall_rectangles", "body_geometry", "clearances", "past_the_wall",
+           "ClearanceMonitor"]
 
 BODIES = ("quad", "cable", "load")
 EDGES = ("lower", "upper")
@@ -168,6 +169,13 @@ class _Scene:
 def clearances(world, x):
     """Signed distances (quad, cable, load) in m of plant state ``x`` to the wall."""
     return np.array([body[0] for body in _Scene(world).evaluate(np.asarray(x, dtype=float))])
+
+
+def past_the_wall(world, y_q, y_p):
+    """Whether quad (centre y_q) and load (centre y_p) are both past the wall's far face by
+    ``mission.pass_margin_m`` (their near edges): the end of stage III, the start of the stop."""
+    margin = world.window.wall_y + 0.5 * world.window.thickness + world.mission.pass_margin_m
+    return min(y_q - world.quadrotor.arm_length, y_p - world.load.radius) > margin
 
 
 def body_geometry(world, x):

@@ -6,8 +6,9 @@
     stage 3  follow the load: the load's measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), until
              quad and load are ``pass_margin_m`` past the wall's far face;
     stage 4  the stop: from the estimate at that instant, a minimum-∫ÿ² stop on the LOES to rest
-             at ``hover_beyond_m`` beyond the wall with the load still, inside the room
-             (``planning.terminal.stop_spec``; planned once, as stage 4 begins), then hover there;
+             at ``hover_beyond_m`` beyond the wall with the load still, inside the room (the
+             ``stop_planner``, ``planning.terminal.plan_stop``; planned once, as stage 4 begins),
+             then hover there;
     stage 0  abort: in stage 2 the tracking error exceeded ``abort_tracking_m`` (not for a
              replanning tracker, which leaves the plan on purpose), or the LOES
              predicts y_e(t_F) off the plan by more than ``abort_terminal_m`` (checked until
@@ -28,7 +29,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from quadload_drake.planning.terminal import past_the_wall, plan_stop
+from quadload_drake.systems.clearance import past_the_wall
 
 __all__ = ["ModeSwitcher", "terminal_sensitivity", "ABORT", "HOVER", "SWING", "FOLLOW", "PASSED",
            "ABORT_TRACKING", "ABORT_SWING", "ABORT_REPLAN", "COMPUTE_OFFSET_S"]
@@ -73,15 +74,18 @@ class ModeSwitcher(LeafSystem):
     ``plan`` offers ``reference(τ)``, ``y_e_pred(τ)``, ``tf`` and LOES states (``loes_state``);
     ``gains(τ)`` gives the stage-2 feedback gains (k_y, k_ẏ, k_e, k_ė); ``loes`` predicts;
     ``stop_gains`` (k_y, k_ẏ, k_e, k_ė) hold the stop and an abort's hover, the swing damped
-    (default: Eq 18's PD alone); ``replanner`` (optional) re-solves stage 2 at each tick.
+    (default: Eq 18's PD alone); ``stop_planner(entry)`` plans the stop from the LOES state as
+    stage 4 begins (None: hover there at once); ``replanner`` (optional) re-solves stage 2 at
+    each tick.
     """
 
     def __init__(self, world, plan, loes, gains, y0, z_cruise, lead=0.0, replanner=None,
-                 stop_gains=None):
+                 stop_gains=None, stop_planner=None):
         super().__init__()
         self._lead = lead
         m, w, k = world.mission, world.window, world.gains
-        self._world, self._loes = world, loes
+        self._world = world
+        self._stop_planner = stop_planner or (lambda entry: None)
         self._plan, self._gains = plan, gains
         self._replanner = replanner
         self._t_start, self._tf = m.start, plan.tf
@@ -160,8 +164,7 @@ class ModeSwitcher(LeafSystem):
                 flags[0], flags[1], flags[2] = float(reason), min(x[0], self._stop_y), t
         elif stage == FOLLOW and past_the_wall(self._world, estimate[0], estimate[2]):
             flags[3], flags[4] = 1.0, t
-            memory = dataclasses.replace(memory, stop=plan_stop(self._world, self._loes, x, in_flight=True),
-                                         stop_start=t)
+            memory = dataclasses.replace(memory, stop=self._stop_planner(x), stop_start=t)
         state.get_mutable_abstract_state(self._memory).set_value(memory)
 
     def _calc_reference(self, context, output):
