@@ -1,7 +1,9 @@
 """The ``quadload-drake`` command: thin verbs over the package's modules.
 
 Each verb lives in its own module with ``add_arguments(parser)`` and ``run(args) -> int``.
-Bad input is one line on stderr and exit status 2; nothing is written then.
+Bad input is one line on stderr and exit status 2; nothing is written then. Exit status, the
+same for every verb: 0 ok/passed, 1 flown and failed, 2 bad input, 3 refused before take-off
+(``quadload_drake.verdict``), 130 interrupted.
 """
 
 import argparse
@@ -9,7 +11,7 @@ import importlib
 import re
 import sys
 
-from quadload_drake.errors import InputError
+from quadload_drake.errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_STATUS, InputError
 
 __all__ = ["main"]
 
@@ -27,6 +29,14 @@ VERBS = {
 }
 
 
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("quadload-drake")
+    except PackageNotFoundError:  # run from a source tree that was not installed
+        return "unknown (not installed)"
+
+
 class _Parser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
@@ -35,16 +45,17 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         print(f"{self.prog}: error: {message}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(EXIT_BAD_INPUT)
 
 
 def _parser(verb):
     """The parser; only the chosen verb's module is imported (each pulls in parts of Drake)."""
-    parser = _Parser(prog="quadload-drake", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="quadload-drake", description=__doc__.splitlines()[0], epilog=EXIT_STATUS)
+    parser.add_argument("--version", action="version", version=f"quadload-drake {_version()}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
     sub.required = True
     for name, (module_name, help_text) in VERBS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
+        p = sub.add_parser(name, help=help_text, description=help_text, epilog=EXIT_STATUS)
         if name == verb:
             module = importlib.import_module(module_name)
             module.add_arguments(p)
@@ -59,10 +70,10 @@ def main(argv=None) -> int:
         return args.run(args)
     except InputError as e:
         print(f"quadload-drake {args.verb}: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("quadload-drake: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

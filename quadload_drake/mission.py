@@ -19,7 +19,7 @@ from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.errors import Refusal
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
-from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING, PASSED
+from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
 from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import as_scenario

@@ -1,39 +1,122 @@
-"""Output files are written whole or not at all: a temporary file beside the target, then a rename."""
+"""Output files are written whole or not at all, and checked before the work that makes them.
+
+A file is written to a temporary file beside the target, then renamed over it. A verb names
+its outputs first (``check_file``, ``check_folder``: an unwritable one is an :class:`InputError`,
+exit 2, before any work) and writes several together with ``write_all`` (every one or none).
+"""
 
 import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["write_text_atomically", "write_bytes_atomically", "check_writable"]
+from quadload_drake.errors import InputError
+
+__all__ = ["write_text_atomically", "write_bytes_atomically", "write_all", "check_file",
+           "check_png", "check_folder", "reserve_folder"]
 
 
-def check_writable(path, option):
-    """Raise :class:`InputError` now if ``path`` cannot be written (checked before the work)."""
-    from quadload_drake.errors import InputError
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise InputError(f"{option} {path}: is a folder, not a file")
-    if not folder.is_dir() or not os.access(folder, os.W_OK):
-        raise InputError(f"{option} {path}: cannot write there (no such folder, or not writable)")
+def _encoded(data):
+    return data.encode("utf-8") if isinstance(data, str) else data
 
 
-def write_bytes_atomically(path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` so that a reader never sees a half-written file."""
-    path = Path(path)
+def _temporary(path, data):
+    """Write ``data`` to a fresh temporary file beside ``path`` (folders made); its name."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            f.write(_encoded(data))
         os.chmod(tmp, 0o644)  # mkstemp makes it private; outputs are ordinary files
-        os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return path
+    return tmp
+
+
+def write_bytes_atomically(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` so that a reader never sees a half-written file."""
+    return write_all({path: data})[0]
 
 
 def write_text_atomically(path, text: str) -> Path:
     """Text version of :func:`write_bytes_atomically` (UTF-8)."""
-    return write_bytes_atomically(path, text.encode("utf-8"))
+    return write_all({path: text})[0]
+
+
+def write_all(files) -> list:
+    """Write ``{path: text or bytes}`` all or none: every file to a temporary beside it first,
+    then each renamed over its target. Returns the paths."""
+    done = []
+    try:
+        for path, data in files.items():
+            done.append((Path(path), _temporary(Path(path), data)))
+    except BaseException:
+        for _, tmp in done:
+            Path(tmp).unlink(missing_ok=True)
+        raise
+    for path, tmp in done:
+        os.replace(tmp, path)
+    return [path for path, _ in done]
+
+
+def _probe(folder, what):
+    """Raise InputError unless a file can be made in ``folder`` or the nearest folder above it
+    that exists (the folders between are made when written)."""
+    existing = Path(folder).absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InputError(f"{what}: {existing} is a file, not a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=existing, prefix=".quadload-drake-probe.")
+    except OSError as e:
+        raise InputError(f"{what}: cannot write in {existing} ({e.strerror or e})") from None
+    os.close(fd)
+    os.unlink(tmp)
+
+
+def check_file(path, option):
+    """Check now that ``path`` can be written (not a folder; its folder writable): the path."""
+    if path is None:
+        return None
+    path = Path(path)
+    what = f"{option} {path}"
+    if path.is_dir():
+        raise InputError(f"{what}: is a folder, not a file")
+    _probe(path.parent, what)
+    return path
+
+
+def check_png(path, option):
+    """``check_file`` for a figure, which is written as PNG: its name must end in .png."""
+    if path is not None and Path(path).suffix.lower() != ".png":
+        raise InputError(f"{option} {path}: figures are written as PNG; give a name ending in .png")
+    return check_file(path, option)
+
+
+def check_folder(path, option, empty=True):
+    """Check now that the folder ``path`` can be written (and, if ``empty``, that it holds
+    nothing yet: outputs are never overwritten): the path."""
+    path = Path(path)
+    what = f"{option} {path}"
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{what}: is a file, not a folder")
+    if empty and path.is_dir() and any(path.iterdir()):
+        raise InputError(f"{what}: the folder exists and is not empty (outputs are never overwritten)")
+    _probe(path, what)
+    return path
+
+
+def reserve_folder(stem, option):
+    """Make a new empty folder ``stem``, or ``stem-2``, ``stem-3``, … if it is taken (two runs
+    started in the same second get two folders): the path."""
+    stem = Path(stem)
+    check_folder(stem.parent, option, empty=False)
+    for n in range(1, 1000):
+        path = stem if n == 1 else stem.with_name(f"{stem.name}-{n}")
+        try:
+            path.mkdir(parents=True)
+            return path
+        except FileExistsError:
+            continue
+    raise InputError(f"{option}: no free folder name after {stem}-999")

@@ -3,11 +3,15 @@
 The motion is planar, in the y–z plane at x = 0 (see ``systems/plant.py``): the quad is a box
 (arm span × arm span × body height) rolled by φ about x, the cable a thin cylinder from the quad's
 centre to the load's (straight also when slack, as the clearance monitor takes it, and scaled to
-the cable's current length r), the load a sphere, and the wall two boxes with the gap between
+the cable's current length r), the load a sphere (drawn at least LOAD_MARKER_RADIUS, so that it shows at the camera's
+distance; its true size is the clearance's), and the wall two boxes with the gap between
 them (``systems/clearance.wall_rectangles``, cut at the ground). The quad's path is drawn blue and
 the load's green, as in Fig 9. Every capture sample of the :class:`FlightRecord` (100 Hz) is one
-animation frame; the page replays it offline (Drake's ``Meshcat.StaticHtml()``).
+animation frame; the page replays it offline (Drake's ``Meshcat.StaticHtml()``). The camera
+frames the flight's extent.
 """
+
+import logging
 
 import numpy as np
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
@@ -21,6 +25,8 @@ ROOT = "/quadload"           # every object of the replay lives under this Meshc
 CABLE_RADIUS = 0.004         # m: drawn only
 WALL_WIDTH = 2.0             # m: the wall's extent along x (the planar model's wall is infinite)
 WALL_ABOVE_GAP = 0.6         # m: how much of the upper wall is drawn
+LOAD_MARKER_RADIUS = 0.06    # m: the load is drawn at least this large
+CAMERA_DISTANCE = 1.1        # the camera's distance from the flight, per metre of its extent
 _meshcat = None              # one Meshcat per process, started on first use
 
 
@@ -28,10 +34,15 @@ def _get_meshcat():
     """The process's Meshcat, served on localhost (started once, reused by every call)."""
     global _meshcat
     if _meshcat is None:
+        drake_log = logging.getLogger("drake")
+        level = drake_log.level  # Meshcat announces its URL; the replay is the page, not the URL
+        drake_log.setLevel(logging.WARNING)
         try:
             _meshcat = Meshcat(MeshcatParams(host="localhost"))
         except RuntimeError as e:
             raise RuntimeError(f"Meshcat could not start on localhost, so no replay page: {e}") from e
+        finally:
+            drake_log.setLevel(level)
     return _meshcat
 
 
@@ -50,7 +61,8 @@ def _add_scene(meshcat, world, record, plan):
     span = 2.0 * q.arm_length
     meshcat.SetObject(f"{ROOT}/quad", Box(span, span, q.body_height), Rgba(0.15, 0.25, 0.8, 1.0))
     meshcat.SetObject(f"{ROOT}/cable", Cylinder(CABLE_RADIUS, 1.0), Rgba(0.1, 0.1, 0.1, 1.0))
-    meshcat.SetObject(f"{ROOT}/load", Sphere(world.load.radius), Rgba(0.1, 0.6, 0.2, 1.0))
+    meshcat.SetObject(f"{ROOT}/load", Sphere(max(world.load.radius, LOAD_MARKER_RADIUS)),
+                      Rgba(0.1, 0.75, 0.2, 1.0))
     top = world.window.gap_bottom + world.window.gap_height + WALL_ABOVE_GAP
     for edge, (y0, y1, z0, z1) in wall_rectangles(world.window).items():
         z0, z1 = max(z0, 0.0), min(z1, top)
@@ -66,7 +78,11 @@ def _add_scene(meshcat, world, record, plan):
         planned = np.column_stack([plan.reference(tau)[0], np.interp(
             tau + world.mission.start, record.t, record.reference[:, 3])])
         meshcat.SetLine(f"{ROOT}/paths/plan", _path(planned), 1.0, Rgba(0.85, 0.1, 0.1, 1.0))
-    meshcat.SetCameraPose([6.0, world.window.wall_y - 0.5, 1.5], [0.0, world.window.wall_y - 0.5, 1.2])
+    points = np.vstack([x[:, :2], load])
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre = 0.5 * (low + high)
+    distance = CAMERA_DISTANCE * max(high - low) + 0.5
+    meshcat.SetCameraPose([distance, centre[0], centre[1] + 0.1 * distance], [0.0, *centre])
     return load
 
 

@@ -350,7 +350,7 @@ def write_mission_outputs(result, out_dir) -> list:
     record = result.flights.get(tracker)  # None: refused before take-off, nothing flown
     files = {
         "fig3.png": identification_figure_png(result.identification.flight_log(), result.estimate),
-        "fig7.png": _png(FIGURES["fig7"][1]()),
+        "fig7.png": _png(FIGURES["fig7"][1](Scenario(result.world, result.lab))),
     }
     if record is not None:
         files["fig8.png"] = fig8_png(result, tracker)
@@ -367,5 +367,5 @@ def write_mission_outputs(result, out_dir) -> list:
     for name, data in files.items():
         write = write_text_atomically if isinstance(data, str) else write_bytes_atomically
         written.append(write(out / name, data))
-    written += diagrams.write_graphs(out / "diagrams")
+    written += diagrams.write_graphs(out / "diagrams", Scenario(result.world, result.lab))
     return written

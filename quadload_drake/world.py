@@ -20,7 +20,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from quadload_drake.errors import InputError
+from quadload_drake.errors import InputError, read_problem
 
 __all__ = [
     "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
@@ -280,11 +280,11 @@ def validate(world: World) -> World:
     for path in sorted(_POSITIVE):
         v = get_field(world, path)
         if not (math.isfinite(v) and v > 0):
-            raise InputError(f"'{path}' must be positive, got {v}")
+            raise InputError(f"'{path}' must be a finite positive number, got {v}")
     for path in sorted(_NON_NEGATIVE):
         v = get_field(world, path)
         if not (math.isfinite(v) and v >= 0):
-            raise InputError(f"'{path}' must be non-negative, got {v}")
+            raise InputError(f"'{path}' must be a finite non-negative number, got {v}")
     for path, choices in _CHOICES.items():
         if get_field(world, path) not in choices:
             raise InputError(f"'{path}' must be one of {', '.join(choices)}, got {get_field(world, path)!r}")
@@ -333,7 +333,7 @@ def load_scenario(source=None) -> Scenario:
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
-        raise InputError(f"cannot read world file {path}: {str(e).splitlines()[0]}") from None
+        raise InputError(f"cannot read world file {path}: {read_problem(e)}") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):

@@ -31,12 +31,23 @@ def identify(*argv):
 
 def test_identify_writes_the_json_keys_and_the_figure(flight_csv, tmp_path, capsys):
     out, fig = tmp_path / "id.json", tmp_path / "fig3.png"
-    assert identify(flight_csv, "--json", out, "--plot", fig) == 0
+    assert identify(flight_csv, "--f-max", 1.5, "--json", out, "--plot", fig) == 0
     result = json.loads(out.read_text())
     assert {"K", "wn", "zeta", "fit_percent", "band_hz", "n_samples", "warnings", "method"} <= result.keys()
     assert result["K"] == pytest.approx(PAPER_LOES.K, rel=0.01) and result["warnings"] == []
     assert fig.read_bytes().startswith(b"\x89PNG")
     assert "ζ" in capsys.readouterr().out
+
+
+def test_identify_uses_the_worlds_chirp_band_by_default(flight_csv, tmp_path):
+    """No --f-max: the band ends at the world's chirp.f_max (hummingbird 0.7 Hz, or --world's)."""
+    out = tmp_path / "id.json"
+    assert identify(flight_csv, "--json", out) == 0
+    assert json.loads(out.read_text())["band_hz"][1] <= 0.7
+    world = tmp_path / "w.yaml"
+    world.write_text("chirp: {f_max: 1.5}\n")
+    assert identify(flight_csv, "--world", world, "--json", tmp_path / "wide.json") == 0
+    assert json.loads((tmp_path / "wide.json").read_text())["band_hz"][1] > 1.4
 
 
 def write_rows(path, rows, header=HEADER):

@@ -74,6 +74,3 @@ def test_fly_rejects_an_altitude_that_puts_the_load_below_the_ground(tmp_path, c
     assert err.count("\n") == 1 and "below the ground" in err and not out.exists()
 
 
-def test_fly_rejects_an_unwritable_outcome_path_before_flying(tmp_path, capsys):
-    assert main(["fly", "--loes", "-1,3.13,0.01", "--json", str(tmp_path / "no" / "fly.json")]) == 2
-    assert one_line_error(capsys)

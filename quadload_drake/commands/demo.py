@@ -9,32 +9,37 @@ before take-off (the verdict, ``quadload_drake.verdict``).
 import time
 from pathlib import Path
 
-from quadload_drake.errors import InputError
-from quadload_drake.commands.fly import EXIT_CODES, EXIT_FAILED, EXIT_PASSED, EXIT_REFUSED
+from quadload_drake.outputs import check_folder, reserve_folder
+from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED
 from quadload_drake.mission import outcome_line, run_mission
 from quadload_drake.window_flight import TRACKERS
 from quadload_drake.world import load_scenario
 
 
 def add_arguments(parser):
-    parser.epilog = EXIT_CODES
     parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
     parser.add_argument("--out", type=Path, help="output folder (default: out/<timestamp>/; never overwritten)")
 
 
 def run(args):
     scenario = load_scenario(args.world)
-    out = args.out or Path("out") / time.strftime("%Y%m%d-%H%M%S")
-    if out.exists() and any(out.iterdir()):
-        raise InputError(f"output folder {out} exists and is not empty (a demo never overwrites one)")
+    if args.out is not None:
+        out = check_folder(args.out, "--out")
+    else:  # a fresh folder, reserved now: two demos started in the same second get two
+        out = reserve_folder(Path("out") / time.strftime("%Y%m%d-%H%M%S"), "out")
     from quadload_drake.report import write_mission_outputs
-    result = run_mission(scenario, trackers=TRACKERS, progress=lambda m: print(m, flush=True),
-                         paper_baseline=True)
-    written = write_mission_outputs(result, out)
+    try:
+        result = run_mission(scenario, trackers=TRACKERS, progress=lambda m: print(m, flush=True),
+                             paper_baseline=True)
+        written = write_mission_outputs(result, out)
+    except BaseException:
+        if out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # nothing was written: leave no empty folder behind
+        raise
     print(f"wrote {len(written)} files into {out}/")
     outcome = result.default
     print(f"tracker '{scenario.lab.mission.tracker}': {outcome_line(outcome)} "
           f"({result.timings['total_s']:.1f} s)")
     if outcome["refused"]:
         return EXIT_REFUSED
-    return EXIT_PASSED if outcome["passed"] else EXIT_FAILED
+    return EXIT_OK if outcome["passed"] else EXIT_FAILED

@@ -5,8 +5,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from quadload_drake.outputs import write_bytes_atomically, write_text_atomically
-from quadload_drake.world import World
+from quadload_drake.outputs import check_folder, write_all
+from quadload_drake.world import World, as_scenario, load_scenario
 
 __all__ = ["graphs", "write_graphs"]
 
@@ -18,7 +18,7 @@ def _window_flight(world):
     from quadload_drake.planning.spec import SwingSpec
     from quadload_drake.window_flight import build_window_flight
     plan = plan_swing(PAPER_LOES, SwingSpec(), verify=False)
-    return build_window_flight(world, plan, PAPER_LOES, world.hover.z)
+    return build_window_flight(world, plan, PAPER_LOES, as_scenario(world).lab.hover.z)
 
 
 def _builders():
@@ -40,30 +40,35 @@ def normalized(graphviz):
 
 
 def graphs(world=None, max_depth=1):
-    """{name: dot text} for every diagram builder, on ``world`` (default hummingbird)."""
+    """{name: dot text} for every diagram builder, on ``world`` (a world or a scenario; default
+    hummingbird)."""
     world = World() if world is None else world
     return {name: normalized(build(world)[0].GetGraphvizString(max_depth=max_depth))
             for name, build in _builders().items()}
 
 
 def add_arguments(parser):
+    parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
     parser.add_argument("--out", type=Path, default=Path("diagrams"), help="output folder (default diagrams/)")
 
 
-def write_graphs(out):
-    """Write every graph into folder ``out`` (.dot, and .svg where ``dot`` exists); the paths."""
+def write_graphs(out, world=None):
+    """Write every graph (on ``world``) into folder ``out`` (.dot, and .svg where ``dot``
+    exists); the paths."""
     dot = shutil.which("dot")
-    written = []
-    for name, text in graphs().items():
-        written.append(write_text_atomically(out / f"{name}.dot", text))
+    files = {}
+    for name, text in graphs(world).items():
+        files[out / f"{name}.dot"] = text
         if dot:
-            svg = subprocess.run([dot, "-Tsvg"], input=text.encode(), capture_output=True, check=True).stdout
-            written.append(write_bytes_atomically(out / f"{name}.svg", svg))
-    return written
+            files[out / f"{name}.svg"] = subprocess.run([dot, "-Tsvg"], input=text.encode(),
+                                                        capture_output=True, check=True).stdout
+    return write_all(files)
 
 
 def run(args):
-    written = write_graphs(args.out)
+    world = load_scenario(args.world)
+    check_folder(args.out, "--out", empty=False)
+    written = write_graphs(args.out, world)
     print(f"{args.out}/: {', '.join(p.name for p in written)}")
     if not shutil.which("dot"):
         print("graphviz 'dot' not found: wrote .dot only")

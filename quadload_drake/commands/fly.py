@@ -8,25 +8,20 @@ import json
 import math
 from pathlib import Path
 
-from quadload_drake.errors import InputError
+from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED, InputError
 from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
 from quadload_drake.mission import centred_altitude, evaluate_flight, outcome_line, plan_mission
-from quadload_drake.outputs import check_writable, write_text_atomically
+from quadload_drake.outputs import check_file, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
 from quadload_drake.verdict import preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import TF_MAX_S, load_scenario
 
-EXIT_PASSED, EXIT_FAILED, EXIT_REFUSED = 0, 1, 3
-
-
-EXIT_CODES = "exit status: 0 passed, 1 flown and failed (an abort included), 2 bad input, 3 refused before take-off"
 
 
 def add_arguments(parser):
-    parser.epilog = EXIT_CODES
     parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
     parser.add_argument("--plan", type=Path, help="setpoint CSV t,y_r,yd_r,ydd_r,y_e_pred (default: plan now)")
     parser.add_argument("--loes", help="K,wn,zeta of the LOES (default: fly the chirp and identify)")
@@ -62,7 +57,7 @@ def check_altitude(lab, z):
 def run(args):
     scenario = load_scenario(args.world)
     world, lab = scenario.truth, scenario.lab
-    check_writable(args.json, "--json")
+    check_file(args.json, "--json")
     if args.z is not None:
         check_altitude(lab, args.z)
     plan = read_setpoints(args.plan) if args.plan else None
@@ -95,4 +90,4 @@ def run(args):
     print(outcome_line(outcome))
     if outcome["refused"]:
         return EXIT_REFUSED
-    return EXIT_PASSED if outcome["passed"] else EXIT_FAILED
+    return EXIT_OK if outcome["passed"] else EXIT_FAILED

@@ -4,13 +4,14 @@ import json
 from pathlib import Path
 
 from quadload_drake.flights import fly_identification
-from quadload_drake.outputs import write_text_atomically
+from quadload_drake.outputs import check_file, write_all
 from quadload_drake.world import load_scenario
 
 
 def add_arguments(parser):
     parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
-    parser.add_argument("--csv", required=True, type=Path, help="where to write the log t,y_Q,z_Q,y_P,z_P")
+    parser.add_argument("--csv", required=True, type=Path,
+                        help="where to write the 100 Hz log t,y_Q,z_Q,y_P,z_P,y_r (y_r: the chirp reference)")
     parser.add_argument("--identify", action="store_true", help="identify the LOES from the log too")
     parser.add_argument("--json", type=Path, help="write the flight (and identification) report here")
 
@@ -25,6 +26,8 @@ def flight_summary(record):
 
 def run(args):
     scenario = load_scenario(args.world)
+    check_file(args.csv, "--csv")
+    check_file(args.json, "--json")
     world = scenario.lab  # the chirp and its band are the lab's flight plan
     print(f"identification flight: chirp A = {world.chirp.amplitude} m, f_max = {world.chirp.f_max} Hz, "
           f"{world.chirp.duration} s ...", flush=True)
@@ -43,10 +46,10 @@ def run(args):
               f"zeta = {estimate.zeta:.4f}, fit {estimate.fit_percent:.1f} % ({estimate.method})")
         for warning in estimate.warnings:
             print(f"  warning: {warning}")
-    from quadload_drake.identification.logs import write_log
-    write_log(args.csv, log)
-    print(f"  log: {args.csv}")
+    from quadload_drake.identification.logs import log_csv
+    files = {args.csv: log_csv(log)}
     if args.json:
-        write_text_atomically(args.json, json.dumps(report, indent=2) + "\n")
-        print(f"  report: {args.json}")
+        files[args.json] = json.dumps(report, indent=2) + "\n"
+    for path in write_all(files):
+        print(f"  wrote {path}")
     return 0

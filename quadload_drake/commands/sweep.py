@@ -4,7 +4,7 @@ import json
 from pathlib import Path
 
 from quadload_drake.errors import InputError
-from quadload_drake.outputs import write_text_atomically
+from quadload_drake.outputs import check_file, write_text_atomically
 from quadload_drake.world import load_scenario
 
 __all__ = ["add_arguments", "run", "summary_table"]
@@ -49,6 +49,7 @@ def run(args):
         raise InputError(f"--jobs must be at least 1, got {args.jobs}")
     if args.seed < 0:
         raise InputError(f"--seed must be non-negative, got {args.seed}")
+    check_file(args.json, "--json")
     scenario = load_scenario(args.world)
     if scenario.lab != scenario.truth:
         raise InputError(f"sweep: the world file {args.world} has a 'lab:' mapping; a sweep draws the "

@@ -4,9 +4,9 @@ import json
 import math
 
 from quadload_drake.errors import InputError
-from quadload_drake.identification.estimator import DEFAULT_F_MAX, METHODS, NUMERATORS, identify
+from quadload_drake.identification.estimator import METHODS, NUMERATORS, identify
 from quadload_drake.identification.logs import COLUMNS, parse_columns, read_log
-from quadload_drake.outputs import write_bytes_atomically, write_text_atomically
+from quadload_drake.outputs import check_file, check_png, write_all
 
 __all__ = ["add_arguments", "run"]
 
@@ -14,8 +14,11 @@ __all__ = ["add_arguments", "run"]
 def add_arguments(parser):
     parser.add_argument("log", metavar="LOG.csv",
                         help=f"flight log with a header naming {','.join(COLUMNS)} (s, m)")
-    parser.add_argument("--f-max", type=float, default=DEFAULT_F_MAX, metavar="HZ",
-                        help=f"top of the identification band, Hz (default {DEFAULT_F_MAX:g})")
+    parser.add_argument("--f-max", type=float, metavar="HZ",
+                        help="top of the identification band, Hz (default: the world's chirp "
+                             "band, chirp.f_max; 0.7 Hz for hummingbird)")
+    parser.add_argument("--world", default="hummingbird",
+                        help="world YAML file whose chirp the log flew (default: hummingbird)")
     parser.add_argument("--columns", default="", metavar="t=...,y_Q=...",
                         help="map our column names to the file's headers, e.g. y_Q=quad_y,y_P=load_y")
     parser.add_argument("--numerator", choices=NUMERATORS, default="k",
@@ -26,16 +29,14 @@ def add_arguments(parser):
     parser.add_argument("--plot", metavar="FIG.png", help="draw the paper's Fig 3 from the log")
 
 
-def _write(path, write, data):
-    try:
-        write(path, data)
-    except OSError as e:
-        raise InputError(f"cannot write {path}: {e.strerror or e}") from None
-
-
 def run(args) -> int:
+    if args.f_max is None:
+        from quadload_drake.world import load_scenario
+        args.f_max = load_scenario(args.world).lab.chirp.f_max
     if not math.isfinite(args.f_max):
         raise InputError(f"f_max must be a finite number of Hz, got {args.f_max}")
+    check_file(args.json, "--json")
+    check_png(args.plot, "--plot")
     log = read_log(args.log, parse_columns(args.columns))
     estimate = identify(log, f_max=args.f_max, numerator=args.numerator, method=args.method)
     figure = None
@@ -51,9 +52,11 @@ def run(args) -> int:
           f"cond {e.condition_number_scaled:.3g}   method {e.method}")
     for warning in e.warnings:
         print(f"warning: {warning}")
+    files = {}
     if figure is not None:
-        _write(args.plot, write_bytes_atomically, figure)
+        files[args.plot] = figure
     if args.json:
         summary = dict(e.summary(), log=str(args.log))
-        _write(args.json, write_text_atomically, json.dumps(summary, indent=2, allow_nan=False) + "\n")
+        files[args.json] = json.dumps(summary, indent=2, allow_nan=False) + "\n"
+    write_all(files)
     return 0

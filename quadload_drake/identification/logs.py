@@ -25,7 +25,7 @@ from quadload_drake.errors import InputError
 from quadload_drake.outputs import write_text_atomically
 
 __all__ = ["COLUMNS", "UNIFORM_JITTER", "MAX_STEP_RATIO", "FlightLog", "parse_columns",
-           "read_log", "write_log"]
+           "read_log", "log_csv", "write_log"]
 
 COLUMNS = ("t", "y_Q", "z_Q", "y_P", "z_P")   # required, in file order
 OPTIONAL_COLUMNS = ("y_r",)
@@ -172,9 +172,14 @@ def read_log(path, columns=None) -> FlightLog:
         raise InputError(f"{path}: {e}") from None
 
 
-def write_log(path, log: FlightLog) -> Path:
-    """Write ``log`` as CSV (``t,y_Q,z_Q,y_P,z_P[,y_r]``, 17 significant digits), atomically."""
+def log_csv(log: FlightLog) -> str:
+    """``log`` as CSV text (``t,y_Q,z_Q,y_P,z_P[,y_r]``, 17 significant digits)."""
     names = list(COLUMNS) + (["y_r"] if log.y_r is not None else [])
     table = np.column_stack([getattr(log, name) for name in names])
     lines = [",".join(names)] + [",".join(f"{v:.17g}" for v in row) for row in table]
-    return write_text_atomically(path, "\n".join(lines) + "\n")
+    return "\n".join(lines) + "\n"
+
+
+def write_log(path, log: FlightLog) -> Path:
+    """Write ``log`` as CSV (``log_csv``), atomically."""
+    return write_text_atomically(path, log_csv(log))

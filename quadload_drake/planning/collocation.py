@@ -413,6 +413,7 @@ def _infeasible(spec, tf, solver_name, result):
 def sweep_tf(loes, spec, tfs, solver="clarabel", knots=None):
     """Optimal ∫u² (inf where infeasible) on the LOES at each t_F of ``tfs`` (one transcription)."""
     spec.validate()
+    solver = solver.lower()
     solver_obj, options = _solver(solver)
     model = _make_model(loes, "loes", spec.cable_length)
     trans = _Transcription(model, spec.with_tf(min(tfs)), knots or _knots(loes, max(tfs)),
@@ -449,7 +450,7 @@ def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, ver
 def _plan(loes, spec, model, solver, knots, verify):
     if model not in MODELS:
         raise InputError(f"unknown model '{model}' (known: {', '.join(MODELS)})")
-    solver = solver or ("clarabel" if model == "loes" else "snopt")
+    solver = (solver or ("clarabel" if model == "loes" else "snopt")).lower()
     solver_obj, options = _solver(solver)
     if model == "pendulum" and solver in CONVEX_SOLVERS:
         raise InputError(f"the pendulum model is nonlinear: choose an NLP solver "

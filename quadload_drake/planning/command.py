@@ -1,11 +1,12 @@
 """``quadload-drake plan``: plan the swing-up on a LOES (paper §III, Eq 21–29) and export it."""
 
+import dataclasses
 import json
 import sys
 
 from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
-from quadload_drake.outputs import write_bytes_atomically, write_text_atomically
+from quadload_drake.outputs import check_file, check_png, write_all
 from quadload_drake.planning.collocation import MODELS, plan_swing
 from quadload_drake.planning.spec import SwingSpec, load_spec
 
@@ -42,6 +43,8 @@ def add_arguments(parser):
     parser.add_argument("--json", metavar="OUT", help="write the plan's numbers as JSON ('-': stdout)")
     parser.add_argument("--csv", metavar="OUT", help="write 50 Hz setpoints t,y_r,yd_r,ydd_r,y_e_pred")
     parser.add_argument("--plot", metavar="FIG.png", help="draw the plan (Fig 7's four panels)")
+    parser.add_argument("--world", help="world YAML file: plan with its (lab's) cable length for "
+                                        "Eq 7 (default: the spec's, the paper problem's 1 m)")
 
 
 def _problem(args):
@@ -54,6 +57,9 @@ def _problem(args):
         loes, spec = Loes(K, wn, zeta), SwingSpec()
     else:
         loes, spec = PAPER_LOES, SwingSpec()
+    if args.world:
+        from quadload_drake.world import load_scenario
+        spec = dataclasses.replace(spec, cable_length=load_scenario(args.world).lab.cable.length)
     if args.y0 is not None:
         spec = spec.with_y0(args.y0)
     if args.tf is not None:
@@ -64,6 +70,10 @@ def _problem(args):
 
 
 def run(args) -> int:
+    if args.json != "-":
+        check_file(args.json, "--json")
+    check_file(args.csv, "--csv")
+    check_png(args.plot, "--plot")
     loes, spec = _problem(args)
     plan = plan_swing(loes, spec, model=args.model, solver=args.solver)
     summary = plan.summary()
@@ -72,12 +82,14 @@ def run(args) -> int:
     if args.plot:
         from quadload_drake.commands.figures import swing_figure, figure_png
         png = figure_png(swing_figure([(plan, {"color": "tab:green"})]))
+    files = {}
     if args.json and args.json != "-":
-        write_text_atomically(args.json, text)
+        files[args.json] = text
     if args.csv:
-        write_text_atomically(args.csv, plan.setpoints_csv())
+        files[args.csv] = plan.setpoints_csv()
     if png is not None:
-        write_bytes_atomically(args.plot, png)
+        files[args.plot] = png
+    write_all(files)
     if args.json == "-":
         sys.stdout.write(text)
     else:

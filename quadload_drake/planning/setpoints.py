@@ -12,6 +12,8 @@ from quadload_drake.errors import InputError
 __all__ = ["SetpointPlan", "read_setpoints", "COLUMNS"]
 
 COLUMNS = ("t", "y_r", "yd_r", "ydd_r", "y_e_pred")
+MAX_STEP_S = 0.1     # s: setpoints further apart than this cannot describe a swing (ω_n·h > 0.3)
+MIN_DURATION_S = 1.0  # s: a swing-up shorter than this is not one (half a pendulum period)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,13 +58,29 @@ def read_setpoints(path) -> SetpointPlan:
     missing = [c for c in COLUMNS if c not in header]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)} (need {','.join(COLUMNS)})")
-    try:
-        table = np.array([[float(row[header.index(c)]) for c in COLUMNS] for row in rows[1:]])
-    except (ValueError, IndexError):
-        raise InputError(f"{path}: every row needs a number in each of {','.join(COLUMNS)}") from None
-    if table.shape[0] < 2 or not np.all(np.isfinite(table)):
-        raise InputError(f"{path}: needs at least two rows of finite numbers")
+    table = []
+    for line, row in enumerate(rows[1:], start=2):
+        values = []
+        for c in COLUMNS:
+            i = header.index(c)
+            try:
+                value = float(row[i])
+            except (ValueError, IndexError):
+                cell = repr(row[i]) if i < len(row) else "nothing"
+                raise InputError(f"{path}: line {line}, column '{c}': {cell} is not a number") from None
+            if not np.isfinite(value):
+                raise InputError(f"{path}: line {line}, column '{c}': {row[i].strip()} is not finite")
+            values.append(value)
+        table.append(values)
+    if len(table) < 2:
+        raise InputError(f"{path}: needs at least two rows of setpoints, got {len(table)}")
+    table = np.array(table)
     t = table[:, 0]
     if t[0] != 0.0 or np.any(np.diff(t) <= 0):
         raise InputError(f"{path}: t must start at 0 and increase strictly")
+    if t[-1] < MIN_DURATION_S:
+        raise InputError(f"{path}: the plan lasts {t[-1]:g} s; a swing-up takes at least {MIN_DURATION_S:g} s")
+    if np.max(np.diff(t)) > MAX_STEP_S:
+        raise InputError(f"{path}: setpoints {np.max(np.diff(t)):g} s apart; a swing needs them at most "
+                         f"{MAX_STEP_S:g} s apart (plan --csv writes them at 50 Hz)")
     return SetpointPlan(*table.T)

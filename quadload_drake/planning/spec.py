@@ -14,7 +14,7 @@ from typing import Optional
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from quadload_drake.errors import InputError
+from quadload_drake.errors import InputError, read_problem
 from quadload_drake.loes import PAPER_LOES, Loes
 from quadload_drake.world import TF_MAX_S
 
@@ -118,7 +118,7 @@ def load_spec(path) -> tuple[Loes, SwingSpec]:
         text = path.read_text()
         data = yaml.safe_load(text)
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
-        raise InputError(f"cannot read spec file {path}: {str(e).splitlines()[0]}") from None
+        raise InputError(f"cannot read spec file {path}: {read_problem(e)}") from None
     data = {} if data is None else data
     _check_keys(data, ("loes", "swing"), "")
     loes_fields = [f.name for f in dataclasses.fields(Loes)]

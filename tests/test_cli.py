@@ -1,0 +1,138 @@
+"""Every verb, every output path: checked before the work, written all or none, one exit code
+per meaning, and the small contracts of the command line (``--version``, ``--world``, messages)."""
+
+import json
+
+import pytest
+
+from quadload_drake import cli
+from quadload_drake.commands import demo
+
+UNWRITABLE = "/proc/quadload-drake/out"  # no file can be made under /proc, not even by root
+
+
+def one_line(capsys):
+    err = capsys.readouterr().err
+    return err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv", [
+    ["demo", "--out", UNWRITABLE],
+    ["idflight", "--csv", UNWRITABLE + ".csv"],
+    ["idflight", "--csv", "{tmp}/id.csv", "--json", UNWRITABLE + ".json"],
+    ["identify", "{log}", "--json", UNWRITABLE + ".json"],
+    ["plan", "--csv", UNWRITABLE + ".csv"],
+    ["plan", "--csv", "{tmp}/plan.csv", "--json", UNWRITABLE + ".json"],
+    ["fly", "--loes", "-1,3.13,0.01", "--json", UNWRITABLE + ".json"],
+    ["sweep", "--trials", "1", "--json", UNWRITABLE + ".json"],
+    ["diagrams", "--out", UNWRITABLE],
+    ["figures", "--fig7", "--out", UNWRITABLE],
+])
+def test_an_unwritable_output_is_bad_input_before_any_work_and_nothing_is_written(argv, tmp_path, capsys):
+    log = tmp_path / "log.csv"
+    log.write_text("t,y_Q,z_Q,y_P,z_P\n")
+    argv = [a.format(tmp=tmp_path, log=log) for a in argv]
+    assert cli.main(argv) == 2
+    assert one_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]  # the other output neither
+
+
+def test_demo_into_an_existing_file_is_bad_input(tmp_path, capsys):
+    target = tmp_path / "report"
+    target.write_text("mine")
+    assert cli.main(["demo", "--out", str(target)]) == 2
+    assert one_line(capsys) and target.read_text() == "mine"
+
+
+def test_two_demos_started_in_the_same_second_get_two_folders(tmp_path, monkeypatch):
+    """The default folder is out/<timestamp>, reserved at the start; the second is -2."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(demo.time, "strftime", lambda fmt: "20261215-120000")
+    folders = []
+
+    def fake_mission(scenario, **_):
+        raise KeyboardInterrupt  # stop after the folder is chosen (and see that it is let go)
+
+    monkeypatch.setattr(demo, "run_mission", fake_mission)
+    assert cli.main(["demo"]) == 130
+    assert not (tmp_path / "out" / "20261215-120000").exists()  # empty, so removed
+    (tmp_path / "out" / "20261215-120000").mkdir(parents=True)   # a demo running there
+    (tmp_path / "out" / "20261215-120000" / "report.json").write_text("{}")
+
+    def fake_mission_2(scenario, **_):
+        folders.extend(p.name for p in (tmp_path / "out").iterdir())
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(demo, "run_mission", fake_mission_2)
+    assert cli.main(["demo"]) == 130
+    assert sorted(folders) == ["20261215-120000", "20261215-120000-2"]
+
+
+@pytest.mark.parametrize("solver", ["Clarabel", "OSQP", "clarabel"])
+def test_solver_names_are_case_insensitive(solver, tmp_path):
+    out = tmp_path / "plan.json"
+    assert cli.main(["plan", "--solver", solver, "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["solver"].lower() == solver.lower()
+
+
+def test_a_convex_solver_on_the_pendulum_is_one_line(capsys):
+    assert cli.main(["plan", "--model", "pendulum", "--solver", "CLARABEL"]) == 2
+    assert one_line(capsys)
+
+
+@pytest.mark.parametrize("verb", [["plan"], ["identify", "{log}"]])
+def test_a_figure_must_be_named_png(verb, tmp_path, capsys):
+    log = tmp_path / "log.csv"
+    log.write_text("t,y_Q,z_Q,y_P,z_P\n")
+    argv = [a.format(log=log) for a in verb] + ["--plot", str(tmp_path / "fig.xyz")]
+    assert cli.main(argv) == 2
+    assert one_line(capsys) and not (tmp_path / "fig.xyz").exists()
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out.startswith("quadload-drake ")
+
+
+@pytest.mark.parametrize("verb", ["demo", "fly", "sweep", "idflight", "identify", "plan",
+                                  "figures", "diagrams", "world"])
+def test_every_verb_that_flies_plans_or_draws_takes_a_world_and_states_the_exit_codes(verb, capsys):
+    with pytest.raises(SystemExit):
+        cli.main([verb, "--help"])
+    text = capsys.readouterr().out
+    assert "--world" in text and "3 refused before take-off" in text
+
+
+def test_diagrams_draw_the_given_world(tmp_path):
+    world = tmp_path / "w.yaml"
+    world.write_text("command_link: {delay_s: 0.0}\n")  # no link delay: no delay system
+    assert cli.main(["diagrams", "--world", str(world), "--out", str(tmp_path / "d")]) == 0
+    assert "command_link" not in (tmp_path / "d" / "window_flight.dot").read_text()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("cable: {length: [1.0, }\n", "line 1, column 23"),
+    ("cable: {length: .inf}\n", "must be a finite positive number, got inf"),
+])
+def test_world_file_messages_name_the_place_and_the_problem(text, message, tmp_path, capsys):
+    world = tmp_path / "w.yaml"
+    world.write_text(text)
+    assert cli.main(["world", "--world", str(world)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
+
+
+@pytest.mark.parametrize("rows, message", [
+    (["0,0,0,0,0", "0.02,0,0,0,nan"], "line 3, column 'y_e_pred': nan is not finite"),
+    (["0,0,0,0,0", "0.02,0,x,0,0"], "line 3, column 'yd_r': 'x' is not a number"),
+    (["0,0,0,0,0", "5,1,0,0,0"], "5 s apart"),
+    (["0,0,0,0,0", "0.02,0,0,0,0"], "lasts 0.02 s"),
+])
+def test_a_plan_csv_message_names_the_line_and_the_problem(rows, message, tmp_path, capsys):
+    plan = tmp_path / "plan.csv"
+    plan.write_text("\n".join(["t,y_r,yd_r,ydd_r,y_e_pred"] + rows) + "\n")
+    out = tmp_path / "fly.json"
+    assert cli.main(["fly", "--plan", str(plan), "--loes", "-1,3.13,0.01", "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and not out.exists()
