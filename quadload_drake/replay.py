@@ -26,7 +26,8 @@ CABLE_RADIUS = 0.004         # m: drawn only
 WALL_WIDTH = 2.0             # m: the wall's extent along x (the planar model's wall is infinite)
 WALL_ABOVE_GAP = 0.6         # m: how much of the upper wall is drawn
 LOAD_MARKER_RADIUS = 0.06    # m: the load is drawn at least this large
-CAMERA_DISTANCE = 1.1        # the camera's distance from the flight, per metre of its extent
+CAMERA_DISTANCE = 0.6        # the camera's distance per metre of the flight's extent: Meshcat's 75° view
+                             # then spans ~1.4 times the flight across a 3:2 page
 _meshcat = None              # one Meshcat per process, started on first use
 
 
@@ -81,7 +82,7 @@ def _add_scene(meshcat, world, record, plan):
     points = np.vstack([x[:, :2], load])
     low, high = points.min(axis=0), points.max(axis=0)
     centre = 0.5 * (low + high)
-    distance = CAMERA_DISTANCE * max(high - low) + 0.5
+    distance = CAMERA_DISTANCE * max(high - low) + 0.3
     meshcat.SetCameraPose([distance, centre[0], centre[1] + 0.1 * distance], [0.0, *centre])
     return load
 

@@ -14,7 +14,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Circle, Patch, Polygon, Rectangle  # noqa: E402
 
 from quadload_drake.errors import InputError  # noqa: E402
 from quadload_drake.mission import outcome_line  # noqa: E402
@@ -83,14 +84,18 @@ def fig8_figure(result, tracker):
         ax.plot(t, got, "b--", lw=1.2, label="flown (true state)")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        for t_change, _ in _stage_changes(record)[1:]:
-            ax.axvline(t_change, color="0.4", lw=0.8, ls=":")
-    for k, (t_change, stage) in enumerate(_stage_changes(record)):  # staggered: stages can be short
-        axes[0].annotate(STAGE_NAMES.get(stage, str(stage)), (t_change, 1.0), xycoords=("data", "axes fraction"),
-                         xytext=(3, -12 - 11 * (k % 3)), textcoords="offset points", fontsize=8, color="0.3")
+    changes = _stage_changes(record)
+    spans = [(t0, t1, stage) for (t0, stage), (t1, _) in zip(changes, changes[1:] + [(float(t[-1]), None)])]
+    for k, (t0, t1, stage) in enumerate(spans):  # each stage a band, named above the top panel
+        for ax in axes:
+            ax.axvspan(t0, t1, color="0.5" if k % 2 else "1.0", alpha=0.08, lw=0)
+        short = t1 - t0 < 1.5  # a short stage's name goes one row higher, clear of its neighbours
+        axes[0].annotate(STAGE_NAMES.get(stage, str(stage)), (0.5 * (t0 + t1), 1.0),
+                         xycoords=("data", "axes fraction"), xytext=(0, 3 + 11 * (short and k % 2)),
+                         textcoords="offset points", ha="center", va="bottom", fontsize=8, color="0.25")
     axes[0].legend(loc="lower right", fontsize=8)
     axes[-1].set_xlabel("t (s)")
-    axes[0].set_title(f"Fig 8 — window flight, tracker '{tracker}'", fontsize=10)
+    fig.suptitle(f"Fig 8 — window flight, tracker '{tracker}'", fontsize=10)
     return fig
 
 
@@ -173,8 +178,9 @@ def pass_figure(result, tracker):
         ax.plot(*np.column_stack([wall_point, _body_point(shapes, body, wall_point)]), "-",
                 color="m", lw=1.5)
         ax.plot(*wall_point, "o", color="m", ms=4)
-        ax.annotate(f"{body} {d * 100:.1f} cm at {t_min:.2f} s", wall_point, xytext=(8, 10 - 12 * k),
-                    textcoords="offset points", fontsize=8, color="m")
+        ax.annotate(f"{body} {d * 100:.1f} cm at {t_min:.2f} s", wall_point,  # left of the wall,
+                    xytext=(-12, 14 - 14 * k), textcoords="offset points", ha="right",  # clear of
+                    fontsize=8, color="m", bbox={"fc": "white", "alpha": 0.85, "lw": 0})  # bodies
     for contact in clearance["contacts"]:
         ax.plot(contact["y"], contact["z"], "rX", ms=10)
     if clearance["contacts"]:  # listed in a corner: contacts and closest approaches coincide
@@ -185,7 +191,12 @@ def pass_figure(result, tracker):
            xlabel="y (m)", ylabel="z (m)")
     verdict = "passed" if outcome["passed"] else f"failed: {outcome['cause']}"
     ax.set_title(f"The pass, tracker '{tracker}' — {verdict}", fontsize=10)
-    ax.legend(loc="upper left", fontsize=8)
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [Patch(fc="sienna", ec="k", alpha=0.7, label="wall"),
+                Patch(fc="tab:blue", ec="0.3", alpha=0.3, label="bodies around the crossing"),
+                Patch(fc="tab:blue", ec="k", alpha=0.9, label="each body at its closest approach"),
+                Line2D([], [], color="m", lw=1.5, marker="o", ms=4, label="least clearance")]
+    ax.legend(handles=handles, loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
     return fig
 

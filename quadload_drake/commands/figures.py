@@ -59,8 +59,8 @@ def fig7(scenario):
         pairs.append((plan, {"color": Y0_COLOURS[y0], "linestyle": TF_STYLES[tf],
                              "label": f"y0={y0:g} m, tF={tf:g} s"}))
     fig = swing_figure(pairs, scenario.lab.hover.z)
-    fig.legend(*fig.axes[1].get_legend_handles_labels(), loc="lower center", ncol=9, fontsize=7)
-    fig.tight_layout(rect=(0.0, 0.05, 1.0, 1.0))  # the legend below the panels, hiding no curve
+    fig.legend(*fig.axes[1].get_legend_handles_labels(), loc="lower center", ncol=5, fontsize=7)
+    fig.tight_layout(rect=(0.0, 0.07, 1.0, 1.0))  # the legend below the panels, hiding no curve
     return fig
 
 
