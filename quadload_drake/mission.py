@@ -249,7 +249,8 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
         flights[tracker] = fly_window(scenario, plan, estimate.loes, mission_plan.z_cruise, tracker)
         outcomes[tracker] = evaluate_flight(world, flights[tracker], plan)
         say("  " + outcome_line(outcomes[tracker]))
-    if paper_baseline:  # the paper had no verdict: its experiment is flown as it was
+    if paper_baseline and not mission_plan.refused:  # the paper had no verdict: its experiment
+        # is flown as it was, where the mission itself is not refused
         say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")
         baseline = plan_mission(lab, estimate.loes, terminal="paper")
         flights[PAPER_BASELINE] = fly_window(scenario, baseline.plan, estimate.loes, baseline.z_cruise,

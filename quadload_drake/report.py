@@ -19,7 +19,7 @@ from matplotlib.patches import Circle, Patch, Polygon, Rectangle  # noqa: E402
 
 from quadload_drake.errors import InputError  # noqa: E402
 from quadload_drake.mission import outcome_line  # noqa: E402
-from quadload_drake.outputs import write_bytes_atomically, write_text_atomically  # noqa: E402
+from quadload_drake.outputs import write_all  # noqa: E402
 from quadload_drake.systems.clearance import BODIES, body_geometry, wall_rectangles  # noqa: E402
 from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, HOVER, PASSED, SWING  # noqa: E402
 from quadload_drake.window_flight import TRACKERS  # noqa: E402
@@ -344,15 +344,14 @@ def _window_flight_csv(record):
 
 
 def write_mission_outputs(result, out_dir) -> list:
-    """Write the demo's folder (issue 5) into ``out_dir``, which must not exist or be empty:
+    """Write the demo's folder into ``out_dir``, which must not exist or be empty:
     report.json/.md, fig3/fig7/fig8/pass PNGs, idflight/window_flight/plan CSVs, replay.html and
-    diagrams/. Figures, reports and replay are made in memory first; every file is written
-    atomically.
-    Returns the paths written."""
+    diagrams/ (fig8, pass, window_flight and replay only when the pass was flown). Everything is
+    made in memory first, then written all or none. Returns the paths written."""
     from quadload_drake.commands import diagrams
     from quadload_drake.commands.figures import FIGURES
     from quadload_drake.identification.figure import identification_figure_png
-    from quadload_drake.identification.logs import write_log
+    from quadload_drake.identification.logs import log_csv
     from quadload_drake.replay import replay_html
     out = Path(out_dir)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
@@ -374,9 +373,7 @@ def write_mission_outputs(result, out_dir) -> list:
         files["replay.html"] = replay_html(result.world, record, _plan_of(result, tracker))
     if result.mission_plan.plan is not None:
         files["plan.csv"] = result.mission_plan.plan.setpoints_csv()
-    written = [write_log(out / "idflight.csv", result.identification.flight_log())]
-    for name, data in files.items():
-        write = write_text_atomically if isinstance(data, str) else write_bytes_atomically
-        written.append(write(out / name, data))
-    written += diagrams.write_graphs(out / "diagrams", Scenario(result.world, result.lab))
-    return written
+    files["idflight.csv"] = log_csv(result.identification.flight_log())
+    paths = {out / name: data for name, data in files.items()}
+    paths.update(diagrams.graph_files(out / "diagrams", Scenario(result.world, result.lab)))
+    return write_all(paths)

@@ -74,3 +74,18 @@ def test_fly_rejects_an_altitude_that_puts_the_load_below_the_ground(tmp_path, c
     assert err.count("\n") == 1 and "below the ground" in err and not out.exists()
 
 
+
+
+def test_a_demo_that_is_refused_exits_3_and_reports_why(tmp_path):
+    """The 0.1 m gap: the demo identifies and plans, refuses before stage II, flies nothing (no
+    Fig 8, no replay), and its report says refused with the reason and no clearance."""
+    import json
+    world = tmp_path / "w.yaml"
+    world.write_text("window: {gap_bottom: 1.4, gap_height: 0.1}\n")
+    out = tmp_path / "demo"
+    assert main(["demo", "--world", str(world), "--out", str(out)]) == 3
+    report = json.loads((out / "report.json").read_text())
+    assert report["refused"] and not report["passed"] and report["min_clearance_m"] is None
+    assert "clearance" in report["reason"]
+    assert not (out / "fig8.png").exists() and not (out / "replay.html").exists()
+    assert "REFUSED" in (out / "report.md").read_text()

@@ -8,7 +8,7 @@ from pathlib import Path
 from quadload_drake.outputs import check_folder, write_all
 from quadload_drake.world import World, as_scenario, load_scenario
 
-__all__ = ["graphs", "write_graphs"]
+__all__ = ["graphs", "graph_files", "write_graphs"]
 
 
 def _window_flight(world):
@@ -52,9 +52,9 @@ def add_arguments(parser):
     parser.add_argument("--out", type=Path, default=Path("diagrams"), help="output folder (default diagrams/)")
 
 
-def write_graphs(out, world=None):
-    """Write every graph (on ``world``) into folder ``out`` (.dot, and .svg where ``dot``
-    exists); the paths."""
+def graph_files(out, world=None):
+    """{path: content} of every graph (on ``world``) in folder ``out``: .dot, and .svg where
+    graphviz's ``dot`` exists."""
     dot = shutil.which("dot")
     files = {}
     for name, text in graphs(world).items():
@@ -62,7 +62,12 @@ def write_graphs(out, world=None):
         if dot:
             files[out / f"{name}.svg"] = subprocess.run([dot, "-Tsvg"], input=text.encode(),
                                                         capture_output=True, check=True).stdout
-    return write_all(files)
+    return files
+
+
+def write_graphs(out, world=None):
+    """Write every graph (on ``world``) into folder ``out``; the paths."""
+    return write_all(graph_files(out, world))
 
 
 def run(args):
