@@ -3,15 +3,17 @@
 Each verb lives in its own module with ``add_arguments(parser)`` and ``run(args) -> int``.
 Bad input is one line on stderr and exit status 2; nothing is written then. Exit status, the
 same for every verb: 0 ok/passed, 1 flown and failed, 2 bad input, 3 refused before take-off
-(``quadload_drake.verdict``), 130 interrupted.
+(``quadload_drake.verdict``), 130 interrupted; an internal error (a bug) is 70, never 1.
 """
 
 import argparse
 import importlib
 import re
 import sys
+import traceback
 
-from quadload_drake.errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_STATUS, InputError
+from quadload_drake.errors import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_STATUS,
+                                   InputError)
 
 __all__ = ["main"]
 
@@ -74,6 +76,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("quadload-drake: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception:  # a bug, not a failed flight: its own exit status, and the traceback
+        traceback.print_exc()
+        print(f"quadload-drake {args.verb}: internal error (exit {EXIT_INTERNAL}); please report it "
+              "with the traceback above", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

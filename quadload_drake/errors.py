@@ -1,12 +1,14 @@
 """The one error type users see: bad input, reported as one line with exit status 2."""
 
 __all__ = ["InputError", "Refusal", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_REFUSED",
-           "EXIT_INTERRUPTED", "EXIT_STATUS", "read_problem"]
+           "EXIT_INTERRUPTED", "EXIT_INTERNAL", "EXIT_STATUS", "read_problem"]
 
-# Exit status, the same for every verb.
+# Exit status, the same for every verb. An internal error (a bug) is not a failed flight: 70.
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_REFUSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_INTERNAL = 70  # EX_SOFTWARE of sysexits.h
 EXIT_STATUS = ("exit status, the same for every verb: 0 ok/passed, 1 flown and failed (a safe abort "
-               "included), 2 bad input, 3 refused before take-off, 130 interrupted")
+               "included), 2 bad input, 3 refused before take-off, 130 interrupted "
+               "(70: an internal error, with its traceback)")
 
 
 class InputError(Exception):

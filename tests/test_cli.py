@@ -136,3 +136,16 @@ def test_a_plan_csv_message_names_the_line_and_the_problem(rows, message, tmp_pa
     assert cli.main(["fly", "--plan", str(plan), "--loes", "-1,3.13,0.01", "--json", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err and not out.exists()
+
+
+def test_an_internal_error_is_not_a_failed_flight(monkeypatch, capsys):
+    """A bug gives its traceback and exit 70, never 1 (which means flown and failed)."""
+    from quadload_drake.commands import world as world_verb
+
+    def broken(args):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(world_verb, "run", broken)
+    assert cli.main(["world"]) == 70
+    err = capsys.readouterr().err
+    assert "ZeroDivisionError" in err and "internal error" in err
