@@ -18,7 +18,7 @@ import time
 from scipy.stats import spearmanr
 
 from quadload_drake.commands.sweep import summary_table
-from quadload_drake.outputs import write_text_atomically
+from quadload_drake.outputs import json_text, write_text_atomically
 from quadload_drake.sweep import PERTURBATIONS, cause_category, sweep
 from quadload_drake.window_flight import TRACKERS
 from quadload_drake.world import World
@@ -80,7 +80,7 @@ def main():
         if rho:
             print(f"  {tracker:<12}" + "".join(f"{rho[k]:9.2f}" for k in LABELS))
     if args.json:
-        write_text_atomically(args.json, json.dumps(result, indent=2) + "\n")
+        write_text_atomically(args.json, json_text(result))
         print(f"records: {args.json}")
 
 

@@ -145,7 +145,8 @@ def evaluate_flight(world, record, plan):
     vehicle comes to rest (speed < REST_SPEED at the end) beyond it, no more than
     ``mission.stop_room_m`` past its far face, with the load's swing under
     ``mission.settle_swing_deg`` within ``mission.settle_time_s`` of the pass and after it.
-    An aborted flight reports no clearance (it never came to the wall).
+    An aborted flight reports no clearance, unless it touched the wall (then its cause is the
+    contact and its clearances are reported).
     """
     clearance = record.clearance
     stage = record.stage
@@ -161,11 +162,11 @@ def evaluate_flight(world, record, plan):
                and after["stopping_distance_m"] <= room)
     passed = (not clearance["collided"] and not aborted and stopped
               and min(least.values()) >= PASS_CLEARANCE_M)
-    if aborted:
-        cause = "aborted before the wall: " + ABORT_CAUSES[record.abort_reason]
-    elif clearance["collided"]:
+    if clearance["collided"]:  # (an aborted flight too: its contacts are never hidden)
         first = clearance["contacts"][0]
         cause = f"{first['body']} hit the {first['edge']} edge at t = {first['t']:.2f} s"
+    elif aborted:
+        cause = "aborted before the wall: " + ABORT_CAUSES[record.abort_reason]
     elif min(least.values()) < PASS_CLEARANCE_M:
         body = min(least, key=least.get)
         cause = f"{body} cleared by only {least[body] * 100:.1f} cm"
@@ -183,9 +184,10 @@ def evaluate_flight(world, record, plan):
         cause = None
     return {
         "passed": passed, "refused": False, "cause": cause,
-        "min_clearance_m": None if aborted else {k: float(v) for k, v in least.items()},
-        "min_clearance_time_s": None if aborted else {k: float(v) for k, v in
-                                                      clearance["min_clearance_time_s"].items()},
+        "min_clearance_m": None if aborted and not clearance["collided"] else
+        {k: float(v) for k, v in least.items()},
+        "min_clearance_time_s": None if aborted and not clearance["collided"] else
+        {k: float(v) for k, v in clearance["min_clearance_time_s"].items()},
         "contacts": clearance["contacts"], "aborted": aborted,
         "abort_time_s": float(record.t[np.argmax(stage == ABORT)]) if aborted else None,
         "passed_wall_time_s": after["t_pass"],

@@ -5,14 +5,18 @@ its outputs first (``check_file``, ``check_folder``: an unwritable one is an :cl
 exit 2, before any work) and writes several together with ``write_all`` (every one or none).
 """
 
+import json
+import math
 import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from quadload_drake.errors import InputError
 
 __all__ = ["write_text_atomically", "write_bytes_atomically", "write_all", "check_file",
-           "check_png", "check_folder", "reserve_folder"]
+           "check_png", "check_folder", "reserve_folder", "jsonable", "json_text"]
 
 
 def _encoded(data):
@@ -50,12 +54,15 @@ def write_all(files) -> list:
     try:
         for path, data in files.items():
             done.append((Path(path), _temporary(Path(path), data)))
-    except BaseException:
+        for i, (path, tmp) in enumerate(done):
+            os.replace(tmp, path)
+            done[i] = (path, None)
+    except OSError as e:  # (the paths were checked before the work: a full disk, a race)
+        raise InputError(f"cannot write {e.filename or 'an output'}: {e.strerror or e}") from None
+    finally:
         for _, tmp in done:
-            Path(tmp).unlink(missing_ok=True)
-        raise
-    for path, tmp in done:
-        os.replace(tmp, path)
+            if tmp is not None:
+                Path(tmp).unlink(missing_ok=True)
     return [path for path, _ in done]
 
 
@@ -120,3 +127,23 @@ def reserve_folder(stem, option):
         except FileExistsError:
             continue
     raise InputError(f"{option}: no free folder name after {stem}-999")
+
+
+def jsonable(value):
+    """``value`` with numpy types made plain and NaN/inf made None (strict JSON)."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def json_text(value) -> str:
+    """``value`` as strict JSON text (NaN and infinities as null), indented, with a newline."""
+    return json.dumps(jsonable(value), indent=2, allow_nan=False) + "\n"

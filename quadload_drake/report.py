@@ -1,11 +1,10 @@
 """The mission's report: paper Fig 8, a y–z picture of the pass, report.json/.md and the output folder.
 
 Each flown tracker's outcome is reported side by side; the figures show the reported tracker, the
-world's default (``world.mission.tracker``) when it was flown, else the first one flown.
+lab's default (``lab.mission.tracker``) when it was flown, else the first one flown.
 """
 
 import dataclasses
-import json
 import math
 from pathlib import Path
 
@@ -19,7 +18,7 @@ from matplotlib.patches import Circle, Patch, Polygon, Rectangle  # noqa: E402
 
 from quadload_drake.errors import InputError  # noqa: E402
 from quadload_drake.mission import outcome_line  # noqa: E402
-from quadload_drake.outputs import write_all  # noqa: E402
+from quadload_drake.outputs import json_text, jsonable, write_all  # noqa: E402
 from quadload_drake.systems.clearance import BODIES, body_geometry, wall_rectangles  # noqa: E402
 from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, HOVER, PASSED, SWING  # noqa: E402
 from quadload_drake.window_flight import TRACKERS  # noqa: E402
@@ -216,21 +215,6 @@ def pass_png(result, tracker) -> bytes:
     return _png(pass_figure(result, tracker))
 
 
-def _jsonable(value):
-    """``value`` with numpy types made plain and NaN/inf made None (strict JSON)."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
-
-
 def report_json(result) -> dict:
     """The mission's numbers (issue 5's report.json): identification, plan, solve times, the
     reported tracker's verdict, clearances and contacts, every tracker's outcome, timings."""
@@ -243,7 +227,7 @@ def report_json(result) -> dict:
         "z_cruise": mp.z_cruise, "terminal": mp.terminal,
         "predicted_clearance_m": mp.predicted_clearance_m, "model": plan.model,
         "solver": plan.solver, "status": plan.status, "details": plan.summary()}
-    return _jsonable({
+    return jsonable({
         "tracker": tracker,
         "passed": outcome["passed"],
         "refused": outcome["refused"],
@@ -366,7 +350,7 @@ def write_mission_outputs(result, out_dir) -> list:
         files["fig8.png"] = fig8_png(result, tracker)
         files["pass.png"] = pass_png(result, tracker)
     captions = {n: FIGURE_CAPTIONS[n] for n in FIGURE_CAPTIONS if n in files}
-    files["report.json"] = json.dumps(report_json(result), indent=2, allow_nan=False) + "\n"
+    files["report.json"] = json_text(report_json(result))
     files["report.md"] = report_markdown(result, captions)
     if record is not None:
         files["window_flight.csv"] = _window_flight_csv(record)

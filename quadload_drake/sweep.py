@@ -60,8 +60,9 @@ def _measured(base, truth, rng):
     ``truth`` with an instrument error each; returns (world, errors)."""
     errors = {path: float(rng.uniform(-e, e)) for path, e in MEASUREMENT_ERRORS.items()}
     lab = base
-    for path in ("cable.length", "quadrotor.mass", "load.mass", "window.wall_y", "window.gap_bottom"):
-        lab = replace_field(lab, path, get_field(truth, path) + errors[path])
+    for path, error in errors.items():
+        if path != "window.gap_top":  # (not a field: the upper edge, set through gap_height below)
+            lab = replace_field(lab, path, get_field(truth, path) + error)
     w = truth.window
     top = w.gap_bottom + w.gap_height + errors["window.gap_top"]
     lab = replace_field(lab, "window.gap_height", top - lab.window.gap_bottom)
@@ -97,8 +98,12 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
 
     ``seed`` seeds both the perturbation (``np.random.default_rng(seed)``) and the mocap noise.
     The record: ``seed``, ``draws``, the identified LOES (``K``, ``wn`` rad/s, ``zeta``), the
-    chosen ``xf`` and ``z_cruise`` (m), and per tracker ``passed``, ``cause``, ``aborted``,
-    ``min_clearance_m`` per body and ``least_clearance_m``; or ``error`` if the mission failed.
+    chosen ``xf`` and ``z_cruise`` (m; None when refused while planning), the
+    ``predicted_clearance_m`` and the ``refusal`` (None: go), and per tracker ``passed``,
+    ``refused``, ``cause``, ``aborted``, ``contacts``, ``min_clearance_m`` per body and
+    ``least_clearance_m`` (None when not flown to the wall), ``y_e_at_tf`` and the stop's
+    ``stopping_distance_m``, ``peak_speed_after_pass``, ``largest_swing_deg_after_pass``; or
+    ``error`` if the mission failed.
     """
     scenario, draws = perturbed_scenario(base_world, np.random.default_rng(seed), perturbations)
     result = trial(scenario, seed, trackers=trackers)
@@ -150,7 +155,7 @@ DELAY_BINS = ((0.0, 0.020), (0.020, 0.035), (0.035, 0.050), (0.050, math.inf))  
 
 def total_delay(record):
     """The trial's true link delay plus capture latency (s)."""
-    return record["draws"]["command_link.delay_s"] + record["draws"]["motion_capture.latency_s"]
+    return record["draws"].get("command_link.delay_s", 0.0) + record["draws"].get("motion_capture.latency_s", 0.0)
 
 
 def wilson_interval(passed, n, z=1.96):
@@ -173,7 +178,7 @@ def summarise(records, trackers):
         passed = sum(o["passed"] for o in flown)
         causes = Counter(cause_category(o["cause"]) for o in flown if not o["passed"])
         causes.update(f"mission error: {r['error'].split(':')[0]}" for r in records if "error" in r)
-        crossed = [o for o in flown if not o["aborted"] and not o.get("refused")]
+        crossed = [o for o in flown if o["least_clearance_m"] is not None]
         least = np.array([o["least_clearance_m"] for o in crossed])
         bins = []
         for low, high in DELAY_BINS:
@@ -188,7 +193,7 @@ def summarise(records, trackers):
                          "pass_rate_95ci": [low, high], "least_clearance_m": clearance,
                          "refused": sum(1 for o in flown if o.get("refused")),
                          "aborted": sum(1 for o in flown if o["aborted"]),
-                         "touched_wall": sum(1 for o in crossed if o.get("contacts")),
+                         "touched_wall": sum(1 for o in flown if o.get("contacts")),
                          "by_total_delay": bins, "causes": dict(causes.most_common())}
     return summary
 

@@ -9,7 +9,8 @@ LOES, never the simulated truth:
     clearance  the least clearance to the wall predicted through stage III
                (``planning.terminal.predict_passage``) against the pass margin;
     room       the stop after the wall (stage IV): it must fit within ``mission.stop_room_m`` of
-               the wall's far face at the tilt-limited acceleration (``planning.terminal.stop_spec``).
+               the wall's far face, braking at a share of the tilt-limited acceleration
+               (``planning.terminal.stop_spec``).
 
 A refused flight is not flown: the vehicle stays in hover and the outcome says why
 (``refused_outcome``), with exit status 3 from the verbs.
@@ -56,8 +57,8 @@ def preflight(lab, loes, plan, z_cruise):
     checks = {
         "tilt": (accel, tilt_accel, accel <= tilt_accel),
         "thrust": (thrust, thrust_max, thrust <= thrust_max),
-        "clearance": (passage.least_clearance_m, PASS_CLEARANCE_M,
-                      passage.least_clearance_m >= PASS_CLEARANCE_M),
+        "clearance": (passage.least_clearance_m, PASS_CLEARANCE_M,  # (inf: never near the wall)
+                      PASS_CLEARANCE_M <= passage.least_clearance_m < math.inf),
         "room": (1.0 if passage.stop is not None else 0.0, 1.0, passage.stop is not None),
     }
     reasons = {

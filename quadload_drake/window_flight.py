@@ -25,6 +25,7 @@ from pydrake.systems.controllers import (
 )
 from pydrake.systems.framework import DiagramBuilder
 
+from quadload_drake.errors import InputError
 from quadload_drake.flights import add_vehicle, log_port, simulate
 from quadload_drake.planning.replan import SwingReplanner
 from quadload_drake.planning.terminal import plan_stop
@@ -102,9 +103,9 @@ class _ReplanMemory:
 class ReplanTracker:
     """The ``replan`` tracker: a shrinking-horizon re-solve at every command tick.
 
-    At tick k (τ = k·h + COMPUTE_OFFSET_S into stage II) the estimate is of the state one capture
-    latency ago; the tracker predicts it forward to s_k = D + k·h, when this tick's command will
-    act (D: the link's sampling tick plus its nominal delay), through the commands already sent,
+    At tick k (τ = k·h + COMPUTE_OFFSET_S into stage II) the estimate is of the state ``age`` ago
+    (``pipeline_timing``); the tracker predicts it forward to s_k = D + k·h, when this tick's
+    command will act (D = ``lead``), through the commands already sent,
     with the actual acceleration a from its own lag model of them; then re-solves c_k, …, c_{N−1}
     to x_F at t_F and sends c_k. A failed re-solve keeps the last solution's command. For the
     last REPLAN_COMMIT_S the last solution is tracked: its commands, and the tvlqr gains on the
@@ -113,11 +114,9 @@ class ReplanTracker:
     """
 
     def __init__(self, lab, plan, loes):
-        a, link = lab.attitude_loop, lab.command_link
-        self.period = 1.0 / link.rate_hz
-        self.lead = DELAY_TICK + link.delay_s
-        self.lag = 2.0 * a.damping_ratio / a.natural_frequency + a.motor_time_constant
-        self.age = lab.motion_capture.latency_s + COMPUTE_OFFSET_S
+        self.period = 1.0 / lab.command_link.rate_hz
+        self.age, self.lead = pipeline_timing(lab)
+        self.lag = onboard_lag(lab)
         spec = plan.spec
         self.replanner = SwingReplanner(
             plan, loes, plan.pendulum_length, self.lag, period=self.period, lead_s=self.lead,
@@ -132,7 +131,8 @@ class ReplanTracker:
         return _ReplanMemory(sent=np.full(self.replanner.num_ticks, np.nan))
 
     def _tick(self, tau):
-        return int(round((tau - COMPUTE_OFFSET_S) / self.period))
+        """The command tick of swing-up time ``tau`` (its update is COMPUTE_OFFSET_S after it)."""
+        return int(math.floor((tau - COMPUTE_OFFSET_S) / self.period + 1e-6))
 
     def _sent(self, memory, t):
         """The command acting at swing-up time t (0 before the first, hover)."""
@@ -141,11 +141,13 @@ class ReplanTracker:
 
     def _acceleration(self, memory, t):
         """a(t) of the lag model under the commands sent (a = 0 in the hover before)."""
-        a, s, decay = 0.0, self.lead, math.exp(-self.period / self.lag)
-        for c in memory.sent[np.isfinite(memory.sent)]:
-            if s + self.period > t:
+        a, decay = 0.0, math.exp(-self.period / self.lag)
+        for k, c in enumerate(memory.sent):
+            s = self.lead + k * self.period
+            if not np.isfinite(c) or s + self.period > t:
+                c = c if np.isfinite(c) else 0.0
                 return c + (a - c) * math.exp(-(t - s) / self.lag) if t > s else a
-            a, s = c + (a - c) * decay, s + self.period
+            a = c + (a - c) * decay
         return a
 
     def update(self, memory, tau, x):
@@ -159,9 +161,13 @@ class ReplanTracker:
         if k <= self.commit_tick or solution is None:
             t_est = tau - self.age
             xi = np.r_[x, self._acceleration(memory, t_est)]
-            xi = self.replanner.predict(xi, t_est, self.replanner.grid[k], lambda t: self._sent(memory, t))
-            result = self.replanner.solve(k, xi)
-            if result.success:
+            try:
+                xi = self.replanner.predict(xi, t_est, self.replanner.grid[k],
+                                            lambda t: self._sent(memory, t))
+                result = self.replanner.solve(k, xi)
+            except InputError:  # the estimate beyond the model (|y_e| ≥ L): a failed re-solve
+                result = None
+            if result is not None and result.success:
                 solution, states, solved_at, failures = result.commands, result.states, k, 0
             else:
                 failures += 1
@@ -202,13 +208,34 @@ class ReplanTracker:
         return np.r_[self.gains(tau), self._predicted(memory, tau)[2:]]
 
 
+def onboard_lag(world):
+    """The onboard roll loop's and the rotors' lag as one first-order time constant (s):
+    2ζ/ω of the attitude loop plus the motor time constant."""
+    a = world.attitude_loop
+    return 2.0 * a.damping_ratio / a.natural_frequency + a.motor_time_constant
+
+
+def pipeline_timing(world):
+    """(age, lead) of the desktop's pipeline (s), from its tick's capture frame.
+
+    age: the estimate read at a tick is of the state this long before the tick: the capture
+    latency, one frame (the latency line and the estimator read the hold's previous frame at
+    the instant it updates) and COMPUTE_OFFSET_S. lead: the tick's command first acts this long
+    after the tick: the link's sampling tick after COMMAND_OFFSET_S, its delay, and one tick
+    more for the onboard loop, which reads the link's output at the instant it updates (one tick
+    alone without a link delay)."""
+    mc, link = world.motion_capture, world.command_link
+    age = mc.latency_s + 1.0 / mc.rate_hz + COMPUTE_OFFSET_S
+    ticks = round(link.delay_s / DELAY_TICK)
+    lead = (ticks + 2) * DELAY_TICK if ticks else DELAY_TICK
+    return age, lead
+
+
 def actuation_latency(world):
     """Seconds from an outer-loop command to the acceleration it asks for: half a command
     period, the link delay, the onboard loop's lag 2ζ/ω and the rotor lag. The feed-forward
     ÿ_r of the non-paper trackers is taken this far ahead in the plan."""
-    a = world.attitude_loop
-    return (0.5 / world.command_link.rate_hz + world.command_link.delay_s
-            + 2.0 * a.damping_ratio / a.natural_frequency + a.motor_time_constant)
+    return 0.5 / world.command_link.rate_hz + world.command_link.delay_s + onboard_lag(world)
 
 
 def flight_duration(world, plan):

@@ -243,7 +243,7 @@ _CHOICES = {
 def _check_keys(data, schema, prefix):
     """Unknown keys and mistyped scalars, named by their dotted path (Drake's own message lacks it)."""
     if not isinstance(data, dict):
-        raise InputError(f"'{prefix or 'world'}' must be a mapping, got {type(data).__name__}")
+        raise InputError(f"'{prefix.rstrip('.') or 'world'}' must be a mapping, got {type(data).__name__}")
     fields = {f.name: f for f in dataclasses.fields(schema)}
     for key, value in data.items():
         path = f"{prefix}{key}"
@@ -289,6 +289,10 @@ def validate(world: World) -> World:
         if get_field(world, path) not in choices:
             raise InputError(f"'{path}' must be one of {', '.join(choices)}, got {get_field(world, path)!r}")
     m = world.mission
+    period = 1.0 / world.command_link.rate_hz
+    if abs(m.start / period - round(m.start / period)) > 1e-9:
+        raise InputError(f"'mission.start' = {m.start} s must be a whole number of command periods "
+                         f"({period:g} s): the swing-up starts on a command tick")
     if not m.hover_beyond_m < m.stop_room_m + 0.5 * world.window.thickness:
         raise InputError(f"'mission.hover_beyond_m' = {m.hover_beyond_m} m must rest inside the stop room "
                          f"(mission.stop_room_m = {m.stop_room_m} m beyond the wall's far face)")
@@ -318,6 +322,14 @@ def _typed(data, defaults, path, where):
         raise InputError(f"world file {path}{where}: {str(e).splitlines()[0]}") from None
 
 
+# What a lab can believe differently from the truth: its vehicle, the cables and bodies, the
+# cameras and the link as it measured or read them, the window as it measured it. The flight plan
+# (hover, chirp, gains, mission) is the lab's own choice and the world's; the gust and the
+# integrator are the truth's alone.
+LAB_SECTIONS = ("gravity", "quadrotor", "load", "cable", "attitude_loop", "motion_capture",
+                "command_link", "window")
+
+
 def load_scenario(source=None) -> Scenario:
     """Load a world file as the truth and the lab's belief: ``None`` or ``"hummingbird"`` is the
     default world (known exactly); otherwise a YAML file path.
@@ -342,6 +354,12 @@ def load_scenario(source=None) -> Scenario:
     lab = data.pop("lab", None) or {}
     _check_keys(data, World, "")
     _check_keys(lab, World, "lab.")
+    for key in lab:
+        if key not in LAB_SECTIONS:
+            raise InputError(f"'lab.{key}' is not a belief: the lab's flight plan ({key}) is the world's "
+                             f"own; 'lab:' holds {', '.join(LAB_SECTIONS)}")
+    if "seed" in lab.get("motion_capture", {}):
+        raise InputError("'lab.motion_capture.seed' is not a belief: the noise's seed is the truth's")
     truth = validate(_typed(data, World(), path, ""))
     try:
         belief = validate(_typed(lab, truth, path, " (lab)"))

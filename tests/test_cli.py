@@ -149,3 +149,17 @@ def test_an_internal_error_is_not_a_failed_flight(monkeypatch, capsys):
     assert cli.main(["world"]) == 70
     err = capsys.readouterr().err
     assert "ZeroDivisionError" in err and "internal error" in err
+
+
+@pytest.mark.parametrize("loes", ["1,inf,0.1", "1,4,inf", "0,4,0.1", "nan,4,0.1"])
+def test_a_loes_that_is_not_finite_or_has_no_gain_is_bad_input(loes, tmp_path, capsys):
+    out = tmp_path / "fly.json"
+    assert cli.main(["fly", "--loes", loes, "--json", str(out)]) == 2
+    assert one_line(capsys) and not out.exists()
+
+
+def test_the_swing_up_starts_on_a_command_tick(tmp_path, capsys):
+    world = tmp_path / "w.yaml"
+    world.write_text("mission: {start: 3.01}\n")
+    assert cli.main(["world", "--world", str(world)]) == 2
+    assert "whole number of command periods" in capsys.readouterr().err

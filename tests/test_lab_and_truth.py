@@ -45,7 +45,11 @@ def test_the_world_verb_prints_truth_and_lab_and_loads_back(tmp_path, capsys):
 
 @pytest.mark.parametrize("text, field", [("lab: {load: {mas: 0.07}}\n", "lab.load.mas"),
                                          ("lab: {cable: {length: -1}}\n", "cable.length"),
-                                         ("lab: [1, 2]\n", "lab")])
+                                         ("lab: [1, 2]\n", "lab"),
+                                         ("lab: {mission: {start: 4.0}}\n", "lab.mission"),
+                                         ("lab: {gust: {peak_speed: 1.0}}\n", "lab.gust"),
+                                         ("lab: {motion_capture: {seed: 3}}\n",
+                                          "lab.motion_capture.seed")])
 def test_a_bad_lab_mapping_is_an_input_error_naming_the_field(text, field, tmp_path):
     path = tmp_path / "w.yaml"
     path.write_text(text)

@@ -193,3 +193,42 @@ def test_the_replanning_tracker_holds_under_a_delay_the_lab_does_not_know():
     assert outcome["passed"], outcome["cause"]
     assert min(outcome["min_clearance_m"].values()) >= 2 * PASS_CLEARANCE_M
     assert outcome["after_pass"]["stopping_distance_m"] <= truth.mission.stop_room_m
+
+
+def test_the_replanning_trackers_pipeline_timing_is_the_diagrams():
+    """The age of the estimate a tick reads, and the lead before its command acts, measured on
+    Drake's own pipeline: a ramp through the motion capture (add_motion_capture, no noise), and
+    a command stepped at the PD's instant through the link (add_delay) into a hold sampled at the
+    onboard loop's instants."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import TrajectorySource, ZeroOrderHold
+    from pydrake.trajectories import PiecewisePolynomial
+    from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S
+    from quadload_drake.systems.motion_capture import add_delay, add_motion_capture
+    from quadload_drake.systems.position_pd import COMMAND_OFFSET_S
+    from quadload_drake.window_flight import pipeline_timing
+    world = World()
+    world.motion_capture.noise_std = 0.0
+    age, lead = pipeline_timing(world)
+    builder = DiagramBuilder()
+    ramp = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(
+        [0.0, 10.0], np.array([[0.0, 10.0]] * 4))))  # every marker at y = t
+    _, _, _, estimator = add_motion_capture(builder, ramp.get_output_port(), world)
+    step = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
+        [0.0, 3.0 + COMMAND_OFFSET_S, 10.0], np.array([[0.0, 1.0, 1.0]] * 2))))  # PD's instant
+    link = add_delay(builder, world.command_link.delay_s, 2, "link")
+    onboard = builder.AddSystem(ZeroOrderHold(1.0 / world.attitude_loop.rate_hz, 2))
+    builder.Connect(step.get_output_port(), link.get_input_port())
+    builder.Connect(link.get_output_port(), onboard.get_input_port())
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    tick = 3.0 + COMPUTE_OFFSET_S
+    simulator.AdvanceTo(tick)
+    estimate = estimator.get_output_port(0).Eval(estimator.GetMyContextFromRoot(context))
+    assert estimate[0] == pytest.approx(tick - age, abs=1e-3)  # the frame of tick − age
+    held = lambda: onboard.get_output_port().Eval(onboard.GetMyContextFromRoot(context))[0]  # noqa: E731
+    simulator.AdvanceTo(3.0 + lead - 1e-3)
+    assert held() == 0.0  # the onboard loop still holds the old command …
+    simulator.AdvanceTo(3.0 + lead + 1e-3)
+    assert held() == 1.0  # … and has taken the new one at 3 s + lead

@@ -74,9 +74,11 @@ def test_trial_seeds_extend_and_differ():
 
 
 def flown(passed, clearance, cause=None, aborted=False):
+    """A record's flight; an aborted one (that touched nothing) has no clearance, as the real."""
+    least = None if aborted else clearance
     return {"passed": passed, "cause": cause, "aborted": aborted, "y_e_at_tf": 0.6,
-            "min_clearance_m": {"quad": clearance, "cable": 0.5, "load": 0.5},
-            "least_clearance_m": clearance}
+            "min_clearance_m": None if aborted else {"quad": clearance, "cable": 0.5, "load": 0.5},
+            "least_clearance_m": least}
 
 
 def delays(link, latency):

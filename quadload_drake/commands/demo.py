@@ -33,8 +33,8 @@ def run(args):
                              paper_baseline=True)
         written = write_mission_outputs(result, out)
     except BaseException:
-        if out.is_dir() and not any(out.iterdir()):
-            out.rmdir()  # nothing was written: leave no empty folder behind
+        if args.out is None and not any(out.iterdir()):
+            out.rmdir()  # the folder it reserved, and nothing was written: leave none behind
         raise
     print(f"wrote {len(written)} files into {out}/")
     outcome = result.default

@@ -4,7 +4,6 @@ The pass is judged before stage II on what the lab knows (``quadload_drake.verdi
 status: 0 passed, 1 flown and failed (an abort included), 2 bad input, 3 refused before take-off.
 """
 
-import json
 import math
 from pathlib import Path
 
@@ -13,7 +12,7 @@ from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
 from quadload_drake.mission import centred_altitude, evaluate_flight, outcome_line, plan_mission
-from quadload_drake.outputs import check_file, write_text_atomically
+from quadload_drake.outputs import check_file, json_text, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
 from quadload_drake.verdict import preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
@@ -36,8 +35,8 @@ def _loes(text):
         K, wn, zeta = (float(v) for v in text.split(","))
     except ValueError:
         raise InputError(f"--loes wants K,wn,zeta (three numbers), got {text!r}") from None
-    if not (math.isfinite(K) and wn > 0 and zeta >= 0):
-        raise InputError(f"--loes: need finite K, wn > 0 and zeta >= 0, got {text!r}")
+    if not (all(map(math.isfinite, (K, wn, zeta))) and K != 0 and wn > 0 and zeta >= 0):
+        raise InputError(f"--loes: need finite K != 0, wn > 0 and zeta >= 0, got {text!r}")
     return Loes(K, wn, zeta)
 
 
@@ -86,7 +85,7 @@ def run(args):
         outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker), plan)
         outcome["verdict"] = verdict.summary()
     outcome.update({"tracker": tracker, "z_cruise": z if math.isfinite(z) else None, "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})
-    write_text_atomically(args.json, json.dumps(outcome, indent=2) + "\n")
+    write_text_atomically(args.json, json_text(outcome))
     print(outcome_line(outcome))
     if outcome["refused"]:
         return EXIT_REFUSED

@@ -1,10 +1,9 @@
 """``quadload-drake idflight``: fly hover → chirp (Eq 23) → hover and write the 100 Hz mocap log."""
 
-import json
 from pathlib import Path
 
 from quadload_drake.flights import fly_identification
-from quadload_drake.outputs import check_file, write_all
+from quadload_drake.outputs import check_file, json_text, write_all
 from quadload_drake.world import load_scenario
 
 
@@ -49,7 +48,7 @@ def run(args):
     from quadload_drake.identification.logs import log_csv
     files = {args.csv: log_csv(log)}
     if args.json:
-        files[args.json] = json.dumps(report, indent=2) + "\n"
+        files[args.json] = json_text(report)
     for path in write_all(files):
         print(f"  wrote {path}")
     return 0

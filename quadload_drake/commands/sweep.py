@@ -1,10 +1,9 @@
 """``quadload-drake sweep``: Monte Carlo robustness of the mission, every tracker side by side."""
 
-import json
 from pathlib import Path
 
 from quadload_drake.errors import InputError
-from quadload_drake.outputs import check_file, write_text_atomically
+from quadload_drake.outputs import check_file, json_text, write_text_atomically
 from quadload_drake.world import load_scenario
 
 __all__ = ["add_arguments", "run", "summary_table"]
@@ -73,6 +72,6 @@ def run(args):
     result = sweep(world, args.trials, seed=args.seed, jobs=args.jobs, progress=progress)
     for line in summary_table(result):
         print(line)
-    write_text_atomically(args.json, json.dumps(result, indent=2) + "\n")
+    write_text_atomically(args.json, json_text(result))
     print(f"  report: {args.json}")
     return 0

@@ -1,12 +1,11 @@
 """``quadload-drake identify LOG.csv``: the LOES from a flight log (paper §II-C, Eq 8–17)."""
 
-import json
 import math
 
 from quadload_drake.errors import InputError
 from quadload_drake.identification.estimator import METHODS, NUMERATORS, identify
 from quadload_drake.identification.logs import COLUMNS, parse_columns, read_log
-from quadload_drake.outputs import check_file, check_png, write_all
+from quadload_drake.outputs import check_file, check_png, json_text, write_all
 
 __all__ = ["add_arguments", "run"]
 
@@ -57,6 +56,6 @@ def run(args) -> int:
         files[args.plot] = figure
     if args.json:
         summary = dict(e.summary(), log=str(args.log))
-        files[args.json] = json.dumps(summary, indent=2, allow_nan=False) + "\n"
+        files[args.json] = json_text(summary)
     write_all(files)
     return 0

@@ -1,12 +1,12 @@
 """``quadload-drake plan``: plan the swing-up on a LOES (paper §III, Eq 21–29) and export it."""
 
 import dataclasses
-import json
+import math
 import sys
 
 from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
-from quadload_drake.outputs import check_file, check_png, write_all
+from quadload_drake.outputs import check_file, check_png, json_text, write_all
 from quadload_drake.planning.collocation import MODELS, plan_swing
 from quadload_drake.planning.spec import SwingSpec, load_spec
 
@@ -52,7 +52,7 @@ def _problem(args):
         loes, spec = load_spec(args.spec)
     elif args.loes:
         K, wn, zeta = _floats(args.loes, 3, "--loes")
-        if not (wn > 0 and zeta >= 0 and K != 0):
+        if not (all(map(math.isfinite, (K, wn, zeta))) and wn > 0 and zeta >= 0 and K != 0):
             raise InputError(f"--loes needs wn > 0, zeta >= 0 and K != 0, got {args.loes}")
         loes, spec = Loes(K, wn, zeta), SwingSpec()
     else:
@@ -77,7 +77,7 @@ def run(args) -> int:
     loes, spec = _problem(args)
     plan = plan_swing(loes, spec, model=args.model, solver=args.solver)
     summary = plan.summary()
-    text = json.dumps(summary, indent=2) + "\n"
+    text = json_text(summary)
     png = None
     if args.plot:
         from quadload_drake.commands.figures import swing_figure, figure_png

@@ -267,7 +267,11 @@ def choose_terminal(world, loes, spec, plan_fn):
     for score, xf, z, candidate, plan, entry in scored:
         if plan_stop(world, loes, entry) is not None:
             return TerminalChoice(xf, float(z), float(score), tried), candidate, plan
-    raise Refusal(f"no swing-up through the window is feasible: of {tried} planned terminal states, "
-                  f"{len(scored)} get quad and load past the wall and none of them can stop within "
-                  f"{world.mission.stop_room_m:g} m of the wall's far face at "
-                  f"{stop_accel(world):.1f} m/s²")
+    if not tried:
+        raise Refusal("no swing-up to the window can be planned within the bounds (every terminal "
+                      "state tried is infeasible for this LOES and spec)")
+    if not scored:
+        raise Refusal(f"of {tried} planned swing-ups none gets quad and load past the wall")
+    raise Refusal(f"of {tried} planned swing-ups, {len(scored)} get quad and load past the wall and "
+                  f"none of them can stop within {world.mission.stop_room_m:g} m of the wall's far "
+                  f"face at {stop_accel(world):.1f} m/s²")

@@ -19,7 +19,8 @@ Everything here is the lab's: its window, its mission, its identified LOES.
 The prediction is the LOES (Eq 9) closed by the tracker's own feedback: the error e = x̂ − x_plan
 obeys ė = (A − B K(τ)) e, so y_e(t_F) − y_eF = r(τ)·e(τ) with the adjoint row dr/dτ = −r (A − BK),
 r(t_F) = (0, 0, 1, 0), integrated once at construction. The stage and the abort's reason are
-state (flags set by a periodic update, ``COMPUTE_OFFSET_S`` after each capture frame), logged;
+state (flags set by a periodic update at the command rate, ``COMPUTE_OFFSET_S`` after the
+capture frame of its tick), logged;
 the stop plan and a replanning tracker's memory are abstract state.
 """
 

@@ -21,10 +21,10 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-__all__ = ["PositionPD", "COMPUTE_OFFSET_S"]
+__all__ = ["PositionPD", "COMMAND_OFFSET_S"]
 
-COMPUTE_OFFSET_S = 0.002  # s: the command is computed and sent this long after a capture frame,
-                          # after the mode switcher's decision of the same tick
+COMMAND_OFFSET_S = 0.002  # s: the command is computed and sent this long after a capture frame,
+                          # after the mode switcher's decision of the same tick (1 ms after it)
 
 
 class PositionPD(LeafSystem):
@@ -43,7 +43,7 @@ class PositionPD(LeafSystem):
         self._reference = self.DeclareVectorInputPort("reference", 4)
         self._feedback = self.DeclareVectorInputPort("feedback", 6)
         state = self.DeclareDiscreteState(BasicVector(self.command(0.0, 0.0)))
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period, COMPUTE_OFFSET_S, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, COMMAND_OFFSET_S, self._update)
         self.DeclareStateOutputPort("command", state)
 
     def desired_acceleration(self, estimate, reference, feedback=None):
