@@ -18,6 +18,7 @@ from quadload_drake.identification import identify
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.errors import Refusal
+from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
 from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
 from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
@@ -79,7 +80,7 @@ def _spec(world, xf, terminal):
     if terminal == "paper":
         return spec
     w, bound = world.window, swing_bound(world.cable.length)
-    front = w.wall_y - 0.5 * w.thickness - world.quadrotor.arm_length
+    front = wall_faces(w)[0] - world.quadrotor.arm_length
     return dataclasses.replace(spec, x_min=[world.hover.y - 2.0, -4.0, -bound, -4.0],
                                x_max=[front, 4.0, bound, 4.0])
 
@@ -115,7 +116,7 @@ def _after_the_pass(world, record):
     """How the flight ended after the quad's rear passed the wall's far face (the truth): the
     pass time, the stopping distance beyond the far face (m), the peak speed (m/s), the largest
     swing (deg), the time the swing last exceeded the settle bound, and the verdicts."""
-    m, far = world.mission, world.window.wall_y + 0.5 * world.window.thickness
+    m, far = world.mission, wall_faces(world.window)[1]
     x = record.state
     past = x[:, 0] - world.quadrotor.arm_length > far
     speed = np.hypot(x[:, 5], x[:, 6])

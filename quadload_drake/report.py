@@ -19,7 +19,7 @@ from matplotlib.patches import Circle, Patch, Polygon, Rectangle  # noqa: E402
 from quadload_drake.errors import InputError  # noqa: E402
 from quadload_drake.mission import outcome_line  # noqa: E402
 from quadload_drake.outputs import json_text, jsonable, write_all  # noqa: E402
-from quadload_drake.systems.clearance import BODIES, body_geometry, wall_rectangles  # noqa: E402
+from quadload_drake.systems.clearance import BODIES, body_geometry, wall_faces, wall_rectangles  # noqa: E402
 from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, HOVER, PASSED, SWING  # noqa: E402
 from quadload_drake.window_flight import TRACKERS  # noqa: E402
 from quadload_drake.world import Scenario, lab_differences  # noqa: E402
@@ -143,7 +143,7 @@ def _crossing(world, x, load):
         return 0, len(x) - 1
     first = int(np.argmax(ahead))
     past = (np.minimum(x[:, 0] - world.quadrotor.arm_length, load[:, 0] - world.load.radius)
-            > w.wall_y + 0.5 * w.thickness)
+            > wall_faces(w)[1])
     past[:first] = False
     return first, int(np.argmax(past)) if past.any() else len(x) - 1
 

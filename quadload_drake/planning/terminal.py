@@ -31,7 +31,8 @@ from scipy.integrate import solve_ivp
 
 from quadload_drake.errors import InputError, Refusal
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.systems.clearance import BODIES, clearances, past_the_wall
+from quadload_drake.systems.clearance import (BODIES, beyond_the_wall, clearances, past_the_wall,
+                                              wall_faces)
 
 __all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "swing_bound",
            "predict_passage", "stop_spec", "plan_stop", "stop_accel", "PAPER_XF",
@@ -76,10 +77,6 @@ def swing_bound(length):
     return length * math.sin(SWING_LIMIT_RAD)
 
 
-def _far_face(world):
-    return world.window.wall_y + 0.5 * world.window.thickness
-
-
 def stop_accel(world, share=STOP_ACCEL_SHARE):
     """The acceleration (m/s²) a stop plans with: a share of the tilt-limited g·tan φ_max."""
     return share * world.gravity * math.tan(world.quadrotor.tilt_max)
@@ -90,7 +87,7 @@ def stop_spec(world, entry, margin=STOP_ROOM_MARGIN, share=STOP_ACCEL_SHARE):
     quad and load are past the wall, to rest at wall_y + hover_beyond_m with the load still, in
     STOP_TIME, never back towards the wall, staying ``margin`` inside ``mission.stop_room_m`` of
     its far face, braking with ``share`` of the tilt-limited acceleration."""
-    m, far = world.mission, _far_face(world)
+    m, far = world.mission, wall_faces(world.window)[1]
     a = stop_accel(world, share)
     bound = swing_bound(world.cable.length)
     return SwingSpec(x0=[float(v) for v in entry], xf=[world.window.wall_y + m.hover_beyond_m, 0.0, 0.0, 0.0],
@@ -116,8 +113,6 @@ def _stage_three(world, loes, xf, u_max):
     L = world.cable.length
     kp, kd = world.gains.kp_y, world.gains.kd_y
     wn2, c = loes.wn ** 2, 2.0 * loes.zeta * loes.wn
-    far = _far_face(world) + world.mission.pass_margin_m
-    arm, radius = world.quadrotor.arm_length, world.load.radius
 
     def ydd(x):
         y, yd, th, thd = x
@@ -129,7 +124,7 @@ def _stage_three(world, loes, xf, u_max):
         u = ydd(x)
         return [yd, u, thd, -wn2 * math.sin(th) - c * thd + loes.K * u * math.cos(th) / L]
 
-    passed = lambda _, x: min(x[0] - arm, x[0] + L * math.sin(x[2]) - radius) - far  # noqa: E731
+    passed = lambda _, x: beyond_the_wall(world, x[0], x[0] + L * math.sin(x[2]))  # noqa: E731
     passed.terminal = True
     passed.direction = 1
     theta = math.asin(min(xf[2] / L, 1.0))

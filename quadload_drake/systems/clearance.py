@@ -22,7 +22,7 @@ from pydrake.systems.framework import (
     EventStatus, LeafSystem, UnrestrictedUpdateEvent, ValueProducer, WitnessFunctionDirection,
 )
 
-__all__ = ["BODIES", "EDGES", "wall_rectangles", "body_geometry", "clearances", "past_the_wall",
+__all__ = ["BODIES", "EDGES", "wall_faces", "wall_rectangles", "body_geometry", "clearances", "beyond_the_wall", "past_the_wall",
            "ClearanceMonitor"]
 
 BODIES = ("quad", "cable", "load")
@@ -33,9 +33,14 @@ _WATCH = 0.3          # m: the witnesses run only while some body is this close 
                       # 0.3 m in one step; far from the wall the per-step fold suffices).
 
 
+def wall_faces(window):
+    """(near, far) y of the wall's faces (m): the side the flight comes from, the side it leaves by."""
+    return window.wall_y - 0.5 * window.thickness, window.wall_y + 0.5 * window.thickness
+
+
 def wall_rectangles(window):
     """The solid wall as ``{"lower": (y0, y1, z0, z1), "upper": (...)}`` in m."""
-    y0, y1 = window.wall_y - 0.5 * window.thickness, window.wall_y + 0.5 * window.thickness
+    y0, y1 = wall_faces(window)
     top = window.gap_bottom + window.gap_height
     return {"lower": (y0, y1, -_BELOW_GROUND, window.gap_bottom),
             "upper": (y0, y1, top, top + _ABOVE_GAP)}
@@ -171,11 +176,17 @@ def clearances(world, x):
     return np.array([body[0] for body in _Scene(world).evaluate(np.asarray(x, dtype=float))])
 
 
+def beyond_the_wall(world, y_q, y_p):
+    """How far (m) the rearmost of quad (centre y_q) and load (centre y_p) is past the wall's far
+    face plus ``mission.pass_margin_m``, their near edges: positive once both are through."""
+    margin = wall_faces(world.window)[1] + world.mission.pass_margin_m
+    return min(y_q - world.quadrotor.arm_length, y_p - world.load.radius) - margin
+
+
 def past_the_wall(world, y_q, y_p):
-    """Whether quad (centre y_q) and load (centre y_p) are both past the wall's far face by
-    ``mission.pass_margin_m`` (their near edges): the end of stage III, the start of the stop."""
-    margin = world.window.wall_y + 0.5 * world.window.thickness + world.mission.pass_margin_m
-    return min(y_q - world.quadrotor.arm_length, y_p - world.load.radius) > margin
+    """Whether quad and load are both through (``beyond_the_wall`` > 0): the end of stage III,
+    the start of the stop."""
+    return beyond_the_wall(world, y_q, y_p) > 0.0
 
 
 def body_geometry(world, x):

@@ -91,7 +91,8 @@ class ModeSwitcher(LeafSystem):
         self._replanner = replanner
         self._t_start, self._tf = m.start, plan.tf
         self._period = 1.0 / world.command_link.rate_hz
-        self._sensitivity = terminal_sensitivity(loes, gains, plan.tf, self._period)
+        self._sensitivity = (None if replanner is not None else  # (a replanner predicts itself)
+                             terminal_sensitivity(loes, gains, plan.tf, self._period))
         self._y0, self._z = y0, z_cruise
         self._mission = m
         self._pd_gains = np.array([k.kp_y, k.kd_y, 0.0, 0.0, 0.0, 0.0])
