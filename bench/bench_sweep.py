@@ -12,7 +12,6 @@ nominal delays and noise. Goal: >= 99 % for the default tracker, >= 95 % in ever
 """
 
 import argparse
-import json
 import time
 
 from scipy.stats import spearmanr

@@ -18,8 +18,8 @@ from quadload_drake.identification import identify
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.errors import Refusal
-from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
+from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
 from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
@@ -134,7 +134,8 @@ def _after_the_pass(world, record):
         "largest_swing_deg_after_pass": float(np.max(swing)),
         "swing_settled_at_s": t_swing if t_swing < record.t[-1] else None,
         "at_rest": bool(speed[-1] < REST_SPEED),
-        "swing_settled": bool(t_swing - t_pass <= m.settle_time_s and record.t[-1] - t_pass >= m.settle_time_s),
+        "swing_settled": bool(t_swing - t_pass <= m.settle_time_s
+                              and record.t[-1] - t_pass >= m.settle_time_s),
     }
 
 
@@ -159,6 +160,7 @@ def evaluate_flight(world, record, plan):
     x_f = record.state[i_f]
     after = _after_the_pass(world, record)
     room = world.mission.stop_room_m
+    reported = not aborted or clearance["collided"]  # an abort's clearance is to no wall it met
     stopped = (after["beyond_wall"] and after["at_rest"] and after["swing_settled"]
                and after["stopping_distance_m"] <= room)
     passed = (not clearance["collided"] and not aborted and stopped
@@ -185,10 +187,9 @@ def evaluate_flight(world, record, plan):
         cause = None
     return {
         "passed": passed, "refused": False, "cause": cause,
-        "min_clearance_m": None if aborted and not clearance["collided"] else
-        {k: float(v) for k, v in least.items()},
-        "min_clearance_time_s": None if aborted and not clearance["collided"] else
-        {k: float(v) for k, v in clearance["min_clearance_time_s"].items()},
+        "min_clearance_m": {k: float(v) for k, v in least.items()} if reported else None,
+        "min_clearance_time_s": ({k: float(v) for k, v in clearance["min_clearance_time_s"].items()}
+                                 if reported else None),
         "contacts": clearance["contacts"], "aborted": aborted,
         "abort_time_s": float(record.t[np.argmax(stage == ABORT)]) if aborted else None,
         "passed_wall_time_s": after["t_pass"],

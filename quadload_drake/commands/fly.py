@@ -84,7 +84,8 @@ def run(args):
         print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m ...", flush=True)
         outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker), plan)
         outcome["verdict"] = verdict.summary()
-    outcome.update({"tracker": tracker, "z_cruise": z if math.isfinite(z) else None, "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})
+    outcome.update({"tracker": tracker, "z_cruise": z,  # (json_text writes a NaN as null)
+                    "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})
     write_text_atomically(args.json, json_text(outcome))
     print(outcome_line(outcome))
     if outcome["refused"]:
