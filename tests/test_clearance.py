@@ -1,5 +1,6 @@
 """Clearance geometry against hand-computed distances, and the monitor against analytic passes."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from quadload_drake.systems.clearance import (
-    ClearanceMonitor, _Scene, body_geometry, clearances, wall_rectangles,
+    ClearanceMonitor, _Scene, _box_to_rectangle, _rectangle, body_geometry, clearances,
+    wall_rectangles,
 )
 from quadload_drake.systems.plant import hover_state
 from quadload_drake.world import World
@@ -18,6 +20,7 @@ WORLD = World()
 WIN, QUAD, R = WORLD.window, WORLD.quadrotor, WORLD.load.radius
 Y0, Y1 = WIN.wall_y - WIN.thickness / 2, WIN.wall_y + WIN.thickness / 2
 BOTTOM, TOP = WIN.gap_bottom, WIN.gap_bottom + WIN.gap_height
+L = WORLD.cable.length
 
 
 def state(y, z, phi=0.0, theta=0.0, r=1.0, velocity=(0.0,) * 5):
@@ -82,13 +85,24 @@ def _point_to_wall(points):
     return best
 
 
+def _ellipse_boundary(q, p, angle):
+    """Points of the ellipse with foci q, p and major axis L (where a slack cable can be)."""
+    d = p - q
+    r = np.linalg.norm(d)
+    u = d / r
+    v = np.array([-u[1], u[0]])
+    a, b = L / 2, math.sqrt(L * L - r * r) / 2
+    return (q + p) / 2 + np.outer(a * np.cos(angle), u) + np.outer(b * np.sin(angle), v)
+
+
 def _dense_boundaries(x, n=4000):
     g = body_geometry(WORLD, x)
     s = np.linspace(0.0, 1.0, n)[:, None]
     quad = np.concatenate([g["quad"][k] + s * (g["quad"][(k + 1) % 4] - g["quad"][k])
                            for k in range(4)])
-    cable = g["cable"][0] + s * (g["cable"][1] - g["cable"][0])
     angle = 2 * np.pi * s[:, 0]
+    cable = (g["cable"][0] + s * (g["cable"][1] - g["cable"][0]) if x[4] >= L else
+             _ellipse_boundary(*g["cable"], angle))
     load = g["load"]["centre"] + R * np.column_stack([np.cos(angle), np.sin(angle)])
     return quad, cable, load
 
@@ -113,7 +127,9 @@ def test_clearance_is_1_lipschitz_in_translation(x, dy, dz):
 
 @given(states)
 def test_clearance_rate_is_its_time_derivative_along_the_velocities(x):
-    """Where the clearance has a kink (e.g. a body centred in the wall) the rate is one side's."""
+    """Where the clearance has a kink (e.g. a body centred in the wall) the rate is one side's.
+    A slack cable within 1 mm of taut is left out: the ellipse's half-width ½√(L² − r²) has an
+    infinite slope at r = L, which a finite difference cannot resolve."""
     h, now = 1e-8, clearances(WORLD, x)
     ahead, behind = x.copy(), x.copy()
     ahead[:5] += h * x[5:]
@@ -121,7 +137,64 @@ def test_clearance_rate_is_its_time_derivative_along_the_velocities(x):
     forward = (clearances(WORLD, ahead) - now) / h
     backward = (now - clearances(WORLD, behind)) / h
     rates = np.array([body[1] for body in _Scene(WORLD).evaluate(x)])
-    assert np.all(np.minimum(abs(rates - forward), abs(rates - backward)) < 1e-4)
+    checked = [0, 2] if 0.0 < L - x[4] < 1e-3 else [0, 1, 2]
+    assert np.all(np.minimum(abs(rates - forward), abs(rates - backward))[checked] < 1e-4)
+
+
+def _polyline_to_wall(points):
+    """Exact signed distance of a polyline (n×2) to the wall: the least over its segments (the
+    scene's segment distance, as for a taut cable)."""
+    rects = [_rectangle(*r) for r in wall_rectangles(WIN).values()]
+    best = math.inf
+    for a, b in zip(points[:-1], points[1:]):
+        half = np.linalg.norm(b - a) / 2
+        if half < 1e-12:
+            continue
+        (cy, cz), (uy, uz) = (a + b) / 2, (b - a) / (2 * half)
+        best = min([best] + [_box_to_rectangle(cy, cz, uy, uz, half, 0.0, rect, math.inf)[0]
+                             for rect in rects])
+    return best
+
+
+def _cable_shape(q, p, bends):
+    """A cable of length L from q to p with |p − q| < L: a polyline through the given bend
+    points, scaled out from the chord until its length is L (a sag, a kink, a loop...)."""
+    d = p - q
+    u = d / np.linalg.norm(d)
+    v = np.array([-u[1], u[0]])
+    along = np.sort(np.array([b[0] for b in bends]))
+    across = np.array([b[1] for b in bends])
+    def shape(k):
+        inner = q + np.outer(along, d) + k * np.outer(across, v)
+        return np.vstack([q, inner, p])
+    length = lambda k: np.linalg.norm(np.diff(shape(k), axis=0), axis=1).sum()  # noqa: E731
+    lo, hi = 0.0, 1.0
+    while length(hi) < L:
+        hi *= 2
+    for _ in range(80):   # bisect the scale k for length L
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if length(mid) < L else (lo, mid)
+    return shape(lo)
+
+
+@given(st.floats(1.6, 2.4), st.floats(1.2, 2.2), st.floats(-2.0, 2.0), st.floats(0.3, 0.99),
+       st.lists(st.tuples(st.floats(0.0, 1.0), st.floats(-1.0, 1.0)), min_size=1, max_size=4))
+def test_a_slack_cable_clears_at_least_by_its_conservative_clearance(y, z, theta, r, bends):
+    """Whatever shape a slack cable takes, it is never nearer the wall than its clearance."""
+    q = np.array([y, z])
+    p = q + r * np.array([math.sin(theta), -math.cos(theta)])
+    conservative = clearances(WORLD, state(y, z, theta=theta, r=r))[1]
+    assert _polyline_to_wall(_cable_shape(q, p, bends)) >= conservative - 1e-12
+
+
+@pytest.mark.parametrize("theta", [-0.9, 0.0, 0.4, 0.9])
+def test_a_slack_cable_becomes_the_taut_segment_as_it_straightens(theta):
+    x = state(WIN.wall_y - 0.3, 1.6, theta=theta, r=L)
+    slack = x.copy()
+    slack[4] = L - 1e-8
+    b = math.sqrt(L * L - slack[4] ** 2) / 2    # the ellipse's half-width
+    taut, loose = clearances(WORLD, x)[1], clearances(WORLD, slack)[1]
+    assert taut - b - 1e-7 <= loose <= taut
 
 
 @given(st.floats(1.0 + 1.0 + R + 1e-3, 3.0))
@@ -150,6 +223,9 @@ SPEED, T_CLOSEST, CORNER = 2.0, 0.105, np.array([Y0, BOTTOM])
 DIRECTION, NORMAL = np.array([1.0, 1.0]) / math.sqrt(2), np.array([-1.0, 1.0]) / math.sqrt(2)
 
 
+SHORT = dataclasses.replace(WORLD, cable=dataclasses.replace(WORLD.cable, length=0.5))  # taut at 0.5 m
+
+
 def diagonal_pass(miss):
     """The load (cable 0.5 m) flying up and forward past the lower edge's corner, whose centre
     passes ``miss`` m from the corner at T_CLOSEST."""
@@ -161,7 +237,7 @@ def diagonal_pass(miss):
 
 def fly(x0, duration=0.2, max_step=0.005):
     builder = DiagramBuilder()
-    source, monitor = builder.AddSystem(_Drift(x0)), builder.AddSystem(ClearanceMonitor(WORLD))
+    source, monitor = builder.AddSystem(_Drift(x0)), builder.AddSystem(ClearanceMonitor(SHORT))
     builder.Connect(source.get_output_port(), monitor.get_input_port())
     simulator = Simulator(builder.Build())
     simulator.get_mutable_integrator().set_fixed_step_mode(True)
@@ -173,7 +249,7 @@ def fly(x0, duration=0.2, max_step=0.005):
 
 def sampled_clearances(x0, rate_hz=100.0, duration=0.2):
     times = np.arange(0.0, duration + 1e-9, 1.0 / rate_hz)
-    return np.array([clearances(WORLD, np.r_[x0[:5] + t * x0[5:], x0[5:]]) for t in times])
+    return np.array([clearances(SHORT, np.r_[x0[:5] + t * x0[5:], x0[5:]]) for t in times])
 
 
 def test_monitor_catches_a_touch_between_two_samples_at_its_first_instant():

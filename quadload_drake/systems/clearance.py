@@ -4,8 +4,19 @@ The solid wall (``wall_rectangles``) is two axis-aligned rectangles of the wall'
 on ``window.wall_y``: the ``lower`` one from below the ground (z = −1 m) up to the gap's bottom and
 the ``upper`` one from the gap's top up high. The bodies, from a plant state (see
 ``systems/plant.py``): the quad a box centred at (y_Q, z_Q), rolled by φ, 2·arm_length along its
-body y axis (cos φ, sin φ) and body_height across; the cable the straight segment from the quad's
-centre to the load's (also when slack: conservative); the load a circle of load.radius.
+body y axis (cos φ, sin φ) and body_height across; the cable from the quad's centre to the load's;
+the load a circle of load.radius.
+
+The cable: taut (r = L), the straight segment. Slack (r < L) its shape is unknown, but every
+point s of a cable of length L from Q to P has |s − Q| + |s − P| ≤ L: the cable lies inside the
+ellipse with foci Q, P and major axis L (a slack cable is not a straight chord; it may sag
+anywhere inside that ellipse). The slack cable's clearance is the ellipse's signed distance to
+the wall, so never above the true cable's (conservative), and the segment's again as r → L.
+For convex sets it is max over unit directions n of the separation along n,
+min_E n·x − max_R n·x, with the ellipse's support h_E(n) = m·n + ½√(L² − |D|² + (D·n)²)
+(m = (Q + P)/2, D = P − Q) in closed form; the maximum is sampled (ELLIPSE_DIRECTIONS) and then
+refined (Brent), and any direction's separation is a lower bound, so an inexact maximum errs on
+the safe side.
 
 A clearance is the exact signed distance of a body to the solid wall in m: positive when free
 (the least distance), negative when penetrating (minus the least translation that separates, the
@@ -17,13 +28,14 @@ import dataclasses
 import math
 
 import numpy as np
+import scipy.optimize
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (
     EventStatus, LeafSystem, UnrestrictedUpdateEvent, ValueProducer, WitnessFunctionDirection,
 )
 
-__all__ = ["BODIES", "EDGES", "wall_faces", "wall_rectangles", "body_geometry", "clearances", "beyond_the_wall", "past_the_wall",
-           "ClearanceMonitor"]
+__all__ = ["BODIES", "EDGES", "wall_faces", "wall_rectangles", "body_geometry", "clearances",
+           "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
 
 BODIES = ("quad", "cable", "load")
 EDGES = ("lower", "upper")
@@ -31,6 +43,9 @@ _BELOW_GROUND = 1.0   # m: the lower rectangle reaches this far below z = 0.
 _ABOVE_GAP = 100.0    # m: height of the upper rectangle.
 _WATCH = 0.3          # m: the witnesses run only while some body is this close (no body moves
                       # 0.3 m in one step; far from the wall the per-step fold suffices).
+ELLIPSE_DIRECTIONS = 72  # directions sampled for a slack cable's clearance (then refined)
+_SLACK = 1e-9         # m: a cable shorter than L by more than this is slack (r = L when taut)
+_ANGLES = np.linspace(0.0, 2.0 * math.pi, ELLIPSE_DIRECTIONS, endpoint=False)
 
 
 def wall_faces(window):
@@ -129,6 +144,38 @@ def _circle_to_rectangle(py, pz, radius, rect, bound):
     return -depth - radius, by, bz, by, bz, ny, nz
 
 
+def _ellipse_separation(alpha, my, mz, dy, dz, length, rect):
+    """Separation (m) of the cable's ellipse (centre m, focal vector D, major axis ``length``)
+    from the rectangle along the unit direction(s) at angle(s) ``alpha``: min_E n·x − max_R n·x."""
+    ny, nz = np.cos(alpha), np.sin(alpha)
+    spread = 0.5 * np.sqrt(np.maximum(length * length - dy * dy - dz * dz + (dy * ny + dz * nz) ** 2,
+                                      0.0))
+    _, _, _, _, cy, cz, hy, hz = rect
+    return (my - cy) * ny + (mz - cz) * nz - spread - hy * np.abs(ny) - hz * np.abs(nz)
+
+
+def _ellipse_to_rectangle(qy, qz, py, pz, length, rect):
+    """Signed distance (m) of the slack cable's ellipse (foci Q, P, major axis ``length``) to the
+    rectangle, and the direction (ny, nz) that attains it (module docstring)."""
+    my, mz, dy, dz = 0.5 * (qy + py), 0.5 * (qz + pz), py - qy, pz - qz
+    separations = _ellipse_separation(_ANGLES, my, mz, dy, dz, length, rect)
+    i = int(np.argmax(separations))
+    step = 2.0 * math.pi / ELLIPSE_DIRECTIONS
+    refined = scipy.optimize.minimize_scalar(
+        lambda a: -float(_ellipse_separation(a, my, mz, dy, dz, length, rect)),
+        bounds=(_ANGLES[i] - step, _ANGLES[i] + step), method="bounded",
+        options={"xatol": 1e-9})
+    alpha = refined.x if -refined.fun > separations[i] else _ANGLES[i]
+    return max(-refined.fun, float(separations[i])), math.cos(alpha), math.sin(alpha)
+
+
+def slack_cable_clearance(world, q, p):
+    """The clearance (m) of a slack cable from the quad's centre ``q`` to the load's ``p``
+    (|p − q| < L) to the wall: the ellipse's (module docstring), never above the true cable's."""
+    rects = [_rectangle(*r) for r in wall_rectangles(world.window).values()]
+    return min(_ellipse_to_rectangle(*q, *p, world.cable.length, rect)[0] for rect in rects)
+
+
 def _nearest(rects, zc, distance, *shape):
     """The closer of the two rectangles: (edge index, distance result); the nearer-looking first."""
     first = 0 if zc < 0.5 * (rects[0][3] + rects[1][2]) else 1
@@ -147,6 +194,7 @@ class _Scene:
         self.arm = world.quadrotor.arm_length
         self.half_height = 0.5 * world.quadrotor.body_height
         self.radius = world.load.radius
+        self.length = world.cable.length
 
     def evaluate(self, x):
         """Per body (quad, cable, load): (clearance m, its rate m/s, edge index, wall y, z)."""
@@ -160,15 +208,36 @@ class _Scene:
         edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
             rects, z, _box_to_rectangle, y, z, c, s, self.arm, self.half_height)
         out.append((d, ny * (yd - phid * (bz - z)) + nz * (zd + phid * (by - y)), edge, wy, wz))
-        edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
-            rects, 0.5 * (z + lz), _box_to_rectangle, 0.5 * (y + ly), 0.5 * (z + lz), st, -ct,
-            0.5 * r, 0.0)
-        f = ((by - y) * st - (bz - z) * ct) / r   # the witness point's place along the cable
-        out.append((d, ny * (yd + f * (lyd - yd)) + nz * (zd + f * (lzd - zd)), edge, wy, wz))
+        if r < self.length - _SLACK:
+            out.append(self._slack_cable(y, z, ly, lz, yd, zd, lyd, lzd))
+        else:
+            edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
+                rects, 0.5 * (z + lz), _box_to_rectangle, 0.5 * (y + ly), 0.5 * (z + lz), st,
+                -ct, 0.5 * r, 0.0)
+            f = ((by - y) * st - (bz - z) * ct) / r   # the witness point's place along the cable
+            out.append((d, ny * (yd + f * (lyd - yd)) + nz * (zd + f * (lzd - zd)), edge, wy, wz))
         edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
             rects, lz, _circle_to_rectangle, ly, lz, self.radius)
         out.append((d, ny * lyd + nz * lzd, edge, wy, wz))
         return out
+
+    def _slack_cable(self, y, z, ly, lz, yd, zd, lyd, lzd):
+        """The slack cable's (clearance, rate, edge index, wall y, z): the ellipse's distance, its
+        rate at the attaining direction n (Danskin) and the wall's corner extreme along n."""
+        best = None
+        for edge, rect in enumerate(self.rects):
+            d, ny, nz = _ellipse_to_rectangle(y, z, ly, lz, self.length, rect)
+            if best is None or d < best[0]:
+                best = (d, ny, nz, edge, rect)
+        d, ny, nz, edge, rect = best
+        dy, dz, ddy, ddz = ly - y, lz - z, lyd - yd, lzd - zd
+        along = dy * ny + dz * nz
+        root = math.sqrt(max(self.length ** 2 - dy * dy - dz * dz + along * along, 1e-18))
+        rate = (0.5 * ((yd + lyd) * ny + (zd + lzd) * nz)
+                + 0.5 * (dy * ddy + dz * ddz - along * (ddy * ny + ddz * nz)) / root)
+        wy = rect[1] if ny > 0.0 else rect[0]
+        wz = rect[3] if nz > 0.0 else rect[2]
+        return d, rate, edge, wy, wz
 
 
 def clearances(world, x):
