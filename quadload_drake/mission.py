@@ -51,6 +51,12 @@ class MissionPlan:
     def refused(self) -> bool:
         return self.refusal is not None
 
+    @property
+    def replanner(self):
+        """The rehearsal's ``replan`` tracker, for the flight of this plan to reuse (or None)."""
+        rehearsal = None if self.verdict is None else self.verdict.rehearsal
+        return None if rehearsal is None else rehearsal.replanner
+
 
 @dataclasses.dataclass
 class MissionResult:
@@ -85,31 +91,58 @@ def _spec(world, xf, terminal):
                                x_max=[front, 4.0, bound, 4.0])
 
 
-def plan_mission(world, loes, terminal=None, z_cruise=None):
+REHEARSED_CANDIDATES = 3  # of the search's best terminal states, this many at most are rehearsed
+
+
+def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None):
     """Plan the swing-up on the identified ``loes`` (x_F from the window or the paper's) and
     judge it before stage II; ``world`` is what the lab believes (its window, its cable, its
-    mission). ``z_cruise`` overrides the chosen altitude."""
+    mission). ``z_cruise`` overrides the chosen altitude; ``tracker`` (default the mission's)
+    is the one the verdict's rehearsal flies.
+
+    The window's x_F: the search's best REHEARSED_CANDIDATES (``choose_terminal``), each planned
+    on the mission's model and rehearsed (``rehearsal.rehearse``, at its balanced altitude)
+    until one passes the verdict; none does: refused, with the best one's verdict."""
     start = time.perf_counter()
     terminal = terminal or world.mission.terminal
     model = world.mission.planning_model
     if terminal == "paper":
         spec = _spec(world, PAPER_XF, terminal)
-        z, predicted = centred_altitude(world, PAPER_XF[2]), math.nan
+        candidates = [(spec, centred_altitude(world, PAPER_XF[2]), math.nan)]
     else:
         try:
-            choice, spec, _ = choose_terminal(world, loes, _spec(world, PAPER_XF, terminal),
-                                              lambda s: plan_swing(loes, s, verify=False))
+            ranked = choose_terminal(world, loes, _spec(world, PAPER_XF, terminal),
+                                     lambda s: plan_swing(loes, s, verify=False),
+                                     count=REHEARSED_CANDIDATES)
         except Refusal as refusal:
             return MissionPlan(None, None, math.nan, terminal, math.nan,
                                time.perf_counter() - start, refusal=str(refusal))
-        z, predicted = choice.z_cruise, choice.predicted_clearance_m
-    z = z if z_cruise is None else z_cruise
-    plan = plan_swing(loes, spec, model=model)
-    verdict = preflight(world, loes, plan, z)
-    if z_cruise is not None or terminal == "paper":
-        predicted = verdict.passage.least_clearance_m
-    return MissionPlan(spec, plan, z, terminal, predicted, time.perf_counter() - start, verdict,
-                       None if verdict.go else verdict.reason)
+        candidates = [(spec, choice.z_cruise, choice.predicted_clearance_m)
+                      for choice, spec, _ in ranked]
+    best = None
+    for spec, z, predicted in candidates:
+        plan = plan_swing(loes, spec, model=model)
+        z = z if z_cruise is None else z_cruise
+        verdict = preflight(world, loes, plan, z, tracker, balance=z_cruise is None)
+        z = z if verdict.rehearsal is None else verdict.rehearsal.z_cruise
+        if math.isnan(predicted) or z_cruise is not None:
+            predicted = verdict.passage.least_clearance_m
+        mission_plan = MissionPlan(spec, plan, z, terminal, predicted, math.nan, verdict,
+                                   None if verdict.go else verdict.reason)
+        if verdict.go:
+            best = mission_plan
+            break
+        if best is None or _rehearsed(verdict) > _rehearsed(best.verdict):
+            best = mission_plan
+    if not best.verdict.go and len(candidates) > 1:
+        best.refusal = f"of {len(candidates)} rehearsed swing-ups none passes; the best: {best.refusal}"
+    best.planning_time_s = time.perf_counter() - start
+    return best
+
+
+def _rehearsed(verdict):
+    """The rehearsed least clearance a verdict read (−inf: not rehearsed)."""
+    return -math.inf if verdict.rehearsal is None else verdict.rehearsal.least_clearance_m
 
 
 def _after_the_pass(world, record):
@@ -250,7 +283,8 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
             outcomes[tracker] = refused_outcome(mission_plan.refusal, mission_plan.verdict)
             continue
         say(f"window flight, tracker '{tracker}' ...")
-        flights[tracker] = fly_window(scenario, plan, estimate.loes, mission_plan.z_cruise, tracker)
+        flights[tracker] = fly_window(scenario, plan, estimate.loes, mission_plan.z_cruise, tracker,
+                                      replanner=mission_plan.replanner)
         outcomes[tracker] = evaluate_flight(world, flights[tracker], plan)
         say("  " + outcome_line(outcomes[tracker]))
     if paper_baseline and not mission_plan.refused:  # the paper had no verdict: its experiment
@@ -297,5 +331,6 @@ def trial(scenario, seed, trackers=TRACKERS):
     return {"seed": seed, "K": est.K, "wn": est.wn, "zeta": est.zeta,
             "xf": None if mp.spec is None else list(mp.spec.xf), "z_cruise": mp.z_cruise,
             "predicted_clearance_m": mp.predicted_clearance_m, "refusal": mp.refusal,
+            "rehearsed_clearance_m": _rehearsed(mp.verdict) if mp.verdict else -math.inf,
             "trackers": {name: {**{k: o.get(k) for k in keys}, "contacts": len(o["contacts"])}
                          for name, o in result.outcomes.items()}}

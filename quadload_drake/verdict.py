@@ -6,13 +6,15 @@ LOES, never the simulated truth:
     tilt       the plan's largest |ÿ_r| against g·tan φ_max, the onboard loop's roll limit;
     thrust     the thrust the plan asks for, m·√(ÿ_r² + g²) with m the weighed quad and load,
                against THRUST_SHARE of the rotors' 4·f_max (the rest is the attitude loop's);
-    clearance  the least clearance to the wall predicted through stage III
-               (``planning.terminal.predict_passage``) against the pass margin;
+    clearance  the least clearance to the wall in the rehearsal (``rehearsal.py``: the flight
+               flown first on the lab's own model of its vehicle) against the pass margin plus
+               ``mission.clearance_allowance_m``;
     room       the stop after the wall (stage IV): it must fit within ``mission.stop_room_m`` of
                the wall's far face, braking at a share of the tilt-limited acceleration
                (``planning.terminal.stop_spec``).
 
-A refused flight is not flown: the vehicle stays in hover and the outcome says why
+The rehearsal is flown only when the other checks pass (a plan beyond the vehicle is not
+rehearsed). A refused flight is not flown: the vehicle stays in hover and the outcome says why
 (``refused_outcome``), with exit status 3 from the verbs.
 """
 
@@ -22,6 +24,7 @@ import math
 import numpy as np
 
 from quadload_drake.planning.terminal import predict_passage, stop_accel
+from quadload_drake.rehearsal import rehearse
 
 __all__ = ["Verdict", "preflight", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
 
@@ -33,20 +36,29 @@ CHECK_STEP = 0.01        # s: the plan is checked on this grid
 @dataclasses.dataclass(frozen=True)
 class Verdict:
     """``go`` or not; ``reason`` names the first binding check with its numbers; ``checks`` maps
-    each check to (value, limit, ok); ``passage`` is the prediction the clearance check used."""
+    each check to (value, limit, ok); ``passage`` is the search's quick prediction (and the stop
+    the room check used), ``rehearsal`` the rehearsed flight the clearance check read (None when
+    an earlier check refused)."""
     go: bool
     reason: str
     checks: dict
     passage: object
+    rehearsal: object = None
 
     def summary(self) -> dict:
         return {"go": self.go, "reason": self.reason,
                 "checks": {name: {"value": value, "limit": limit, "ok": ok}
-                           for name, (value, limit, ok) in self.checks.items()}}
+                           for name, (value, limit, ok) in self.checks.items()},
+                "predicted_clearance_m": self.passage.least_clearance_m,
+                "rehearsal": None if self.rehearsal is None else self.rehearsal.summary()}
 
 
-def preflight(lab, loes, plan, z_cruise):
-    """Judge flying ``plan`` at ``z_cruise`` on the lab's world ``lab`` and the identified ``loes``."""
+def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False):
+    """Judge flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
+    lab's world ``lab`` and the identified ``loes``. Once the other checks pass, the pass is
+    rehearsed (at ``z_cruise``, or with ``balance`` at the altitude that equalises the gap's
+    edges: then the verdict is for that altitude, ``verdict.rehearsal.z_cruise``)."""
+    rehearsal = None
     g = lab.gravity
     t = np.arange(0.0, plan.tf + 1e-9, CHECK_STEP)
     accel = float(np.max(np.abs(plan.reference(t)[2])))
@@ -54,26 +66,31 @@ def preflight(lab, loes, plan, z_cruise):
     thrust = lab.total_mass * math.hypot(accel, g)
     thrust_max = THRUST_SHARE * 4.0 * lab.quadrotor.rotor_thrust_max
     passage = predict_passage(lab, loes, plan, z_cruise)
+    required = PASS_CLEARANCE_M + lab.mission.clearance_allowance_m
     checks = {
         "tilt": (accel, tilt_accel, accel <= tilt_accel),
         "thrust": (thrust, thrust_max, thrust <= thrust_max),
-        "clearance": (passage.least_clearance_m, PASS_CLEARANCE_M,  # (inf: never near the wall)
-                      PASS_CLEARANCE_M <= passage.least_clearance_m < math.inf),
         "room": (1.0 if passage.stop is not None else 0.0, 1.0, passage.stop is not None),
     }
+    if all(ok for _, _, ok in checks.values()):
+        rehearsal = rehearse(lab, plan, loes, z_cruise, tracker, balance)
+        least = rehearsal.least_clearance_m  # (inf: never near the wall)
+        checks["clearance"] = (least, required, required <= least < math.inf)
     reasons = {
         "tilt": f"the plan asks for {accel:.2f} m/s² but the tilt limit "
                 f"{lab.quadrotor.tilt_max:.2f} rad allows {tilt_accel:.2f} m/s²",
         "thrust": f"the plan asks for {thrust:.2f} N of thrust, beyond {thrust_max:.2f} N "
                   f"({THRUST_SHARE:.0%} of the rotors' {4 * lab.quadrotor.rotor_thrust_max:.1f} N)",
-        "clearance": f"predicted least clearance {passage.least_clearance_m * 100:.1f} cm ({passage.body}) "
-                     f"is under the {PASS_CLEARANCE_M * 100:g} cm pass margin",
+        "clearance": ("" if rehearsal is None else
+                      f"the rehearsal on the lab's model cleared by {rehearsal.least_clearance_m * 100:.1f} cm "
+                      f"({rehearsal.body}), under the {PASS_CLEARANCE_M * 100:g} cm pass margin plus "
+                      f"{lab.mission.clearance_allowance_m * 100:g} cm allowance"),
         "room": ("quad and load are not predicted past the wall" if passage.entry is None else
                  f"the stop from {passage.entry[1]:.2f} m/s does not fit within "
                  f"{lab.mission.stop_room_m:g} m beyond the wall at {stop_accel(lab):.1f} m/s²"),
     }
     failed = [name for name, (_, _, ok) in checks.items() if not ok]
-    return Verdict(not failed, reasons[failed[0]] if failed else None, checks, passage)
+    return Verdict(not failed, reasons[failed[0]] if failed else None, checks, passage, rehearsal)
 
 
 def refused_outcome(reason, verdict=None):

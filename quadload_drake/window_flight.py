@@ -243,11 +243,13 @@ def flight_duration(world, plan):
     return m.start + plan.tf + 2.0 + m.settle
 
 
-def build_window_flight(scenario, plan, loes, z_cruise, tracker=None):
+def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None):
     """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``).
 
     The mode switcher and the tracker are the lab's (its window, its mission, its beliefs of
     the vehicle); the clearance monitor is the referee and watches the true wall.
+    ``replanner``: the ``replan`` tracker's :class:`ReplanTracker` for this lab, plan and LOES,
+    built once and reused by the flights of one plan (its nominal solve is the costly part).
     Returns ``(diagram, handles)``; handles add ``mode_switcher``, ``stage_log`` and the
     ``clearance`` monitor.
     """
@@ -258,7 +260,10 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None):
     handles = add_vehicle(builder, scenario, cable_feedforward=tracker != "paper")
     y0 = float(plan.loes_state(0.0)[0][0])
     lead = 0.0 if tracker in ("paper", "replan") else actuation_latency(lab)
-    replanner = ReplanTracker(lab, plan, loes) if tracker == "replan" else None
+    if tracker != "replan":
+        replanner = None
+    elif replanner is None:
+        replanner = ReplanTracker(lab, plan, loes)
     switcher = builder.AddNamedSystem("mode_switcher", ModeSwitcher(
         lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead,
         replanner=replanner, stop_gains=stop_gains(loes),
@@ -276,9 +281,10 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None):
     return diagram, handles
 
 
-def fly_window(scenario, plan, loes, z_cruise, tracker=None):
-    """Build and fly the window pass; return its :class:`FlightRecord`."""
-    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker)
+def fly_window(scenario, plan, loes, z_cruise, tracker=None, duration=None, replanner=None):
+    """Build and fly the window pass (for ``duration`` s, default ``flight_duration``); return
+    its :class:`FlightRecord`. ``replanner`` as for :func:`build_window_flight`."""
+    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner)
     y0 = float(plan.loes_state(0.0)[0][0])
-    return simulate(diagram, handles, flight_duration(handles.lab, plan),
+    return simulate(diagram, handles, duration or flight_duration(handles.lab, plan),
                     x0=hover_state(handles.world, y=y0, z=z_cruise))

@@ -159,6 +159,9 @@ class Mission:
     settle_time_s: float = 5.0      # s: the load's swing must be under settle_swing_deg this long
     settle_swing_deg: float = 10.0  # deg: after the quad passed the wall (and stay so).
     settle: float = 6.0             # s: flown after t_F + 2 s (the pass, the stop, the settle).
+    clearance_allowance_m: float = 0.03  # m: the rehearsal before take-off must clear by the pass
+                                    # margin plus this: what the lab's own model cannot know (the
+                                    # true delays, masses, drag and noise; ``rehearsal.py``).
 
 
 @dataclasses.dataclass
@@ -229,7 +232,7 @@ _NON_NEGATIVE = {
     "quadrotor.linear_drag", "load.drag_coefficient", "load.drag_area", "load.air_density",
     "cable.restitution", "motion_capture.noise_std", "motion_capture.latency_s",
     "command_link.delay_s", "chirp.start", "chirp.settle", "gust.start", "mission.start",
-    "mission.abort_commit_s", "mission.settle",
+    "mission.abort_commit_s", "mission.settle", "mission.clearance_allowance_m",
 }
 _CHOICES = {
     "simulation.integrator": ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3",

@@ -70,19 +70,21 @@ def run(args):
         loes = estimate.loes
         print(f"  K = {loes.K:.4f}, wn = {loes.wn:.4f} rad/s, zeta = {loes.zeta:.4f}")
     if plan is None:
-        mission_plan = plan_mission(lab, loes, z_cruise=args.z)
+        mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker)
         plan, z, verdict, refusal = (mission_plan.plan, mission_plan.z_cruise, mission_plan.verdict,
                                      mission_plan.refusal)
     else:
         z = args.z if args.z is not None else centred_altitude(lab, float(plan.y_e_pred[-1]))
-        verdict = preflight(lab, loes, plan, z)
+        verdict = preflight(lab, loes, plan, z, args.tracker)
         refusal = None if verdict.go else verdict.reason
     tracker = args.tracker or lab.mission.tracker
     if refusal is not None:
         outcome = refused_outcome(refusal, verdict)
     else:
         print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m ...", flush=True)
-        outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker), plan)
+        reuse = None if verdict.rehearsal is None else verdict.rehearsal.replanner
+        outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker, replanner=reuse),
+                                  plan)
         outcome["verdict"] = verdict.summary()
     outcome.update({"tracker": tracker, "z_cruise": z,  # (json_text writes a NaN as null)
                     "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})

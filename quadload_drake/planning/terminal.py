@@ -11,8 +11,9 @@ How the passage is predicted (from the identified LOES and the measured geometry
     stage-III PD would with perfect tracking, ÿ_Q = K_p(y_P − y_Q) + K_d(ẏ_P − ẏ_Q) (clipped to
     the tilt limit's g·tan φ_max), at constant altitude, rolled by φ = −atan(ÿ_Q/g);
   - the clearances of the predicted bodies (``systems/clearance.py``) until quad and load are
-    past the wall (the stop begins); the candidate's score is the least of them, maximised over
-    z (golden section, 1 mm); of the candidates that score CLEARANCE_ENOUGH, the one of least
+    past the wall (the stop begins); the candidate's score is the least of them at the altitude
+    that equalises the gap's two edges (``_best_altitude``); of the candidates that score
+    CLEARANCE_ENOUGH, the one of least
     ∫ÿ² is chosen (the gentlest swing-up: least pumping, least speed at the wall), else the one
     of the largest score;
   - the stop (stage IV): from the predicted state as quad and load are past, a minimum-∫ÿ²
@@ -31,8 +32,8 @@ from scipy.integrate import solve_ivp
 
 from quadload_drake.errors import InputError, Refusal
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.systems.clearance import (BODIES, beyond_the_wall, clearances, past_the_wall,
-                                              wall_faces)
+from quadload_drake.systems.clearance import (BODIES, EDGES, beyond_the_wall, clearance_table,
+                                              past_the_wall, wall_faces)
 
 __all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "swing_bound",
            "predict_passage", "stop_spec", "plan_stop", "stop_accel", "PAPER_XF",
@@ -41,10 +42,12 @@ __all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "
 PAPER_XF = (1.2, 2.0, 0.6, 0.0)  # paper Eq 26
 SWING_LIMIT_RAD = math.radians(60.0)  # the largest cable angle a plan may ask for: at rest
                                       # there the cable still carries half the load's weight
-SWING_FRACTIONS = (0.5, 0.6, 0.7, 0.8)              # y_eF / L, up to L·sin(SWING_LIMIT_RAD)
+SWING_FRACTIONS = (0.5, 0.6, 0.7, 0.8, math.sin(SWING_LIMIT_RAD))  # y_eF / L, up to the bound
 APEX_OFFSETS = (-0.2, -0.1, -0.05, 0.0, 0.05, 0.1)  # load at apex relative to the wall, m
 SPEEDS = (2.0, 2.5, 3.0)                            # ẏ_QF, m/s
 ALTITUDE_SPAN = 0.25                                # m: z searched ± this around the centred one
+ALTITUDE_STEP = 0.05                                # m: the move when only one edge is ever near
+BALANCE_ROUNDS = 4                                  # altitude balancing rounds at most
 TIME_STEP = 0.01                                    # s: prediction sampling
 CLEARANCE_ENOUGH = 0.10                             # m: of the candidates predicted to clear by
                                                     # this much, the gentlest (least ∫ÿ²) is flown
@@ -170,34 +173,40 @@ class Passage:
 
 def _least(world, predicted, z):
     """(least clearance, body index) over the predicted states at altitude z."""
-    best = (math.inf, 0)
-    for x in _plant_states(world, *predicted, z):
-        d = clearances(world, x)
-        i = int(np.argmin(d))
-        if d[i] < best[0]:
-            best = (float(d[i]), i)
-    return best
+    d, _ = clearance_table(world, _plant_states(world, *predicted, z))
+    if not d.size:
+        return math.inf, 0
+    i, body = np.unravel_index(int(np.argmin(d)), d.shape)
+    return float(d[i, body]), int(body)
+
+
+def _edge_least(world, states):
+    """The least clearance (m) to the lower and to the upper edge over plant ``states``, each
+    over the bodies while that edge is their nearest (inf: never)."""
+    d, edge = clearance_table(world, states)
+    return [float(np.min(d[edge == j], initial=math.inf)) for j in range(len(EDGES))]
 
 
 def _best_altitude(world, predicted, z_mid):
-    """The altitude of the largest least clearance, by golden-section search: raising the system
-    only widens its gap to the lower wall and narrows it to the upper, so the least clearance is
-    unimodal in z. Returns (z, clearance)."""
-    score = lambda z: _least(world, predicted, z)[0]  # noqa: E731
-    lo, hi = z_mid - ALTITUDE_SPAN, z_mid + ALTITUDE_SPAN
-    ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
-    fa, fb = score(a), score(b)
-    while hi - lo > 1e-3:
-        if fa < fb:
-            lo, a, fa = a, b, fb
-            b = lo + ratio * (hi - lo)
-            fb = score(b)
+    """The altitude (within ALTITUDE_SPAN of ``z_mid``) that equalises the least clearances to
+    the gap's lower and upper edges, and that clearance. Raising the system by δ widens every
+    gap to the lower edge by δ and narrows every gap to the upper edge by δ (exactly, where the
+    nearest wall point is on an edge's face; less near its corners), so δ = (upper − lower)/2,
+    repeated until it moves less than a millimetre. Returns (z, clearance)."""
+    z = z_mid
+    states = _plant_states(world, *predicted, z)
+    for _ in range(BALANCE_ROUNDS):
+        lower, upper = _edge_least(world, states)
+        if math.isinf(lower) or math.isinf(upper):
+            step = ALTITUDE_STEP if math.isinf(upper) else -ALTITUDE_STEP
         else:
-            hi, b, fb = b, a, fa
-            a = hi - ratio * (hi - lo)
-            fa = score(a)
-    return (a, fa) if fa > fb else (b, fb)
+            step = 0.5 * (upper - lower)
+        step = min(max(step, z_mid - ALTITUDE_SPAN - z), z_mid + ALTITUDE_SPAN - z)
+        if abs(step) < 1e-3:
+            break
+        z += step
+        states[:, 1] = z
+    return z, min(_edge_least(world, states))
 
 
 def plan_stop(world, loes, entry, in_flight=False):
@@ -227,13 +236,14 @@ def predict_passage(world, loes, plan, z):
     return Passage(least, BODIES[body], entry, plan_stop(world, loes, entry))
 
 
-def choose_terminal(world, loes, spec, plan_fn):
+def choose_terminal(world, loes, spec, plan_fn, count=1):
     """Search x_F and the cruise altitude: of the candidates whose stop fits, the gentlest that
     is predicted to clear by CLEARANCE_ENOUGH, else the one of the largest predicted clearance.
 
     ``plan_fn(spec) -> plan`` plans (on the LOES: cheap) a candidate; infeasible ones raise
-    :class:`InputError` and are skipped. Returns ``(choice, spec, plan)`` of the best; raises
-    :class:`Refusal` when no candidate gets through and stops in the room.
+    :class:`InputError` and are skipped. Returns ``(choice, spec, plan)`` of the best, or with
+    ``count`` > 1 a list of up to ``count`` of them, best first; raises :class:`Refusal` when no
+    candidate gets through and stops in the room.
     """
     w, L = world.window, world.cable.length
     scored, tried = [], 0
@@ -259,9 +269,14 @@ def choose_terminal(world, loes, spec, plan_fn):
     # the gentlest of those that clear by CLEARANCE_ENOUGH (the least ∫ÿ²: the least swing
     # pumping and speed to go wrong), else the largest predicted clearance
     scored.sort(key=lambda item: (-min(item[0], CLEARANCE_ENOUGH), item[4].cost))
+    chosen = []
     for score, xf, z, candidate, plan, entry in scored:
         if plan_stop(world, loes, entry) is not None:
-            return TerminalChoice(xf, float(z), float(score), tried), candidate, plan
+            chosen.append((TerminalChoice(xf, float(z), float(score), tried), candidate, plan))
+            if len(chosen) == count:
+                break
+    if chosen:
+        return chosen[0] if count == 1 else chosen
     if not tried:
         raise Refusal("no swing-up to the window can be planned within the bounds (every terminal "
                       "state tried is infeasible for this LOES and spec)")

@@ -35,7 +35,7 @@ from pydrake.systems.framework import (
 )
 
 __all__ = ["BODIES", "EDGES", "wall_faces", "wall_rectangles", "body_geometry", "clearances",
-           "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
+           "clearance_table", "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
 
 BODIES = ("quad", "cable", "load")
 EDGES = ("lower", "upper")
@@ -245,6 +245,15 @@ def clearances(world, x):
     return np.array([body[0] for body in _Scene(world).evaluate(np.asarray(x, dtype=float))])
 
 
+def clearance_table(world, states):
+    """For plant states (n×10): the clearances (n×3, quad, cable, load; m) and the index into
+    EDGES of the edge each is to (n×3)."""
+    scene = _Scene(world)
+    rows = [scene.evaluate(x) for x in np.asarray(states, dtype=float)]
+    return (np.array([[body[0] for body in row] for row in rows]).reshape(-1, len(BODIES)),
+            np.array([[body[2] for body in row] for row in rows], dtype=int).reshape(-1, len(BODIES)))
+
+
 def beyond_the_wall(world, y_q, y_p):
     """How far (m) the rearmost of quad (centre y_q) and load (centre y_p) is past the wall's far
     face plus ``mission.pass_margin_m``, their near edges: positive once both are through."""
@@ -275,10 +284,12 @@ def body_geometry(world, x):
 @dataclasses.dataclass(frozen=True)
 class _Record:
     """What the monitor has seen: per body the least clearance (d, t, y, z) and whether it is in
-    contact now; the contacts as (t, body index, edge index, y, z)."""
+    contact now; per body and edge the least clearance while that edge was the body's nearest;
+    the contacts as (t, body index, edge index, y, z)."""
     least: tuple = ((math.inf, math.nan, math.nan, math.nan),) * len(BODIES)
     touching: tuple = (False,) * len(BODIES)
     contacts: tuple = ()
+    by_edge: tuple = ((math.inf,) * len(EDGES),) * len(BODIES)
 
     def __deepcopy__(self, memo):
         return self   # immutable: Drake clones abstract state by deepcopy at every update
@@ -338,15 +349,19 @@ class ClearanceMonitor(LeafSystem):
     def _folded(self, record, t, evaluation):
         """``record`` with the clearances at time t folded in (itself if nothing changed)."""
         least, touching, contacts = list(record.least), list(record.touching), record.contacts
+        by_edge = [list(edges) for edges in record.by_edge]
         changed = False
         for i, (d, _, edge, y, z) in enumerate(evaluation):
             if d < least[i][0]:
                 least[i], changed = (d, t, y, z), True
+            if d < by_edge[i][edge]:
+                by_edge[i][edge], changed = d, True
             if (d <= 0.0) != touching[i]:
                 if not touching[i]:
                     contacts += ((t, i, edge, y, z),)
                 touching[i], changed = d <= 0.0, True
-        return _Record(tuple(least), tuple(touching), contacts) if changed else record
+        return (_Record(tuple(least), tuple(touching), contacts, tuple(map(tuple, by_edge)))
+                if changed else record)
 
     def _fold(self, context, state):
         value = state.get_mutable_abstract_state(self._record)
@@ -361,9 +376,10 @@ class ClearanceMonitor(LeafSystem):
         """The monitor's findings up to the context's time (``context`` is this system's).
 
         ``{"min_clearance_m": {body: m}, "min_clearance_time_s": {body: s},
-        "min_clearance_point_m": {body: [y, z]}, "contacts": [{"t", "body", "edge", "y", "z"}],
-        "collided": bool}``; the point is the wall's point nearest the body (deepest in it when
-        penetrating).
+        "min_clearance_point_m": {body: [y, z]}, "min_clearance_by_edge_m": {edge: m},
+        "contacts": [{"t", "body", "edge", "y", "z"}], "collided": bool}``; the point is the
+        wall's point nearest the body (deepest in it when penetrating); by edge, the least over
+        the bodies while that edge was their nearest (inf: never).
         """
         record = self._folded(context.get_abstract_state(self._record).get_value(),
                               context.get_time(), self._evaluation.Eval(context))
@@ -373,4 +389,6 @@ class ClearanceMonitor(LeafSystem):
                 "min_clearance_time_s": {b: least[1] for b, least in zip(BODIES, record.least)},
                 "min_clearance_point_m": {b: [least[2], least[3]]
                                           for b, least in zip(BODIES, record.least)},
+                "min_clearance_by_edge_m": {edge: min(body[j] for body in record.by_edge)
+                                            for j, edge in enumerate(EDGES)},
                 "contacts": contacts, "collided": bool(contacts)}
