@@ -62,14 +62,22 @@ def rows_of(n=300, rate=100.0, t=None):
 
 
 def nan_rows(tmp):
+    """An occlusion (NaN) longer than the 0.35 s that is bridged."""
     rows = rows_of()
-    rows[50] = rows[50].replace(",1.0,", ",nan,")
+    rows[50:90] = [r.replace(",1.0,", ",nan,") for r in rows[50:90]]
+    return write_rows(tmp / "log.csv", rows)
+
+
+def inf_rows(tmp):
+    rows = rows_of()
+    rows[50] = rows[50].replace(",1.0,", ",inf,")
     return write_rows(tmp / "log.csv", rows)
 
 
 def empty_rows(tmp):
+    """An empty time cell (an empty position cell is an occlusion)."""
     rows = rows_of()
-    rows[60] = ",".join(rows[60].split(",")[:3] + ["", "0.4"])
+    rows[60] = "," + rows[60].split(",", 1)[1]
     return write_rows(tmp / "log.csv", rows)
 
 
@@ -79,9 +87,9 @@ def backwards_rows(tmp):
     return write_rows(tmp / "log.csv", rows_of(t=t))
 
 
-def gap_rows(tmp):
+def gap_rows(tmp, lost=40):
     rows = rows_of()
-    return write_rows(tmp / "log.csv", rows[:100] + rows[110:])
+    return write_rows(tmp / "log.csv", rows[:100] + rows[100 + lost:])
 
 
 BAD_INPUTS = {
@@ -91,10 +99,17 @@ BAD_INPUTS = {
     "misnamed column": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--columns", "y_P=load_y"],
                         "'load_y' is missing"),
     "bad mapping": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--columns", "load=y"], "not one of"),
-    "NaN cell": (nan_rows, [], "not finite"),
-    "empty cell": (empty_rows, [], "empty cell"),
+    "NaN cells over the gap limit": (nan_rows, [], "a 410 ms gap in z_Q from t = 0.49 s"),
+    "infinite cell": (inf_rows, [], "line 52, column 'z_Q': inf is not finite"),
+    "empty time cell": (empty_rows, [], "line 62, column 't': an empty cell"),
     "time not increasing": (backwards_rows, [], "not strictly increasing"),
-    "too uneven": (gap_rows, [], "too uneven"),
+    "dropped frames over the gap limit": (gap_rows, [], "longer than the 0.35 s that is bridged"),
+    "dropped frames over --max-gap": (lambda tmp: gap_rows(tmp, lost=10), ["--max-gap", "0.05"],
+                                      "a 110 ms gap"),
+    "time in ms": (lambda tmp: write_rows(tmp / "log.csv", rows_of(t=np.arange(300) * 10.0)), [],
+                   "t is likely in ms (100 Hz), pass --time-unit ms"),
+    "length in mm": (lambda tmp: write_rows(tmp / "log.csv", [r.replace(",1.0,", ",1000.0,") for r in rows_of()]),
+                     [], "likely in mm: pass --length-unit mm"),
     "shorter than a period": (lambda tmp: write_rows(tmp / "log.csv", rows_of(n=50)), [], "one period"),
     "f_max above Nyquist": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--f-max", "60"], "Nyquist"),
 }

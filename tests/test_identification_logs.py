@@ -1,4 +1,5 @@
-"""Flight logs: strict CSV, mappable columns, and the resampling policy for uneven sampling."""
+"""Flight logs: strict CSV, mappable columns, and the resampling policy for uneven sampling
+(the repairs of imperfect logs: test_identification_repair.py)."""
 
 import numpy as np
 import pytest
@@ -47,11 +48,11 @@ def test_dropped_frames_are_resampled_on_the_uniform_grid():
     np.testing.assert_allclose(log.y_e, signals[2] - signals[0], atol=1e-6)
 
 
-def test_a_long_gap_is_too_uneven():
+def test_a_gap_longer_than_the_limit_is_refused():
     t, *signals = swing_log()
     keep = np.ones(t.size, bool)
-    keep[200:205] = False
-    with pytest.raises(InputError, match="too uneven"):
+    keep[200:240] = False
+    with pytest.raises(InputError, match="a 410 ms gap in y_Q from t = 1.99 s"):
         FlightLog.from_arrays(t[keep], *(s[keep] for s in signals))
 
 

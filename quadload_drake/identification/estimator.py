@@ -246,5 +246,5 @@ def identify(log: FlightLog, f_max: float = DEFAULT_F_MAX, numerator: str = "k",
         band_hz=band_hz, N=y.size, n_samples=log.n, rate_hz=fs,
         condition_number=fit.condition_number, condition_number_scaled=fit.condition_number_scaled,
         fit_percent=fit_percent, residual=fit.residual,
-        warnings=diagnose(fit, band_hz, y, fs, f_max, method, M, fit_percent),
+        warnings=log.repairs + diagnose(fit, band_hz, y, fs, f_max, method, M, fit_percent),
         t=log.t[M:log.n - M], u=u, y_e=y, y_e_model=model)

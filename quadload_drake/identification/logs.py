@@ -2,42 +2,68 @@
 
 CSV format: a header row naming at least ``t,y_Q,z_Q,y_P,z_P`` (s, m; y forward, z up), optionally
 ``y_r`` (the position reference, m); other columns are ignored, and columns of another name can be
-mapped (``{"y_Q": "quad_y", ...}``). Every used cell must be a finite number and t strictly
-increasing.
+mapped (``{"y_Q": "quad_y", ...}``). t must be finite and strictly increasing; a position cell may
+be empty or NaN (an occluded marker, as Vicon and Motive export it).
 
-Sampling policy (mocap logs jitter and drop frames): with h the median step,
-- every step within 1 % of h: the log is used as it is (uniform, Fs = 1/mean step);
-- otherwise, if no step exceeds 3h (at most two consecutive frames lost): the positions are
-  resampled on t₀ + i·h by a cubic spline. Its error on a sinusoid of frequency f across a gap Δt
-  is ≈ (2πfΔt)⁴/384 of the amplitude: below 1e-4 for 3 frames at 100 Hz up to 2 Hz;
-- otherwise: an :class:`InputError` — resampling across longer gaps would invent the signal.
+Every reader (this CSV, a Motive export in ``mocap.py``, a ROS bag in ``rosbag.py``) ends in
+:meth:`FlightLog.from_arrays`, one pipeline for all of them:
+
+1. **Units**: t in ``time_unit`` (s, ms, us, ns), positions in ``length_unit`` (m, mm), made SI.
+   A median step that no capture system has (outside 5 Hz–20 kHz) or positions larger than any
+   capture volume (a median beyond 100 m) is refused, naming the likely unit and its option.
+2. **Ends**: frames before the first and after the last with every position measured are cut.
+3. **Outliers**: a sample farther from the median of its 5 neighbours than a pendulum can move,
+   ``6 g·h²/2`` (a load on a cable accelerates at most T/m + g ≤ 6 g, the tension of a swing from
+   any angle being ≤ 5 mg; the quad, tilt-limited, less) plus 8 robust σ of the measurement
+   noise, is rejected: a marker swap or a ghost marker. More than 1 % of frames so rejected is
+   refused. (The median of 5 moves a smooth signal by at most its curvature times h²/2.)
+4. **Gaps**: occluded cells, dropped frames and rejected outliers are bridged per signal by a
+   cubic spline, up to ``max_gap_s`` between two measured samples (default 0.35 s: a quarter
+   period at 0.7 Hz, the chirp's top, where the spline's error is ≈ (2πfΔt)⁴/384 ≈ 1.6 % of the
+   amplitude for those few frames); a longer gap is refused, naming it.
+5. **Grid**: with every step within 1 % of the median h the times are kept as they are; with
+   jitter (or a frame dropped) the positions are resampled on t₀ + i·h by the same spline.
+
+Each repair is stated in ``FlightLog.repairs``, which the identification carries into its warnings.
 """
 
 import csv
 import dataclasses
 from pathlib import Path
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.ndimage import median_filter
 
 from quadload_drake.errors import InputError
 from quadload_drake.outputs import write_text_atomically
 
-__all__ = ["COLUMNS", "UNIFORM_JITTER", "MAX_STEP_RATIO", "FlightLog", "parse_columns",
-           "read_log", "log_csv", "write_log"]
+__all__ = ["COLUMNS", "UNIFORM_JITTER", "MAX_GAP_S", "MAX_OUTLIER_SHARE", "TIME_UNITS",
+           "LENGTH_UNITS", "FlightLog", "parse_columns", "read_log", "log_csv", "write_log"]
 
 COLUMNS = ("t", "y_Q", "z_Q", "y_P", "z_P")   # required, in file order
 OPTIONAL_COLUMNS = ("y_r",)
-UNIFORM_JITTER = 0.01   # steps within 1 % of the median count as uniform
-MAX_STEP_RATIO = 3.0    # the longest step resampling may bridge, in median steps
+POSITIONS = ("y_Q", "z_Q", "y_P", "z_P")
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
+UNIFORM_JITTER = 0.01       # steps within 1 % of the median count as uniform
+LOST_FRAME_STEP = 1.5       # a step over 1.5 median steps has lost a frame
+MAX_GAP_S = 0.35            # the longest step between measured samples that is bridged (s)
+RATE_RANGE_HZ = (5.0, 20000.0)  # what capture systems and pose streams run at
+CAPTURE_RATE_HZ = (20.0, 2000.0)  # the usual ones: a guessed time unit must land here
+MAX_POSITION_M = 100.0      # no capture volume is larger
+OUTLIER_ACCELERATION = 6.0 * 9.81  # m/s²: more than a pendulum (or the quad) can make
+OUTLIER_NOISE = 8.0         # robust σ of the noise added to the bound
+MAX_OUTLIER_SHARE = 0.01    # more rejected frames than this is refused
 
 
 @dataclasses.dataclass(frozen=True)
 class FlightLog:
     """Uniformly sampled positions (m) at times ``t`` (s); ``y_r`` is the reference when known.
 
-    Build it with :meth:`from_arrays` or :meth:`from_samples`, which check and resample.
+    Build it with :meth:`from_arrays` or :meth:`from_samples`, which check, repair and resample;
+    ``repairs`` says what they repaired, ``source`` where the samples came from (when not a CSV).
     """
     t: np.ndarray
     y_Q: np.ndarray
@@ -46,6 +72,8 @@ class FlightLog:
     z_P: np.ndarray
     y_r: Optional[np.ndarray] = None
     resampled: bool = False
+    repairs: Tuple[str, ...] = ()
+    source: str = ""
 
     @property
     def n(self) -> int:
@@ -68,25 +96,35 @@ class FlightLog:
         return np.vstack([self.y_Q, self.z_Q, self.y_P, self.z_P])
 
     @classmethod
-    def from_samples(cls, t, positions, y_r=None):
+    def from_samples(cls, t, positions, y_r=None, **options):
         """From Drake's layout: ``positions`` (4, N) rows y_Q, z_Q, y_P, z_P (``VectorLog.data()``)."""
         positions = np.asarray(positions, dtype=float)
         if positions.ndim != 2 or positions.shape[0] != 4:
             raise InputError(f"positions must have 4 rows (y_Q, z_Q, y_P, z_P), got shape {positions.shape}")
-        return cls.from_arrays(t, *positions, y_r=y_r)
+        return cls.from_arrays(t, *positions, y_r=y_r, **options)
 
     @classmethod
-    def from_arrays(cls, t, y_Q, z_Q, y_P, z_P, y_r=None):
-        """Check the samples and put them on a uniform grid (see the module's sampling policy)."""
+    def from_arrays(cls, t, y_Q, z_Q, y_P, z_P, y_r=None, *, time_unit="s", length_unit="m",
+                    max_gap_s=MAX_GAP_S, source=""):
+        """Check the samples, repair them and put them on a uniform grid (the module's pipeline).
+
+        NaN positions are missing samples; ``time_unit`` and ``length_unit`` are the arrays'.
+        """
+        if time_unit not in TIME_UNITS or length_unit not in LENGTH_UNITS:
+            raise InputError(f"unknown unit {time_unit!r} or {length_unit!r}: time in "
+                             f"{'|'.join(TIME_UNITS)}, length in {'|'.join(LENGTH_UNITS)}")
+        if not max_gap_s >= 0.0:
+            raise InputError(f"the longest gap to bridge must be a number of seconds ≥ 0, got {max_gap_s}")
         signals = {"y_Q": y_Q, "z_Q": z_Q, "y_P": y_P, "z_P": z_P}
         if y_r is not None:
             signals["y_r"] = y_r
-        t = np.asarray(t, dtype=float).ravel()
-        signals = {name: np.asarray(v, dtype=float).ravel() for name, v in signals.items()}
+        t = np.asarray(t, dtype=float).ravel() * TIME_UNITS[time_unit]
+        signals = {name: np.asarray(v, dtype=float).ravel() * LENGTH_UNITS[length_unit]
+                   for name, v in signals.items()}
         for name, v in [("t", t), *signals.items()]:
             if v.size != t.size:
                 raise InputError(f"column {name} has {v.size} samples, t has {t.size}")
-            bad = np.flatnonzero(~np.isfinite(v))
+            bad = np.flatnonzero(np.isinf(v) if name != "t" else ~np.isfinite(v))
             if bad.size:
                 raise InputError(f"column {name} is not finite at sample {bad[0]} ({v[bad[0]]})")
         if t.size < 3:
@@ -97,17 +135,116 @@ class FlightLog:
             raise InputError(f"time is not strictly increasing at sample index {i + 1} "
                              f"(t = {t[i]:.6g} s then {t[i + 1]:.6g} s)")
         h = float(np.median(step))
-        if np.max(np.abs(step - h)) <= UNIFORM_JITTER * h:
-            return cls(t, y_r=signals.pop("y_r", None), **signals)
-        if step.max() > MAX_STEP_RATIO * h:
-            i = int(np.argmax(step))
-            raise InputError(
-                f"sampling too uneven to resample: a {step[i] * 1e3:.4g} ms step at t = {t[i]:.6g} s is "
-                f"{step[i] / h:.3g}x the median {h * 1e3:.4g} ms (tolerated: steps up to "
-                f"{MAX_STEP_RATIO:g}x the median are resampled by cubic spline)")
-        grid = t[0] + h * np.arange(int(np.floor((t[-1] - t[0]) / h * (1.0 + 1e-12))) + 1)
-        resampled = {name: CubicSpline(t, v)(grid) for name, v in signals.items()}
-        return cls(grid, y_r=resampled.pop("y_r", None), resampled=True, **resampled)
+        check_units(h, signals, time_unit, length_unit)
+        repairs = []
+        t, signals = trim_ends(t, signals, repairs)
+        reject_outliers(t, signals, h, repairs)
+        bridge = check_gaps(t, signals, h, max_gap_s, repairs)
+        step = np.diff(t)
+        uniform = np.max(np.abs(step - h)) <= UNIFORM_JITTER * h
+        if uniform and not bridge:
+            return cls(t, y_r=signals.pop("y_r", None), repairs=tuple(repairs), source=source, **signals)
+        grid = t if uniform else t[0] + h * np.arange(int(np.floor((t[-1] - t[0]) / h * (1.0 + 1e-12))) + 1)
+        filled = {}
+        for name, v in signals.items():
+            ok = np.isfinite(v)
+            filled[name] = v if uniform and ok.all() else CubicSpline(t[ok], v[ok])(grid)
+        return cls(grid, y_r=filled.pop("y_r", None), resampled=not uniform, repairs=tuple(repairs),
+                   source=source, **filled)
+
+
+def check_units(h, signals, time_unit, length_unit):
+    """Refuse a time step or positions no capture system has, naming the likely unit."""
+    if not RATE_RANGE_HZ[0] <= 1.0 / h <= RATE_RANGE_HZ[1]:
+        raw = h / TIME_UNITS[time_unit]
+        likely = [u for u, scale in TIME_UNITS.items()
+                  if CAPTURE_RATE_HZ[0] <= 1.0 / (raw * scale) <= CAPTURE_RATE_HZ[1]]
+        hint = (f": t is likely in {likely[0]} ({1.0 / (raw * TIME_UNITS[likely[0]]):.4g} Hz), "
+                f"pass --time-unit {likely[0]}" if likely else ": check the time unit (--time-unit)")
+        raise InputError(f"the median time step is {raw:.4g} {time_unit} ({1.0 / h:.4g} Hz), "
+                         f"outside any capture rate ({RATE_RANGE_HZ[0]:g} Hz–{RATE_RANGE_HZ[1] / 1e3:g} kHz)"
+                         f"{hint}")
+    size = {name: float(np.nanmedian(np.abs(signals[name]))) for name in POSITIONS}
+    name = max(size, key=size.get)
+    if size[name] > MAX_POSITION_M:
+        hint = ("it is likely in mm: pass --length-unit mm" if length_unit == "m"
+                else "check the length unit (--length-unit)")
+        raise InputError(f"{name} is {size[name]:.4g} m from the origin (median), larger than any "
+                         f"capture volume ({MAX_POSITION_M:g} m): {hint}")
+
+
+def trim_ends(t, signals, repairs):
+    """Cut the frames before the first and after the last with every position measured."""
+    whole = np.all([np.isfinite(v) for v in signals.values()], axis=0)
+    if np.count_nonzero(whole) < 3:
+        raise InputError(f"only {np.count_nonzero(whole)} frames have every position measured")
+    first, last = np.flatnonzero(whole)[[0, -1]]
+    if first > 0 or last < t.size - 1:
+        repairs.append(f"cut {first} frames at the start and {t.size - 1 - last} at the end of the "
+                       f"log where a marker was not yet or no longer seen")
+    keep = slice(first, last + 1)
+    return t[keep], {name: v[keep] for name, v in signals.items()}
+
+
+def reject_outliers(t, signals, h, repairs):
+    """Step 3 of the pipeline: mark single-frame jumps no pendulum makes as missing (in place).
+
+    Judged on the uniform grid (the spline through the measured samples), so that a gap's far
+    side is not a neighbour; the noise σ is the robust scale of the second difference / √6.
+    """
+    grid = t[0] + h * np.arange(int(np.rint((t[-1] - t[0]) / h)) + 1)
+    rejected = np.zeros(t.size, bool)
+    worst = (0.0, "", 0.0)
+    for name in POSITIONS:
+        v = signals[name]
+        ok = np.flatnonzero(np.isfinite(v))
+        g = CubicSpline(t[ok], v[ok])(grid)
+        r = np.abs(g - median_filter(g, size=5, mode="nearest"))
+        noise = 1.4826 * np.median(np.abs(np.diff(g, 2))) / np.sqrt(6.0)
+        flagged = r > OUTLIER_ACCELERATION * h * h / 2.0 + OUTLIER_NOISE * noise
+        k = np.clip(np.rint((t[ok] - t[0]) / h).astype(int), 0, grid.size - 1)
+        bad = ok[flagged[k]]
+        if bad.size:
+            i = int(np.argmax(r))
+            if r[i] > worst[0]:
+                worst = (float(r[i]), name, float(grid[i]))
+            rejected[bad] = True
+            v[bad] = np.nan
+    count = int(np.count_nonzero(rejected))
+    if count > MAX_OUTLIER_SHARE * t.size:
+        raise InputError(f"{count} of {t.size} frames ({count / t.size:.1%}) jump farther than a "
+                         f"pendulum can (the largest {worst[0] * 1e3:.3g} mm in {worst[1]} at "
+                         f"t = {worst[2]:.6g} s): over the {MAX_OUTLIER_SHARE:.0%} that is rejected")
+    if count:
+        repairs.append(f"rejected {count} outlier frames (jumps no pendulum makes; the largest "
+                       f"{worst[0] * 1e3:.3g} mm in {worst[1]} at t = {worst[2]:.6g} s) and "
+                       f"interpolated them")
+
+
+def check_gaps(t, signals, h, max_gap_s, repairs):
+    """Step 4: refuse a gap longer than ``max_gap_s``; state the ones bridged. True if any."""
+    longest = (0.0, "", 0.0)
+    for name, v in signals.items():
+        tv = t[np.isfinite(v)]
+        step = np.diff(tv)
+        i = int(np.argmax(step))
+        if step[i] > longest[0]:
+            longest = (float(step[i]), name, float(tv[i]))
+        if step[i] > max_gap_s:
+            raise InputError(f"a {step[i] * 1e3:.4g} ms gap in {name} from t = {tv[i]:.6g} s "
+                             f"({round(step[i] / h) - 1} frames without it) is longer than the "
+                             f"{max_gap_s:g} s that is bridged (--max-gap)")
+    measured = t[np.all([np.isfinite(v) for v in signals.values()], axis=0)]
+    step = np.diff(measured)
+    lost = step > LOST_FRAME_STEP * h
+    if not lost.any():
+        return measured.size < t.size
+    frames = int(np.sum(np.round(step[lost] / h) - 1))
+    repairs.append(f"bridged {frames} missing frames (occluded, dropped or rejected) in "
+                   f"{np.count_nonzero(lost)} gaps by cubic spline; the longest "
+                   f"{longest[0] * 1e3:.4g} ms in {longest[1]} from t = {longest[2]:.6g} s "
+                   f"(bridged up to {max_gap_s:g} s)")
+    return True
 
 
 def parse_columns(text):
@@ -124,8 +261,11 @@ def parse_columns(text):
     return mapping
 
 
-def read_log(path, columns=None) -> FlightLog:
-    """Read a CSV flight log; ``columns`` maps our names to the file's headers (see module doc)."""
+def read_log(path, columns=None, **options) -> FlightLog:
+    """Read a CSV flight log; ``columns`` maps our names to the file's headers (see module doc).
+
+    ``options`` go to :meth:`FlightLog.from_arrays` (``time_unit``, ``length_unit``, ``max_gap_s``).
+    """
     path = Path(path)
     columns = dict(columns or {})
     try:
@@ -158,16 +298,18 @@ def read_log(path, columns=None) -> FlightLog:
             raise InputError(f"{path}: line {line} has {len(row)} fields, the header has {len(header)}")
         for name, i in index.items():
             cell = row[i].strip()
+            where = f"{path}: line {line}, column {wanted[name]!r}"
             try:
-                v = float(cell)
+                v = float(cell) if cell else np.nan   # an empty position: an occlusion
             except ValueError:
-                what = "an empty cell" if not cell else f"{cell!r}, not a number"
-                raise InputError(f"{path}: line {line}, column {wanted[name]!r}: {what}") from None
-            if not np.isfinite(v):
-                raise InputError(f"{path}: line {line}, column {wanted[name]!r}: {cell} is not finite")
+                raise InputError(f"{where}: {cell!r}, not a number") from None
+            if name == "t" and not cell:
+                raise InputError(f"{where}: an empty cell")
+            if np.isinf(v) or (name == "t" and np.isnan(v)):
+                raise InputError(f"{where}: {cell} is not finite")
             values[name][line - 2] = v
     try:
-        return FlightLog.from_arrays(**values)
+        return FlightLog.from_arrays(**values, **options)
     except InputError as e:
         raise InputError(f"{path}: {e}") from None
 
