@@ -1,9 +1,12 @@
 """``quadload-drake idflight``: fly hover → chirp (Eq 23) → hover and write the 100 Hz mocap log."""
 
+import shutil
 from pathlib import Path
 
+from quadload_drake.errors import InputError
+
 from quadload_drake.flights import fly_identification
-from quadload_drake.outputs import check_file, json_text, write_all
+from quadload_drake.outputs import check_file, check_folder, json_text, write_all
 from quadload_drake.world import load_scenario
 
 
@@ -11,6 +14,9 @@ def add_arguments(parser):
     parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
     parser.add_argument("--csv", required=True, type=Path,
                         help="where to write the 100 Hz log t,y_Q,z_Q,y_P,z_P,y_r (y_r: the chirp reference)")
+    parser.add_argument("--bag", type=Path, metavar="DIR",
+                        help="also write the log as a ROS 2 bag folder (PoseStamped on /quad/pose "
+                             "and /load/pose; needs the [ros] extra)")
     parser.add_argument("--identify", action="store_true", help="identify the LOES from the log too")
     parser.add_argument("--json", type=Path, help="write the flight (and identification) report here")
 
@@ -27,6 +33,10 @@ def run(args):
     scenario = load_scenario(args.world)
     check_file(args.csv, "--csv")
     check_file(args.json, "--json")
+    if args.bag is not None:
+        from quadload_drake.identification import rosbag
+        rosbag._rosbags()
+        check_folder(args.bag, "--bag")
     world = scenario.lab  # the chirp and its band are the lab's flight plan
     print(f"identification flight: chirp A = {world.chirp.amplitude} m, f_max = {world.chirp.f_max} Hz, "
           f"{world.chirp.duration} s ...", flush=True)
@@ -49,6 +59,14 @@ def run(args):
     files = {args.csv: log_csv(log)}
     if args.json:
         files[args.json] = json_text(report)
-    for path in write_all(files):
+    if args.bag is not None:
+        print(f"  wrote {rosbag.write_bag(args.bag, log)}")
+    try:
+        written = write_all(files)
+    except InputError:
+        if args.bag is not None:
+            shutil.rmtree(args.bag, ignore_errors=True)
+        raise
+    for path in written:
         print(f"  wrote {path}")
     return 0

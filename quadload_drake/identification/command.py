@@ -1,18 +1,25 @@
-"""``quadload-drake identify LOG.csv``: the LOES from a flight log (paper §II-C, Eq 8–17)."""
+"""``quadload-drake identify LOG``: the LOES from a flight log (paper §II-C, Eq 8–17).
+
+LOG is a CSV log, a Motive CSV export (``mocap.py``) or a ROS bag (``rosbag.py``): each is read,
+then repaired and checked by one pipeline (``logs.py``).
+"""
 
 import math
 
 from quadload_drake.errors import InputError
 from quadload_drake.identification.estimator import METHODS, NUMERATORS, identify
-from quadload_drake.identification.logs import COLUMNS, parse_columns, read_log
+from quadload_drake.identification import mocap, rosbag
+from quadload_drake.identification.logs import (COLUMNS, LENGTH_UNITS, MAX_GAP_S, TIME_UNITS,
+                                                parse_columns, read_log)
 from quadload_drake.outputs import check_file, check_png, json_text, write_all
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser):
-    parser.add_argument("log", metavar="LOG.csv",
-                        help=f"flight log with a header naming {','.join(COLUMNS)} (s, m)")
+    parser.add_argument("log", metavar="LOG",
+                        help=f"a CSV log with a header naming {','.join(COLUMNS)}, a Motive CSV "
+                             "export, or a ROS bag (a ROS 1 .bag, a ROS 2 bag folder)")
     parser.add_argument("--f-max", type=float, metavar="HZ",
                         help="top of the identification band, Hz (default: the world's chirp "
                              "band, chirp.f_max; 0.7 Hz for hummingbird)")
@@ -20,6 +27,22 @@ def add_arguments(parser):
                         help="world YAML file whose chirp the log flew (default: hummingbird)")
     parser.add_argument("--columns", default="", metavar="t=...,y_Q=...",
                         help="map our column names to the file's headers, e.g. y_Q=quad_y,y_P=load_y")
+    parser.add_argument("--time-unit", choices=TIME_UNITS, default="s", help="the CSV log's t (default s)")
+    parser.add_argument("--length-unit", choices=LENGTH_UNITS, default=None,
+                        help="the CSV log's positions (default m; a Motive export's header says)")
+    parser.add_argument("--max-gap", type=float, default=MAX_GAP_S, metavar="S",
+                        help=f"bridge occlusions and dropped frames up to S seconds between "
+                             f"measured samples (default {MAX_GAP_S:g}); refuse longer ones")
+    parser.add_argument("--quad-topic", metavar="TOPIC", help="ROS bag: the quad's pose topic")
+    parser.add_argument("--load-topic", metavar="TOPIC", help="ROS bag: the load's pose topic")
+    parser.add_argument("--quad-body", metavar="NAME",
+                        help="Motive export: the quad's rigid body (or marker) name")
+    parser.add_argument("--load-body", metavar="NAME",
+                        help="Motive export: the load's rigid body (or marker) name")
+    parser.add_argument("--axis", choices=("x", "y", "z"),
+                        help="ROS bag or Motive export: the horizontal axis of the swing "
+                             "(default: the principal direction of the load's motion relative "
+                             "to the quad)")
     parser.add_argument("--numerator", choices=NUMERATORS, default="k",
                         help="k: K alone (Eq 8, default); zero: b1·s + K")
     parser.add_argument("--method", choices=METHODS, default="transient",
@@ -36,13 +59,15 @@ def run(args) -> int:
         raise InputError(f"f_max must be a finite number of Hz, got {args.f_max}")
     check_file(args.json, "--json")
     check_png(args.plot, "--plot")
-    log = read_log(args.log, parse_columns(args.columns))
+    log = read_any(args)
     estimate = identify(log, f_max=args.f_max, numerator=args.numerator, method=args.method)
     figure = None
     if args.plot:
         from quadload_drake.identification.figure import identification_figure_png
         figure = identification_figure_png(log, estimate)
     e = estimate
+    if log.source:
+        print(log.source)
     zero = f"   b1 = {e.b1:.5g} s" if e.numerator == "zero" else ""
     print(f"K = {e.K:.5g}   ω_n = {e.wn:.5g} rad/s ({e.wn / (2 * math.pi):.4g} Hz)   "
           f"ζ = {e.zeta:.4g}{zero}")
@@ -55,7 +80,31 @@ def run(args) -> int:
     if figure is not None:
         files[args.plot] = figure
     if args.json:
-        summary = dict(e.summary(), log=str(args.log))
+        summary = dict(e.summary(), log=str(args.log), source=log.source)
         files[args.json] = json_text(summary)
     write_all(files)
     return 0
+
+
+def read_any(args):
+    """The log at ``args.log`` by its kind; an option of another kind's is bad input."""
+    kind = "bag" if rosbag.is_bag(args.log) else "motive" if mocap.is_motive(args.log) else "csv"
+    own = {"bag": ("quad_topic", "load_topic", "axis"), "motive": ("quad_body", "load_body", "axis"),
+           "csv": ("columns",)}[kind]
+    for option in ("quad_topic", "load_topic", "quad_body", "load_body", "axis", "columns"):
+        if getattr(args, option) and option not in own:
+            raise InputError(f"--{option.replace('_', '-')} does not apply to "
+                             f"{ {'bag': 'a ROS bag', 'motive': 'a Motive export', 'csv': 'a CSV log'}[kind]}")
+    if kind != "csv" and args.time_unit != "s":
+        raise InputError("--time-unit applies to a CSV log (a bag's stamps and a Motive export's "
+                         "time are in seconds)")
+    if kind == "bag":
+        if args.length_unit not in (None, "m"):
+            raise InputError("--length-unit applies to a CSV log or a Motive export (a ROS bag is in m)")
+        return rosbag.read_bag(args.log, args.quad_topic, args.load_topic, axis=args.axis,
+                               max_gap_s=args.max_gap)
+    if kind == "motive":
+        return mocap.read_motive(args.log, args.quad_body, args.load_body, axis=args.axis,
+                                 length_unit=args.length_unit, max_gap_s=args.max_gap)
+    return read_log(args.log, parse_columns(args.columns), time_unit=args.time_unit,
+                    length_unit=args.length_unit or "m", max_gap_s=args.max_gap)
