@@ -5,28 +5,27 @@ or no messages is one line and exit 2."""
 import importlib.util
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from quadload_drake import cli
 from quadload_drake.commands import idflight
-from quadload_drake.flights import fly_identification
 from quadload_drake.identification.logs import write_log
 from quadload_drake.identification.mocap import read_motive, swing_plane
-from quadload_drake.world import load_scenario
 
-FIXTURE = __import__("pathlib").Path(__file__).parent / "data" / "motive_take.csv"
+FIXTURE = Path(__file__).parent / "data" / "motive_take.csv"
 needs_rosbags = pytest.mark.skipif(importlib.util.find_spec("rosbags") is None,
                                    reason='the [ros] extra is not installed (pip install ".[ros]")')
 TOPICS = ("--quad-topic", "/quad/pose", "--load-topic", "/load/pose")
 
 
 @pytest.fixture(scope="module")
-def flight(tmp_path_factory):
+def flight(tmp_path_factory, hummingbird_flight):
     """The simulated identification flight, its plain CSV log and that log's estimate (CLI)."""
     folder = tmp_path_factory.mktemp("formats")
-    record = fly_identification(load_scenario("hummingbird"))
+    record = hummingbird_flight
     csv_path = write_log(folder / "flight.csv", record.flight_log())
     return record, csv_path, identified(csv_path)
 
@@ -96,7 +95,7 @@ def test_the_motive_fixture_reads_the_rigid_bodies_by_name_in_metres():
     np.testing.assert_allclose(log.z_Q, 1.5, rtol=0, atol=1e-12)
     np.testing.assert_allclose(log.y_Q, 0.02 * np.sin(2.0 * t), rtol=0, atol=1e-9)
     np.testing.assert_allclose(log.y_e, 0.1 * np.sin(3.1 * t), rtol=0, atol=2e-6)
-    assert "bridged 1 missing frames" in log.repairs[0]
+    assert "bridged 1 missing frame " in log.repairs[0]
 
 
 def test_the_swing_plane_is_the_principal_direction_of_the_relative_motion():

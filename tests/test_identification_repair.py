@@ -8,16 +8,14 @@ import pytest
 from quadload_drake.errors import InputError
 from quadload_drake.identification import identify
 from quadload_drake.identification.logs import FlightLog, read_log
-from quadload_drake.flights import fly_identification
-from quadload_drake.world import load_scenario
 
 F_MAX = 0.7
 
 
 @pytest.fixture(scope="module")
-def clean():
+def clean(hummingbird_flight):
     """The simulated identification flight's 100 Hz mocap log (1 mm of noise), and its estimate."""
-    log = fly_identification(load_scenario("hummingbird")).flight_log()
+    log = hummingbird_flight.flight_log()
     return log, identify(log, f_max=F_MAX)
 
 
@@ -133,7 +131,7 @@ def test_a_marker_swap_spike_is_rejected_and_no_longer_moves_the_estimate(clean)
     as_is = FlightLog(t, y_Q, z_Q, y_P, z_P)           # the spike kept, bypassing the pipeline
     moved = abs(identify(as_is, f_max=F_MAX).K - reference.K)
     assert abs(identify(repaired, f_max=F_MAX).K - reference.K) < moved / 10
-    assert "rejected 1 outlier frames" in repaired.repairs[0] and "y_Q" in repaired.repairs[0]
+    assert "rejected 1 outlier frame " in repaired.repairs[0] and "y_Q" in repaired.repairs[0]
 
 
 def test_more_outliers_than_the_stated_share_are_refused(clean):

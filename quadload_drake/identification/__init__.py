@@ -1,6 +1,7 @@
 """Identification of the LOES from logged positions (paper §II-C, Eq 8–17), batch and online.
 
-Pipeline: :func:`read_log` (CSV) or :meth:`FlightLog.from_samples` (a Drake log) → :func:`identify`
+Pipeline: :func:`read_log` (CSV), ``mocap.read_motive`` (a Motive export), ``rosbag.read_bag`` (a
+ROS bag) or :meth:`FlightLog.from_samples` (a Drake log), each repaired by one pipeline → :func:`identify`
 → :class:`LoesEstimate` (``.loes`` is the planning model). The in-flight version is
 ``quadload_drake.identification.online.OnlineLoesIdentifier``.
 """

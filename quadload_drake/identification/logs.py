@@ -153,6 +153,11 @@ class FlightLog:
                    source=source, **filled)
 
 
+def plural(count, noun):
+    """"1 gap", "2 gaps"."""
+    return f"{count} {noun}{'' if count == 1 else 's'}"
+
+
 def check_units(h, signals, time_unit, length_unit):
     """Refuse a time step or positions no capture system has, naming the likely unit."""
     if not RATE_RANGE_HZ[0] <= 1.0 / h <= RATE_RANGE_HZ[1]:
@@ -216,7 +221,7 @@ def reject_outliers(t, signals, h, repairs):
                          f"pendulum can (the largest {worst[0] * 1e3:.3g} mm in {worst[1]} at "
                          f"t = {worst[2]:.6g} s): over the {MAX_OUTLIER_SHARE:.0%} that is rejected")
     if count:
-        repairs.append(f"rejected {count} outlier frames (jumps no pendulum makes; the largest "
+        repairs.append(f"rejected {plural(count, 'outlier frame')} (jumps no pendulum makes; the largest "
                        f"{worst[0] * 1e3:.3g} mm in {worst[1]} at t = {worst[2]:.6g} s) and "
                        f"interpolated them")
 
@@ -240,8 +245,8 @@ def check_gaps(t, signals, h, max_gap_s, repairs):
     if not lost.any():
         return measured.size < t.size
     frames = int(np.sum(np.round(step[lost] / h) - 1))
-    repairs.append(f"bridged {frames} missing frames (occluded, dropped or rejected) in "
-                   f"{np.count_nonzero(lost)} gaps by cubic spline; the longest "
+    repairs.append(f"bridged {plural(frames, 'missing frame')} (occluded, dropped or rejected) in "
+                   f"{plural(np.count_nonzero(lost), 'gap')} by cubic spline; the longest "
                    f"{longest[0] * 1e3:.4g} ms in {longest[1]} from t = {longest[2]:.6g} s "
                    f"(bridged up to {max_gap_s:g} s)")
     return True
