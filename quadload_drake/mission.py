@@ -21,6 +21,7 @@ from quadload_drake.errors import Refusal
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
 from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
+from quadload_drake.rehearsal import DIVES
 from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import as_scenario
@@ -50,6 +51,12 @@ class MissionPlan:
     @property
     def refused(self) -> bool:
         return self.refusal is not None
+
+    @property
+    def dive_m(self) -> float:
+        """The stage-III dive the rehearsal chose (m; 0 when not rehearsed)."""
+        rehearsal = None if self.verdict is None else self.verdict.rehearsal
+        return 0.0 if rehearsal is None else rehearsal.dive_m
 
     @property
     def replanner(self):
@@ -94,11 +101,11 @@ def _spec(world, xf, terminal):
 REHEARSED_CANDIDATES = 3  # of the search's best terminal states, this many at most are rehearsed
 
 
-def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None):
+def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=None):
     """Plan the swing-up on the identified ``loes`` (x_F from the window or the paper's) and
     judge it before stage II; ``world`` is what the lab believes (its window, its cable, its
-    mission). ``z_cruise`` overrides the chosen altitude; ``tracker`` (default the mission's)
-    is the one the verdict's rehearsal flies.
+    mission). ``z_cruise`` overrides the chosen altitude and ``dive`` the stage-III dive (m);
+    ``tracker`` (default the mission's) is the one the verdict's rehearsal flies.
 
     The window's x_F: the search's best REHEARSED_CANDIDATES (``choose_terminal``), each planned
     on the mission's model and rehearsed (``rehearsal.rehearse``, at its balanced altitude)
@@ -123,7 +130,8 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None):
     for spec, z, predicted in candidates:
         plan = plan_swing(loes, spec, model=model)
         z = z if z_cruise is None else z_cruise
-        verdict = preflight(world, loes, plan, z, tracker, balance=z_cruise is None)
+        verdict = preflight(world, loes, plan, z, tracker, balance=z_cruise is None,
+                            dives=DIVES if dive is None else (dive,))
         z = z if verdict.rehearsal is None else verdict.rehearsal.z_cruise
         if math.isnan(predicted) or z_cruise is not None:
             predicted = verdict.passage.least_clearance_m
@@ -284,13 +292,14 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
             continue
         say(f"window flight, tracker '{tracker}' ...")
         flights[tracker] = fly_window(scenario, plan, estimate.loes, mission_plan.z_cruise, tracker,
-                                      replanner=mission_plan.replanner)
+                                      replanner=mission_plan.replanner, dive=mission_plan.dive_m)
         outcomes[tracker] = evaluate_flight(world, flights[tracker], plan)
         say("  " + outcome_line(outcomes[tracker]))
     if paper_baseline and not mission_plan.refused:  # the paper had no verdict: its experiment
         # is flown as it was, where the mission itself is not refused
         say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")
-        baseline = plan_mission(lab, estimate.loes, terminal="paper")
+        baseline = plan_mission(lab, estimate.loes, terminal="paper", tracker="paper", dive=0.0,
+                                z_cruise=centred_altitude(lab, PAPER_XF[2]))
         flights[PAPER_BASELINE] = fly_window(scenario, baseline.plan, estimate.loes, baseline.z_cruise,
                                              "paper")
         o = outcomes[PAPER_BASELINE] = evaluate_flight(world, flights[PAPER_BASELINE], baseline.plan)
@@ -330,6 +339,7 @@ def trial(scenario, seed, trackers=TRACKERS):
     keys = ("passed", "refused", "cause", "min_clearance_m", "aborted", "y_e_at_tf", "after_pass")
     return {"seed": seed, "K": est.K, "wn": est.wn, "zeta": est.zeta,
             "xf": None if mp.spec is None else list(mp.spec.xf), "z_cruise": mp.z_cruise,
+            "dive_m": mp.dive_m,
             "predicted_clearance_m": mp.predicted_clearance_m, "refusal": mp.refusal,
             "rehearsed_clearance_m": _rehearsed(mp.verdict) if mp.verdict else -math.inf,
             "trackers": {name: {**{k: o.get(k) for k in keys}, "contacts": len(o["contacts"])}

@@ -7,37 +7,52 @@ vehicle of those beliefs, with the sensors noise-free and no gust (the lab's nom
 the clearance monitor's least clearance per edge of the gap. Nothing of the truth is read.
 
 The rehearsed flight is translation-invariant in altitude (nothing in it depends on z but the
-wall), so a rehearsal at z tells the clearances at z + δ: the upper edge's minus δ, the lower
-edge's plus δ. ``rehearse`` flies once at the search's altitude, moves to the altitude that
-equalises the two (by at most MAX_SHIFT_M), and flies again there: that flight is the one the
-verdict reads (``verdict.preflight``), against the pass margin plus
+wall), so a rehearsal at z tells the clearances at z + δ: the upper edge's less by δ, the lower
+edge's more by δ (exactly where the nearest wall point is on an edge's face, by a little less at
+a corner: a distance is 1-Lipschitz); the balanced altitude equalises them (δ capped at
+MAX_SHIFT_M), and the flight there is flown, not extrapolated. ``rehearse``
+flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
+much while the quad catches up with the load, ``systems/mode_switcher.py``, so it crosses lower
+than the load did — what lets a gap narrower than the tilted hanging system pass; a dive that
+brings the load within GROUND_CLEARANCE_M of the ground is not taken), takes the gentlest dive
+whose balanced clearance reaches ``enough`` (else the best), and flies again at its balanced altitude:
+that flight is the one the verdict reads (``verdict.preflight``), against the pass margin plus
 ``mission.clearance_allowance_m`` (what the lab's model cannot know).
 """
 
 import dataclasses
 import math
 
+import numpy as np
+
 from quadload_drake.systems.clearance import BODIES
 from quadload_drake.window_flight import ReplanTracker, fly_window
 from quadload_drake.world import Scenario, replace_field
 
-__all__ = ["Rehearsal", "rehearsal_world", "rehearse", "REHEARSED_AFTER_TF_S", "MAX_SHIFT_M"]
+__all__ = ["Rehearsal", "rehearsal_world", "rehearse", "DIVES", "GROUND_CLEARANCE_M",
+           "REHEARSED_AFTER_TF_S", "MAX_SHIFT_M"]
 
 REHEARSED_AFTER_TF_S = 2.0  # s: flown this long after t_F (stage III and the stop's start)
 MAX_SHIFT_M = 0.1           # m: the balancing moves the altitude by at most this
 BLIND_SHIFT_M = 0.05        # m: the move when only one edge was ever near
+DIVES = (0.0, 0.25, 0.5)    # m: stage-III dives a narrow gap may use, gentlest first (the
+                            # quad sinks about a quarter of one by its crossing: the z loop's lag)
+GROUND_CLEARANCE_M = 0.1    # m: a dive keeps the load this far above the ground
 
 
 @dataclasses.dataclass(frozen=True)
 class Rehearsal:
-    """A rehearsed pass at ``z_cruise``: the least clearance (m) and its body, the least per
-    edge of the gap (m; inf when no body came nearer that edge than the other), contacts, and
-    the number of rehearsal flights it took."""
+    """A rehearsed pass at ``z_cruise`` with a stage-III ``dive_m``: the least clearance (m) and
+    its body, the least per edge of the gap (m; inf when no body came nearer that edge than the
+    other), contacts, the load's lowest point above the ground (m) and the number of rehearsal
+    flights it took."""
     z_cruise: float
+    dive_m: float
     least_clearance_m: float
     body: str
     by_edge_m: dict
     contacts: int
+    lowest_load_m: float
     flights: int
     replanner: object = dataclasses.field(default=None, repr=False, compare=False)  # for reuse
 
@@ -51,36 +66,51 @@ def rehearsal_world(lab):
     return replace_field(replace_field(lab, "motion_capture.noise_std", 0.0), "gust.peak_speed", 0.0)
 
 
-def _fly(lab, plan, loes, z, tracker, flights, replanner):
+def _fly(lab, plan, loes, z, dive, tracker, flights, replanner):
     record = fly_window(Scenario(rehearsal_world(lab), lab), plan, loes, z, tracker,
                         duration=lab.mission.start + plan.tf + REHEARSED_AFTER_TF_S,
-                        replanner=replanner)
+                        replanner=replanner, dive=dive)
     report = record.clearance
     least = report["min_clearance_m"]
     body = min(BODIES, key=least.get)
-    return Rehearsal(float(z), float(least[body]), body, dict(report["min_clearance_by_edge_m"]),
-                     len(report["contacts"]), flights, replanner)
+    x = record.state
+    lowest = float(np.min(x[:, 1] - x[:, 4] * np.cos(x[:, 3]))) - lab.load.radius
+    return Rehearsal(float(z), float(dive), float(least[body]), body,
+                     dict(report["min_clearance_by_edge_m"]), len(report["contacts"]), lowest,
+                     flights, replanner)
 
 
 def _balanced(rehearsal):
-    """The altitude shift δ (m) that equalises the upper and lower edges' clearances."""
+    """The altitude shift δ (m) that equalises the upper and lower edges' clearances, and the
+    least clearance it is expected to give (translation invariance)."""
     lower, upper = rehearsal.by_edge_m["lower"], rehearsal.by_edge_m["upper"]
     if math.isinf(lower) and math.isinf(upper):
-        return 0.0
+        return 0.0, rehearsal.least_clearance_m
     if math.isinf(lower) or math.isinf(upper):
-        return BLIND_SHIFT_M if math.isinf(upper) else -BLIND_SHIFT_M
-    return min(max(0.5 * (upper - lower), -MAX_SHIFT_M), MAX_SHIFT_M)
+        shift = BLIND_SHIFT_M if math.isinf(upper) else -BLIND_SHIFT_M
+        return shift, rehearsal.least_clearance_m
+    shift = min(max(0.5 * (upper - lower), -MAX_SHIFT_M), MAX_SHIFT_M)
+    return shift, min(lower + shift, upper - shift)
 
 
-def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True):
+def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,), enough=math.inf):
     """Rehearse flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
-    lab's model; with ``balance``, at the altitude that equalises the gap's two edges (module
-    docstring). Returns the :class:`Rehearsal` of the last flight; it holds the ``replan``
-    tracker it built, for the flight itself to reuse."""
+    lab's model, once per dive of ``dives``; keep the gentlest whose (with ``balance``, balanced)
+    clearance reaches ``enough``, else the best, and with ``balance`` fly it again at its
+    balanced altitude (module docstring). Returns the :class:`Rehearsal` of the last flight; it
+    holds the ``replan`` tracker it built, for the flight itself to reuse."""
     tracker = tracker or lab.mission.tracker
     replanner = ReplanTracker(lab, plan, loes) if tracker == "replan" else None
-    first = _fly(lab, plan, loes, z_cruise, tracker, 1, replanner)
-    shift = _balanced(first) if balance else 0.0
+    best = None
+    for count, dive in enumerate(dives, start=1):
+        flown = _fly(lab, plan, loes, z_cruise, dive, tracker, count, replanner)
+        shift, expected = _balanced(flown) if balance else (0.0, flown.least_clearance_m)
+        grounded = flown.lowest_load_m + min(shift, 0.0) < GROUND_CLEARANCE_M
+        if best is None or (not grounded and expected > best[2]):
+            best = (flown, shift, -math.inf if grounded else expected)
+        if not grounded and expected >= enough:
+            break
+    flown, shift, _ = best
     if abs(shift) < 1e-3:
-        return first
-    return _fly(lab, plan, loes, z_cruise + shift, tracker, 2, replanner)
+        return dataclasses.replace(flown, flights=count)
+    return _fly(lab, plan, loes, z_cruise + shift, flown.dive_m, tracker, count + 1, replanner)

@@ -224,7 +224,7 @@ def report_json(result) -> dict:
     least = outcome["min_clearance_m"]
     planned = None if plan is None else {
         "cost": plan.cost, "tf": plan.tf, "x0": list(mp.spec.x0), "xf": list(mp.spec.xf),
-        "z_cruise": mp.z_cruise, "terminal": mp.terminal,
+        "z_cruise": mp.z_cruise, "dive_m": mp.dive_m, "terminal": mp.terminal,
         "predicted_clearance_m": mp.predicted_clearance_m, "model": plan.model,
         "solver": plan.solver, "status": plan.status, "details": plan.summary()}
     return jsonable({
@@ -313,6 +313,11 @@ def _plan_lines(r, plan):
               f"(planning in all {r['solve_times_s']['planning_total']:.2f} s)."]
     if plan["predicted_clearance_m"] is not None:
         lines[-1] += f" Predicted least clearance {_cm(plan['predicted_clearance_m'])} cm."
+    rehearsal = None if r["verdict"] is None else r["verdict"]["rehearsal"]
+    if rehearsal is not None:
+        lines[-1] += (f" Rehearsed on the lab's model ({rehearsal['flights']} flights): least "
+                      f"clearance {_cm(rehearsal['least_clearance_m'])} cm ({rehearsal['body']}) "
+                      f"with a stage-III dive of {rehearsal['dive_m']:g} m.")
     if r["verdict"] is not None:
         lines[-1] += " Verdict before stage II: " + ("go." if r["verdict"]["go"] else
                                                      f"refused — {r['verdict']['reason']}.")

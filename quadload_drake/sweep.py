@@ -98,7 +98,7 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
 
     ``seed`` seeds both the perturbation (``np.random.default_rng(seed)``) and the mocap noise.
     The record: ``seed``, ``draws``, the identified LOES (``K``, ``wn`` rad/s, ``zeta``), the
-    chosen ``xf`` and ``z_cruise`` (m; None when refused while planning), the
+    chosen ``xf``, ``z_cruise`` (m; None when refused while planning) and stage-III ``dive_m``, the
     ``predicted_clearance_m`` (the search's), the ``rehearsed_clearance_m`` (the verdict's
     rehearsal; None when not rehearsed) and the ``refusal`` (None: go), and per tracker ``passed``,
     ``refused``, ``cause``, ``aborted``, ``contacts``, ``min_clearance_m`` per body and
@@ -114,6 +114,7 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
     record.update({k: float(result[k]) for k in ("K", "wn", "zeta")})
     record["z_cruise"] = None if not math.isfinite(result["z_cruise"]) else float(result["z_cruise"])
     record["xf"] = None if result["xf"] is None else [float(v) for v in result["xf"]]
+    record["dive_m"] = float(result["dive_m"])
     predicted = result["predicted_clearance_m"]
     record["predicted_clearance_m"] = float(predicted) if math.isfinite(predicted) else None
     record["refusal"] = result["refusal"]

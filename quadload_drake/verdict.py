@@ -6,6 +6,7 @@ LOES, never the simulated truth:
     tilt       the plan's largest |ÿ_r| against g·tan φ_max, the onboard loop's roll limit;
     thrust     the thrust the plan asks for, m·√(ÿ_r² + g²) with m the weighed quad and load,
                against THRUST_SHARE of the rotors' 4·f_max (the rest is the attitude loop's);
+    ground     the load's lowest point in the rehearsal, above GROUND_CLEARANCE_M;
     clearance  the least clearance to the wall in the rehearsal (``rehearsal.py``: the flight
                flown first on the lab's own model of its vehicle) against the pass margin plus
                ``mission.clearance_allowance_m``;
@@ -23,14 +24,17 @@ import math
 
 import numpy as np
 
-from quadload_drake.planning.terminal import predict_passage, stop_accel
-from quadload_drake.rehearsal import rehearse
+from quadload_drake.planning.terminal import CLEARANCE_ENOUGH, predict_passage, stop_accel
+from quadload_drake.rehearsal import GROUND_CLEARANCE_M, rehearse
 
 __all__ = ["Verdict", "preflight", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
 
 PASS_CLEARANCE_M = 0.02  # m: a pass counts when every body clears every edge by this much.
 THRUST_SHARE = 0.9       # of the rotors' total thrust a plan may ask for (10 % left for attitude)
 CHECK_STEP = 0.01        # s: the plan is checked on this grid
+REHEARSAL_CUSHION_M = 0.005  # m: the gentlest dive is taken whose balanced clearance (expected
+                             # from the flight at the search's altitude) clears the check by this
+                             # much and reaches the search's CLEARANCE_ENOUGH; else the best dive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,11 +57,12 @@ class Verdict:
                 "rehearsal": None if self.rehearsal is None else self.rehearsal.summary()}
 
 
-def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False):
+def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0,)):
     """Judge flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
     lab's world ``lab`` and the identified ``loes``. Once the other checks pass, the pass is
-    rehearsed (at ``z_cruise``, or with ``balance`` at the altitude that equalises the gap's
-    edges: then the verdict is for that altitude, ``verdict.rehearsal.z_cruise``)."""
+    rehearsed (``rehearsal.rehearse``: at ``z_cruise``, or with ``balance`` at the altitude that
+    equalises the gap's edges, with the gentlest of ``dives`` that clears; the verdict is then
+    for that altitude and dive, ``verdict.rehearsal``)."""
     rehearsal = None
     g = lab.gravity
     t = np.arange(0.0, plan.tf + 1e-9, CHECK_STEP)
@@ -73,8 +78,11 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False):
         "room": (1.0 if passage.stop is not None else 0.0, 1.0, passage.stop is not None),
     }
     if all(ok for _, _, ok in checks.values()):
-        rehearsal = rehearse(lab, plan, loes, z_cruise, tracker, balance)
+        rehearsal = rehearse(lab, plan, loes, z_cruise, tracker, balance, dives,
+                             enough=max(required + REHEARSAL_CUSHION_M, CLEARANCE_ENOUGH))
         least = rehearsal.least_clearance_m  # (inf: never near the wall)
+        checks["ground"] = (rehearsal.lowest_load_m, GROUND_CLEARANCE_M,
+                            rehearsal.lowest_load_m >= GROUND_CLEARANCE_M)
         checks["clearance"] = (least, required, required <= least < math.inf)
     reasons = {
         "tilt": f"the plan asks for {accel:.2f} m/s² but the tilt limit "
@@ -85,6 +93,9 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False):
                       f"the rehearsal on the lab's model cleared by {rehearsal.least_clearance_m * 100:.1f} cm "
                       f"({rehearsal.body}), under the {PASS_CLEARANCE_M * 100:g} cm pass margin plus "
                       f"{lab.mission.clearance_allowance_m * 100:g} cm allowance"),
+        "ground": ("" if rehearsal is None else
+                   f"the rehearsal brought the load to {rehearsal.lowest_load_m * 100:.0f} cm above the "
+                   f"ground (stage-III dive {rehearsal.dive_m:g} m), under {GROUND_CLEARANCE_M * 100:g} cm"),
         "room": ("quad and load are not predicted past the wall" if passage.entry is None else
                  f"the stop from {passage.entry[1]:.2f} m/s does not fit within "
                  f"{lab.mission.stop_room_m:g} m beyond the wall at {stop_accel(lab):.1f} m/s²"),

@@ -243,8 +243,9 @@ def flight_duration(world, plan):
     return m.start + plan.tf + 2.0 + m.settle
 
 
-def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None):
-    """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``).
+def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0):
+    """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``;
+    stage III ``dive`` m lower: ``ModeSwitcher``).
 
     The mode switcher and the tracker are the lab's (its window, its mission, its beliefs of
     the vehicle); the clearance monitor is the referee and watches the true wall.
@@ -267,7 +268,7 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
     switcher = builder.AddNamedSystem("mode_switcher", ModeSwitcher(
         lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead,
         replanner=replanner, stop_gains=stop_gains(loes),
-        stop_planner=lambda entry: plan_stop(lab, loes, entry, in_flight=True)))
+        stop_planner=lambda entry: plan_stop(lab, loes, entry, in_flight=True), dive=dive))
     builder.Connect(handles.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
     builder.Connect(switcher.GetOutputPort("reference"), handles.controller.GetInputPort("reference"))
     builder.Connect(switcher.GetOutputPort("feedback"), handles.controller.GetInputPort("feedback"))
@@ -281,10 +282,11 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
     return diagram, handles
 
 
-def fly_window(scenario, plan, loes, z_cruise, tracker=None, duration=None, replanner=None):
+def fly_window(scenario, plan, loes, z_cruise, tracker=None, duration=None, replanner=None,
+               dive=0.0):
     """Build and fly the window pass (for ``duration`` s, default ``flight_duration``); return
-    its :class:`FlightRecord`. ``replanner`` as for :func:`build_window_flight`."""
-    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner)
+    its :class:`FlightRecord`. ``replanner`` and ``dive`` as for :func:`build_window_flight`."""
+    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner, dive)
     y0 = float(plan.loes_state(0.0)[0][0])
     return simulate(diagram, handles, duration or flight_duration(handles.lab, plan),
                     x0=hover_state(handles.world, y=y0, z=z_cruise))

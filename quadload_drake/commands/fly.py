@@ -27,6 +27,9 @@ def add_arguments(parser):
     parser.add_argument("--z", type=float, help="cruise altitude in m (default: from the window; for a "
                         "given plan, quad top and load bottom centred in the gap at its final y_e)")
     parser.add_argument("--tracker", choices=TRACKERS, help="stage-II tracker (default: the world's)")
+    parser.add_argument("--dive", type=float, help="stage-III dive in m: the quad sinks this much "
+                        "while it follows the load through (default: the rehearsal's choice; 0 for "
+                        "a given plan)")
     parser.add_argument("--json", type=Path, required=True, help="where to write the outcome")
 
 
@@ -40,16 +43,16 @@ def _loes(text):
     return Loes(K, wn, zeta)
 
 
-def check_altitude(lab, z):
+def check_altitude(lab, z, name="--z"):
     """A cruise altitude must put the quad's centre inside the gap and the hanging load above the
     ground (the lab's window and cable): otherwise it is bad input."""
     w = lab.window
     top = w.gap_bottom + w.gap_height
     if not w.gap_bottom < z < top:
-        raise InputError(f"--z {z:g} m is outside the gap ({w.gap_bottom:g} to {top:g} m): the quad "
+        raise InputError(f"{name} {z:g} m is outside the gap ({w.gap_bottom:g} to {top:g} m): the quad "
                          "would fly into the wall")
     if z - lab.cable.length - lab.load.radius <= 0.0:
-        raise InputError(f"--z {z:g} m puts the hanging load below the ground (cable "
+        raise InputError(f"{name} {z:g} m puts the hanging load below the ground (cable "
                          f"{lab.cable.length:g} m + load radius {lab.load.radius:g} m)")
 
 
@@ -59,6 +62,10 @@ def run(args):
     check_file(args.json, "--json")
     if args.z is not None:
         check_altitude(lab, args.z)
+    if args.dive is not None and not (math.isfinite(args.dive) and args.dive >= 0.0):
+        raise InputError(f"--dive must be a finite non-negative height in m, got {args.dive:g}")
+    if args.dive is not None and args.z is not None:
+        check_altitude(lab, args.z - args.dive, "--z minus --dive")
     plan = read_setpoints(args.plan) if args.plan else None
     if plan is not None and plan.tf > TF_MAX_S:
         raise InputError(f"{args.plan}: t_F = {plan.tf:g} s is beyond the longest swing-up flown, {TF_MAX_S:g} s")
@@ -70,23 +77,25 @@ def run(args):
         loes = estimate.loes
         print(f"  K = {loes.K:.4f}, wn = {loes.wn:.4f} rad/s, zeta = {loes.zeta:.4f}")
     if plan is None:
-        mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker)
+        mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker, dive=args.dive)
         plan, z, verdict, refusal = (mission_plan.plan, mission_plan.z_cruise, mission_plan.verdict,
                                      mission_plan.refusal)
+        dive = mission_plan.dive_m
     else:
         z = args.z if args.z is not None else centred_altitude(lab, float(plan.y_e_pred[-1]))
-        verdict = preflight(lab, loes, plan, z, args.tracker)
+        dive = args.dive or 0.0
+        verdict = preflight(lab, loes, plan, z, args.tracker, dives=(dive,))
         refusal = None if verdict.go else verdict.reason
     tracker = args.tracker or lab.mission.tracker
     if refusal is not None:
         outcome = refused_outcome(refusal, verdict)
     else:
-        print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m ...", flush=True)
+        print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, stage-III dive {dive:.2f} m ...", flush=True)
         reuse = None if verdict.rehearsal is None else verdict.rehearsal.replanner
-        outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker, replanner=reuse),
-                                  plan)
+        outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker, replanner=reuse,
+                                                    dive=dive), plan)
         outcome["verdict"] = verdict.summary()
-    outcome.update({"tracker": tracker, "z_cruise": z,  # (json_text writes a NaN as null)
+    outcome.update({"tracker": tracker, "z_cruise": z, "dive_m": dive,  # (NaN is written as null)
                     "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})
     write_text_atomically(args.json, json_text(outcome))
     print(outcome_line(outcome))

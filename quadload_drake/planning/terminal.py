@@ -40,9 +40,9 @@ __all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "
            "SWING_LIMIT_RAD"]
 
 PAPER_XF = (1.2, 2.0, 0.6, 0.0)  # paper Eq 26
-SWING_LIMIT_RAD = math.radians(60.0)  # the largest cable angle a plan may ask for: at rest
+SWING_LIMIT_RAD = math.radians(65.0)  # the largest cable angle a plan may ask for: at rest
                                       # there the cable still carries half the load's weight
-SWING_FRACTIONS = (0.5, 0.6, 0.7, 0.8, math.sin(SWING_LIMIT_RAD))  # y_eF / L, up to the bound
+SWING_FRACTIONS = (0.5, 0.6, 0.7, 0.8, math.sin(math.radians(60.0)), math.sin(SWING_LIMIT_RAD))
 APEX_OFFSETS = (-0.2, -0.1, -0.05, 0.0, 0.05, 0.1)  # load at apex relative to the wall, m
 SPEEDS = (2.0, 2.5, 3.0)                            # ẏ_QF, m/s
 ALTITUDE_SPAN = 0.25                                # m: z searched ± this around the centred one

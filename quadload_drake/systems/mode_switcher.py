@@ -4,7 +4,9 @@
     stage 2  track the plan: (y_r, ẏ_r, ÿ_r) = plan(τ), τ = t − t_start ∈ [0, t_F], with the
              tracker's feedback gains on the LOES state (y_Q, ẏ_Q, y_e, ẏ_e);
     stage 3  follow the load: the load's measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), until
-             quad and load are ``pass_margin_m`` past the wall's far face;
+             quad and load are ``pass_margin_m`` past the wall's far face; the altitude reference
+             drops by ``dive`` (m) for this stage (it begins with the load at the wall): the quad
+             sinks while it catches up, so it crosses lower than the load did;
     stage 4  the stop: from the estimate at that instant, a minimum-∫ÿ² stop on the LOES to rest
              at ``hover_beyond_m`` beyond the wall with the load still, inside the room (the
              ``stop_planner``, ``planning.terminal.plan_stop``; planned once, as stage 4 begins),
@@ -81,8 +83,9 @@ class ModeSwitcher(LeafSystem):
     """
 
     def __init__(self, world, plan, loes, gains, y0, z_cruise, lead=0.0, replanner=None,
-                 stop_gains=None, stop_planner=None):
+                 stop_gains=None, stop_planner=None, dive=0.0):
         super().__init__()
+        self._dive = dive
         self._lead = lead
         m, w, k = world.mission, world.window, world.gains
         self._world = world
@@ -182,7 +185,7 @@ class ModeSwitcher(LeafSystem):
             output.SetFromVector([y_r, yd_r, ydd_r, self._z])
         elif stage == FOLLOW:
             estimate = self._estimate.Eval(context)
-            output.SetFromVector([estimate[2], estimate[6], 0.0, self._z])
+            output.SetFromVector([estimate[2], estimate[6], 0.0, self._z - self._dive])
         elif stage == PASSED and self._memory_of(context).stop is not None:
             memory = self._memory_of(context)
             tau = t - memory.stop_start

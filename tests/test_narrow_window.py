@@ -1,0 +1,107 @@
+"""Narrow windows: the rehearsal before take-off, the stage-III dive, and the honest refusal.
+
+The 0.8 m gap is narrower than the 1.0 m cable; the lab knows the world exactly here (its model
+is the truth, so the rehearsal differs from the flight by the markers' noise alone)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from quadload_drake import cli
+from quadload_drake.loes import Loes
+from quadload_drake.mission import PASS_CLEARANCE_M, evaluate_flight, plan_mission
+from quadload_drake.rehearsal import rehearsal_world, rehearse
+from quadload_drake.window_flight import fly_window
+from quadload_drake.world import Scenario, World, replace_field
+
+NOMINAL_LOES = Loes(K=-0.976, wn=3.11, zeta=0.006)   # as identified on the hummingbird world
+
+
+def gap(height):
+    return replace_field(World(), "window.gap_height", height)
+
+
+@pytest.fixture(scope="module")
+def narrow():
+    """The 0.8 m gap: the mission's plan, its rehearsal, and the flight it judged."""
+    world = gap(0.8)
+    chosen = plan_mission(world, NOMINAL_LOES)
+    flight = fly_window(world, chosen.plan, NOMINAL_LOES, chosen.z_cruise,
+                        replanner=chosen.replanner, dive=chosen.dive_m)
+    return world, chosen, evaluate_flight(world, flight, chosen.plan)
+
+
+def test_a_gap_narrower_than_the_cable_is_planned_and_passed(narrow):
+    world, chosen, outcome = narrow
+    required = PASS_CLEARANCE_M + world.mission.clearance_allowance_m
+    assert chosen.verdict.go, chosen.refusal
+    assert chosen.verdict.rehearsal.least_clearance_m >= required
+    assert outcome["passed"], outcome["cause"]
+    assert not outcome["contacts"]
+
+
+def test_the_rehearsal_predicts_the_flight_to_the_noise(narrow):
+    """The lab's model is the truth here: the flown least clearance is the rehearsal's within
+    a centimetre (the markers' 1 mm noise through the estimator and the tracker)."""
+    _, chosen, outcome = narrow
+    flown = min(outcome["min_clearance_m"].values())
+    assert flown == pytest.approx(chosen.verdict.rehearsal.least_clearance_m, abs=0.01)
+
+
+def test_the_rehearsal_is_translation_invariant_in_altitude(narrow):
+    """Raising the whole flight by δ moves every state by δ in z and changes nothing else; the
+    clearances then change by at most δ (exactly δ where the nearest wall point is on an edge's
+    face): what lets one rehearsal choose the balanced altitude."""
+    world, chosen, _ = narrow
+    delta = 0.03
+    low, high = (fly_window(Scenario(rehearsal_world(world), world), chosen.plan, NOMINAL_LOES,
+                            z, replanner=chosen.replanner, dive=chosen.dive_m)
+                 for z in (chosen.z_cruise, chosen.z_cruise + delta))
+    shift = high.state - low.state   # (to rounding, grown through a closed loop: 1e-4)
+    assert np.allclose(shift[:, 1], delta, atol=1e-4)
+    assert np.allclose(np.delete(shift, 1, axis=1), 0.0, atol=1e-3)
+    assert np.allclose(np.delete(shift[:, :5], 1, axis=1), 0.0, atol=1e-4)
+    edges = [flight.clearance["min_clearance_by_edge_m"] for flight in (low, high)]
+    assert -delta - 1e-9 <= edges[1]["upper"] - edges[0]["upper"] < 0.0
+    assert 0.0 < edges[1]["lower"] - edges[0]["lower"] <= delta + 1e-9
+
+
+def test_a_stage_three_dive_lowers_the_quads_crossing(narrow):
+    """With the altitude reference dropped in stage III the quad crosses lower than the load
+    did: the upper edge's clearance grows with the dive, the lower edge's is the load's at its
+    crossing, before the dive acts."""
+    world, chosen, _ = narrow
+    level, dived = (rehearse(world, chosen.plan, NOMINAL_LOES, chosen.z_cruise, balance=False,
+                             dives=(d,)) for d in (0.0, 0.25))
+    assert dived.by_edge_m["upper"] > level.by_edge_m["upper"] + 0.03
+    assert dived.by_edge_m["lower"] == pytest.approx(level.by_edge_m["lower"], abs=5e-3)
+
+
+def test_a_gap_that_cannot_be_passed_is_refused_before_stage_two(tmp_path):
+    """0.5 m: the load at the largest swing the cable allows is still too low at its crossing.
+    Refused, with the rehearsal's numbers, and ``fly`` exits 3 without flying."""
+    world_file, out = tmp_path / "narrow.yaml", tmp_path / "out.json"
+    world_file.write_text("window: {gap_height: 0.5}\n")
+    assert cli.main(["fly", "--world", str(world_file), "--loes", "-0.976,3.11,0.006",
+                     "--json", str(out)]) == 3
+    outcome = json.loads(out.read_text())
+    assert outcome["refused"] and outcome["min_clearance_m"] is None
+    assert "rehearsal" in outcome["reason"]
+
+
+def test_a_pass_that_brings_the_load_near_the_ground_is_refused(tmp_path):
+    """The gap 0.3 m up: the load hanging from a quad in the gap is within 10 cm of the ground."""
+    world_file, out = tmp_path / "low.yaml", tmp_path / "out.json"
+    world_file.write_text("window: {gap_bottom: 0.3}\n")
+    assert cli.main(["fly", "--world", str(world_file), "--loes", "-0.976,3.11,0.006",
+                     "--json", str(out)]) == 3
+    assert "above the ground" in json.loads(out.read_text())["reason"]
+
+
+@pytest.mark.parametrize("dive", ["-0.1", "nan"])
+def test_a_negative_or_non_finite_dive_is_bad_input(dive, tmp_path, capsys):
+    assert cli.main(["fly", "--loes", "-0.976,3.11,0.006", "--dive", dive,
+                     "--json", str(tmp_path / "out.json")]) == 2
+    assert "--dive" in capsys.readouterr().err
+    assert not (tmp_path / "out.json").exists()
