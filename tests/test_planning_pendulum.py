@@ -73,7 +73,7 @@ def test_pendulum_plan_lands_on_x_F_on_eq7_within_1mm(pendulum_plan):
 def test_pendulum_plan_is_checked_on_eq7_and_keeps_its_bounds(pendulum_plan):
     assert np.max(np.abs(pendulum_plan.terminal_error)) < 1e-3
     assert pendulum_plan.max_bound_violation < 1e-3
-    assert pendulum_plan.solver == "SNOPT"
+    assert (pendulum_plan.solver, pendulum_plan.method) == ("Clarabel", "SCP")
 
 
 def test_loes_plan_misses_x_F_on_eq7_by_the_reported_amount():

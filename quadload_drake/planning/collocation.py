@@ -17,6 +17,7 @@ Two corrections make the numbers honest:
 """
 
 import dataclasses
+import functools
 import logging
 import math
 import time
@@ -28,7 +29,7 @@ import scipy.sparse
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.planning import DirectCollocation
 from pydrake.solvers import (ClarabelSolver, GetProgramType, IpoptSolver, NloptSolver,
-                             OsqpSolver, SnoptSolver, SolverOptions)
+                             OsqpSolver, SnoptSolver, SolutionResult, SolverOptions)
 
 from quadload_drake.errors import InputError
 from quadload_drake.planning.pendulum import (from_loes_state, pendulum_for, simulate_pendulum,
@@ -52,6 +53,16 @@ NLP_ROUNDS = 4      # the same for an NLP solver: on Eq 7 the interpolant's peak
 NEAR_ACTIVE = 1e-3  # m, m/s, m/s²: how close to a bound a local maximum is cut along with it
 MAX_ROUNDS = 30     # solves per t_F (the first one and its refinements)
 FREE_TF_GRID = 5    # t_F values tried before the bounded Brent search of a free t_F
+CACHE_SIZE = 16     # transcriptions kept (one per model, LOES, cable, knot count and program)
+# Sequential convex programming on Eq 7 (the pendulum with a convex solver):
+SCP_PENALTY = 100.0     # μ of the ℓ1 merit ∫u² + μ‖defects‖₁ (above any collocation multiplier)
+SCP_RADIUS = 0.5        # initial trust region on every knot value (m, m/s, rad, rad/s, m/s²)
+SCP_RADIUS_MIN, SCP_RADIUS_MAX = 1e-8, 4.0
+SCP_ACCEPT = 0.1        # a step is kept if the true merit falls by ≥ 10 % of the predicted fall
+SCP_TOL = 1e-6          # converged: the predicted fall of the merit, relative, and
+SCP_DEFECT_TOL = 1e-6   # the largest collocation defect (rad/s, rad/s², as Drake's)
+SCP_ITERATIONS = 60
+_INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
 
 
 def available_solvers():
@@ -86,11 +97,13 @@ def _solver(name):
 
 @dataclasses.dataclass
 class _Model:
-    """What the transcription needs of a model: its system, ẋ = f(x, u), the map to LOES
-    coordinates (y_Q, ẏ_Q, y_e, ẏ_e) and back, and [A B] if f is linear (else None)."""
+    """What the transcription needs of a model: its system, ẋ = f(x, u) and ∂f/∂(x, u) on
+    columns, the map to LOES coordinates (y_Q, ẏ_Q, y_e, ẏ_e) and back, and [A B] if f is
+    linear (else None)."""
     name: str
     system: object
     derivatives: Callable
+    jacobian: Callable
     to_loes: Callable
     from_loes: Callable
     AB: Optional[np.ndarray]
@@ -102,10 +115,11 @@ def _make_model(loes, model, length):
         A, b = loes.A, loes.B[:, 0]
         return _Model("loes", loes.linear_system(),
                       lambda x, u: A @ x + np.multiply.outer(b, u),
+                      lambda x, u: np.broadcast_to(np.hstack([A, loes.B]), (np.size(u), 4, 5)),
                       lambda x: x, lambda x: x, np.hstack([A, loes.B]), length)
     system = pendulum_for(loes, length)
     L = system.length
-    return _Model("pendulum", system, system.derivatives,
+    return _Model("pendulum", system, system.derivatives, system.jacobian,
                   lambda x: to_loes_state(x, L), lambda x: from_loes_state(x, L), None, L)
 
 
@@ -116,55 +130,105 @@ def _hermite_basis(s):
                             -2 * s**3 + 3 * s**2, s**3 - s**2])
 
 
-class _Transcription:
-    """DirectCollocation of Eq 21–22 for one model, spec and knot count; t_F set by set_tf.
+def _hermite_simpson(model, h, Xk, Uk, jacobian=False):
+    """Drake's DirectCollocationConstraint of every interval at once: the defect
+    −1.5 (x_k − x_{k+1})/h − (ẋ_k + ẋ_{k+1})/4 − f(x_c, u_c) at the Hermite–Simpson midpoint
+    x_c = (x_k + x_{k+1})/2 + h (ẋ_k − ẋ_{k+1})/8, u_c = (u_k + u_{k+1})/2, as a (4, N−1) array;
+    with ``jacobian`` also ∂/∂(x_k, u_k, x_{k+1}, u_{k+1}), (N−1, 4, 10), from the model's ∂f."""
+    F = model.derivatives(Xk, Uk)
+    x0, x1, f0, f1 = Xk[:, :-1], Xk[:, 1:], F[:, :-1], F[:, 1:]
+    xc, uc = 0.5 * (x0 + x1) + h / 8 * (f0 - f1), 0.5 * (Uk[:-1] + Uk[1:])
+    d = -1.5 * (x0 - x1) / h - 0.25 * (f0 + f1) - model.derivatives(xc, uc)
+    if not jacobian:
+        return d
+    G = model.jacobian(Xk, Uk)
+    Gc = model.jacobian(xc, uc)
+    E, hh = np.eye(4, 5), h[:, None, None]
+    du_c = np.r_[0.0, 0.0, 0.0, 0.0, 0.5]
+    ends = []
+    for G_end, sign in ((G[:-1], -1.0), (G[1:], 1.0)):
+        dxc = 0.5 * E - sign * hh / 8 * G_end
+        ends.append(sign * 1.5 / hh * E - 0.25 * G_end - Gc[:, :, :4] @ dxc
+                    - Gc[:, :, 4:] * du_c)
+    return d, np.concatenate(ends, axis=2)
 
-    A bound is a "cut" (k, s, i): component i of (y_Q, ẏ_Q, y_e, ẏ_e, u) at t_k + s·h on the
-    collocation trajectory (cubic Hermite state, first-order-hold input). With a convex solver
-    every bound, at knots too, is added lazily where the previous solution broke it (an active
-    set: the final program's optimum is feasible for all of them, hence optimal for all); NLP
-    solvers also get the knot bounds as bounding boxes from the start.
+
+def _mesh_steps(tf, knots, kinks=()):
+    """Time steps of ``knots`` knots on [0, t_F] with a knot at each kink time (a uniform mesh
+    without kinks): the intervals are shared among the pieces between kinks by their lengths."""
+    edges = np.unique(np.r_[0.0, [t for t in kinks if 0 < t < tf], tf])
+    pieces = np.diff(edges)
+    counts = np.maximum(1, np.round(pieces / tf * (knots - 1)).astype(int))
+    while counts.sum() != knots - 1:  # rounding: add to the coarsest, take from the finest
+        per = pieces / counts
+        if counts.sum() < knots - 1:
+            counts[np.argmax(per)] += 1
+        else:
+            counts[np.argmin(np.where(counts > 1, per, np.inf))] -= 1
+    return np.repeat(pieces / counts, counts)
+
+
+class _Transcription:
+    """DirectCollocation of Eq 21–22 for one model and knot count, built once and reused: each
+    plan sets its numbers (``set_problem``: boundary states and bounds; ``set_mesh``: the time
+    steps, the exact FOH cost, the collocation rows, the cuts).
+
+    ``kind`` is the program solved on the same transcription: "qp" (a convex solver on the
+    LOES: every collocation constraint as the exact linear equality it is), "scp" (a convex
+    solver on the pendulum: the constraints linearised about the last iterate, inside a
+    trust region) or "nlp" (Drake's DirectCollocationConstraints as they are).
+    A bound is a "cut" (k, s, i): component i of (y_Q, ẏ_Q, y_e, ẏ_e, u) at t_k + s·h_k on the
+    collocation trajectory (cubic Hermite state, first-order-hold input). On the LOES every
+    bound, at knots too, is added lazily where the previous solution broke it (an active set:
+    the final program's optimum is feasible for all of them, hence optimal for all); on the
+    pendulum the knot bounds linear in its state are a bounding box from the start.
     """
 
-    def __init__(self, model, spec, knots, convex):
-        self.model, self.spec, self.knots, self.convex = model, spec, knots, convex
-        if convex and model.AB is None:
-            raise InputError("a convex solver needs the LOES model; the pendulum is nonlinear")
+    def __init__(self, model, knots, kind):
+        self.model, self.knots, self.kind = model, knots, kind
         system = model.system
-        h = spec.tf_min / (knots - 1)
-        self.dc = DirectCollocation(system, system.CreateDefaultContext(), knots, h, h)
+        self.dc = DirectCollocation(system, system.CreateDefaultContext(), knots, 0.1, 0.1)
         prog = self.prog = self.dc.prog()
         self._h_box = prog.bounding_box_constraints()[0]  # DirectCollocation's h_min ≤ h ≤ h_max
         self.X = np.column_stack([self.dc.state(k) for k in range(knots)])
         self.U = np.array([self.dc.input(k)[0] for k in range(knots)])
         self._xu = np.concatenate([self.X.T.ravel(), self.U])  # x_0, x_1, ..., u_0, u_1, ...
+        self._x0_box = prog.AddBoundingBoxConstraint(np.zeros(4), np.zeros(4),
+                                                     self.dc.initial_state())
+        self._xf_box = prog.AddBoundingBoxConstraint(np.zeros(4), np.zeros(4),
+                                                     self.dc.final_state())
+        inf = np.full(len(self._xu), np.inf)
+        self._knot_box = (None if kind == "qp" else
+                          prog.AddBoundingBoxConstraint(-inf, inf, self._xu))
+        self._cost = prog.AddQuadraticCost(np.eye(knots), np.zeros(knots), self.U, is_convex=True)
+        self._dynamics = None
+        if kind != "nlp":
+            for binding in list(prog.generic_constraints()):
+                prog.RemoveConstraint(binding)
+            m, columns = 4 * (knots - 1), np.array([self._columns(k) for k in range(knots - 1)])
+            self._rows = np.repeat(np.arange(m).reshape(-1, 4, 1), 10, axis=2).ravel()
+            self._cols = np.repeat(columns[:, None, :], 4, axis=1).ravel()
+            self._dynamics = prog.AddLinearEqualityConstraint(
+                scipy.sparse.csc_matrix((m, len(self._xu))), np.zeros(m), self._xu)
+        self.cuts, self._cut_bindings, self._cut_linear = [], [], None
+        self.h = self.spec = None
+
+    def set_problem(self, spec):
+        """The spec's boundary states (Eq 25–26) and bounds (Eq 27–28); no cuts."""
+        self.spec, model, n = spec, self.model, self.knots
         x0, xf = model.from_loes(np.array(spec.x0)), model.from_loes(np.array(spec.xf))
-        prog.AddBoundingBoxConstraint(x0, x0, self.dc.initial_state())
-        prog.AddBoundingBoxConstraint(xf, xf, self.dc.final_state())
+        self._x0_box.evaluator().set_bounds(x0, x0)
+        self._xf_box.evaluator().set_bounds(xf, xf)
         self.lo = np.r_[spec.x_min, spec.u_min]
         self.hi = np.r_[spec.x_max, spec.u_max]
-        if not convex:
-            lo, hi = self._knot_box()
-            prog.AddBoundingBoxConstraint(np.repeat(lo[:, None], knots, 1),
-                                          np.repeat(hi[:, None], knots, 1), self.X)
-            prog.AddBoundingBoxConstraint(np.full(knots, spec.u_min), np.full(knots, spec.u_max),
-                                          self.U)
-        self._cost = prog.AddQuadraticCost(np.eye(knots), np.zeros(knots), self.U, is_convex=True)
-        self._collocation = list(prog.generic_constraints())
-        if convex:
-            column = {v.get_id(): j for j, v in enumerate(self._xu)}
-            self._collocation_columns = np.array(  # variables (h_k, x_k, x_{k+1}, u_k, u_{k+1})
-                [[column[v.get_id()] for v in b.variables()[1:]] for b in self._collocation])
-            # every interval's constraint is the same function of (h, x_k, x_k+1, u_k, u_k+1)
-            self._evaluator = self._collocation[0].evaluator()
-            for binding in self._collocation:
-                prog.RemoveConstraint(binding)
-        self._dynamics = None
-        self.cuts = []
-        self._cut_bindings = []
-        self.h = None
+        if self._knot_box is not None:
+            lo, hi = self._knot_bounds()
+            self.box = (np.r_[np.tile(lo, n), np.full(n, spec.u_min)],
+                        np.r_[np.tile(hi, n), np.full(n, spec.u_max)])
+            self._knot_box.evaluator().set_bounds(*self.box)
+        self._clear_cuts()
 
-    def _knot_box(self):
+    def _knot_bounds(self):
         """Bounds of the state at the knots: the spec's, as far as the model's state says them."""
         lo, hi = np.array(self.spec.x_min, float), np.array(self.spec.x_max, float)
         if self.model.AB is not None:
@@ -174,35 +238,48 @@ class _Transcription:
         return (np.array([lo[0], lo[1], theta[0], -np.inf]),
                 np.array([hi[0], hi[1], theta[1], np.inf]))
 
-    def set_tf(self, tf):
-        """Fix t_F: the time step, the exact FOH cost, the linear collocation rows, the cuts."""
+    def set_mesh(self, steps):
+        """Fix the time steps (one, or one per interval): the exact FOH cost, the collocation
+        rows on the LOES, and the cuts again (at the same fractions of their intervals)."""
         n = self.knots
-        h = self.h = tf / (n - 1)
-        self._h_box.evaluator().set_bounds(np.full(n - 1, h), np.full(n - 1, h))
-        H = (np.diag(np.r_[1, np.full(n - 2, 2), 1] * h / 3)
-             + np.diag(np.full(n - 1, h / 6), 1) + np.diag(np.full(n - 1, h / 6), -1))
+        h = self.h = np.broadcast_to(np.asarray(steps, float), (n - 1,)).copy()
+        self._h_box.evaluator().set_bounds(h, h)
+        H = (np.diag(np.r_[h, 0.0] + np.r_[0.0, h]) / 3
+             + np.diag(h / 6, 1) + np.diag(h / 6, -1))
         self._cost.evaluator().UpdateCoefficients(2 * H, np.zeros(n))  # ∫u² = uᵀHu
-        if self.convex:
-            self._set_linear_dynamics(h)
-        cuts, self.cuts = self.cuts, []
-        for binding in self._cut_bindings:
-            self.prog.RemoveConstraint(binding)
-        self._cut_bindings = []
+        if self.kind == "qp":  # exact: the LOES's defects are linear and vanish at zero
+            self.linearise(np.zeros(len(self._xu)))
+        cuts = self.cuts
+        self._clear_cuts()
         self.add_cuts(cuts)
 
-    def _set_linear_dynamics(self, h):
-        """The DirectCollocationConstraints as the exact linear equalities they are at fixed h."""
-        y = self._evaluator.Eval(InitializeAutoDiff(np.r_[h, np.zeros(10)]))
-        J, c = ExtractGradient(y)[:, 1:], ExtractValue(y).ravel()  # linear: exact everywhere
-        m = len(self._collocation)
-        rows = np.repeat(np.arange(4 * m).reshape(m, 4), 10, axis=1)
-        cols = np.repeat(self._collocation_columns, 4, axis=0).reshape(m, 4, 10)
-        A = scipy.sparse.csc_matrix((np.tile(J, (m, 1)).ravel(), (rows.ravel(), cols.ravel())),
-                                    shape=(4 * m, len(self._xu)))
-        if self._dynamics is None:
-            self._dynamics = self.prog.AddLinearEqualityConstraint(A, -np.tile(c, m), self._xu)
-        else:
-            self._dynamics.evaluator().UpdateCoefficients(A, -np.tile(c, m))
+    @property
+    def tf(self):
+        return float(np.sum(self.h))
+
+    def split(self, z):
+        """Knot values (X 4 × N, U N) of z in the (x, u) ordering."""
+        n = self.knots
+        return z[:4 * n].reshape(n, 4).T, z[4 * n:]
+
+    def linearise(self, z):
+        """The collocation rows linearised at z: D z' = D z − d(z)."""
+        Xk, Uk = self.split(z)
+        d, D = _hermite_simpson(self.model, self.h, Xk, Uk, jacobian=True)
+        A = scipy.sparse.csc_matrix((D.ravel(), (self._rows, self._cols)),
+                                    shape=(len(self._rows) // 10, len(self._xu)))
+        rhs = A @ z - d.T.ravel()
+        self._dynamics.evaluator().UpdateCoefficients(A, rhs)
+        if self.kind == "scp" and self.cuts:
+            self._linearise_cuts(z)
+
+    def defects(self, z):
+        """Drake's collocation defects at z (4 × N−1)."""
+        return _hermite_simpson(self.model, self.h, *self.split(z))
+
+    def cost(self, Uk):
+        """The exact ∫u² of the first-order-hold input through the knot values Uk."""
+        return float(np.sum(self.h / 3 * (Uk[:-1] ** 2 + Uk[:-1] * Uk[1:] + Uk[1:] ** 2)))
 
     def _columns(self, k):
         """Columns in the (x, u) ordering of (x_k, u_k, x_{k+1}, u_{k+1})."""
@@ -214,20 +291,20 @@ class _Transcription:
 
         Xk (4 × N) and Uk (N) are knot values; returns (5, N−1, len(s)).
         """
-        F = self.h * self.model.derivatives(Xk, Uk)
-        P = np.stack([Xk[:, :-1], F[:, :-1], Xk[:, 1:], F[:, 1:]], axis=-1)  # (4, N−1, 4)
+        F = self.model.derivatives(Xk, Uk)
+        P = np.stack([Xk[:, :-1], self.h * F[:, :-1], Xk[:, 1:], self.h * F[:, 1:]], axis=-1)
         states = P @ _hermite_basis(s).T
         states = self.model.to_loes(states.reshape(4, -1)).reshape(states.shape)
         u = Uk[:-1, None] * (1 - s) + Uk[1:, None] * s
         return np.concatenate([states, u[None]])
 
-    def _cut_value(self, z, s, i):
-        """Cut (·, s, i) from z = (x_k, u_k, x_{k+1}, u_{k+1}), float or AutoDiffXd."""
+    def _cut_value(self, z, k, s, i):
+        """Cut (k, s, i) from z = (x_k, u_k, x_{k+1}, u_{k+1}), float or AutoDiffXd."""
         if i == 4:
             return np.array([(1 - s) * z[4] + s * z[9]])
-        w = _hermite_basis(s)[0]
-        x = (w[0] * z[0:4] + w[1] * self.h * self.model.derivatives(z[0:4], z[4])
-             + w[2] * z[5:9] + w[3] * self.h * self.model.derivatives(z[5:9], z[9]))
+        w, h = _hermite_basis(s)[0], self.h[k]
+        x = (w[0] * z[0:4] + w[1] * h * self.model.derivatives(z[0:4], z[4])
+             + w[2] * z[5:9] + w[3] * h * self.model.derivatives(z[5:9], z[9]))
         return self.model.to_loes(x)[i:i + 1]
 
     def _cut_rows(self, cuts):
@@ -235,40 +312,71 @@ class _Transcription:
         k, s, i = (np.array(v) for v in zip(*cuts))
         w = _hermite_basis(s)
         eye = np.eye(5)[i]                          # (c, 5) picks the component
-        ab = np.vstack([self.model.AB, np.zeros((1, 5))])[i] * self.h  # (c, 5): h·ẋ_i
+        ab = np.vstack([self.model.AB, np.zeros((1, 5))])[i] * self.h[k][:, None]  # h·ẋ_i
         state = np.hstack([w[:, :1] * eye + w[:, 1:2] * ab, w[:, 2:3] * eye + w[:, 3:4] * ab])
         foh = np.hstack([(1 - s)[:, None] * eye, s[:, None] * eye])
         return np.where((i == 4)[:, None], foh, state)
 
+    def _cut_matrix(self, rows, cuts):
+        cols = np.array([self._columns(k) for k, _, _ in cuts])
+        return scipy.sparse.csc_matrix(
+            (rows.ravel(), (np.repeat(np.arange(len(cuts)), 10), cols.ravel())),
+            shape=(len(cuts), len(self._xu)))
+
+    def _linearise_cuts(self, z):
+        """The pendulum's cuts linearised at z, in one linear constraint (SCP)."""
+        values, rows = [], []
+        for k, s, i in self.cuts:
+            y = self._cut_value(InitializeAutoDiff(z[self._columns(k)]), k, s, i)
+            values.append(ExtractValue(y)[0, 0])
+            rows.append(ExtractGradient(y)[0])
+        A = self._cut_matrix(np.array(rows), self.cuts)
+        shift = A @ z - np.array(values)
+        i_s = [i for _, _, i in self.cuts]
+        if self._cut_linear is None:
+            self._cut_linear = self.prog.AddLinearConstraint(A, self.lo[i_s] + shift,
+                                                             self.hi[i_s] + shift, self._xu)
+        else:
+            self._cut_linear.evaluator().UpdateCoefficients(A, self.lo[i_s] + shift,
+                                                            self.hi[i_s] + shift)
+
+    def _clear_cuts(self):
+        for binding in self._cut_bindings + ([self._cut_linear] if self._cut_linear else []):
+            self.prog.RemoveConstraint(binding)
+        self.cuts, self._cut_bindings, self._cut_linear = [], [], None
+
     def add_cuts(self, cuts):
-        """Bound the trajectory at each cut: a linear row each on the LOES, else a constraint."""
+        """Bound the trajectory at each cut: a linear row each on the LOES, linearised rows for
+        the SCP (at the next ``linearise``), else a generic constraint."""
         if not cuts:
             return
         self.cuts += cuts
         if self.model.AB is not None:
-            rows = self._cut_rows(cuts)
-            cols = np.array([self._columns(k) for k, _, _ in cuts])
-            A = scipy.sparse.csc_matrix(
-                (rows.ravel(), (np.repeat(np.arange(len(cuts)), 10), cols.ravel())),
-                shape=(len(cuts), len(self._xu)))
             i_s = [i for _, _, i in cuts]
-            self._cut_bindings.append(
-                self.prog.AddLinearConstraint(A, self.lo[i_s], self.hi[i_s], self._xu))
+            self._cut_bindings.append(self.prog.AddLinearConstraint(
+                self._cut_matrix(self._cut_rows(cuts), cuts), self.lo[i_s], self.hi[i_s],
+                self._xu))
+            return
+        if self.kind == "scp":
+            if self._cut_linear is not None:  # the number of rows changes: a new constraint
+                self.prog.RemoveConstraint(self._cut_linear)
+                self._cut_linear = None
             return
         for k, s, i in cuts:
             self._cut_bindings.append(self.prog.AddConstraint(
-                lambda z, s=s, i=i: self._cut_value(z, s, i), self.lo[i:i + 1],
+                lambda z, k=k, s=s, i=i: self._cut_value(z, k, s, i), self.lo[i:i + 1],
                 self.hi[i:i + 1], self._xu[self._columns(k)],
                 description=f"bound_{i}_interval_{k}"))
 
-    def new_cuts(self, result):
-        """Cuts for the trajectory of ``result`` sampled every ≤ 1 ms: none if no bound is broken
-        by more than CUT_TOLERANCE, else every local maximum of the excess over a bound that
-        comes within NEAR_ACTIVE of it (so that one round usually settles a bound arc)."""
-        Xk, Uk = result.GetSolution(self.X), result.GetSolution(self.U)
-        m = max(1, math.ceil(self.h / GRID_STEP))
+    def new_cuts(self, Xk, Uk):
+        """Cuts for the trajectory through the knot values (Xk, Uk) sampled every ≤ 1 ms: none
+        if no bound is broken by more than CUT_TOLERANCE, else every local maximum of the excess
+        over a bound that comes within NEAR_ACTIVE of it (so that one round usually settles a
+        bound arc)."""
+        m = max(1, math.ceil(np.max(self.h) / GRID_STEP))
         values = self.interpolant(Xk, Uk, np.arange(m + 1) / m)[..., :-1]  # (5, N−1, m)
-        values = np.concatenate([values.reshape(5, -1), Xk[:, -1:].tolist() + [[Uk[-1]]]], 1)
+        last = np.r_[self.model.to_loes(Xk[:, -1]), Uk[-1]][:, None]
+        values = np.concatenate([values.reshape(5, -1), last], 1)
         excess = np.maximum(values - self.hi[:, None], self.lo[:, None] - values)
         if excess.max() <= CUT_TOLERANCE:
             return []
@@ -279,27 +387,95 @@ class _Transcription:
         k_s = np.minimum(j_s // m, self.knots - 2)
         return [(int(k), float(j / m - k), int(i)) for i, j, k in zip(i_s, j_s, k_s)]
 
-    def solve(self, solver, options, guess=None):
-        """Solve, add cuts where bounds break, solve again until none do; (result, solve time).
+    def _solve_once(self, solver, options, guess):
+        start = time.perf_counter()
+        for option in options:
+            result = solver.Solve(self.prog, guess, option)
+            if result.is_success():
+                break
+        return result, time.perf_counter() - start
 
-        ``options``: solver options to try in turn while a round fails.
+    def solve(self, solver, options, guess=None):
+        """Solve, add cuts where bounds break, solve again until none do.
+
+        Returns (result, solve time, SCP iterations or None, outcome: see ``_scp``). ``options``: solver
+        options to try in turn while a round fails; ``guess``: all decision variables (the SCP
+        starts from its knot values).
         """
+        if self.kind == "scp":
+            return self._scp(solver, options, guess)
         solve_time = 0.0
-        for _ in range(MAX_ROUNDS if self.convex else NLP_ROUNDS):
-            start = time.perf_counter()
-            for option in options:
-                result = solver.Solve(self.prog, guess, option)
-                if result.is_success():
-                    break
-            solve_time += time.perf_counter() - start
+        for _ in range(MAX_ROUNDS if self.kind == "qp" else NLP_ROUNDS):
+            result, t = self._solve_once(solver, options, guess)
+            solve_time += t
             if not result.is_success():
                 break
-            cuts = self.new_cuts(result)
+            cuts = self.new_cuts(result.GetSolution(self.X), result.GetSolution(self.U))
             if not cuts:
                 break
             self.add_cuts(cuts)
             guess = result.GetSolution()
-        return result, solve_time
+        return result, solve_time, None, "converged"
+
+    def _merit(self, z):
+        """∫u² + μ (‖defects‖₁ + the cuts' excess over their bounds)."""
+        excess = 0.0
+        for k, s, i in self.cuts:
+            value = self._cut_value(z[self._columns(k)], k, s, i)[0]
+            excess += max(0.0, value - self.hi[i], self.lo[i] - value)
+        return (self.cost(self.split(z)[1])
+                + SCP_PENALTY * (np.abs(self.defects(z)).sum() + excess))
+
+    def _scp(self, solver, options, guess):
+        """Sequential convex programming on Eq 7: linearise the collocation defects (and the
+        cuts) about the iterate z, solve the QP inside the trust region |Δz|∞ ≤ r (one box with
+        the knot bounds), keep the step if the true merit (``_merit``) falls by at least
+        SCP_ACCEPT of the QP's predicted fall (then widen r where the step reached it), else
+        shrink r; a QP infeasible in its region is tried again in a wider one. Converged when
+        a kept step's predicted fall is under SCP_TOL of the merit and every defect under
+        SCP_DEFECT_TOL; then cut where bounds break between knots and go on.
+
+        The outcome: "converged"; "stalled" (the region shrinks to nothing with defects left,
+        or no region up to SCP_RADIUS_MAX holds a linearised swing: none near the iterate);
+        "iterations" (SCP_ITERATIONS were not enough); "failed" (a QP failed otherwise).
+        """
+        lo, hi = self.box
+        z = np.clip(guess[self.prog.FindDecisionVariableIndices(self._xu)], lo, hi)
+        radius, merit, solve_time, accepted, result = SCP_RADIUS, self._merit(z), 0.0, None, None
+        self.linearise(z)
+        for iteration in range(1, SCP_ITERATIONS + 1):
+            self._knot_box.evaluator().set_bounds(np.maximum(lo, z - radius),
+                                                  np.minimum(hi, z + radius))
+            result, t = self._solve_once(solver, options, None)
+            solve_time += t
+            if not result.is_success():
+                if result.get_solution_result() not in _INFEASIBLE:
+                    return accepted or result, solve_time, iteration, "failed"
+                if radius >= SCP_RADIUS_MAX:
+                    return accepted or result, solve_time, iteration, "stalled"
+                radius = min(4 * radius, SCP_RADIUS_MAX)
+                continue
+            z_new = result.GetSolution(self._xu)
+            predicted = merit - self.cost(self.split(z_new)[1])
+            merit_new, step = self._merit(z_new), np.max(np.abs(z_new - z))
+            kept = merit - merit_new >= SCP_ACCEPT * predicted
+            if kept:
+                if step >= 0.9 * radius:
+                    radius = min(2 * radius, SCP_RADIUS_MAX)
+                z, merit, accepted = z_new, merit_new, result
+            else:
+                radius = 0.5 * min(radius, step)
+            if (kept and predicted <= SCP_TOL * merit) or radius < SCP_RADIUS_MIN:
+                if accepted is None or np.max(np.abs(self.defects(z))) > SCP_DEFECT_TOL:
+                    return accepted or result, solve_time, iteration, "stalled"
+                cuts = self.new_cuts(*self.split(z))
+                if not cuts:
+                    return accepted, solve_time, iteration, "converged"
+                self.add_cuts(cuts)
+                radius, merit = SCP_RADIUS, self._merit(z)
+            if kept or self.cuts and self._cut_linear is None:
+                self.linearise(z)
+        return accepted or result, solve_time, iteration, "iterations"
 
 
 def _status(result):
@@ -320,9 +496,12 @@ class SwingPlan:
 
     ``state_trajectory`` is in the model's state ((y_Q, ẏ_Q, y_e, ẏ_e) for the LOES,
     (y_Q, ẏ_Q, θ, θ̇) for the pendulum); ``input_trajectory`` is ÿ_Q, first-order hold.
+    ``method`` is how ``solver`` was used: "QP" (one convex program and its cuts), "SCP"
+    (sequential convex programming, ``iterations`` QPs, ``converged`` or not) or "NLP".
     ``terminal_error`` (x(t_F) − x_F, LOES coordinates) and ``max_bound_violation`` come from
     simulating the planning model on a 1 ms grid (the LOES exactly, Eq 7 by RK5);
-    ``pendulum_miss`` is x(t_F) − x_F for the same input through Eq 7.
+    ``pendulum_miss`` is x(t_F) − x_F for the same input through Eq 7 (simulated when first
+    asked for on a LOES plan).
     """
     loes: object
     spec: SwingSpec
@@ -341,9 +520,26 @@ class SwingPlan:
     pendulum_length: float
     cuts: int
     tf_sweep: list
+    method: str = "QP"
+    iterations: int = None
+    converged: bool = True
     terminal_error: np.ndarray = None
     max_bound_violation: float = None
-    pendulum_miss: np.ndarray = None
+
+    @functools.cached_property
+    def eq7_response(self):
+        """(t, X): the plan's input through Eq 7 (``simulate_pendulum``); None if x0 is beyond
+        the cable."""
+        try:
+            return simulate_pendulum(self.loes, self.input_trajectory, self.spec.x0,
+                                     self.pendulum_length)
+        except InputError:
+            return None
+
+    @property
+    def pendulum_miss(self):
+        response = self.eq7_response
+        return None if response is None else response[1][:, -1] - np.array(self.spec.xf)
 
     def loes_state(self, t):
         """(y_Q, ẏ_Q, y_e, ẏ_e) rows at times t (clamped to [0, t_F]), whatever the model."""
@@ -384,8 +580,9 @@ class SwingPlan:
         def floats(v):
             return None if v is None else [float(a) for a in v]
         return {
-            "success": True, "model": self.model, "solver": self.solver, "status": self.status,
-            "program_type": self.program_type, "y0": float(self.spec.x0[0]), "tf": self.tf,
+            "success": True, "model": self.model, "solver": self.solver, "method": self.method,
+            "scp_iterations": self.iterations, "converged": self.converged,
+            "status": self.status, "program_type": self.program_type, "y0": float(self.spec.x0[0]), "tf": self.tf,
             "knots": self.knots, "cost": self.cost, "objective": self.objective,
             "solve_time_s": self.solve_time_s, "build_time_s": self.build_time_s,
             "refinement_cuts": self.cuts,
@@ -394,7 +591,8 @@ class SwingPlan:
             "terminal_error_vector": floats(self.terminal_error),
             "max_bound_violation": self.max_bound_violation,
             "pendulum_length": self.pendulum_length,
-            "pendulum_miss": floats(self.pendulum_miss),
+            "pendulum_miss": floats(self.pendulum_miss) if self.terminal_error is not None
+            else None,
             "tf_sweep": [[float(t), float(j)] for t, j in self.tf_sweep],
         }
 
@@ -410,18 +608,34 @@ def _infeasible(spec, tf, solver_name, result):
         f"{solver_name} reports {_status(result)}")
 
 
+_TRANSCRIPTIONS = {}
+
+
+def _transcription(loes, model, length, knots, solver):
+    """The transcription of (model, LOES, cable, knot count) for ``solver``, built once."""
+    kind = ("qp" if model == "loes" else "scp") if solver in CONVEX_SOLVERS else "nlp"
+    key = (model, loes, length if model == "pendulum" else None, knots, kind)
+    trans = _TRANSCRIPTIONS.get(key)
+    if trans is None:
+        if len(_TRANSCRIPTIONS) >= CACHE_SIZE:
+            _TRANSCRIPTIONS.pop(next(iter(_TRANSCRIPTIONS)))
+        trans = _TRANSCRIPTIONS[key] = _Transcription(_make_model(loes, model, length), knots,
+                                                      kind)
+    return trans
+
+
 def sweep_tf(loes, spec, tfs, solver="clarabel", knots=None):
     """Optimal ∫u² (inf where infeasible) on the LOES at each t_F of ``tfs`` (one transcription)."""
     spec.validate()
     solver = solver.lower()
     solver_obj, options = _solver(solver)
-    model = _make_model(loes, "loes", spec.cable_length)
-    trans = _Transcription(model, spec.with_tf(min(tfs)), knots or _knots(loes, max(tfs)),
-                           solver in CONVEX_SOLVERS)
+    knots = knots or _knots(loes, max(tfs))
+    trans = _transcription(loes, "loes", None, knots, solver)
+    trans.set_problem(spec)
     costs = []
     for tf in tfs:
-        trans.set_tf(tf)
-        result, _ = trans.solve(solver_obj, options)
+        trans.set_mesh(tf / (knots - 1))
+        result = trans.solve(solver_obj, options)[0]
         costs.append(result.get_optimal_cost() if result.is_success() else math.inf)
     return np.array(costs)
 
@@ -430,10 +644,11 @@ def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, ver
                ) -> SwingPlan:
     """Plan the minimum-∫ÿ_Q² swing-up (Eq 21–22) from x0 to x_F (Eq 25–29) on ``loes``.
 
-    model: "loes" (Eq 9) or "pendulum" (Eq 7, warm-started from the LOES plan);
-    solver: default "clarabel" for the LOES, "snopt" for the pendulum; any of SOLVERS;
+    model: "loes" (Eq 9) or "pendulum" (Eq 7, started from the LOES plan);
+    solver: default "clarabel" (the LOES: one convex QP; the pendulum: sequential convex
+    programming); "osqp" the same; "snopt", "ipopt", "nlopt" the NLP of the same transcription;
     knots: default one per 0.3 rad of ω_n t (the LOES's swing phase);
-    verify: simulate the result (terminal error, bound violation, Eq 7 miss).
+    verify: simulate the result (terminal error, bound violation).
     A free t_F (spec.tf_min < spec.tf_max) minimises ∫u² + time_cost·t_F by a grid then a
     bounded Brent search over t_F, each a fixed-t_F program. Infeasible: :class:`InputError`.
     """
@@ -450,11 +665,8 @@ def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, ver
 def _plan(loes, spec, model, solver, knots, verify):
     if model not in MODELS:
         raise InputError(f"unknown model '{model}' (known: {', '.join(MODELS)})")
-    solver = (solver or ("clarabel" if model == "loes" else "snopt")).lower()
+    solver = (solver or "clarabel").lower()
     solver_obj, options = _solver(solver)
-    if model == "pendulum" and solver in CONVEX_SOLVERS:
-        raise InputError(f"the pendulum model is nonlinear: choose an NLP solver "
-                         f"(snopt, ipopt, nlopt), not {solver}")
     if model == "pendulum" and spec.free_tf:
         raise InputError("a free t_F is searched on the LOES; give the pendulum model one t_F")
     knots = knots or _knots(loes, spec.tf_max)
@@ -462,32 +674,31 @@ def _plan(loes, spec, model, solver, knots, verify):
     warm = None
     if model == "pendulum":
         warm = plan_swing(loes, spec, knots=knots, verify=False)
-        pendulum = _make_model(loes, "pendulum", spec.cable_length)
-        x_loes = warm.state_trajectory.vector_values(np.linspace(0, spec.tf_min, knots))
-        x_loes[2] = np.clip(x_loes[2], -0.99 * pendulum.length, 0.99 * pendulum.length)
-        guess_x, guess_u = pendulum.from_loes(x_loes), warm.input_trajectory.vector_values(
-            np.linspace(0, spec.tf_min, knots))[0]
-    trans = _Transcription(_make_model(loes, model, spec.cable_length), spec, knots,
-                           solver in CONVEX_SOLVERS)
-    solve_time, sweep = 0.0, []
+    trans = _transcription(loes, model, spec.cable_length, knots, solver)
+    trans.set_problem(spec)
+    if warm is not None:
+        t_knots = np.linspace(0, spec.tf_min, knots)
+        x_loes = warm.state_trajectory.vector_values(t_knots)
+        x_loes[2] = np.clip(x_loes[2], -0.99 * trans.model.length, 0.99 * trans.model.length)
+        guess_xu = np.r_[trans.model.from_loes(x_loes).T.ravel(),
+                         warm.input_trajectory.vector_values(t_knots)[0]]
+    solve_time, sweep, iterations, outcome = 0.0, [], None, "converged"
     build_time = time.perf_counter() - build_start
 
     def evaluate(tf):
-        nonlocal solve_time, build_time
+        nonlocal solve_time, build_time, iterations, outcome
         start = time.perf_counter()
-        trans.set_tf(tf)
+        trans.set_mesh(tf / (knots - 1))
+        guess = None
         if warm is not None:
             guess = np.zeros(trans.prog.num_vars())
-            guess[trans.prog.FindDecisionVariableIndices(trans._xu)] = np.r_[guess_x.T.ravel(),
-                                                                              guess_u]
+            guess[trans.prog.FindDecisionVariableIndices(trans._xu)] = guess_xu
             guess[trans.prog.FindDecisionVariableIndices(trans._h_box.variables())] = trans.h
-        else:
-            guess = None
-        result, t_solve = trans.solve(solver_obj, options, guess)
+        result, t_solve, iterations, outcome = trans.solve(solver_obj, options, guess)
         solve_time += t_solve
         build_time += time.perf_counter() - start - t_solve
-        value = (result.get_optimal_cost() + spec.time_cost * tf if result.is_success()
-                 else math.inf)
+        value = (trans.cost(result.GetSolution(trans.U)) + spec.time_cost * tf
+                 if result.is_success() and outcome != "stalled" else math.inf)
         sweep.append((tf, value))
         return value, result
 
@@ -508,42 +719,47 @@ def _plan(loes, spec, model, solver, knots, verify):
                 best_value, best = evaluate(found.x)
                 best_tf = found.x
         # the program holds the last t_F evaluated; rebuild the winner's for its trajectories
-        if trans.h != best_tf / (knots - 1):
+        if not math.isclose(trans.tf, best_tf, rel_tol=1e-12):
             best_value, best = evaluate(best_tf)
     if not best.is_success():
         raise _infeasible(spec, best_tf, solver_obj.solver_id().name(), best)
-    u = trans.dc.ReconstructInputTrajectory(best)
-    Uk = best.GetSolution(trans.U)
-    h = best_tf / (knots - 1)
-    cost = float(h / 3 * np.sum(Uk[:-1] ** 2 + Uk[:-1] * Uk[1:] + Uk[1:] ** 2))
+    if outcome == "stalled":
+        raise InputError(
+            f"infeasible: no swing from x0={list(spec.x0)} to x_F={list(spec.xf)} in "
+            f"t_F={best_tf:g} s within the bounds on Eq 7: sequential convex programming "
+            f"stalls with collocation defects up to "
+            f"{np.max(np.abs(trans.defects(best.GetSolution(trans._xu)))):.2g}")
+    status = _status(best)
+    if iterations is not None:
+        status += (f"; SCP converged in {iterations} iterations" if outcome == "converged" else
+                   f"; SCP NOT converged after {iterations} iterations (largest defect "
+                   f"{np.max(np.abs(trans.defects(best.GetSolution(trans._xu)))):.2g})")
+    cost = trans.cost(best.GetSolution(trans.U))
+    method = "NLP" if trans.kind == "nlp" else trans.kind.upper()
     plan = SwingPlan(
         loes=loes, spec=spec.with_tf(best_tf), model=model, tf=float(best_tf), knots=knots,
-        solver=best.get_solver_id().name(), status=_status(best),
+        solver=best.get_solver_id().name(), status=status,
         program_type=GetProgramType(trans.prog).name.lstrip("k"), cost=cost,
         objective=cost + spec.time_cost * best_tf, solve_time_s=solve_time,
         build_time_s=build_time, state_trajectory=trans.dc.ReconstructStateTrajectory(best),
-        input_trajectory=u, pendulum_length=trans.model.length if model == "pendulum"
+        input_trajectory=trans.dc.ReconstructInputTrajectory(best),
+        pendulum_length=trans.model.length if model == "pendulum"
         else (spec.cable_length or loes.pendulum_length),
-        cuts=len(trans.cuts), tf_sweep=sweep)
+        cuts=len(trans.cuts), tf_sweep=sweep, method=method, iterations=iterations,
+        converged=outcome == "converged")
     if verify:
         _verify(plan)
     return plan
 
 
 def _verify(plan):
-    """Fill the plan's checks: its model simulated on a 1 ms grid, and the Eq 7 miss."""
+    """Fill the plan's checks: its model simulated on a 1 ms grid (the LOES exactly, Eq 7 by
+    RK5), terminal error and bound violation."""
     spec, u = plan.spec, plan.input_trajectory
     knot_times = np.array(u.get_segment_times())
-    Uk = u.vector_values(knot_times)[0]
-    xf = np.array(spec.xf)
-    try:
-        t_p, X_p = simulate_pendulum(plan.loes, u, spec.x0, plan.pendulum_length)
-        plan.pendulum_miss = X_p[:, -1] - xf
-    except InputError:  # x0 beyond the cable: the pendulum cannot start there
-        X_p = None
     if plan.model == "loes":
-        t, X = simulate_loes(plan.loes, knot_times, Uk, spec.x0)
+        t, X = simulate_loes(plan.loes, knot_times, u.vector_values(knot_times)[0], spec.x0)
     else:
-        t, X = t_p, X_p
-    plan.terminal_error = X[:, -1] - xf
+        t, X = plan.eq7_response
+    plan.terminal_error = X[:, -1] - np.array(spec.xf)
     plan.max_bound_violation = bound_violation(X, u.vector_values(t), spec)

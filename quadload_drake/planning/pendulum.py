@@ -15,7 +15,8 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, LeafSystem_
-from pydrake.systems.primitives import TrajectorySource
+from pydrake.symbolic import MakeVectorContinuousVariable, Variable
+from pydrake.systems.primitives import SymbolicVectorSystem, TrajectorySource
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from quadload_drake.errors import InputError
@@ -65,6 +66,16 @@ def Pendulum_(T):
                           + self.K / self.length * np.cos(x[2]) * u)
             return np.array([x[1], u, x[3], theta_ddot])
 
+        def jacobian(self, x, u):
+            """∂ẋ/∂(x, u) at the columns of x (4 × n) and u (n): an (n, 4, 5) array."""
+            x, u = np.asarray(x, float).reshape(4, -1), np.asarray(u, float).ravel()
+            J = np.zeros((u.size, 4, 5))
+            J[:, 0, 1] = J[:, 1, 4] = J[:, 2, 3] = 1.0
+            J[:, 3, 2] = -self.wn ** 2 * np.cos(x[2]) - self.K / self.length * np.sin(x[2]) * u
+            J[:, 3, 3] = -2 * self.zeta * self.wn
+            J[:, 3, 4] = self.K / self.length * np.cos(x[2])
+            return J
+
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()
             u = self._u.Eval(context)[0]
@@ -94,21 +105,27 @@ def pendulum_for(loes, length=None):
 def simulate_pendulum(loes, input_trajectory, x0_loes, length=None, max_step=1e-3,
                       accuracy=1e-10):
     """Integrate Eq 7 (``pendulum_for(loes, length)``) under ``input_trajectory`` from the
-    LOES-coordinate state ``x0_loes``, with Drake's error-controlled RK5.
+    LOES-coordinate state ``x0_loes``, with Drake's error-controlled RK5; the same ẋ as a
+    ``SymbolicVectorSystem`` (evaluated in C++, ~6x faster than the Python system).
 
     Returns (t, X): X the (y_Q, ẏ_Q, y_e, ẏ_e) every ≤ ``max_step`` s over the input's span,
     from the integrator's dense output (the last column is the integrated state at t_F).
     """
+    pendulum = pendulum_for(loes, length)
+    x, u = MakeVectorContinuousVariable(4, "x"), Variable("u")
+    with np.errstate(invalid="ignore"):  # numpy's float check misreads symbolic sin and cos
+        dynamics = pendulum.derivatives(x, u)
     builder = DiagramBuilder()
     source = builder.AddSystem(TrajectorySource(input_trajectory))
-    plant = builder.AddSystem(pendulum_for(loes, length))
+    plant = builder.AddSystem(SymbolicVectorSystem(state=x, input=[u], output=x,
+                                                   dynamics=dynamics))
     builder.Connect(source.get_output_port(), plant.get_input_port())
     simulator = Simulator(builder.Build())
     ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=accuracy,
                                          use_error_control=True), simulator)
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    plant_context.SetContinuousState(from_loes_state(np.asarray(x0_loes, float), plant.length))
+    plant_context.SetContinuousState(from_loes_state(np.asarray(x0_loes, float), pendulum.length))
     t0, tf = input_trajectory.start_time(), input_trajectory.end_time()
     context.SetTime(t0)
     simulator.Initialize()
@@ -119,4 +136,4 @@ def simulate_pendulum(loes, input_trajectory, x0_loes, length=None, max_step=1e-
     t = np.linspace(t0, tf, math.ceil((tf - t0) / max_step - 1e-9) + 1)
     X = dense.vector_values(t[:-1])
     X = np.column_stack([X, plant_context.get_continuous_state_vector().CopyToVector()])
-    return t, to_loes_state(X, plant.length)
+    return t, to_loes_state(X, pendulum.length)

@@ -21,12 +21,10 @@ def foh_maps(A, B, h, taus):
     M = np.zeros((n + 2, n + 2))
     M[:n, :n], M[:n, n] = A, B[:, 0]
     M[n, n + 1] = 1.0
-    maps = []
-    for tau in np.atleast_1d(taus):
-        Phi = scipy.linalg.expm(M * tau)[:n]  # acts on (x_k, u_k, (u_{k+1} − u_k)/h)
-        maps.append(np.column_stack([Phi[:, :n], Phi[:, n] - Phi[:, n + 1] / h,
-                                     Phi[:, n + 1] / h]))
-    return np.array(maps)
+    taus = np.atleast_1d(np.asarray(taus, float))
+    Phi = scipy.linalg.expm(M * taus[:, None, None])[:, :n]  # on (x_k, u_k, (u_{k+1} − u_k)/h)
+    return np.concatenate([Phi[:, :, :n], (Phi[:, :, n] - Phi[:, :, n + 1] / h)[..., None],
+                           (Phi[:, :, n + 1] / h)[..., None]], axis=2)
 
 
 def simulate_loes(loes, knot_times, u_knots, x0, max_step=GRID_STEP):
