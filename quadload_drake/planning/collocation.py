@@ -28,6 +28,7 @@ import scipy.optimize
 import scipy.sparse
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.planning import DirectCollocation
+from pydrake.trajectories import PiecewisePolynomial
 from pydrake.solvers import (ClarabelSolver, GetProgramType, IpoptSolver, NloptSolver,
                              OsqpSolver, SnoptSolver, SolutionResult, SolverOptions)
 
@@ -59,7 +60,7 @@ SCP_PENALTY = 100.0     # μ of the ℓ1 merit ∫u² + μ‖defects‖₁ (abov
 SCP_RADIUS = 0.5        # initial trust region on every knot value (m, m/s, rad, rad/s, m/s²)
 SCP_RADIUS_MIN, SCP_RADIUS_MAX = 1e-8, 4.0
 SCP_ACCEPT = 0.1        # a step is kept if the true merit falls by ≥ 10 % of the predicted fall
-SCP_TOL = 1e-6          # converged: the predicted fall of the merit, relative, and
+SCP_TOL = 1e-5          # converged: the predicted fall of the merit, relative, and
 SCP_DEFECT_TOL = 1e-6   # the largest collocation defect (rad/s, rad/s², as Drake's)
 SCP_ITERATIONS = 60
 _INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
@@ -206,12 +207,18 @@ class _Transcription:
             for binding in list(prog.generic_constraints()):
                 prog.RemoveConstraint(binding)
             m, columns = 4 * (knots - 1), np.array([self._columns(k) for k in range(knots - 1)])
-            self._rows = np.repeat(np.arange(m).reshape(-1, 4, 1), 10, axis=2).ravel()
-            self._cols = np.repeat(columns[:, None, :], 4, axis=1).ravel()
+            rows = np.repeat(np.arange(m).reshape(-1, 4, 1), 10, axis=2).ravel()
+            cols = np.repeat(columns[:, None, :], 4, axis=1).ravel()
+            pattern = scipy.sparse.csc_matrix((np.arange(1.0, rows.size + 1), (rows, cols)),
+                                              shape=(m, len(self._xu)))
+            self._pattern = (pattern.data.astype(int) - 1, pattern.indices, pattern.indptr,
+                             pattern.shape)  # the rows' entries in CSC order, and its structure
             self._dynamics = prog.AddLinearEqualityConstraint(
                 scipy.sparse.csc_matrix((m, len(self._xu))), np.zeros(m), self._xu)
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
         self.h = self.spec = None
+        self._xu_index = prog.FindDecisionVariableIndices(self._xu)
+        self._h_index = prog.FindDecisionVariableIndices(self._h_box.variables())
 
     def set_problem(self, spec):
         """The spec's boundary states (Eq 25–26) and bounds (Eq 27–28); no cuts."""
@@ -257,6 +264,25 @@ class _Transcription:
     def tf(self):
         return float(np.sum(self.h))
 
+    def knot_values(self, result):
+        """z: the knot values of a result, in the (x, u) ordering."""
+        return result.get_x_val()[self._xu_index]
+
+    def guess(self, z):
+        """All decision variables: the knot values z and the time steps."""
+        guess = np.zeros(self.prog.num_vars())
+        guess[self._xu_index], guess[self._h_index] = z, self.h
+        return guess
+
+    def trajectories(self, z):
+        """The collocation trajectory through the knot values z, as Drake's
+        ``ReconstructStateTrajectory`` and ``ReconstructInputTrajectory`` give it: the cubic
+        Hermite state through (x_k, f(x_k, u_k)) and the first-order-hold input."""
+        Xk, Uk = self.split(z)
+        times = np.r_[0.0, np.cumsum(self.h)]
+        return (PiecewisePolynomial.CubicHermite(times, Xk, self.model.derivatives(Xk, Uk)),
+                PiecewisePolynomial.FirstOrderHold(times, Uk[None]))
+
     def split(self, z):
         """Knot values (X 4 × N, U N) of z in the (x, u) ordering."""
         n = self.knots
@@ -266,8 +292,8 @@ class _Transcription:
         """The collocation rows linearised at z: D z' = D z − d(z)."""
         Xk, Uk = self.split(z)
         d, D = _hermite_simpson(self.model, self.h, Xk, Uk, jacobian=True)
-        A = scipy.sparse.csc_matrix((D.ravel(), (self._rows, self._cols)),
-                                    shape=(len(self._rows) // 10, len(self._xu)))
+        order, indices, indptr, shape = self._pattern
+        A = scipy.sparse.csc_matrix((D.ravel()[order], indices, indptr), shape=shape)
         rhs = A @ z - d.T.ravel()
         self._dynamics.evaluator().UpdateCoefficients(A, rhs)
         if self.kind == "scp" and self.cuts:
@@ -410,7 +436,7 @@ class _Transcription:
             solve_time += t
             if not result.is_success():
                 break
-            cuts = self.new_cuts(result.GetSolution(self.X), result.GetSolution(self.U))
+            cuts = self.new_cuts(*self.split(self.knot_values(result)))
             if not cuts:
                 break
             self.add_cuts(cuts)
@@ -432,15 +458,16 @@ class _Transcription:
         the knot bounds), keep the step if the true merit (``_merit``) falls by at least
         SCP_ACCEPT of the QP's predicted fall (then widen r where the step reached it), else
         shrink r; a QP infeasible in its region is tried again in a wider one. Converged when
-        a kept step's predicted fall is under SCP_TOL of the merit and every defect under
-        SCP_DEFECT_TOL; then cut where bounds break between knots and go on.
+        the QP predicts a change of the merit under SCP_TOL of it (kept or not: nothing left to
+        gain) and every defect is under SCP_DEFECT_TOL; then cut where bounds break between
+        knots and go on.
 
         The outcome: "converged"; "stalled" (the region shrinks to nothing with defects left,
         or no region up to SCP_RADIUS_MAX holds a linearised swing: none near the iterate);
         "iterations" (SCP_ITERATIONS were not enough); "failed" (a QP failed otherwise).
         """
         lo, hi = self.box
-        z = np.clip(guess[self.prog.FindDecisionVariableIndices(self._xu)], lo, hi)
+        z = np.clip(guess[self._xu_index], lo, hi)
         radius, merit, solve_time, accepted, result = SCP_RADIUS, self._merit(z), 0.0, None, None
         self.linearise(z)
         for iteration in range(1, SCP_ITERATIONS + 1):
@@ -455,7 +482,7 @@ class _Transcription:
                     return accepted or result, solve_time, iteration, "stalled"
                 radius = min(4 * radius, SCP_RADIUS_MAX)
                 continue
-            z_new = result.GetSolution(self._xu)
+            z_new = self.knot_values(result)
             predicted = merit - self.cost(self.split(z_new)[1])
             merit_new, step = self._merit(z_new), np.max(np.abs(z_new - z))
             kept = merit - merit_new >= SCP_ACCEPT * predicted
@@ -465,7 +492,7 @@ class _Transcription:
                 z, merit, accepted = z_new, merit_new, result
             else:
                 radius = 0.5 * min(radius, step)
-            if (kept and predicted <= SCP_TOL * merit) or radius < SCP_RADIUS_MIN:
+            if abs(predicted) <= SCP_TOL * merit or radius < SCP_RADIUS_MIN:
                 if accepted is None or np.max(np.abs(self.defects(z))) > SCP_DEFECT_TOL:
                     return accepted or result, solve_time, iteration, "stalled"
                 cuts = self.new_cuts(*self.split(z))
@@ -689,15 +716,11 @@ def _plan(loes, spec, model, solver, knots, verify):
         nonlocal solve_time, build_time, iterations, outcome
         start = time.perf_counter()
         trans.set_mesh(tf / (knots - 1))
-        guess = None
-        if warm is not None:
-            guess = np.zeros(trans.prog.num_vars())
-            guess[trans.prog.FindDecisionVariableIndices(trans._xu)] = guess_xu
-            guess[trans.prog.FindDecisionVariableIndices(trans._h_box.variables())] = trans.h
+        guess = None if warm is None else trans.guess(guess_xu)
         result, t_solve, iterations, outcome = trans.solve(solver_obj, options, guess)
         solve_time += t_solve
         build_time += time.perf_counter() - start - t_solve
-        value = (trans.cost(result.GetSolution(trans.U)) + spec.time_cost * tf
+        value = (trans.cost(trans.split(trans.knot_values(result))[1]) + spec.time_cost * tf
                  if result.is_success() and outcome != "stalled" else math.inf)
         sweep.append((tf, value))
         return value, result
@@ -728,21 +751,22 @@ def _plan(loes, spec, model, solver, knots, verify):
             f"infeasible: no swing from x0={list(spec.x0)} to x_F={list(spec.xf)} in "
             f"t_F={best_tf:g} s within the bounds on Eq 7: sequential convex programming "
             f"stalls with collocation defects up to "
-            f"{np.max(np.abs(trans.defects(best.GetSolution(trans._xu)))):.2g}")
+            f"{np.max(np.abs(trans.defects(trans.knot_values(best)))):.2g}")
     status = _status(best)
     if iterations is not None:
         status += (f"; SCP converged in {iterations} iterations" if outcome == "converged" else
                    f"; SCP NOT converged after {iterations} iterations (largest defect "
-                   f"{np.max(np.abs(trans.defects(best.GetSolution(trans._xu)))):.2g})")
-    cost = trans.cost(best.GetSolution(trans.U))
+                   f"{np.max(np.abs(trans.defects(trans.knot_values(best)))):.2g})")
+    z = trans.knot_values(best)
+    cost = trans.cost(trans.split(z)[1])
+    state, u = trans.trajectories(z)
     method = "NLP" if trans.kind == "nlp" else trans.kind.upper()
     plan = SwingPlan(
         loes=loes, spec=spec.with_tf(best_tf), model=model, tf=float(best_tf), knots=knots,
         solver=best.get_solver_id().name(), status=status,
         program_type=GetProgramType(trans.prog).name.lstrip("k"), cost=cost,
         objective=cost + spec.time_cost * best_tf, solve_time_s=solve_time,
-        build_time_s=build_time, state_trajectory=trans.dc.ReconstructStateTrajectory(best),
-        input_trajectory=trans.dc.ReconstructInputTrajectory(best),
+        build_time_s=build_time, state_trajectory=state, input_trajectory=u,
         pendulum_length=trans.model.length if model == "pendulum"
         else (spec.cable_length or loes.pendulum_length),
         cuts=len(trans.cuts), tf_sweep=sweep, method=method, iterations=iterations,
@@ -757,9 +781,10 @@ def _verify(plan):
     RK5), terminal error and bound violation."""
     spec, u = plan.spec, plan.input_trajectory
     knot_times = np.array(u.get_segment_times())
+    Uk = u.vector_values(knot_times)[0]
     if plan.model == "loes":
-        t, X = simulate_loes(plan.loes, knot_times, u.vector_values(knot_times)[0], spec.x0)
+        t, X = simulate_loes(plan.loes, knot_times, Uk, spec.x0)
     else:
         t, X = plan.eq7_response
     plan.terminal_error = X[:, -1] - np.array(spec.xf)
-    plan.max_bound_violation = bound_violation(X, u.vector_values(t), spec)
+    plan.max_bound_violation = bound_violation(X, np.interp(t, knot_times, Uk), spec)
