@@ -26,7 +26,8 @@ from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import as_scenario
 
 __all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "centred_altitude",
-           "plan_mission", "evaluate_flight", "outcome_line", "run_mission", "trial"]
+           "plan_mission", "evaluate_flight", "outcome_line", "planner", "planner_text",
+           "run_mission", "trial"]
 
 ABORT_CAUSES = {ABORT_TRACKING: "tracking error", ABORT_SWING: "swing predicted off the plan",
                 ABORT_REPLAN: "no feasible re-plan to x_F"}
@@ -240,7 +241,7 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
     if plan is not None:
         say(f"  x_F = ({', '.join(f'{v:.2f}' for v in mission_plan.spec.xf)}), cruise z = "
             f"{mission_plan.z_cruise:.3f} m, cost {plan.cost:.3f}, t_F {plan.tf:.1f} s, "
-            f"solved by {plan.solver} in {plan.solve_time_s * 1e3:.1f} ms; predicted least "
+            f"{planner_text(plan)} in {plan.solve_time_s * 1e3:.1f} ms; predicted least "
             f"clearance {mission_plan.predicted_clearance_m * 100:.1f} cm")
     say("verdict before stage II: " + ("GO" if not mission_plan.refused
                                        else f"REFUSED — {mission_plan.refusal}"))
@@ -283,6 +284,19 @@ def outcome_line(outcome):
     return text + (f" ({outcome['cause']})" if outcome["cause"] else "")
 
 
+def planner(plan) -> dict:
+    """Who planned ``plan``: its model, solver and method (QP, SCP with its iterations, NLP)."""
+    return {"model": plan.model, "solver": plan.solver, "method": plan.method,
+            "iterations": plan.iterations, "converged": plan.converged}
+
+
+def planner_text(plan) -> str:
+    """``planner`` in words: "the pendulum model solved by Clarabel (SCP, 6 QPs)"."""
+    how = f"SCP, {plan.iterations} QPs" if plan.method == "SCP" else plan.method
+    return (f"the {plan.model} model solved by {plan.solver} ({how}"
+            f"{'' if plan.converged else ', NOT converged'})")
+
+
 def trial(scenario, seed, trackers=TRACKERS):
     """One Monte Carlo trial on ``scenario`` with mocap noise seed ``seed``: a small record."""
     scenario = as_scenario(scenario)
@@ -297,5 +311,6 @@ def trial(scenario, seed, trackers=TRACKERS):
     return {"seed": seed, "K": est.K, "wn": est.wn, "zeta": est.zeta,
             "xf": None if mp.spec is None else list(mp.spec.xf), "z_cruise": mp.z_cruise,
             "predicted_clearance_m": mp.predicted_clearance_m, "refusal": mp.refusal,
+            "planner": None if mp.plan is None else planner(mp.plan),
             "trackers": {name: {**{k: o.get(k) for k in keys}, "contacts": len(o["contacts"])}
                          for name, o in result.outcomes.items()}}

@@ -226,7 +226,8 @@ def report_json(result) -> dict:
         "cost": plan.cost, "tf": plan.tf, "x0": list(mp.spec.x0), "xf": list(mp.spec.xf),
         "z_cruise": mp.z_cruise, "terminal": mp.terminal,
         "predicted_clearance_m": mp.predicted_clearance_m, "model": plan.model,
-        "solver": plan.solver, "status": plan.status, "details": plan.summary()}
+        "solver": plan.solver, "method": plan.method, "status": plan.status,
+        "details": plan.summary()}
     return jsonable({
         "tracker": tracker,
         "passed": outcome["passed"],
@@ -309,7 +310,8 @@ def _plan_lines(r, plan):
               f"From y_0 = {plan['x0'][0]:.2f} m to x_F = ({', '.join(f'{v:.2f}' for v in plan['xf'])}) "
               f"(chosen from the {plan['terminal']}) at cruise z = {plan['z_cruise']:.3f} m; "
               f"t_F = {plan['tf']:.2f} s, cost ∫ÿ² = {plan['cost']:.3f} m²/s³, {plan['model']} model, "
-              f"{plan['solver']} ({plan['status']}) in {r['solve_times_s']['plan_solve'] * 1e3:.1f} ms "
+              f"{plan['solver']} ({plan['method']}; {plan['status']}) in "
+              f"{r['solve_times_s']['plan_solve'] * 1e3:.1f} ms "
               f"(planning in all {r['solve_times_s']['planning_total']:.2f} s)."]
     if plan["predicted_clearance_m"] is not None:
         lines[-1] += f" Predicted least clearance {_cm(plan['predicted_clearance_m'])} cm."

@@ -99,7 +99,8 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
     ``seed`` seeds both the perturbation (``np.random.default_rng(seed)``) and the mocap noise.
     The record: ``seed``, ``draws``, the identified LOES (``K``, ``wn`` rad/s, ``zeta``), the
     chosen ``xf`` and ``z_cruise`` (m; None when refused while planning), the
-    ``predicted_clearance_m`` and the ``refusal`` (None: go), and per tracker ``passed``,
+    ``predicted_clearance_m`` and the ``refusal`` (None: go), the ``planner`` of the plan
+    (model, solver, method; None when refused while planning), and per tracker ``passed``,
     ``refused``, ``cause``, ``aborted``, ``contacts``, ``min_clearance_m`` per body and
     ``least_clearance_m`` (None when not flown to the wall), ``y_e_at_tf`` and the stop's
     ``stopping_distance_m``, ``peak_speed_after_pass``, ``largest_swing_deg_after_pass``; or
@@ -116,6 +117,7 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
     predicted = result["predicted_clearance_m"]
     record["predicted_clearance_m"] = float(predicted) if math.isfinite(predicted) else None
     record["refusal"] = result["refusal"]
+    record["planner"] = result["planner"]
     record["trackers"] = {}
     for name, o in result["trackers"].items():
         clearance = (None if o["min_clearance_m"] is None else

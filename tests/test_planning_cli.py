@@ -17,6 +17,9 @@ INFEASIBLE = {
     "tF=0.8s": lambda tmp: ["--tf", "0.8"],
     "x_F outside bounds": lambda tmp: ["--spec", spec_file(tmp, {"xf": "[1.2, 2.0, 0.8, 0.0]"})],
     "|u|<=0.5": lambda tmp: ["--spec", spec_file(tmp, {"u_min": -0.5, "u_max": 0.5})],
+    "Eq 7 on a 0.72 m cable, |u|<=1.8": lambda tmp: [
+        "--model", "pendulum",
+        "--spec", spec_file(tmp, {"cable_length": 0.72, "u_min": -1.8, "u_max": 1.8})],
 }
 
 
@@ -79,3 +82,9 @@ def test_a_swing_up_beyond_the_stated_longest_is_bad_input_at_once(tf, capsys):
     assert main(["plan", "--tf", tf]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "longest swing-up planned, 30 s" in err
+
+
+def test_the_pendulum_plan_reports_its_convex_solver(capsys):
+    assert main(["plan", "--model", "pendulum", "--json", "-"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert (summary["solver"], summary["method"], summary["converged"]) == ("Clarabel", "SCP", True)

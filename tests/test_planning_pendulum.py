@@ -1,13 +1,18 @@
 """The nonlinear pendulum of Eq 7: its link to the LOES, and plans on it."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.integrate
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.planning import DirectCollocation
 from pydrake.systems.primitives import Linearize
 
 from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
-from quadload_drake.planning.collocation import plan_swing
+from quadload_drake.planning import collocation
+from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.pendulum import Pendulum, pendulum_for
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.world import GRAVITY
@@ -90,3 +95,66 @@ def test_pendulum_cannot_reach_a_load_offset_beyond_its_cable():
     assert Loes(PAPER_LOES.K, PAPER_LOES.wn, PAPER_LOES.zeta).pendulum_length < 0.6
     with pytest.raises(InputError, match="infeasible.*beyond"):
         plan_swing(PAPER_LOES, spec, model="pendulum")
+
+
+def test_the_convex_iterations_linearise_drakes_own_collocation_constraint():
+    """The defects and Jacobian the SCP linearises are DirectCollocationConstraint's (AutoDiff)."""
+    model = collocation._make_model(PAPER_LOES, "pendulum", 1.0)
+    rng = np.random.default_rng(7)
+    h, X, U = 0.07, rng.normal(scale=0.6, size=(4, 2)), rng.normal(scale=3.0, size=2)
+    d, D = collocation._hermite_simpson(model, np.array([h]), X, U, jacobian=True)
+    dc = DirectCollocation(model.system, model.system.CreateDefaultContext(), 2, h, h)
+    y = dc.prog().generic_constraints()[0].evaluator().Eval(
+        InitializeAutoDiff(np.r_[h, X[:, 0], X[:, 1], U]))  # (h, x_k, x_k+1, u_k, u_k+1)
+    np.testing.assert_allclose(d[:, 0], ExtractValue(y).ravel(), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(D[0], ExtractGradient(y)[:, [1, 2, 3, 4, 9, 5, 6, 7, 8, 10]],
+                               rtol=1e-12, atol=1e-12)
+
+
+needs_snopt = pytest.mark.skipif("snopt" not in available_solvers(),
+                                 reason="SNOPT is not available in this Drake build")
+AGAINST_SNOPT = {(0.0, 5.0): "the flown case", (1.0, 3.0): "bounds active between knots"}
+
+
+@pytest.fixture(scope="module")
+def scp_and_snopt():
+    plans = {}
+    for y0, tf in AGAINST_SNOPT:
+        spec = SwingSpec().with_y0(y0).with_tf(tf)
+        plans[y0, tf] = (plan_swing(PAPER_LOES, spec, model="pendulum"),
+                         plan_swing(PAPER_LOES, spec, model="pendulum", solver="snopt"),
+                         plan_swing(PAPER_LOES, spec))
+    return plans
+
+
+@needs_snopt
+@pytest.mark.parametrize("case", list(AGAINST_SNOPT), ids=lambda c: f"y0={c[0]:g},tF={c[1]:g}")
+def test_sequential_convex_programming_reaches_the_snopt_optimum(scp_and_snopt, case):
+    scp, snopt, _ = scp_and_snopt[case]
+    assert scp.converged and (scp.solver, snopt.solver) == ("Clarabel", "SNOPT")
+    assert scp.cost == pytest.approx(snopt.cost, rel=1e-4)
+
+
+@needs_snopt
+@pytest.mark.parametrize("case", list(AGAINST_SNOPT), ids=lambda c: f"y0={c[0]:g},tF={c[1]:g}")
+def test_its_plan_meets_x_F_and_the_bounds_on_eq7_as_the_loes_plan_does_on_the_loes(
+        scp_and_snopt, case):
+    scp, _, loes = scp_and_snopt[case]
+    assert np.max(np.abs(scp.terminal_error)) <= np.max(np.abs(loes.terminal_error))
+    assert scp.max_bound_violation <= max(loes.max_bound_violation, 1e-6)
+
+
+def test_a_swing_eq7_cannot_make_within_the_bounds_is_reported_infeasible():
+    """|u| <= 1.8 m/s² on a 0.72 m cable: the LOES makes it, the pendulum (cos θ less authority)
+    cannot (SNOPT agrees: its code 13)."""
+    spec = dataclasses.replace(SwingSpec(), cable_length=0.72, u_min=-1.8, u_max=1.8)
+    assert plan_swing(PAPER_LOES, spec, verify=False).cost > 0
+    with pytest.raises(InputError, match="infeasible"):
+        plan_swing(PAPER_LOES, spec, model="pendulum", verify=False)
+
+
+def test_an_iteration_cut_short_is_reported_not_converged(monkeypatch):
+    monkeypatch.setattr(collocation, "SCP_ITERATIONS", 2)
+    plan = plan_swing(PAPER_LOES, SwingSpec(), model="pendulum", verify=False)
+    assert not plan.converged and "NOT converged after 2 iterations" in plan.status
+    assert plan.summary()["converged"] is False

@@ -52,6 +52,12 @@ def test_report_json_has_the_issues_keys_and_is_strict_json(result):
     assert json.loads(json.dumps(report, allow_nan=False)) == report
 
 
+def test_the_default_mission_plans_without_snopt_or_ipopt_and_says_so(result):
+    plan = report_json(result)["plan"]
+    assert plan["model"] == "pendulum"
+    assert (plan["solver"], plan["method"]) == ("Clarabel", "SCP")
+
+
 def test_nan_and_inf_become_null(result):
     mission_plan = dataclasses.replace(result.mission_plan, predicted_clearance_m=math.nan)
     report = report_json(dataclasses.replace(_with_outcome(result, y_e_at_tf=math.inf),

@@ -159,16 +159,26 @@ def test_sweep_runs_the_derived_seeds_on_the_given_executor(monkeypatch):
     json.dumps(result)
 
 
-def test_a_trial_is_a_pure_function_of_world_and_seed():
-    """The only two trials of this file (one tracker each, ~7 s apiece)."""
-    first = run_trial(BASE, 12345, trackers=("paper",))
-    again = run_trial(BASE, 12345, trackers=("paper",))
+@pytest.fixture(scope="module")
+def two_trials():
+    """The only two trials of this file (one tracker each, ~7 s apiece), of the same seed."""
+    return run_trial(BASE, 12345, trackers=("paper",)), run_trial(BASE, 12345, trackers=("paper",))
+
+
+def test_a_trial_is_a_pure_function_of_world_and_seed(two_trials):
+    first, again = two_trials
     assert first == again
     assert json.loads(json.dumps(first)) == first
     assert first["draws"] == perturbed_scenario(BASE, np.random.default_rng(12345))[1]
     assert "error" not in first and set(first["trackers"]) == {"paper"}
     o = first["trackers"]["paper"]
     assert o["least_clearance_m"] == min(o["min_clearance_m"].values())
+
+
+def test_a_trial_names_the_solver_of_its_plan_and_it_is_convex(two_trials):
+    planner = two_trials[0]["planner"]
+    assert (planner["model"], planner["solver"], planner["method"]) == ("pendulum", "Clarabel",
+                                                                        "SCP")
 
 
 @pytest.fixture

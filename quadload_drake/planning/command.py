@@ -37,9 +37,10 @@ def add_arguments(parser):
     tf.add_argument("--tf-range", metavar="A,B",
                     help="free final time in [A, B] s, priced by the spec's time_cost")
     parser.add_argument("--model", choices=MODELS, default="loes",
-                        help="plan on the LOES (Eq 9, a convex QP) or the pendulum (Eq 7, NLP)")
-    parser.add_argument("--solver", help="clarabel (default on the LOES), osqp, snopt "
-                                         "(default on the pendulum), ipopt, nlopt")
+                        help="plan on the LOES (Eq 9, a convex QP) or the pendulum (Eq 7, by "
+                             "sequential convex programming)")
+    parser.add_argument("--solver", help="clarabel (the default), osqp; snopt, ipopt, nlopt "
+                                         "solve the same transcription as an NLP, as a check")
     parser.add_argument("--json", metavar="OUT", help="write the plan's numbers as JSON ('-': stdout)")
     parser.add_argument("--csv", metavar="OUT", help="write 50 Hz setpoints t,y_r,yd_r,ydd_r,y_e_pred")
     parser.add_argument("--plot", metavar="FIG.png", help="draw the plan (Fig 7's four panels)")
@@ -90,11 +91,14 @@ def run(args) -> int:
     if png is not None:
         files[args.plot] = png
     write_all(files)
+    if not plan.converged:
+        print(f"warning: the plan did not converge: {plan.status}", file=sys.stderr)
     if args.json == "-":
         sys.stdout.write(text)
     else:
         print(f"plan: {plan.model} y0={spec.x0[0]:g} m tF={plan.tf:.3f} s cost={plan.cost:.6g} "
-              f"m²/s³ solver={plan.solver} ({plan.status}) solve={plan.solve_time_s * 1e3:.2f} ms "
+              f"m²/s³ solver={plan.solver} {plan.method} ({plan.status}) "
+              f"solve={plan.solve_time_s * 1e3:.2f} ms "
               f"terminal_error={summary['terminal_error']:.2e} "
               f"max_bound_violation={plan.max_bound_violation:.2e}")
     return 0
