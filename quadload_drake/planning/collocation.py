@@ -54,6 +54,8 @@ NLP_ROUNDS = 4      # the same for an NLP solver: on Eq 7 the interpolant's peak
 NEAR_ACTIVE = 1e-3  # m, m/s, m/s²: how close to a bound a local maximum is cut along with it
 MAX_ROUNDS = 30     # solves per t_F (the first one and its refinements)
 FREE_TF_GRID = 5    # t_F values tried before the bounded Brent search of a free t_F
+KINK_TOLERANCE = 1e-6  # m/s² (m, m/s): an input (a state) this close to its bound is on it
+MESH_SPLIT = 4      # a saturated input's mesh: the intervals about its corners split in four
 CACHE_SIZE = 16     # transcriptions kept (one per model, LOES, cable, knot count and program)
 # Sequential convex programming on Eq 7 (the pendulum with a convex solver):
 SCP_PENALTY = 100.0     # μ of the ℓ1 merit ∫u² + μ‖defects‖₁ (above any collocation multiplier)
@@ -154,19 +156,18 @@ def _hermite_simpson(model, h, Xk, Uk, jacobian=False):
     return d, np.concatenate(ends, axis=2)
 
 
-def _mesh_steps(tf, knots, kinks=()):
-    """Time steps of ``knots`` knots on [0, t_F] with a knot at each kink time (a uniform mesh
-    without kinks): the intervals are shared among the pieces between kinks by their lengths."""
-    edges = np.unique(np.r_[0.0, [t for t in kinks if 0 < t < tf], tf])
-    pieces = np.diff(edges)
-    counts = np.maximum(1, np.round(pieces / tf * (knots - 1)).astype(int))
-    while counts.sum() != knots - 1:  # rounding: add to the coarsest, take from the finest
-        per = pieces / counts
-        if counts.sum() < knots - 1:
-            counts[np.argmax(per)] += 1
-        else:
-            counts[np.argmin(np.where(counts > 1, per, np.inf))] -= 1
-    return np.repeat(pieces / counts, counts)
+def _refined_steps(tf, knots, corners):
+    """The mesh for a saturated input: twice the knots, and every interval within one of a
+    corner (a kink of the optimal input) split in MESH_SPLIT, so that the first-order hold can
+    turn close to where the optimum does."""
+    n = 2 * (knots - 1)
+    h = tf / n
+    near = set()
+    for t in corners:
+        j = min(int(t / h), n - 1)
+        near.update(range(max(j - 1, 0), min(j + 2, n)))
+    return np.concatenate([np.full(MESH_SPLIT, h / MESH_SPLIT) if j in near else [h]
+                           for j in range(n)])
 
 
 class _Transcription:
@@ -412,6 +413,24 @@ class _Transcription:
         i_s, j_s = np.nonzero(peak)
         k_s = np.minimum(j_s // m, self.knots - 2)
         return [(int(k), float(j / m - k), int(i)) for i, j, k in zip(i_s, j_s, k_s)]
+
+    def corners(self, z):
+        """Where the optimal input has a kink the first-order hold can only turn at a knot:
+        the middle of each interval where it meets or leaves an input bound (Eq 28), and each
+        cut that holds a state bound there (Eq 27: where the state touches its bound the
+        costate jumps); empty if no input bound is met and left."""
+        Uk, t = self.split(z)[1], np.r_[0.0, np.cumsum(self.h)]
+        corners = []
+        for bound in (self.spec.u_min, self.spec.u_max):
+            on = np.abs(Uk - bound) <= KINK_TOLERANCE
+            corners += [0.5 * (t[k] + t[k + 1]) for k in np.flatnonzero(on[:-1] != on[1:])]
+        if not corners:
+            return []
+        for k, s, i in self.cuts:
+            value = self._cut_value(z[self._columns(k)], k, s, i)[0]
+            if i < 4 and min(abs(value - self.lo[i]), abs(value - self.hi[i])) <= KINK_TOLERANCE:
+                corners.append(float(t[k] + s * self.h[k]))
+        return corners
 
     def _solve_once(self, solver, options, guess):
         start = time.perf_counter()
@@ -703,27 +722,67 @@ def _plan(loes, spec, model, solver, knots, verify):
         warm = plan_swing(loes, spec, knots=knots, verify=False)
     trans = _transcription(loes, model, spec.cable_length, knots, solver)
     trans.set_problem(spec)
-    if warm is not None:
-        t_knots = np.linspace(0, spec.tf_min, knots)
-        x_loes = warm.state_trajectory.vector_values(t_knots)
-        x_loes[2] = np.clip(x_loes[2], -0.99 * trans.model.length, 0.99 * trans.model.length)
-        guess_xu = np.r_[trans.model.from_loes(x_loes).T.ravel(),
-                         warm.input_trajectory.vector_values(t_knots)[0]]
-    solve_time, sweep, iterations, outcome = 0.0, [], None, "converged"
+    solve_time, sweep, iterations, outcome = 0.0, [], 0, "converged"
     build_time = time.perf_counter() - build_start
 
-    def evaluate(tf):
+    def knot_guess(state, u):
+        """Knot values of the trajectories (state in LOES coordinates) on the current mesh."""
+        t = np.r_[0.0, np.cumsum(trans.h)]
+        x = state(t)
+        x[2] = np.clip(x[2], -0.99 * trans.model.length, 0.99 * trans.model.length)
+        return trans.guess(np.r_[trans.model.from_loes(x).T.ravel(), u(t)])
+
+    def evaluate(tf, steps=None, previous=None):
+        """Solve at t_F on a uniform mesh (or ``steps``), started from the LOES plan (or the
+        ``previous`` plan's trajectories); the objective and the result."""
         nonlocal solve_time, build_time, iterations, outcome
         start = time.perf_counter()
-        trans.set_mesh(tf / (knots - 1))
-        guess = None if warm is None else trans.guess(guess_xu)
-        result, t_solve, iterations, outcome = trans.solve(solver_obj, options, guess)
+        trans.set_mesh(tf / (trans.knots - 1) if steps is None else steps)
+        guess = None
+        if warm is not None:
+            source = warm if previous is None else previous
+            guess = knot_guess(source.loes_state,
+                               lambda t: source.input_trajectory.vector_values(t)[0])
+        result, t_solve, scp_iterations, outcome = trans.solve(solver_obj, options, guess)
+        if scp_iterations is not None:
+            iterations += scp_iterations
         solve_time += t_solve
         build_time += time.perf_counter() - start - t_solve
         value = (trans.cost(trans.split(trans.knot_values(result))[1]) + spec.time_cost * tf
                  if result.is_success() and outcome != "stalled" else math.inf)
-        sweep.append((tf, value))
+        if steps is None:
+            sweep.append((tf, value))
         return value, result
+
+    def plan_of(result, status=""):
+        z = trans.knot_values(result)
+        cost, tf = trans.cost(trans.split(z)[1]), trans.tf
+        state, u = trans.trajectories(z)
+        return SwingPlan(
+            loes=loes, spec=spec.with_tf(tf), model=model, tf=tf, knots=trans.knots,
+            solver=result.get_solver_id().name(), status=status,
+            program_type=GetProgramType(trans.prog).name.lstrip("k"), cost=cost,
+            objective=cost + spec.time_cost * tf, solve_time_s=solve_time,
+            build_time_s=build_time, state_trajectory=state, input_trajectory=u,
+            pendulum_length=trans.model.length if model == "pendulum"
+            else (spec.cable_length or loes.pendulum_length),
+            cuts=len(trans.cuts), tf_sweep=sweep,
+            method="NLP" if trans.kind == "nlp" else trans.kind.upper(),
+            iterations=iterations if trans.kind == "scp" else None,
+            converged=outcome == "converged")
+
+    def refine(tf, result):
+        """A saturated input is planned again on ``_refined_steps`` (its own transcription)."""
+        nonlocal trans
+        corners = trans.corners(trans.knot_values(result))
+        if not corners or trans.kind == "nlp":
+            return result
+        previous = None if warm is None else plan_of(result)
+        steps = _refined_steps(tf, knots, corners)
+        trans = _transcription(loes, model, spec.cable_length, len(steps) + 1, solver)
+        trans.set_problem(spec)
+        value, refined = evaluate(tf, steps, previous)
+        return refined
 
     best_tf = spec.tf_min
     best_value, best = evaluate(best_tf)
@@ -744,6 +803,8 @@ def _plan(loes, spec, model, solver, knots, verify):
         # the program holds the last t_F evaluated; rebuild the winner's for its trajectories
         if not math.isclose(trans.tf, best_tf, rel_tol=1e-12):
             best_value, best = evaluate(best_tf)
+    if best.is_success() and outcome != "stalled":
+        best = refine(best_tf, best)
     if not best.is_success():
         raise _infeasible(spec, best_tf, solver_obj.solver_id().name(), best)
     if outcome == "stalled":
@@ -753,24 +814,11 @@ def _plan(loes, spec, model, solver, knots, verify):
             f"stalls with collocation defects up to "
             f"{np.max(np.abs(trans.defects(trans.knot_values(best)))):.2g}")
     status = _status(best)
-    if iterations is not None:
+    if trans.kind == "scp":
         status += (f"; SCP converged in {iterations} iterations" if outcome == "converged" else
                    f"; SCP NOT converged after {iterations} iterations (largest defect "
                    f"{np.max(np.abs(trans.defects(trans.knot_values(best)))):.2g})")
-    z = trans.knot_values(best)
-    cost = trans.cost(trans.split(z)[1])
-    state, u = trans.trajectories(z)
-    method = "NLP" if trans.kind == "nlp" else trans.kind.upper()
-    plan = SwingPlan(
-        loes=loes, spec=spec.with_tf(best_tf), model=model, tf=float(best_tf), knots=knots,
-        solver=best.get_solver_id().name(), status=status,
-        program_type=GetProgramType(trans.prog).name.lstrip("k"), cost=cost,
-        objective=cost + spec.time_cost * best_tf, solve_time_s=solve_time,
-        build_time_s=build_time, state_trajectory=state, input_trajectory=u,
-        pendulum_length=trans.model.length if model == "pendulum"
-        else (spec.cable_length or loes.pendulum_length),
-        cuts=len(trans.cuts), tf_sweep=sweep, method=method, iterations=iterations,
-        converged=outcome == "converged")
+    plan = plan_of(best, status)
     if verify:
         _verify(plan)
     return plan
