@@ -127,6 +127,6 @@ def test_setpoints_are_the_plan_at_50_hz(plans):
 def test_a_saturated_input_costs_within_1e_4_of_the_exact_optimum():
     """(1 m, 2 s): the input rides |u| = 6 on three arcs and y_e touches −0.7 m. The exact
     optimum, 31.76440 m²/s³, is the transcription's limit on fine uniform meshes (401 and 449
-    knots agree within 2e-7); the uniform 29-knot mesh alone costs 0.36 % more."""
+    knots agree within 2e-6); the uniform 29-knot mesh alone costs 0.36 % more."""
     plan = plan_swing(PAPER_LOES, SwingSpec().with_y0(1.0).with_tf(2.0), verify=False)
     assert plan.cost == pytest.approx(31.76440, rel=1e-4)
