@@ -1,10 +1,14 @@
-"""Speed of the swing-up planner (medians of repeated runs, solve time apart from build time).
+"""Speed of the swing-up planner (medians of repeated runs).
 
     python bench/bench_plan.py [--repeat N]
 
-Goals (issue 4): default path ≤ 4 ms per fixed-t_F paper case, the nine Fig 7 cases ≤ 0.1 s in
-all, free t_F ≤ 50 ms, the pendulum model ≤ 0.5 s; SNOPT and IPOPT on the same transcription
-for comparison.
+LOES (Eq 9): the wall time from spec to verified plan (the build, the convex QP and its cuts,
+the trajectories, the exact simulation of the plan), the transcription built once per knot
+count and its numbers updated (the first plan of a knot count pays the DirectCollocation build,
+printed apart); the nine Fig 7 cases, the Fig 7 set in all, a free t_F. Pendulum (Eq 7): one
+plan at fixed t_F by sequential convex programming (the default), and by SNOPT and IPOPT on the
+same transcription, on the nine cases.
+Goals: a LOES plan ≤ 2 ms median over the nine cases; a pendulum plan ≤ 20 ms median.
 """
 
 import argparse
@@ -12,57 +16,75 @@ import statistics
 import time
 
 from quadload_drake.loes import PAPER_LOES
+from quadload_drake.planning import collocation
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec, paper_cases
 
 
 def timed(repeat, **kwargs):
-    """Medians over ``repeat`` plans: (solve s, build s, wall s without verification, plan)."""
-    runs = []
+    """(median wall s, median solve s, the last plan) of ``repeat`` plans on the paper's LOES."""
+    walls, solves = [], []
     for _ in range(repeat):
         start = time.perf_counter()
-        plan = plan_swing(PAPER_LOES, verify=False, **kwargs)
-        runs.append((plan.solve_time_s, plan.build_time_s, time.perf_counter() - start))
-    return [statistics.median(r[i] for r in runs) for i in range(3)] + [plan]
+        plan = plan_swing(PAPER_LOES, **kwargs)
+        walls.append(time.perf_counter() - start)
+        solves.append(plan.solve_time_s)
+    return statistics.median(walls), statistics.median(solves), plan
+
+
+def cold_build(spec):
+    """Wall time of the first plan of a knot count (the transcription built), s."""
+    collocation._TRANSCRIPTIONS.clear()
+    start = time.perf_counter()
+    plan_swing(PAPER_LOES, spec)
+    return time.perf_counter() - start
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=15)
+    parser.add_argument("--repeat", type=int, default=21)
     n = parser.parse_args().repeat
-    print(f"{'case':>14} {'solver':>9} {'solve ms':>9} {'build ms':>9} {'wall ms':>8} "
-          f"{'cost':>10} {'cuts':>4}")
-    totals = {"solve": 0.0, "wall": 0.0}
-    default = {}
+    print("LOES, spec to verified plan (Clarabel):")
+    print(f"{'case':>14} {'knots':>5} {'cuts':>4} {'wall ms':>8} {'solve ms':>9} {'cold ms':>8} "
+          f"{'cost':>10}")
+    walls, total = [], 0.0
     for (y0, tf), spec in paper_cases():
-        solve, build, wall, plan = timed(n, spec=spec)
-        default[(y0, tf)] = solve
-        totals["solve"] += solve
-        totals["wall"] += wall
-        print(f"{f'({y0:g} m, {tf:g} s)':>14} {plan.solver:>9} {solve * 1e3:9.2f} "
-              f"{build * 1e3:9.2f} {wall * 1e3:8.2f} {plan.cost:10.6f} {plan.cuts:4d}")
-    print(f"nine Fig 7 cases: solve {totals['solve'] * 1e3:.1f} ms, wall {totals['wall'] * 1e3:.1f} ms "
-          f"(goal <= 100 ms); median case solve "
-          f"{statistics.median(default.values()) * 1e3:.2f} ms (goal <= 4 ms)")
-
-    for solver in ("snopt", "ipopt"):
-        spec = SwingSpec()
-        solve, build, wall, plan = timed(max(3, n // 3), spec=spec, solver=solver)
-        ratio = solve / default[(0.0, 5.0)]
-        print(f"{'(0 m, 5 s)':>14} {plan.solver:>9} {solve * 1e3:9.2f} {build * 1e3:9.2f} "
-              f"{wall * 1e3:8.2f} {plan.cost:10.6f} {plan.cuts:4d}  x{ratio:.0f} the default solve")
-
+        cold = cold_build(spec)
+        wall, solve, plan = timed(n, spec=spec)
+        walls.append(wall)
+        total += wall
+        print(f"{f'({y0:g} m, {tf:g} s)':>14} {plan.knots:5d} {plan.cuts:4d} {wall * 1e3:8.2f} "
+              f"{solve * 1e3:9.2f} {cold * 1e3:8.2f} {plan.cost:10.6f}")
+    print(f"median case {statistics.median(walls) * 1e3:.2f} ms (goal <= 2 ms); the nine cases "
+          f"{total * 1e3:.1f} ms in all")
+    saturated = SwingSpec().with_y0(1.0).with_tf(2.0)
+    wall, solve, plan = timed(max(3, n // 3), spec=saturated)
+    print(f"(1 m, 2 s), the input saturated: {plan.knots} knots after refinement, wall "
+          f"{wall * 1e3:.1f} ms, cost {plan.cost:.6f}")
     free = SwingSpec().with_tf(3.0, 7.0)
     free.time_cost = 0.5
-    solve, build, wall, plan = timed(n, spec=free)
-    print(f"free t_F in [3, 7] s, time cost 0.5: t_F = {plan.tf:.3f} s, objective "
-          f"{plan.objective:.6f}, {len(plan.tf_sweep)} QPs: solve {solve * 1e3:.1f} ms, "
-          f"wall {wall * 1e3:.1f} ms (goal <= 50 ms)")
+    wall, solve, plan = timed(n, spec=free)
+    print(f"free t_F in [3, 7] s, time cost 0.5: t_F = {plan.tf:.3f} s, {len(plan.tf_sweep)} "
+          f"QPs: wall {wall * 1e3:.1f} ms")
 
-    solve, build, wall, plan = timed(max(3, n // 3), spec=SwingSpec(), model="pendulum")
-    print(f"pendulum model (0 m, 5 s), {plan.solver} warm-started from the LOES plan: solve "
-          f"{solve * 1e3:.0f} ms, wall {wall * 1e3:.0f} ms (goal <= 500 ms), cost "
-          f"{plan.cost:.6f}")
+    print("\npendulum (Eq 7), fixed t_F, no verification:")
+    solvers = ["clarabel"] + [s for s in ("snopt", "ipopt") if s in collocation.available_solvers()]
+    print(f"{'case':>14} " + " ".join(f"{s + ' ms':>11}" for s in solvers)
+          + f" {'SCP QPs':>7} {'cost rel. to snopt':>18}")
+    medians = {s: [] for s in solvers}
+    for (y0, tf), spec in paper_cases():
+        row, plans = [], {}
+        for solver in solvers:
+            wall, _, plans[solver] = timed(n if solver == "clarabel" else max(3, n // 7), spec=spec,
+                                           model="pendulum", solver=solver, verify=False)
+            medians[solver].append(wall)
+            row.append(f"{wall * 1e3:11.1f}")
+        scp = plans["clarabel"]
+        rel = (f"{(scp.cost - plans['snopt'].cost) / plans['snopt'].cost:+18.1e}"
+               if "snopt" in plans else f"{'-':>18}")
+        print(f"{f'({y0:g} m, {tf:g} s)':>14} " + " ".join(row) + f" {scp.iterations:7d} {rel}")
+    print("median case: " + ", ".join(f"{s} {statistics.median(v) * 1e3:.1f} ms"
+                                      for s, v in medians.items()) + " (goal: SCP <= 20 ms)")
 
 
 if __name__ == "__main__":

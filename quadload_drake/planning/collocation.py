@@ -68,14 +68,15 @@ SCP_ITERATIONS = 60
 _INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
 
 
+@functools.cache
 def available_solvers():
-    """Names (keys of SOLVERS) of the solvers this Drake build can run."""
+    """Names (keys of SOLVERS) of the solvers this Drake build can run (a tuple)."""
     names = []
     for name, cls in SOLVERS.items():
         solver = cls()
         if solver.available() and solver.enabled():
             names.append(name)
-    return names
+    return tuple(names)
 
 
 def _solver(name):
@@ -248,17 +249,22 @@ class _Transcription:
 
     def set_mesh(self, steps):
         """Fix the time steps (one, or one per interval): the exact FOH cost, the collocation
-        rows on the LOES, and the cuts again (at the same fractions of their intervals)."""
+        rows on the LOES (left as they are if the steps are), and the cuts again (at the same
+        fractions of their intervals)."""
         n = self.knots
-        h = self.h = np.broadcast_to(np.asarray(steps, float), (n - 1,)).copy()
+        h = np.broadcast_to(np.asarray(steps, float), (n - 1,)).copy()
+        cuts = self.cuts
+        self._clear_cuts()
+        if self.h is not None and np.array_equal(h, self.h):  # the numbers are in place
+            self.add_cuts(cuts)
+            return
+        self.h = h
         self._h_box.evaluator().set_bounds(h, h)
         H = (np.diag(np.r_[h, 0.0] + np.r_[0.0, h]) / 3
              + np.diag(h / 6, 1) + np.diag(h / 6, -1))
         self._cost.evaluator().UpdateCoefficients(2 * H, np.zeros(n))  # ∫u² = uᵀHu
         if self.kind == "qp":  # exact: the LOES's defects are linear and vanish at zero
             self.linearise(np.zeros(len(self._xu)))
-        cuts = self.cuts
-        self._clear_cuts()
         self.add_cuts(cuts)
 
     @property

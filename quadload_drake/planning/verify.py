@@ -8,7 +8,8 @@ d/dt (x, u, u̇) = (A x + B u, u̇, 0).
 import math
 
 import numpy as np
-import scipy.linalg
+from pydrake.systems.analysis import DiscreteTimeApproximation
+from pydrake.systems.primitives import LinearSystem
 
 __all__ = ["simulate_loes", "bound_violation", "GRID_STEP"]
 
@@ -30,9 +31,18 @@ def _foh_columns(Phi, h):
                            (Phi[..., n + 1] / h)[..., None]], axis=-1)
 
 
+def _exponential(M, tau):
+    """e^{Mτ}, by Drake's zero-order-hold discretisation of ẋ = M x (Eigen's matrix exponential;
+    scipy's costs ~100x more here when OpenBLAS's threads compete for the cores)."""
+    n = M.shape[0]
+    system = LinearSystem(M, np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, 1)))
+    return DiscreteTimeApproximation(system, tau).A()
+
+
 def _substep_maps(M, n, h, m):
-    """foh_maps at τ = h/m, 2h/m, …, h: e^{M jτ} = (e^{Mτ})^j, one exponential."""
-    step = scipy.linalg.expm(M * h / m)
+    """Maps of x(t_k + τ) from (x_k, u_k, u_{k+1}) at τ = h/m, 2h/m, …, h:
+    e^{M jτ} = (e^{Mτ})^j, one exponential."""
+    step = _exponential(M, h / m)
     powers = [step]
     for _ in range(m - 1):
         powers.append(powers[-1] @ step)
@@ -50,19 +60,22 @@ def simulate_loes(loes, knot_times, u_knots, x0, max_step=GRID_STEP):
     steps = np.diff(knot_times)
     m = max(1, math.ceil(steps.max() / max_step - 1e-9))
     M, n = _augmented(loes.A, loes.B), loes.A.shape[0]
-    maps = {}
-    x = np.asarray(x0, dtype=float)
-    states = [x[:, None]]
-    for k, h in enumerate(steps):
-        if h not in maps:
-            maps[h] = _substep_maps(M, n, h, m)  # (m, 4, 6)
-        sub = maps[h] @ np.concatenate([x, u[k:k + 2]])  # (m, 4)
-        states.append(sub.T)
-        x = sub[-1]
-    t = np.concatenate([knot_times[:1]]
-                       + [a + (b - a) * np.arange(1, m + 1) / m
-                          for a, b in zip(knot_times[:-1], knot_times[1:])])
-    return t, np.hstack(states)
+    keys = np.round(steps / steps.max(), 9)  # equal steps, up to the knot times' round-off
+    maps = {key: _substep_maps(M, n, steps[np.argmax(keys == key)], m) for key in set(keys)}
+    pairs = np.stack([u[:-1], u[1:]])  # (2, N−1): (u_k, u_{k+1})
+    drive = {key: E[-1][:, n:] @ pairs for key, E in maps.items()}
+    x, knots = np.asarray(x0, dtype=float), []
+    for k, key in enumerate(keys):  # knot to knot, then every substep at once
+        knots.append(x)
+        x = maps[key][-1][:, :n] @ x + drive[key][:, k]
+    Z = np.column_stack([knots, pairs.T])  # (N−1, 6): (x_k, u_k, u_{k+1})
+    sub = np.empty((len(keys), m, n))
+    for key, E in maps.items():
+        rows = keys == key
+        sub[rows] = np.einsum("mij,kj->kmi", E, Z[rows])
+    t = knot_times[:-1, None] + steps[:, None] * (np.arange(1, m + 1) / m)
+    return (np.r_[knot_times[0], t.ravel()],
+            np.column_stack([np.asarray(x0, float), sub.reshape(-1, n).T]))
 
 
 def bound_violation(X, U, spec) -> float:
