@@ -47,7 +47,7 @@ MODELS = ("loes", "pendulum")
 
 PHASE_STEP = 0.3    # rad: ω_n·h per knot interval; Hermite–Simpson then lands within ~2e-4 of x_F
 CUT_TOLERANCE = 1e-6  # m, m/s, m/s²: bound excess of the trajectory that triggers a cut
-NLP_ROUNDS = 4      # the same for an NLP solver: on Eq 7 the interpolant's peaks drift between
+NLP_ROUNDS = 4      # the same on Eq 7 (NLP or SCP): there the interpolant's peaks drift between
                     # rounds and the cuts need not settle (seen: 30 rounds, 160 s with SNOPT on a
                     # 47° swing, when the simulated violation was 6e-6 after the first few);
                     # the verification's simulated violation is what the plan reports
@@ -61,10 +61,13 @@ CACHE_SIZE = 16     # transcriptions kept (one per model, LOES, cable, knot coun
 SCP_PENALTY = 100.0     # μ of the ℓ1 merit ∫u² + μ‖defects‖₁ (above any collocation multiplier)
 SCP_RADIUS = 0.5        # initial trust region on every knot value (m, m/s, rad, rad/s, m/s²)
 SCP_RADIUS_MIN, SCP_RADIUS_MAX = 1e-8, 4.0
-SCP_ACCEPT = 0.1        # a step is kept if the true merit falls by ≥ 10 % of the predicted fall
+SCP_ACCEPT = 0.1        # a step is kept if the true merit falls by ≥ 10 % of the predicted fall,
+SCP_MEMORY = 4          # from the largest of the last merits kept (non-monotone: curved defects
+                        # and cuts otherwise reject the full steps near the optimum)
 SCP_TOL = 1e-5          # converged: the predicted fall of the merit, relative, and
 SCP_DEFECT_TOL = 1e-6   # the largest collocation defect (rad/s, rad/s², as Drake's)
 SCP_ITERATIONS = 60
+SCP_CUT_SLACK = 64      # cuts whose linearisation may be broken, at the merit's price
 _INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
 
 
@@ -217,9 +220,15 @@ class _Transcription:
                              pattern.shape)  # the rows' entries in CSC order, and its structure
             self._dynamics = prog.AddLinearEqualityConstraint(
                 scipy.sparse.csc_matrix((m, len(self._xu))), np.zeros(m), self._xu)
+        if kind == "scp":  # elastic cuts: s⁺, s⁻ ≥ 0 per row, priced as the merit prices them
+            self._slack = prog.NewContinuousVariables(2 * SCP_CUT_SLACK, "cut_slack")
+            self._slack_box = prog.AddBoundingBoxConstraint(0.0, 0.0, self._slack)
+            prog.AddLinearCost(np.full(2 * SCP_CUT_SLACK, SCP_PENALTY), 0.0, self._slack)
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
         self.h = self.spec = None
         self._xu_index = prog.FindDecisionVariableIndices(self._xu)
+        if kind == "scp":
+            self._slack_index = prog.FindDecisionVariableIndices(self._slack)
         self._h_index = prog.FindDecisionVariableIndices(self._h_box.variables())
 
     def set_problem(self, spec):
@@ -357,7 +366,8 @@ class _Transcription:
             shape=(len(cuts), len(self._xu)))
 
     def _linearise_cuts(self, z):
-        """The pendulum's cuts linearised at z, in one linear constraint (SCP)."""
+        """The pendulum's cuts linearised at z, in one linear constraint (SCP), elastic: the
+        first SCP_CUT_SLACK rows may be broken at the merit's price μ per unit."""
         values, rows = [], []
         for k, s, i in self.cuts:
             y = self._cut_value(InitializeAutoDiff(z[self._columns(k)]), k, s, i)
@@ -366,9 +376,18 @@ class _Transcription:
         A = self._cut_matrix(np.array(rows), self.cuts)
         shift = A @ z - np.array(values)
         i_s = [i for _, _, i in self.cuts]
+        c, pool = len(self.cuts), SCP_CUT_SLACK
+        elastic = np.arange(min(c, pool))  # rows with slack: row − s⁺ + s⁻ within the bounds
+        S = scipy.sparse.csc_matrix((np.r_[-np.ones(elastic.size), np.ones(elastic.size)],
+                                     (np.r_[elastic, elastic], np.r_[elastic, pool + elastic])),
+                                    shape=(c, 2 * pool))
+        A = scipy.sparse.hstack([A, S], format="csc")
+        upper = np.zeros(2 * pool)
+        upper[elastic], upper[pool + elastic] = np.inf, np.inf
+        self._slack_box.evaluator().set_bounds(np.zeros(2 * pool), upper)
         if self._cut_linear is None:
-            self._cut_linear = self.prog.AddLinearConstraint(A, self.lo[i_s] + shift,
-                                                             self.hi[i_s] + shift, self._xu)
+            self._cut_linear = self.prog.AddLinearConstraint(
+                A, self.lo[i_s] + shift, self.hi[i_s] + shift, np.r_[self._xu, self._slack])
         else:
             self._cut_linear.evaluator().UpdateCoefficients(A, self.lo[i_s] + shift,
                                                             self.hi[i_s] + shift)
@@ -377,6 +396,9 @@ class _Transcription:
         for binding in self._cut_bindings + ([self._cut_linear] if self._cut_linear else []):
             self.prog.RemoveConstraint(binding)
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
+        if self.kind == "scp":
+            self._slack_box.evaluator().set_bounds(np.zeros(2 * SCP_CUT_SLACK),
+                                                   np.zeros(2 * SCP_CUT_SLACK))
 
     def add_cuts(self, cuts):
         """Bound the trajectory at each cut: a linear row each on the LOES, linearised rows for
@@ -480,12 +502,13 @@ class _Transcription:
     def _scp(self, solver, options, guess):
         """Sequential convex programming on Eq 7: linearise the collocation defects (and the
         cuts) about the iterate z, solve the QP inside the trust region |Δz|∞ ≤ r (one box with
-        the knot bounds), keep the step if the true merit (``_merit``) falls by at least
-        SCP_ACCEPT of the QP's predicted fall (then widen r where the step reached it), else
-        shrink r; a QP infeasible in its region is tried again in a wider one. Converged when
-        the QP predicts a change of the merit under SCP_TOL of it (kept or not: nothing left to
-        gain) and every defect is under SCP_DEFECT_TOL; then cut where bounds break between
-        knots and go on.
+        the knot bounds), keep the step if the true merit (``_merit``) falls below the largest
+        of the last SCP_MEMORY kept by at least SCP_ACCEPT of the QP's predicted fall (then
+        widen r where the step reached it), else shrink r; a QP infeasible in its region is
+        tried again in a wider one. Converged when the QP predicts a change of the merit under
+        SCP_TOL of it (kept or not: nothing left to gain) and every defect is under
+        SCP_DEFECT_TOL; then cut where bounds break between knots and go on (NLP_ROUNDS
+        rounds in all, as the NLP).
 
         The outcome: "converged"; "stalled" (the region shrinks to nothing with defects left,
         or no region up to SCP_RADIUS_MAX holds a linearised swing: none near the iterate);
@@ -494,6 +517,7 @@ class _Transcription:
         lo, hi = self.box
         z = np.clip(guess[self._xu_index], lo, hi)
         radius, merit, solve_time, accepted, result = SCP_RADIUS, self._merit(z), 0.0, None, None
+        recent, rounds = [merit], 0
         self.linearise(z)
         for iteration in range(1, SCP_ITERATIONS + 1):
             self._knot_box.evaluator().set_bounds(np.maximum(lo, z - radius),
@@ -508,23 +532,27 @@ class _Transcription:
                 radius = min(4 * radius, SCP_RADIUS_MAX)
                 continue
             z_new = self.knot_values(result)
-            predicted = merit - self.cost(self.split(z_new)[1])
+            predicted = merit - (self.cost(self.split(z_new)[1])
+                                 + SCP_PENALTY * result.get_x_val()[self._slack_index].sum())
             merit_new, step = self._merit(z_new), np.max(np.abs(z_new - z))
-            kept = merit - merit_new >= SCP_ACCEPT * predicted
+            kept = max(recent) - merit_new >= SCP_ACCEPT * predicted
             if kept:
                 if step >= 0.9 * radius:
                     radius = min(2 * radius, SCP_RADIUS_MAX)
                 z, merit, accepted = z_new, merit_new, result
+                recent = (recent + [merit])[-SCP_MEMORY:]
             else:
                 radius = 0.5 * min(radius, step)
             if abs(predicted) <= SCP_TOL * merit or radius < SCP_RADIUS_MIN:
                 if accepted is None or np.max(np.abs(self.defects(z))) > SCP_DEFECT_TOL:
                     return accepted or result, solve_time, iteration, "stalled"
-                cuts = self.new_cuts(*self.split(z))
+                rounds += 1
+                cuts = [] if rounds >= NLP_ROUNDS else self.new_cuts(*self.split(z))
                 if not cuts:
                     return accepted, solve_time, iteration, "converged"
                 self.add_cuts(cuts)
                 radius, merit = SCP_RADIUS, self._merit(z)
+                recent = [merit]
             if kept or self.cuts and self._cut_linear is None:
                 self.linearise(z)
         return accepted or result, solve_time, iteration, "iterations"
