@@ -1,19 +1,26 @@
 """Swing-up planning with Drake's DirectCollocation (paper §III, Eq 21–22 with Eq 25–29).
 
-On the LOES (Eq 9) with a fixed time step every collocation constraint is linear, so the default
-path turns each into the exact linear equality it is (its Jacobian by AutoDiff) and solves the
-resulting convex QP with Clarabel: the answer is the global optimum of the transcription, with
-Clarabel's primal-dual certificate. SNOPT, IPOPT and NLopt solve the same transcription with
-Drake's generic constraints, and the nonlinear pendulum of Eq 7 (``model="pendulum"``).
+On the LOES (Eq 9) with fixed time steps every collocation constraint is linear, so the default
+path writes each as the exact linear equality it is and solves the resulting convex QP with
+Clarabel: the answer is the global optimum of the transcription, with Clarabel's primal-dual
+certificate. On the nonlinear pendulum of Eq 7 (``model="pendulum"``) the default is sequential
+convex programming on the same transcription: Drake's collocation defects linearised about the
+iterate, one Clarabel QP per iteration in a trust region, started from the LOES plan. SNOPT,
+IPOPT and NLopt solve the same transcription with Drake's generic constraints, as a check. The
+transcription (Drake's DirectCollocation) is built once per model, LOES, cable and knot count;
+a plan only writes its numbers into it.
 
 Two corrections make the numbers honest:
 
 * the cost is the exact ∫u² dt of the first-order-hold input that is returned,
   Σ h/3 (u_k² + u_k u_{k+1} + u_{k+1}²), not Drake's trapezoid rule on knot values;
 * bounds hold between knots too: after each solve the collocation trajectory (Drake's cubic
-  Hermite interpolant, ``ReconstructStateTrajectory``) is sampled every ≤ 1 ms, and wherever a
-  bound is exceeded a constraint on the interpolant at that instant of the interval is added
-  (linear in the knot values on the LOES), then the program is solved again.
+  Hermite interpolant, as ``ReconstructStateTrajectory`` gives it) is sampled every ≤ 1 ms, and
+  wherever a bound is exceeded a constraint on the interpolant at that instant of the interval
+  is added (linear in the knot values on the LOES), then the program is solved again.
+
+A plan whose input meets and leaves its bound is planned again on a finer mesh about the
+corners of the input (``_refined_steps``): a first-order hold can only turn at a knot.
 """
 
 import dataclasses
