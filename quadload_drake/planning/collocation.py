@@ -813,17 +813,22 @@ def _plan(loes, spec, model, solver, knots, verify):
             converged=outcome == "converged")
 
     def refine(tf, result):
-        """A saturated input is planned again on ``_refined_steps`` (its own transcription)."""
-        nonlocal trans
+        """A saturated input is planned again on ``_refined_steps`` (its own transcription);
+        if that fails, the plan on the uniform mesh stands."""
+        nonlocal trans, outcome
         corners = trans.corners(trans.knot_values(result))
         if not corners or trans.kind == "nlp":
             return result
         previous = None if warm is None else plan_of(result)
+        coarse = (trans, outcome)
         steps = _refined_steps(tf, knots, corners)
         trans = _transcription(loes, model, spec.cable_length, len(steps) + 1, solver)
         trans.set_problem(spec)
-        value, refined = evaluate(tf, steps, previous)
-        return refined
+        _, refined = evaluate(tf, steps, previous)
+        if refined.is_success() and outcome != "stalled":
+            return refined
+        trans, outcome = coarse
+        return result
 
     best_tf = spec.tf_min
     best_value, best = evaluate(best_tf)
