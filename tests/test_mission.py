@@ -12,7 +12,7 @@ from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
 from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, evaluate_flight,
                                     plan_mission, run_mission)
-from quadload_drake.planning.collocation import plan_swing
+from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude
 from quadload_drake.flights import FlightRecord
@@ -38,6 +38,16 @@ def level_traverse(y0, y1, duration, rate=50.0):
     yd = d * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / duration
     ydd = d * (60 * s - 180 * s ** 2 + 120 * s ** 3) / duration ** 2
     return SetpointPlan(t, y, yd, ydd, np.zeros_like(t))
+
+
+@pytest.mark.skipif("snopt" not in available_solvers(),
+                    reason="SNOPT is not available in this Drake build")
+def test_the_missions_own_plan_is_snopts_optimum_without_snopt(demo):
+    mp = demo.mission_plan
+    snopt = plan_swing(demo.estimate.loes, mp.spec, model="pendulum", solver="snopt",
+                       verify=False)
+    assert (mp.plan.solver, mp.plan.method) == ("Clarabel", "SCP")
+    assert mp.plan.cost == pytest.approx(snopt.cost, rel=1e-4)
 
 
 def test_level_flight_without_swing_hits_the_lower_edge(demo):
