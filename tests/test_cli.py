@@ -77,9 +77,11 @@ def test_solver_names_are_case_insensitive(solver, tmp_path):
 
 def test_a_convex_solver_named_for_the_pendulum_plans_it_by_convex_iterations(tmp_path):
     out = tmp_path / "plan.json"
-    assert cli.main(["plan", "--model", "pendulum", "--solver", "OSQP", "--json", str(out)]) == 0
+    assert cli.main(["plan", "--model", "pendulum", "--solver", "CLARABEL", "--json",
+                     str(out)]) == 0
     summary = json.loads(out.read_text())
-    assert (summary["solver"], summary["method"], summary["converged"]) == ("OSQP", "SCP", True)
+    assert (summary["solver"], summary["method"], summary["converged"]) == ("Clarabel", "SCP",
+                                                                            True)
 
 
 @pytest.mark.parametrize("verb", [["plan"], ["identify", "{log}"]])
