@@ -100,7 +100,8 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
     The record: ``seed``, ``draws``, the identified LOES (``K``, ``wn`` rad/s, ``zeta``), the
     chosen ``xf``, ``z_cruise`` (m; None when refused while planning) and stage-III ``dive_m``, the
     ``predicted_clearance_m`` (the search's), the ``rehearsed_clearance_m`` (the verdict's
-    rehearsal; None when not rehearsed) and the ``refusal`` (None: go), and per tracker ``passed``,
+    rehearsal; None when not rehearsed), the ``refusal`` (None: go), the ``planner`` of the plan
+    (model, solver, method; None when refused while planning), and per tracker ``passed``,
     ``refused``, ``cause``, ``aborted``, ``contacts``, ``min_clearance_m`` per body and
     ``least_clearance_m`` (None when not flown to the wall), ``y_e_at_tf`` and the stop's
     ``stopping_distance_m``, ``peak_speed_after_pass``, ``largest_swing_deg_after_pass``; or
@@ -120,6 +121,7 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
     record["refusal"] = result["refusal"]
     rehearsed = result["rehearsed_clearance_m"]
     record["rehearsed_clearance_m"] = float(rehearsed) if math.isfinite(rehearsed) else None
+    record["planner"] = result["planner"]
     record["trackers"] = {}
     for name, o in result["trackers"].items():
         clearance = (None if o["min_clearance_m"] is None else
