@@ -90,8 +90,9 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
         "thrust": f"the plan asks for {thrust:.2f} N of thrust, beyond {thrust_max:.2f} N "
                   f"({THRUST_SHARE:.0%} of the rotors' {4 * lab.quadrotor.rotor_thrust_max:.1f} N)",
         "clearance": ("" if rehearsal is None else
-                      f"the rehearsal on the lab's model cleared by {rehearsal.least_clearance_m * 100:.1f} cm "
-                      f"({rehearsal.body}), under the {PASS_CLEARANCE_M * 100:g} cm pass margin plus "
+                      f"rehearsed least clearance {rehearsal.least_clearance_m * 100:.1f} cm "
+                      f"({rehearsal.body}, on the lab's model, stage-III dive {rehearsal.dive_m:g} m) "
+                      f"is under the {PASS_CLEARANCE_M * 100:g} cm pass margin plus "
                       f"{lab.mission.clearance_allowance_m * 100:g} cm allowance"),
         "ground": ("" if rehearsal is None else
                    f"the rehearsal brought the load to {rehearsal.lowest_load_m * 100:.0f} cm above the "

@@ -87,7 +87,7 @@ def test_a_gap_that_cannot_be_passed_is_refused_before_stage_two(tmp_path):
                      "--json", str(out)]) == 3
     outcome = json.loads(out.read_text())
     assert outcome["refused"] and outcome["min_clearance_m"] is None
-    assert "rehearsal" in outcome["reason"]
+    assert "rehearsed least clearance" in outcome["reason"]
 
 
 def test_a_pass_that_brings_the_load_near_the_ground_is_refused(tmp_path):

@@ -215,7 +215,10 @@ class _Scene:
                 rects, 0.5 * (z + lz), _box_to_rectangle, 0.5 * (y + ly), 0.5 * (z + lz), st,
                 -ct, 0.5 * r, 0.0)
             f = ((by - y) * st - (bz - z) * ct) / r   # the witness point's place along the cable
-            out.append((d, ny * (yd + f * (lyd - yd)) + nz * (zd + f * (lzd - zd)), edge, wy, wz))
+            rate = ny * (yd + f * (lyd - yd)) + nz * (zd + f * (lzd - zd))
+            if d < 0.0 and ny * st - nz * ct == 0.0:  # n across the cable: both ends as deep,
+                rate = min(ny * yd + nz * zd, ny * lyd + nz * lzd)  # the slower sets the rate
+            out.append((d, rate, edge, wy, wz))
         edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
             rects, lz, _circle_to_rectangle, ly, lz, self.radius)
         out.append((d, ny * lyd + nz * lzd, edge, wy, wz))
