@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import example, given, strategies as st
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
@@ -126,6 +126,8 @@ def test_clearance_is_1_lipschitz_in_translation(x, dy, dz):
 
 
 @given(states)
+@example(state(WIN.wall_y, 2.0, velocity=(0.0, 0.0, 0.0, 1.0, 0.0)))  # a cable in the wall's
+@example(state(WIN.wall_y, 1.5, velocity=(0.0, 0.0, 0.0, 1.0, 0.0)))  # thickness, turning
 def test_clearance_rate_is_its_time_derivative_along_the_velocities(x):
     """Where the clearance has a kink (e.g. a body centred in the wall) the rate is one side's.
     A slack cable within 1 mm of taut is left out: the ellipse's half-width ½√(L² − r²) has an

@@ -186,6 +186,20 @@ def _nearest(rects, zc, distance, *shape):
     return first, near
 
 
+def _tied_rate(rect, ny, nz, q, p):
+    """The rate of a penetration along the rectangle's axis n by a segment q–p lying across n
+    (every point as deep): the slowest along n of its points inside the rectangle's span the
+    other way (Danskin: the depth is the least over that tied stretch; the velocity is linear
+    along the segment, so the slowest is at an end of the stretch)."""
+    y0, y1, z0, z1 = rect[:4]
+    (qa, qb, qva, qvb), (pa, pb, pva, pvb) = q, p
+    lo, hi, start, end = (z0, z1, qb, pb) if ny != 0.0 else (y0, y1, qa, pa)
+    span = end - start
+    ends = ((0.0, 1.0) if span == 0.0 else
+            sorted(min(max((v - start) / span, 0.0), 1.0) for v in (lo, hi)))
+    return min(ny * (qva + f * (pva - qva)) + nz * (qvb + f * (pvb - qvb)) for f in ends)
+
+
 class _Scene:
     """The wall and body sizes of a world, ready for :meth:`evaluate`."""
 
@@ -216,8 +230,8 @@ class _Scene:
                 -ct, 0.5 * r, 0.0)
             f = ((by - y) * st - (bz - z) * ct) / r   # the witness point's place along the cable
             rate = ny * (yd + f * (lyd - yd)) + nz * (zd + f * (lzd - zd))
-            if d < 0.0 and ny * st - nz * ct == 0.0:  # n across the cable: both ends as deep,
-                rate = min(ny * yd + nz * zd, ny * lyd + nz * lzd)  # the slower sets the rate
+            if d < 0.0 and ny * st - nz * ct == 0.0:  # n across the cable: all of it is as deep
+                rate = _tied_rate(rects[edge], ny, nz, (y, z, yd, zd), (ly, lz, lyd, lzd))
             out.append((d, rate, edge, wy, wz))
         edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
             rects, lz, _circle_to_rectangle, ly, lz, self.radius)
