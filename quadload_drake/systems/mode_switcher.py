@@ -79,7 +79,7 @@ class ModeSwitcher(LeafSystem):
     ``stop_gains`` (k_y, k_ẏ, k_e, k_ė) hold the stop and an abort's hover, the swing damped
     (default: Eq 18's PD alone); ``stop_planner(entry)`` plans the stop from the LOES state as
     stage 4 begins (None: hover there at once); ``replanner`` (optional) re-solves stage 2 at
-    each tick.
+    each tick; ``dive`` (m) lowers stage 3's altitude reference.
     """
 
     def __init__(self, world, plan, loes, gains, y0, z_cruise, lead=0.0, replanner=None,
