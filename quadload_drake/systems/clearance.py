@@ -186,18 +186,22 @@ def _nearest(rects, zc, distance, *shape):
     return first, near
 
 
-def _tied_rate(rect, ny, nz, q, p):
+def _tied_rate(rect, ny, nz, q, p, centre):
     """The rate of a penetration along the rectangle's axis n by a segment q–p lying across n
     (every point as deep): the slowest along n of its points inside the rectangle's span the
     other way (Danskin: the depth is the least over that tied stretch; the velocity is linear
-    along the segment, so the slowest is at an end of the stretch)."""
-    y0, y1, z0, z1 = rect[:4]
+    along the segment, so the slowest is at an end of the stretch). With the body's ``centre``
+    (y, z) on the rectangle's centre line across n, −n is as deep: the faster of the two."""
+    y0, y1, z0, z1, my, mz = rect[:6]
     (qa, qb, qva, qvb), (pa, pb, pva, pvb) = q, p
     lo, hi, start, end = (z0, z1, qb, pb) if ny != 0.0 else (y0, y1, qa, pa)
     span = end - start
     ends = ((0.0, 1.0) if span == 0.0 else
             sorted(min(max((v - start) / span, 0.0), 1.0) for v in (lo, hi)))
-    return min(ny * (qva + f * (pva - qva)) + nz * (qvb + f * (pvb - qvb)) for f in ends)
+    rates = [ny * (qva + f * (pva - qva)) + nz * (qvb + f * (pvb - qvb)) for f in ends]
+    if (centre[0] == my) if ny != 0.0 else (centre[1] == mz):
+        return max(min(rates), -max(rates))
+    return min(rates)
 
 
 class _Scene:
@@ -221,7 +225,14 @@ class _Scene:
         out = []
         edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
             rects, z, _box_to_rectangle, y, z, c, s, self.arm, self.half_height)
-        out.append((d, ny * (yd - phid * (bz - z)) + nz * (zd + phid * (by - y)), edge, wy, wz))
+        rate = ny * (yd - phid * (bz - z)) + nz * (zd + phid * (by - y))
+        along, across = ny * c + nz * s, -ny * s + nz * c   # n on the body axes u, v
+        if d < 0.0 and (along == 0.0 or across == 0.0):     # a whole side as deep: its slowest
+            side = self._deep_side(y, z, c, s, along, across)
+            rate = _tied_rate(rects[edge], ny, nz,
+                              *[(py, pz, yd - phid * (pz - z), zd + phid * (py - y))
+                                for py, pz in side], (y, z))
+        out.append((d, rate, edge, wy, wz))
         if r < self.length - _SLACK:
             out.append(self._slack_cable(y, z, ly, lz, yd, zd, lyd, lzd))
         else:
@@ -231,12 +242,23 @@ class _Scene:
             f = ((by - y) * st - (bz - z) * ct) / r   # the witness point's place along the cable
             rate = ny * (yd + f * (lyd - yd)) + nz * (zd + f * (lzd - zd))
             if d < 0.0 and ny * st - nz * ct == 0.0:  # n across the cable: all of it is as deep
-                rate = _tied_rate(rects[edge], ny, nz, (y, z, yd, zd), (ly, lz, lyd, lzd))
+                rate = _tied_rate(rects[edge], ny, nz, (y, z, yd, zd), (ly, lz, lyd, lzd),
+                                  (0.5 * (y + ly), 0.5 * (z + lz)))
             out.append((d, rate, edge, wy, wz))
         edge, (d, wy, wz, by, bz, ny, nz) = _nearest(
             rects, lz, _circle_to_rectangle, ly, lz, self.radius)
         out.append((d, ny * lyd + nz * lzd, edge, wy, wz))
         return out
+
+    def _deep_side(self, y, z, c, s, along, across):
+        """The quad box's side lying across the separating axis n (n on its axes: ``along`` u,
+        ``across`` v; one of them 0): its two corners, on the side n points away from."""
+        a, b = self.arm, self.half_height
+        if along == 0.0:
+            sv = -b if across > 0.0 else b
+            return [(y + su * c - sv * s, z + su * s + sv * c) for su in (a, -a)]
+        su = -a if along > 0.0 else a
+        return [(y + su * c - sv * s, z + su * s + sv * c) for sv in (b, -b)]
 
     def _slack_cable(self, y, z, ly, lz, yd, zd, lyd, lzd):
         """The slack cable's (clearance, rate, edge index, wall y, z): the ellipse's distance, its
