@@ -69,7 +69,8 @@ def figure(rows, path):
     ax.set_ylabel("% of trials")
     ax.set_ylim(-3, 103)
     ax.invert_xaxis()
-    ax.set_title(f"default tracker, {rows[0]['trials']} honest trials per gap")
+    ax.set_title("default tracker; honest trials per gap: "
+                 + ", ".join(f"{r['trials']} at {r['gap_m']:g} m" for r in rows), fontsize=9)
     ax.legend(loc="center left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
