@@ -54,16 +54,19 @@ class MissionPlan:
         return self.refusal is not None
 
     @property
+    def rehearsal(self):
+        """The rehearsal the verdict read (None: refused while planning or before rehearsing)."""
+        return None if self.verdict is None else self.verdict.rehearsal
+
+    @property
     def dive_m(self) -> float:
         """The stage-III dive the rehearsal chose (m; 0 when not rehearsed)."""
-        rehearsal = None if self.verdict is None else self.verdict.rehearsal
-        return 0.0 if rehearsal is None else rehearsal.dive_m
+        return 0.0 if self.rehearsal is None else self.rehearsal.dive_m
 
     @property
     def replanner(self):
         """The rehearsal's ``replan`` tracker, for the flight of this plan to reuse (or None)."""
-        rehearsal = None if self.verdict is None else self.verdict.rehearsal
-        return None if rehearsal is None else rehearsal.replanner
+        return None if self.rehearsal is None else self.rehearsal.replanner
 
 
 @dataclasses.dataclass
@@ -141,7 +144,7 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
         if verdict.go:
             best = mission_plan
             break
-        if best is None or _rehearsed(verdict) > _rehearsed(best.verdict):
+        if best is None or _rehearsed(mission_plan) > _rehearsed(best):
             best = mission_plan
     if not best.verdict.go and len(candidates) > 1:
         best.refusal = f"of {len(candidates)} rehearsed swing-ups none passes; the best: {best.refusal}"
@@ -149,9 +152,9 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
     return best
 
 
-def _rehearsed(verdict):
-    """The rehearsed least clearance a verdict read (−inf: not rehearsed)."""
-    return -math.inf if verdict.rehearsal is None else verdict.rehearsal.least_clearance_m
+def _rehearsed(mission_plan):
+    """The rehearsed least clearance of a mission plan (−inf: not rehearsed)."""
+    return -math.inf if mission_plan.rehearsal is None else mission_plan.rehearsal.least_clearance_m
 
 
 def _after_the_pass(world, record):
@@ -355,7 +358,7 @@ def trial(scenario, seed, trackers=TRACKERS):
             "xf": None if mp.spec is None else list(mp.spec.xf), "z_cruise": mp.z_cruise,
             "dive_m": mp.dive_m,
             "predicted_clearance_m": mp.predicted_clearance_m, "refusal": mp.refusal,
-            "rehearsed_clearance_m": _rehearsed(mp.verdict) if mp.verdict else -math.inf,
+            "rehearsed_clearance_m": _rehearsed(mp),
             "planner": None if mp.plan is None else planner(mp.plan),
             "trackers": {name: {**{k: o.get(k) for k in keys}, "contacts": len(o["contacts"])}
                          for name, o in result.outcomes.items()}}

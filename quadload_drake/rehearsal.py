@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from quadload_drake.systems.clearance import BODIES
+from quadload_drake.systems.clearance import BODIES, balancing_shift
 from quadload_drake.window_flight import ReplanTracker, fly_window
 from quadload_drake.world import Scenario, replace_field
 
@@ -81,15 +81,12 @@ def _fly(lab, plan, loes, z, dive, tracker, flights, replanner):
 
 
 def _balanced(rehearsal):
-    """The altitude shift δ (m) that equalises the upper and lower edges' clearances, and the
-    least clearance it is expected to give (translation invariance)."""
+    """The altitude shift δ (m, ``balancing_shift`` capped at MAX_SHIFT_M) and the least
+    clearance it is expected to give (translation invariance)."""
     lower, upper = rehearsal.by_edge_m["lower"], rehearsal.by_edge_m["upper"]
-    if math.isinf(lower) and math.isinf(upper):
-        return 0.0, rehearsal.least_clearance_m
+    shift = min(max(balancing_shift(lower, upper, BLIND_SHIFT_M), -MAX_SHIFT_M), MAX_SHIFT_M)
     if math.isinf(lower) or math.isinf(upper):
-        shift = BLIND_SHIFT_M if math.isinf(upper) else -BLIND_SHIFT_M
         return shift, rehearsal.least_clearance_m
-    shift = min(max(0.5 * (upper - lower), -MAX_SHIFT_M), MAX_SHIFT_M)
     return shift, min(lower + shift, upper - shift)
 
 

@@ -32,8 +32,8 @@ from scipy.integrate import solve_ivp
 
 from quadload_drake.errors import InputError, Refusal
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.systems.clearance import (BODIES, EDGES, beyond_the_wall, clearance_table,
-                                              past_the_wall, wall_faces)
+from quadload_drake.systems.clearance import (BODIES, EDGES, balancing_shift, beyond_the_wall,
+                                              clearance_table, past_the_wall, wall_faces)
 
 __all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "swing_bound",
            "predict_passage", "stop_spec", "plan_stop", "stop_accel", "PAPER_XF",
@@ -41,7 +41,7 @@ __all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "
 
 PAPER_XF = (1.2, 2.0, 0.6, 0.0)  # paper Eq 26
 SWING_LIMIT_RAD = math.radians(65.0)  # the largest cable angle a plan may ask for: at rest
-                                      # there the cable still carries half the load's weight
+                                      # there the cable still carries 42 % of the load's weight
 SWING_FRACTIONS = (0.5, 0.6, 0.7, 0.8, math.sin(math.radians(60.0)), math.sin(SWING_LIMIT_RAD))
 APEX_OFFSETS = (-0.2, -0.1, -0.05, 0.0, 0.05, 0.1)  # load at apex relative to the wall, m
 SPEEDS = (2.0, 2.5, 3.0)                            # ẏ_QF, m/s
@@ -189,18 +189,12 @@ def _edge_least(world, states):
 
 def _best_altitude(world, predicted, z_mid):
     """The altitude (within ALTITUDE_SPAN of ``z_mid``) that equalises the least clearances to
-    the gap's lower and upper edges, and that clearance. Raising the system by δ widens every
-    gap to the lower edge by δ and narrows every gap to the upper edge by δ (exactly, where the
-    nearest wall point is on an edge's face; less near its corners), so δ = (upper − lower)/2,
-    repeated until it moves less than a millimetre. Returns (z, clearance)."""
+    the gap's lower and upper edges (``balancing_shift``, repeated until it moves less than a
+    millimetre), and that clearance. Returns (z, clearance)."""
     z = z_mid
     states = _plant_states(world, *predicted, z)
     for _ in range(BALANCE_ROUNDS):
-        lower, upper = _edge_least(world, states)
-        if math.isinf(lower) or math.isinf(upper):
-            step = ALTITUDE_STEP if math.isinf(upper) else -ALTITUDE_STEP
-        else:
-            step = 0.5 * (upper - lower)
+        step = balancing_shift(*_edge_least(world, states), ALTITUDE_STEP)
         step = min(max(step, z_mid - ALTITUDE_SPAN - z), z_mid + ALTITUDE_SPAN - z)
         if abs(step) < 1e-3:
             break
@@ -237,13 +231,13 @@ def predict_passage(world, loes, plan, z):
 
 
 def choose_terminal(world, loes, spec, plan_fn, count=1):
-    """Search x_F and the cruise altitude: of the candidates whose stop fits, the gentlest that
-    is predicted to clear by CLEARANCE_ENOUGH, else the one of the largest predicted clearance.
+    """Search x_F and the cruise altitude: rank the candidates whose stop fits, the gentlest of
+    those predicted to clear by CLEARANCE_ENOUGH first, then by predicted clearance.
 
     ``plan_fn(spec) -> plan`` plans (on the LOES: cheap) a candidate; infeasible ones raise
-    :class:`InputError` and are skipped. Returns ``(choice, spec, plan)`` of the best, or with
-    ``count`` > 1 a list of up to ``count`` of them, best first; raises :class:`Refusal` when no
-    candidate gets through and stops in the room.
+    :class:`InputError` and are skipped. Returns a list of up to ``count`` ``(choice, spec,
+    plan)``, best first; raises :class:`Refusal` when no candidate gets through and stops in
+    the room.
     """
     w, L = world.window, world.cable.length
     scored, tried = [], 0
@@ -276,7 +270,7 @@ def choose_terminal(world, loes, spec, plan_fn, count=1):
             if len(chosen) == count:
                 break
     if chosen:
-        return chosen[0] if count == 1 else chosen
+        return chosen
     if not tried:
         raise Refusal("no swing-up to the window can be planned within the bounds (every terminal "
                       "state tried is infeasible for this LOES and spec)")

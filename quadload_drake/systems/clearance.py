@@ -35,7 +35,7 @@ from pydrake.systems.framework import (
 )
 
 __all__ = ["BODIES", "EDGES", "wall_faces", "wall_rectangles", "body_geometry", "clearances",
-           "clearance_table", "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
+           "clearance_table", "balancing_shift", "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
 
 BODIES = ("quad", "cable", "load")
 EDGES = ("lower", "upper")
@@ -291,6 +291,19 @@ def clearance_table(world, states):
     rows = [scene.evaluate(x) for x in np.asarray(states, dtype=float)]
     return (np.array([[body[0] for body in row] for row in rows]).reshape(-1, len(BODIES)),
             np.array([[body[2] for body in row] for row in rows], dtype=int).reshape(-1, len(BODIES)))
+
+
+def balancing_shift(lower, upper, blind_step):
+    """The altitude shift δ (m) that equalises the least clearances to the gap's ``lower`` and
+    ``upper`` edges: raising the system by δ widens the one by δ and narrows the other by δ
+    (exactly where the nearest wall point is on an edge's face, less at a corner), so
+    δ = (upper − lower)/2; when only one edge was ever near (the other inf), ``blind_step``
+    away from it; 0 when neither was."""
+    if math.isinf(lower) and math.isinf(upper):
+        return 0.0
+    if math.isinf(lower) or math.isinf(upper):
+        return blind_step if math.isinf(upper) else -blind_step
+    return 0.5 * (upper - lower)
 
 
 def beyond_the_wall(world, y_q, y_p):
