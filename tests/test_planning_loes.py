@@ -1,5 +1,7 @@
 """Swing-up plans on the paper's LOES (Eq 9, 24–29), checked against physics, not the solver."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.integrate
@@ -8,6 +10,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 
+from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES
 from quadload_drake.planning.collocation import plan_swing, sweep_tf
 from quadload_drake.planning.spec import SwingSpec, paper_cases
@@ -130,3 +133,27 @@ def test_a_saturated_input_costs_within_1e_4_of_the_exact_optimum():
     knots agree within 2e-6); the uniform 29-knot mesh alone costs 0.36 % more."""
     plan = plan_swing(PAPER_LOES, SwingSpec().with_y0(1.0).with_tf(2.0), verify=False)
     assert plan.cost == pytest.approx(31.76440, rel=1e-4)
+
+
+@pytest.mark.parametrize("model", ["loes", "pendulum"])
+def test_a_bound_on_the_load_position_holds_between_knots_and_costs_what_it_binds(model):
+    """y_P = y_Q + y_e ≥ load_min (a stop keeping its load off the wall): the plan without it
+    swings the load 10 cm further back; with it, Drake's own simulation of the LOES (the
+    pendulum's RK5 on Eq 7) keeps the load within 1e-4 m of the bound, the bound is met, and
+    the cost rises."""
+    spec = SwingSpec().with_y0(0.0).with_tf(5.0)
+    free = plan_swing(PAPER_LOES, spec, model=model)
+    _, X = free.eq7_response if model == "pendulum" else (None, drake_simulation(PAPER_LOES, free)[1])
+    lowest = float(np.min(X[0] + X[2]))
+    bounded = plan_swing(PAPER_LOES, dataclasses.replace(spec, load_min=lowest + 0.1), model=model)
+    _, X = (bounded.eq7_response if model == "pendulum"
+            else (None, drake_simulation(PAPER_LOES, bounded)[1]))
+    assert np.min(X[0] + X[2]) >= lowest + 0.1 - 1e-4
+    assert np.min(X[0] + X[2]) <= lowest + 0.1 + 1e-3
+    assert bounded.cost > free.cost * (1 + 1e-3)
+    assert bounded.max_bound_violation <= 1e-4
+
+
+def test_a_load_bound_above_its_upper_bound_is_bad_input():
+    with pytest.raises(InputError, match="load_min"):
+        plan_swing(PAPER_LOES, dataclasses.replace(SwingSpec(), load_min=1.0, load_max=0.5))

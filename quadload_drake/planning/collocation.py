@@ -75,6 +75,10 @@ SCP_TOL = 1e-5          # converged: the predicted fall of the merit, relative, 
 SCP_DEFECT_TOL = 1e-6   # the largest collocation defect (rad/s, rad/s², as Drake's)
 SCP_ITERATIONS = 60
 SCP_CUT_SLACK = 64      # cuts whose linearisation may be broken, at the merit's price
+# The bounded components of the trajectory from (y_Q, ẏ_Q, y_e, ẏ_e, u): those five and the
+# load's position y_P = y_Q + y_e (SwingSpec.load_range).
+COMPONENTS = np.vstack([np.eye(5), [1.0, 0.0, 1.0, 0.0, 0.0]])
+INPUT = 4  # the component that is u
 _INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
 
 
@@ -190,7 +194,7 @@ class _Transcription:
     LOES: every collocation constraint as the exact linear equality it is), "scp" (a convex
     solver on the pendulum: the constraints linearised about the last iterate, inside a
     trust region) or "nlp" (Drake's DirectCollocationConstraints as they are).
-    A bound is a "cut" (k, s, i): component i of (y_Q, ẏ_Q, y_e, ẏ_e, u) at t_k + s·h_k on the
+    A bound is a "cut" (k, s, i): component i of (y_Q, ẏ_Q, y_e, ẏ_e, u, y_P) (``COMPONENTS``) at t_k + s·h_k on the
     collocation trajectory (cubic Hermite state, first-order-hold input). On the LOES every
     bound, at knots too, is added lazily where the previous solution broke it (an active set:
     the final program's optimum is feasible for all of them, hence optimal for all); on the
@@ -244,8 +248,8 @@ class _Transcription:
         x0, xf = model.from_loes(np.array(spec.x0)), model.from_loes(np.array(spec.xf))
         self._x0_box.evaluator().set_bounds(x0, x0)
         self._xf_box.evaluator().set_bounds(xf, xf)
-        self.lo = np.r_[spec.x_min, spec.u_min]
-        self.hi = np.r_[spec.x_max, spec.u_max]
+        self.lo = np.r_[spec.x_min, spec.u_min, spec.load_range[0]]
+        self.hi = np.r_[spec.x_max, spec.u_max, spec.load_range[1]]
         if self._knot_box is not None:
             lo, hi = self._knot_bounds()
             self.box = (np.r_[np.tile(lo, n), np.full(n, spec.u_min)],
@@ -336,35 +340,35 @@ class _Transcription:
         return np.r_[4 * k:4 * k + 4, n + k, 4 * k + 4:4 * k + 8, n + k + 1]
 
     def interpolant(self, Xk, Uk, s):
-        """(y_Q, ẏ_Q, y_e, ẏ_e, u) of the collocation trajectory at fractions s of each interval.
+        """The ``COMPONENTS`` of the collocation trajectory at fractions s of each interval.
 
-        Xk (4 × N) and Uk (N) are knot values; returns (5, N−1, len(s)).
+        Xk (4 × N) and Uk (N) are knot values; returns (6, N−1, len(s)).
         """
         F = self.model.derivatives(Xk, Uk)
         P = np.stack([Xk[:, :-1], self.h * F[:, :-1], Xk[:, 1:], self.h * F[:, 1:]], axis=-1)
         states = P @ _hermite_basis(s).T
         states = self.model.to_loes(states.reshape(4, -1)).reshape(states.shape)
         u = Uk[:-1, None] * (1 - s) + Uk[1:, None] * s
-        return np.concatenate([states, u[None]])
+        return np.einsum("ci,i...->c...", COMPONENTS, np.concatenate([states, u[None]]))
 
     def _cut_value(self, z, k, s, i):
         """Cut (k, s, i) from z = (x_k, u_k, x_{k+1}, u_{k+1}), float or AutoDiffXd."""
-        if i == 4:
+        if i == INPUT:
             return np.array([(1 - s) * z[4] + s * z[9]])
         w, h = _hermite_basis(s)[0], self.h[k]
         x = (w[0] * z[0:4] + w[1] * h * self.model.derivatives(z[0:4], z[4])
              + w[2] * z[5:9] + w[3] * h * self.model.derivatives(z[5:9], z[9]))
-        return self.model.to_loes(x)[i:i + 1]
+        return np.array([COMPONENTS[i, :4] @ self.model.to_loes(x)])
 
     def _cut_rows(self, cuts):
         """Rows over (x_k, u_k, x_{k+1}, u_{k+1}) of linear-model cuts (Hermite weights × [A B])."""
         k, s, i = (np.array(v) for v in zip(*cuts))
         w = _hermite_basis(s)
-        eye = np.eye(5)[i]                          # (c, 5) picks the component
-        ab = np.vstack([self.model.AB, np.zeros((1, 5))])[i] * self.h[k][:, None]  # h·ẋ_i
+        eye = COMPONENTS[i]                         # (c, 5) picks the component
+        ab = (COMPONENTS[:, :4] @ self.model.AB)[i] * self.h[k][:, None]  # h × its rate
         state = np.hstack([w[:, :1] * eye + w[:, 1:2] * ab, w[:, 2:3] * eye + w[:, 3:4] * ab])
         foh = np.hstack([(1 - s)[:, None] * eye, s[:, None] * eye])
-        return np.where((i == 4)[:, None], foh, state)
+        return np.where((i == INPUT)[:, None], foh, state)
 
     def _cut_matrix(self, rows, cuts):
         cols = np.array([self._columns(k) for k, _, _ in cuts])
@@ -436,9 +440,9 @@ class _Transcription:
         over a bound that comes within NEAR_ACTIVE of it (so that one round usually settles a
         bound arc)."""
         m = max(1, math.ceil(np.max(self.h) / GRID_STEP))
-        values = self.interpolant(Xk, Uk, np.arange(m + 1) / m)[..., :-1]  # (5, N−1, m)
-        last = np.r_[self.model.to_loes(Xk[:, -1]), Uk[-1]][:, None]
-        values = np.concatenate([values.reshape(5, -1), last], 1)
+        values = self.interpolant(Xk, Uk, np.arange(m + 1) / m)[..., :-1]  # (6, N−1, m)
+        last = COMPONENTS @ np.r_[self.model.to_loes(Xk[:, -1]), Uk[-1]]
+        values = np.concatenate([values.reshape(len(COMPONENTS), -1), last[:, None]], 1)
         excess = np.maximum(values - self.hi[:, None], self.lo[:, None] - values)
         if excess.max() <= CUT_TOLERANCE:
             return []
@@ -463,7 +467,7 @@ class _Transcription:
             return []
         for k, s, i in self.cuts:
             value = self._cut_value(z[self._columns(k)], k, s, i)[0]
-            if i < 4 and min(abs(value - self.lo[i]), abs(value - self.hi[i])) <= KINK_TOLERANCE:
+            if i != INPUT and min(abs(value - self.lo[i]), abs(value - self.hi[i])) <= KINK_TOLERANCE:
                 corners.append(float(t[k] + s * self.h[k]))
         return corners
 

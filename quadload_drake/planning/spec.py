@@ -47,12 +47,20 @@ class SwingSpec:
     tf_min: float = 5.0                               # Eq 29, s (the flown case, §IV-C)
     tf_max: float = 5.0                               # Eq 29, s
     time_cost: float = 0.0
+    load_min: Optional[float] = None  # m: bounds on the load's y_P = y_Q + y_e over [0, t_F]
+    load_max: Optional[float] = None  # (not in the paper: a stop beyond a wall keeps its load off it)
     cable_length: Optional[float] = 1.0  # m: L of Eq 7, not given by the paper; its x_F and
     # |y_e| <= 0.7 m need L > 0.7 m, beyond L_eff = g/ω_n² = 0.58 m of Eq 24 (the world's 1 m)
 
     @property
     def y0(self) -> float:
         return self.x0[0]
+
+    @property
+    def load_range(self) -> tuple[float, float]:
+        """(lowest, highest) y_P allowed, ±inf where unbounded."""
+        return (-math.inf if self.load_min is None else self.load_min,
+                math.inf if self.load_max is None else self.load_max)
 
     @property
     def free_tf(self) -> bool:
@@ -90,6 +98,13 @@ class SwingSpec:
                              f"{TF_MAX_S:g} s")
         if not (math.isfinite(self.time_cost) and self.time_cost >= 0):
             raise InputError(f"spec 'time_cost' must be non-negative, got {self.time_cost}")
+        for name in ("load_min", "load_max"):
+            if getattr(self, name) is not None and not math.isfinite(getattr(self, name)):
+                raise InputError(f"spec '{name}' must be a finite number or absent, "
+                                 f"got {getattr(self, name)}")
+        if None not in (self.load_min, self.load_max) and not self.load_min < self.load_max:
+            raise InputError(f"spec 'load_min' = {self.load_min} must be below 'load_max' = "
+                             f"{self.load_max}")
         if self.cable_length is not None and not self.cable_length > 0:
             raise InputError(f"spec 'cable_length' must be positive, got {self.cable_length}")
         return self

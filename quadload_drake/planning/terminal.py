@@ -88,8 +88,9 @@ def stop_accel(world, share=STOP_ACCEL_SHARE):
 def stop_spec(world, entry, margin=STOP_ROOM_MARGIN, share=STOP_ACCEL_SHARE):
     """The stop (stage IV) as a swing spec on the LOES: from ``entry`` (y_Q, ẏ_Q, y_e, ẏ_e) as
     quad and load are past the wall, to rest at wall_y + hover_beyond_m with the load still, in
-    STOP_TIME, never back towards the wall, staying ``margin`` inside ``mission.stop_room_m`` of
-    its far face, braking with ``share`` of the tilt-limited acceleration."""
+    STOP_TIME, neither quad nor load back onto the wall, staying ``margin`` inside
+    ``mission.stop_room_m`` of its far face, braking with ``share`` of the tilt-limited
+    acceleration."""
     m, far = world.mission, wall_faces(world.window)[1]
     a = stop_accel(world, share)
     bound = swing_bound(world.cable.length)
@@ -97,7 +98,7 @@ def stop_spec(world, entry, margin=STOP_ROOM_MARGIN, share=STOP_ACCEL_SHARE):
                      x_min=[far + world.quadrotor.arm_length, -10.0, -bound, -10.0],
                      x_max=[far + m.stop_room_m - margin, 10.0, bound, 10.0],
                      u_min=-a, u_max=a, tf_min=STOP_TIME, tf_max=STOP_TIME,
-                     cable_length=world.cable.length)
+                     cable_length=world.cable.length, load_min=far + world.load.radius)
 
 
 def _plant_states(world, y_q, ydd_q, y_e, yd_q, yd_e, z):

@@ -79,10 +79,13 @@ def simulate_loes(loes, knot_times, u_knots, x0, max_step=GRID_STEP):
 
 
 def bound_violation(X, U, spec) -> float:
-    """Worst excess (≥ 0) of the states X (4 × n) and inputs U over the bounds of Eq 27–28."""
+    """Worst excess (≥ 0) of the states X (4 × n) and inputs U over the bounds of Eq 27–28
+    and the load's (``spec.load_range`` on y_P = y_Q + y_e)."""
     x_min = np.asarray(spec.x_min)[:, None]
     x_max = np.asarray(spec.x_max)[:, None]
     U = np.asarray(U)
+    load_min, load_max = spec.load_range
     excess = [np.max(X - x_max), np.max(x_min - X),
-              np.max(U - spec.u_max), np.max(spec.u_min - U)]
+              np.max(U - spec.u_max), np.max(spec.u_min - U),
+              np.max(X[0] + X[2] - load_max), np.max(load_min - X[0] - X[2])]
     return float(max(0.0, *excess))
