@@ -10,8 +10,10 @@ The rehearsed flight is translation-invariant in altitude (nothing in it depends
 wall), so a rehearsal at z tells the clearances at z + δ: the upper edge's less by δ, the lower
 edge's more by δ (exactly where the nearest wall point is on an edge's face, by a little less at
 a corner: a distance is 1-Lipschitz); the balanced altitude equalises them (δ capped at
-MAX_SHIFT_M), and the flight there is flown, not extrapolated. ``rehearse``
-flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
+MAX_SHIFT_M), and the flight there is flown, not extrapolated. It is time-invariant too: in a
+noise-free hover at rest nothing changes, so a rehearsal's swing-up starts after
+REHEARSAL_HOVER_S instead of the mission's ``mission.start`` (the same clearances to 1e-12).
+``rehearse`` flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
 much while the quad catches up with the load, ``systems/mode_switcher.py``, so it crosses lower
 than the load did — what lets a gap narrower than the tilted hanging system pass; a dive that
 brings the load within GROUND_CLEARANCE_M of the ground is not taken), takes the gentlest dive
@@ -30,9 +32,10 @@ from quadload_drake.window_flight import ReplanTracker, fly_window
 from quadload_drake.world import Scenario, replace_field
 
 __all__ = ["Rehearsal", "rehearsal_world", "rehearse", "DIVES", "GROUND_CLEARANCE_M",
-           "REHEARSED_AFTER_TF_S", "MAX_SHIFT_M"]
+           "REHEARSED_AFTER_TF_S", "REHEARSAL_HOVER_S", "MAX_SHIFT_M"]
 
 REHEARSED_AFTER_TF_S = 2.0  # s: flown this long after t_F (stage III and the stop's start)
+REHEARSAL_HOVER_S = 0.2     # s: stage I of a rehearsal (ten command periods)
 MAX_SHIFT_M = 0.1           # m: the balancing moves the altitude by at most this
 BLIND_SHIFT_M = 0.05        # m: the move when only one edge was ever near
 DIVES = (0.0, 0.25, 0.5)    # m: stage-III dives a narrow gap may use, gentlest first (the
@@ -67,8 +70,9 @@ def rehearsal_world(lab):
 
 
 def _fly(lab, plan, loes, z, dive, tracker, flights, replanner):
+    lab = replace_field(lab, "mission.start", REHEARSAL_HOVER_S)
     record = fly_window(Scenario(rehearsal_world(lab), lab), plan, loes, z, tracker,
-                        duration=lab.mission.start + plan.tf + REHEARSED_AFTER_TF_S,
+                        duration=REHEARSAL_HOVER_S + plan.tf + REHEARSED_AFTER_TF_S,
                         replanner=replanner, dive=dive)
     report = record.clearance
     least = report["min_clearance_m"]

@@ -11,7 +11,8 @@ import pytest
 from quadload_drake import cli
 from quadload_drake.loes import Loes
 from quadload_drake.mission import PASS_CLEARANCE_M, evaluate_flight, plan_mission
-from quadload_drake.rehearsal import rehearsal_world, rehearse
+from quadload_drake.rehearsal import (REHEARSAL_HOVER_S, REHEARSED_AFTER_TF_S, rehearsal_world,
+                                      rehearse)
 from quadload_drake.window_flight import fly_window
 from quadload_drake.world import Scenario, World, replace_field
 
@@ -65,6 +66,19 @@ def test_the_rehearsal_is_translation_invariant_in_altitude(narrow):
     edges = [flight.clearance["min_clearance_by_edge_m"] for flight in (low, high)]
     assert -delta - 1e-9 <= edges[1]["upper"] - edges[0]["upper"] < 0.0
     assert 0.0 < edges[1]["lower"] - edges[0]["lower"] <= delta + 1e-9
+
+
+def test_the_rehearsal_is_time_invariant_in_its_hover(narrow):
+    """A noise-free hover at rest changes nothing: the rehearsal's short stage I gives the
+    clearances of the mission's own 3 s one."""
+    world, chosen, _ = narrow
+    rehearsed = chosen.verdict.rehearsal
+    full = fly_window(Scenario(rehearsal_world(world), world), chosen.plan, NOMINAL_LOES,
+                      rehearsed.z_cruise, replanner=chosen.replanner, dive=rehearsed.dive_m,
+                      duration=world.mission.start + chosen.plan.tf + REHEARSED_AFTER_TF_S)
+    assert world.mission.start > REHEARSAL_HOVER_S + 1.0
+    for edge, least in full.clearance["min_clearance_by_edge_m"].items():
+        assert rehearsed.by_edge_m[edge] == pytest.approx(least, abs=1e-9)
 
 
 def test_a_stage_three_dive_lowers_the_quads_crossing(narrow):
