@@ -26,7 +26,8 @@ from quadload_drake.systems.position_pd import PositionPD
 from quadload_drake.world import as_scenario
 
 __all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "build_identification_flight",
-           "initialize", "simulate", "fly_identification", "identification_flight_duration"]
+           "initialize", "simulate", "start_simulation", "configure", "end_time", "record_of",
+           "fly_identification", "identification_flight_duration"]
 
 
 @dataclasses.dataclass
@@ -193,24 +194,39 @@ def initialize(diagram, context, handles, x0=None):
         np.concatenate([markers, np.zeros(4)]))
 
 
-def simulate(diagram, handles, duration, x0=None):
-    """Run the diagram from hover (or ``x0``) for ``duration`` s; return a :class:`FlightRecord`
-    sampled at the capture frames t = 0, h, …, duration (one frame more is flown, so that the
-    last capture is logged)."""
-    world = handles.world
-    period = 1.0 / world.motion_capture.rate_hz
+def start_simulation(diagram, handles, x0=None):
+    """A Simulator of the diagram (the world's integrator settings), initialised from hover (or
+    ``x0``)."""
     simulator = Simulator(diagram)
+    configure(simulator, handles.world)
+    initialize(diagram, simulator.get_mutable_context(), handles, x0)
+    simulator.Initialize()
+    return simulator
+
+
+def configure(simulator, world):
+    """The world's integrator, step and accuracy on ``simulator`` (and its context, whose time
+    stays: a config's start time is applied too)."""
     ApplySimulatorConfig(SimulatorConfig(
         integration_scheme=world.simulation.integrator, max_step_size=world.simulation.max_step,
-        accuracy=world.simulation.accuracy, use_error_control=True), simulator)
-    context = simulator.get_mutable_context()
-    context.SetAccuracy(world.simulation.accuracy)  # witness isolation needs it
-    initialize(diagram, context, handles, x0)
-    simulator.Initialize()
-    frames = int(round(duration / period))
-    start = time.perf_counter()
-    simulator.AdvanceTo((frames + 1) * period)
-    wall = time.perf_counter() - start
+        accuracy=world.simulation.accuracy, use_error_control=True,
+        start_time=simulator.get_context().get_time()), simulator)
+    simulator.get_mutable_context().SetAccuracy(world.simulation.accuracy)  # witness isolation
+
+
+def frames_of(world, duration):
+    """The capture frames t = 0, h, …, ``duration`` of a flight: their count less one."""
+    return int(round(duration / (1.0 / world.motion_capture.rate_hz)))
+
+
+def end_time(world, duration):
+    """Where a flight of ``duration`` s stops: one frame more, so that the last capture is logged."""
+    return (frames_of(world, duration) + 1) / world.motion_capture.rate_hz
+
+
+def record_of(handles, context, duration, wall):
+    """The :class:`FlightRecord` of a flight of ``duration`` s flown into ``context`` in ``wall`` s."""
+    frames = frames_of(handles.world, duration)
 
     def data(logger):
         return logger.FindLog(context).data().T[:frames + 1]
@@ -231,6 +247,16 @@ def simulate(diagram, handles, duration, x0=None):
                         taut=data(handles.mode_log)[:, 0] > 0.5, reference=reference,
                         wall_time_s=wall, stage=stage, clearance=clearance,
                         online_estimate=online, abort_reason=abort)
+
+
+def simulate(diagram, handles, duration, x0=None):
+    """Run the diagram from hover (or ``x0``) for ``duration`` s; return a :class:`FlightRecord`
+    sampled at the capture frames t = 0, h, …, duration (one frame more is flown, so that the
+    last capture is logged)."""
+    simulator = start_simulation(diagram, handles, x0)
+    start = time.perf_counter()
+    simulator.AdvanceTo(end_time(handles.world, duration))
+    return record_of(handles, simulator.get_context(), duration, time.perf_counter() - start)
 
 
 def fly_identification(scenario):

@@ -16,7 +16,8 @@ REHEARSAL_HOVER_S instead of the mission's ``mission.start`` (the same clearance
 ``rehearse`` flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
 much while the quad catches up with the load, ``systems/mode_switcher.py``, so it crosses lower
 than the load did — what lets a gap narrower than the tilted hanging system pass; a dive that
-brings the load within GROUND_CLEARANCE_M of the ground is not taken), takes the gentlest dive
+brings the load within GROUND_CLEARANCE_M of the ground is not taken; the flights are one until
+stage III, then branch: ``window_flight.fly_window_dives``), takes the gentlest dive
 whose balanced clearance reaches ``enough`` (else the best), and flies again at its balanced altitude:
 that flight is the one the verdict reads (``verdict.preflight``), against the pass margin plus
 ``mission.clearance_allowance_m`` (what the lab's model cannot know).
@@ -28,7 +29,7 @@ import math
 import numpy as np
 
 from quadload_drake.systems.clearance import BODIES, balancing_shift
-from quadload_drake.window_flight import ReplanTracker, fly_window
+from quadload_drake.window_flight import ReplanTracker, fly_window_dives
 from quadload_drake.world import Scenario, replace_field
 
 __all__ = ["Rehearsal", "rehearsal_world", "rehearse", "DIVES", "GROUND_CLEARANCE_M",
@@ -69,11 +70,15 @@ def rehearsal_world(lab):
     return replace_field(replace_field(lab, "motion_capture.noise_std", 0.0), "gust.peak_speed", 0.0)
 
 
-def _fly(lab, plan, loes, z, dive, tracker, flights, replanner):
+def _flights(lab, plan, loes, z, dives, tracker, replanner):
+    """The rehearsal flights at ``z``, one per dive, lazily (``fly_window_dives``)."""
     lab = replace_field(lab, "mission.start", REHEARSAL_HOVER_S)
-    record = fly_window(Scenario(rehearsal_world(lab), lab), plan, loes, z, tracker,
-                        duration=REHEARSAL_HOVER_S + plan.tf + REHEARSED_AFTER_TF_S,
-                        replanner=replanner, dive=dive)
+    return zip(dives, fly_window_dives(Scenario(rehearsal_world(lab), lab), plan, loes, z, dives,
+                                       tracker, REHEARSAL_HOVER_S + plan.tf + REHEARSED_AFTER_TF_S,
+                                       replanner))
+
+
+def _rehearsal(lab, record, z, dive, flights, replanner):
     report = record.clearance
     least = report["min_clearance_m"]
     body = min(BODIES, key=least.get)
@@ -103,8 +108,9 @@ def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,)
     tracker = tracker or lab.mission.tracker
     replanner = ReplanTracker(lab, plan, loes) if tracker == "replan" else None
     best = None
-    for count, dive in enumerate(dives, start=1):
-        flown = _fly(lab, plan, loes, z_cruise, dive, tracker, count, replanner)
+    for count, (dive, record) in enumerate(_flights(lab, plan, loes, z_cruise, dives, tracker,
+                                                    replanner), start=1):
+        flown = _rehearsal(lab, record, z_cruise, dive, count, replanner)
         shift, expected = _balanced(flown) if balance else (0.0, flown.least_clearance_m)
         grounded = flown.lowest_load_m + min(shift, 0.0) < GROUND_CLEARANCE_M
         if best is None or (not grounded and expected > best[2]):
@@ -114,4 +120,6 @@ def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,)
     flown, shift, _ = best
     if abs(shift) < 1e-3:
         return dataclasses.replace(flown, flights=count)
-    return _fly(lab, plan, loes, z_cruise + shift, flown.dive_m, tracker, count + 1, replanner)
+    z = z_cruise + shift
+    (dive, record), = _flights(lab, plan, loes, z, (flown.dive_m,), tracker, replanner)
+    return _rehearsal(lab, record, z, dive, count + 1, replanner)

@@ -16,17 +16,19 @@ Every tracker's numbers are the lab's: its gains, its delays, its identified LOE
 
 import dataclasses
 import math
-
+import time
 
 import numpy as np
 from pydrake.systems.controllers import (
     FiniteHorizonLinearQuadraticRegulator, FiniteHorizonLinearQuadraticRegulatorOptions,
     LinearQuadraticRegulator,
 )
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from quadload_drake.errors import InputError
-from quadload_drake.flights import add_vehicle, log_port, simulate
+from quadload_drake.flights import (add_vehicle, configure, end_time, log_port, record_of, simulate,
+                                    start_simulation)
 from quadload_drake.planning.replan import SwingReplanner
 from quadload_drake.planning.terminal import plan_stop
 from quadload_drake.systems.motion_capture import DELAY_TICK
@@ -36,9 +38,11 @@ from quadload_drake.systems.plant import hover_state
 from quadload_drake.world import as_scenario
 
 __all__ = ["TRACKERS", "tracker_gains", "stop_gains", "ReplanTracker", "build_window_flight",
-           "fly_window", "flight_duration"]
+           "fly_window", "fly_window_dives", "flight_duration"]
 
 TRACKERS = ("paper", "feedforward", "tvlqr", "replan")
+EVENT_GRID_S = 0.001  # s: every event of a window flight is on a whole millisecond (periods of
+                      # 5, 10 and 20 ms, offsets of 0, 1 and 2 ms), so half one is between events
 # LQR weights on (y_Q, ẏ_Q, y_e, ẏ_e) and ÿ_Q: position weight as the PD's K_p² (so the LQR's
 # position loop matches Eq 18's), the swing weighted to correct a 5 cm load error about as hard
 # as a 5 cm position error; the terminal weight pins x_F.
@@ -290,3 +294,32 @@ def fly_window(scenario, plan, loes, z_cruise, tracker=None, duration=None, repl
     y0 = float(plan.loes_state(0.0)[0][0])
     return simulate(diagram, handles, duration or flight_duration(handles.lab, plan),
                     x0=hover_state(handles.world, y=y0, z=z_cruise))
+
+
+def fly_window_dives(scenario, plan, loes, z_cruise, dives, tracker=None, duration=None,
+                     replanner=None):
+    """The window pass flown once per stage-III dive of ``dives``: one flight until just before
+    stage III (where a dive first acts), its context then cloned and flown on with each dive.
+    Yields each dive's :class:`FlightRecord` in turn (lazily: a caller may stop at the first
+    that suffices); arguments as for :func:`fly_window`."""
+    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner,
+                                           dives[0])
+    world, switcher = handles.world, handles.mode_switcher
+    duration = duration or flight_duration(handles.lab, plan)
+    y0 = float(plan.loes_state(0.0)[0][0])
+    simulator = start_simulation(diagram, handles, x0=hover_state(world, y=y0, z=z_cruise))
+    stage_three = handles.lab.mission.start + plan.tf
+    start = time.perf_counter()
+    simulator.AdvanceTo(math.floor(stage_three / EVENT_GRID_S + 1e-9) * EVENT_GRID_S
+                        - 0.5 * EVENT_GRID_S)
+    common = time.perf_counter() - start
+    for dive in dives:
+        branch = Simulator(diagram, simulator.get_context().Clone())
+        configure(branch, world)
+        switcher.set_dive(switcher.GetMyMutableContextFromRoot(branch.get_mutable_context()), dive)
+        branch.Initialize()
+        start = time.perf_counter()
+        branch.AdvanceTo(end_time(world, duration))
+        yield record_of(handles, branch.get_context(), duration,
+                        common + time.perf_counter() - start)
+        common = 0.0

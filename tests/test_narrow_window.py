@@ -13,7 +13,7 @@ from quadload_drake.loes import Loes
 from quadload_drake.mission import PASS_CLEARANCE_M, evaluate_flight, plan_mission
 from quadload_drake.rehearsal import (REHEARSAL_HOVER_S, REHEARSED_AFTER_TF_S, rehearsal_world,
                                       rehearse)
-from quadload_drake.window_flight import fly_window
+from quadload_drake.window_flight import fly_window, fly_window_dives
 from quadload_drake.world import Scenario, World, replace_field
 
 NOMINAL_LOES = Loes(K=-0.976, wn=3.11, zeta=0.006)   # as identified on the hummingbird world
@@ -73,12 +73,31 @@ def test_the_rehearsal_is_time_invariant_in_its_hover(narrow):
     clearances of the mission's own 3 s one."""
     world, chosen, _ = narrow
     rehearsed = chosen.verdict.rehearsal
-    full = fly_window(Scenario(rehearsal_world(world), world), chosen.plan, NOMINAL_LOES,
-                      rehearsed.z_cruise, replanner=chosen.replanner, dive=rehearsed.dive_m,
-                      duration=world.mission.start + chosen.plan.tf + REHEARSED_AFTER_TF_S)
     assert world.mission.start > REHEARSAL_HOVER_S + 1.0
+    short, full = (fly_window(Scenario(rehearsal_world(lab), lab), chosen.plan, NOMINAL_LOES,
+                              rehearsed.z_cruise, replanner=chosen.replanner, dive=rehearsed.dive_m,
+                              duration=lab.mission.start + chosen.plan.tf + REHEARSED_AFTER_TF_S)
+                   for lab in (replace_field(world, "mission.start", REHEARSAL_HOVER_S), world))
     for edge, least in full.clearance["min_clearance_by_edge_m"].items():
-        assert rehearsed.by_edge_m[edge] == pytest.approx(least, abs=1e-9)
+        assert short.clearance["min_clearance_by_edge_m"][edge] == pytest.approx(least, abs=1e-9)
+
+
+def test_flights_branched_before_stage_three_are_the_flights_flown_whole(narrow):
+    """One context flown to just before stage III, cloned and flown on with each dive, gives each
+    dive's own flight (to the restarted integrator's error)."""
+    world, chosen, _ = narrow
+    world = replace_field(world, "mission.start", REHEARSAL_HOVER_S)
+    scenario, dives = Scenario(rehearsal_world(world), world), (0.0, 0.25)
+    duration = REHEARSAL_HOVER_S + chosen.plan.tf + REHEARSED_AFTER_TF_S
+    branched = fly_window_dives(scenario, chosen.plan, NOMINAL_LOES, chosen.z_cruise, dives,
+                                duration=duration, replanner=chosen.replanner)
+    for dive, flight in zip(dives, branched):
+        whole = fly_window(scenario, chosen.plan, NOMINAL_LOES, chosen.z_cruise, duration=duration,
+                           replanner=chosen.replanner, dive=dive)
+        np.testing.assert_array_equal(flight.t, whole.t)
+        np.testing.assert_allclose(flight.state, whole.state, atol=1e-4)
+        for edge, least in whole.clearance["min_clearance_by_edge_m"].items():
+            assert flight.clearance["min_clearance_by_edge_m"][edge] == pytest.approx(least, abs=1e-6)
 
 
 def test_a_stage_three_dive_lowers_the_quads_crossing(narrow):

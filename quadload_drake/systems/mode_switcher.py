@@ -30,7 +30,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex
 
 from quadload_drake.systems.clearance import past_the_wall
 
@@ -79,13 +79,14 @@ class ModeSwitcher(LeafSystem):
     ``stop_gains`` (k_y, k_ẏ, k_e, k_ė) hold the stop and an abort's hover, the swing damped
     (default: Eq 18's PD alone); ``stop_planner(entry)`` plans the stop from the LOES state as
     stage 4 begins (None: hover there at once); ``replanner`` (optional) re-solves stage 2 at
-    each tick; ``dive`` (m) lowers stage 3's altitude reference.
+    each tick; ``dive`` (m) lowers stage 3's altitude reference (a numeric parameter, so that
+    one flight's context can be flown on with another dive: ``set_dive``).
     """
 
     def __init__(self, world, plan, loes, gains, y0, z_cruise, lead=0.0, replanner=None,
                  stop_gains=None, stop_planner=None, dive=0.0):
         super().__init__()
-        self._dive = dive
+        self._dive = self.DeclareNumericParameter(BasicVector([float(dive)]))
         self._lead = lead
         m, w, k = world.mission, world.window, world.gains
         self._world = world
@@ -109,10 +110,15 @@ class ModeSwitcher(LeafSystem):
             _Memory(tracker=None if replanner is None else replanner.initial_memory())))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, COMPUTE_OFFSET_S, self._update)
         deps = {self.time_ticket(), self.discrete_state_ticket(self._flags),
-                self.abstract_state_ticket(self._memory), self._estimate.ticket()}
+                self.abstract_state_ticket(self._memory), self._estimate.ticket(),
+                self.numeric_parameter_ticket(NumericParameterIndex(self._dive))}
         self.DeclareVectorOutputPort("reference", 4, self._calc_reference, deps)
         self.DeclareVectorOutputPort("feedback", 6, self._calc_feedback, deps)
         self.DeclareVectorOutputPort("stage", 1, self._calc_stage, deps)
+
+    def set_dive(self, context, dive):
+        """Stage 3's dive (m) in ``context`` (this system's)."""
+        context.get_mutable_numeric_parameter(self._dive).SetAtIndex(0, float(dive))
 
     def abort_reason(self, context):
         """0, ABORT_TRACKING, ABORT_SWING or ABORT_REPLAN."""
@@ -185,7 +191,8 @@ class ModeSwitcher(LeafSystem):
             output.SetFromVector([y_r, yd_r, ydd_r, self._z])
         elif stage == FOLLOW:
             estimate = self._estimate.Eval(context)
-            output.SetFromVector([estimate[2], estimate[6], 0.0, self._z - self._dive])
+            dive = context.get_numeric_parameter(self._dive).GetAtIndex(0)
+            output.SetFromVector([estimate[2], estimate[6], 0.0, self._z - dive])
         elif stage == PASSED and self._memory_of(context).stop is not None:
             memory = self._memory_of(context)
             tau = t - memory.stop_start
