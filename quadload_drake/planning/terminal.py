@@ -238,10 +238,12 @@ def choose_terminal(world, loes, spec, plan_fn, count=1):
     ``plan_fn(spec) -> plan`` plans (on the LOES: cheap) a candidate; infeasible ones raise
     :class:`InputError` and are skipped. Returns a list of up to ``count`` ``(choice, spec,
     plan)``, best first; raises :class:`Refusal` when no candidate gets through and stops in
-    the room.
+    the room. The passages are predicted in order of ∫ÿ² and the search stops at the
+    ``count``-th that clears by CLEARANCE_ENOUGH and stops: the ranking's head, found without
+    predicting the rest.
     """
     w, L = world.window, world.cable.length
-    scored, tried = [], 0
+    planned = []
     for fraction in SWING_FRACTIONS:
         y_ef = fraction * L
         if y_ef > swing_bound(L) + 1e-9:
@@ -252,17 +254,23 @@ def choose_terminal(world, loes, spec, plan_fn, count=1):
                 xf = (w.wall_y + offset - y_ef, speed, y_ef, 0.0)
                 candidate = dataclasses.replace(spec, xf=list(xf))
                 try:
-                    plan = plan_fn(candidate)
+                    planned.append((plan_fn(candidate), xf, candidate, z_mid))
                 except InputError:
                     continue
-                tried += 1
-                predicted, entry = _predicted_states(world, loes, plan, xf)
-                if entry is None:
-                    continue
-                z, score = _best_altitude(world, predicted, z_mid)
-                scored.append((score, xf, z, candidate, plan, entry))
-    # the gentlest of those that clear by CLEARANCE_ENOUGH (the least ∫ÿ²: the least swing
-    # pumping and speed to go wrong), else the largest predicted clearance
+    tried = len(planned)
+    planned.sort(key=lambda item: item[0].cost)   # the gentlest (least ∫ÿ²) first
+    scored, chosen = [], []
+    for plan, xf, candidate, z_mid in planned:
+        predicted, entry = _predicted_states(world, loes, plan, xf)
+        if entry is None:
+            continue
+        z, score = _best_altitude(world, predicted, z_mid)
+        scored.append((score, xf, z, candidate, plan, entry))
+        if score >= CLEARANCE_ENOUGH and plan_stop(world, loes, entry) is not None:
+            chosen.append((TerminalChoice(xf, float(z), float(score), tried), candidate, plan))
+            if len(chosen) == count:
+                return chosen
+    # fewer than ``count`` clear by CLEARANCE_ENOUGH: those, then the largest predicted clearance
     scored.sort(key=lambda item: (-min(item[0], CLEARANCE_ENOUGH), item[4].cost))
     chosen = []
     for score, xf, z, candidate, plan, entry in scored:
