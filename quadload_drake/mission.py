@@ -86,6 +86,11 @@ class MissionResult:
     def default(self):
         return self.outcomes[self.lab.mission.tracker]
 
+    def plan_flown_by(self, tracker):
+        """The plan ``tracker`` flew: the mission's plan for the trackers, None for the paper's
+        baseline (``PAPER_BASELINE``), flown on a plan of its own."""
+        return self.mission_plan.plan if tracker in TRACKERS else None
+
 
 def _spec(world, xf, terminal):
     """The swing spec from the lab's hover point. The paper's terminal keeps its Eq 27 bounds;

@@ -1,50 +1,13 @@
 """``quadload-drake diagrams``: each builder's Drake graph as NAME.dot (and NAME.svg with ``dot``)."""
 
-import re
 import shutil
-import subprocess
 from pathlib import Path
 
+from quadload_drake.diagrams import graph_files
 from quadload_drake.outputs import check_folder, write_all
-from quadload_drake.world import World, as_scenario, load_scenario
+from quadload_drake.world import load_scenario
 
-__all__ = ["graphs", "graph_files", "write_graphs"]
-
-
-def _window_flight(world):
-    """The window flight's diagram, flying the paper's plan (its structure does not depend on it)."""
-    from quadload_drake.loes import PAPER_LOES
-    from quadload_drake.planning.collocation import plan_swing
-    from quadload_drake.planning.spec import SwingSpec
-    from quadload_drake.window_flight import build_window_flight
-    plan = plan_swing(PAPER_LOES, SwingSpec(), verify=False)
-    return build_window_flight(world, plan, PAPER_LOES, as_scenario(world).lab.hover.z)
-
-
-def _builders():
-    from quadload_drake.flights import build_identification_flight
-    return {"identification_flight": build_identification_flight, "window_flight": _window_flight}
-
-
-def normalized(graphviz):
-    """Graphviz text that does not depend on the process: Drake's global system ids renumbered
-    from 1 in order of appearance, and the edges (listed in hash order) sorted."""
-    ids = {}
-    text = re.sub(r"(digraph _|cluster|\bs)(\d+)",
-                  lambda m: m.group(1) + ids.setdefault(m.group(2), str(len(ids) + 1)), graphviz)
-    lines = text.splitlines()
-    edges = [i for i, line in enumerate(lines) if " -> " in line]
-    for i, line in zip(edges, sorted(lines[i] for i in edges)):
-        lines[i] = line
-    return "\n".join(lines) + "\n"
-
-
-def graphs(world=None, max_depth=1):
-    """{name: dot text} for every diagram builder, on ``world`` (a world or a scenario; default
-    hummingbird)."""
-    world = World() if world is None else world
-    return {name: normalized(build(world)[0].GetGraphvizString(max_depth=max_depth))
-            for name, build in _builders().items()}
+__all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser):
@@ -52,28 +15,10 @@ def add_arguments(parser):
     parser.add_argument("--out", type=Path, default=Path("diagrams"), help="output folder (default diagrams/)")
 
 
-def graph_files(out, world=None):
-    """{path: content} of every graph (on ``world``) in folder ``out``: .dot, and .svg where
-    graphviz's ``dot`` exists."""
-    dot = shutil.which("dot")
-    files = {}
-    for name, text in graphs(world).items():
-        files[out / f"{name}.dot"] = text
-        if dot:
-            files[out / f"{name}.svg"] = subprocess.run([dot, "-Tsvg"], input=text.encode(),
-                                                        capture_output=True, check=True).stdout
-    return files
-
-
-def write_graphs(out, world=None):
-    """Write every graph (on ``world``) into folder ``out``; the paths."""
-    return write_all(graph_files(out, world))
-
-
 def run(args):
     world = load_scenario(args.world)
     check_folder(args.out, "--out", empty=False)
-    written = write_graphs(args.out, world)
+    written = write_all(graph_files(args.out, world))
     print(f"{args.out}/: {', '.join(p.name for p in written)}")
     if not shutil.which("dot"):
         print("graphviz 'dot' not found: wrote .dot only")

@@ -1,82 +1,28 @@
 """``quadload-drake figures``: the paper's figures, one flag each (``FIGURES``; add more there)."""
 
-import io
+from quadload_drake.errors import InputError
+from quadload_drake.figures import fig7_figure, fig8_figure, figure_png
+from quadload_drake.outputs import check_folder, write_all
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from quadload_drake.errors import InputError  # noqa: E402
-from quadload_drake.outputs import check_folder, write_all  # noqa: E402
-
-__all__ = ["add_arguments", "run", "swing_figure", "figure_png", "fig7", "fig8", "FIGURES"]
-
-Y0_COLOURS = {1.0: "red", 0.0: "green", -1.0: "blue"}       # Fig 7 caption
-TF_STYLES = {3.0: "dotted", 5.0: "dashed", 7.0: "solid"}     # Fig 7 caption
+__all__ = ["add_arguments", "run", "FIGURES"]
 
 
-def swing_figure(plans_and_styles, hover_z=1.5):
-    """Fig 7's four panels for (plan, matplotlib line style) pairs: (a) the load path in the
-    y–z plane (y_P = y_Q + y_e, z_P = z_Q − √(L² − y_e²), Eq 1, the quad at ``hover_z``),
-    (b) y_Q, (c) ẏ_Q, (d) ÿ_Q."""
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
-    for plan, style in plans_and_styles:
-        t = np.linspace(0.0, plan.tf, 701)
-        y, yd, ydd = plan.reference(t)
-        y_e = plan.y_e_pred(t)
-        L = plan.pendulum_length
-        axes[0, 0].plot(y + y_e, hover_z - np.sqrt(np.maximum(L**2 - y_e**2, 0.0)), **style)
-        for ax, v in zip((axes[0, 1], axes[1, 0], axes[1, 1]), (y, yd, ydd)):
-            ax.plot(t, v, **style)
-    labels = [("(a) load path", "y_P (m)", "z_P (m)"), ("(b) quadrotor position", "t (s)",
-              "y_Q (m)"), ("(c) quadrotor velocity", "t (s)", "ẏ_Q (m/s)"),
-              ("(d) quadrotor acceleration", "t (s)", "ÿ_Q (m/s²)")]
-    for ax, (title, xlabel, ylabel) in zip(axes.ravel(), labels):
-        ax.set(title=title, xlabel=xlabel, ylabel=ylabel)
-        ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    return fig
+def _fig7(scenario):
+    return fig7_figure(scenario.lab.hover.z)
 
 
-def figure_png(fig) -> bytes:
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=120)
-    plt.close(fig)
-    return buffer.getvalue()
-
-
-def fig7(scenario):
-    """Fig 7: the nine (y_0, t_F) swing-ups of Eq 25–29 planned on the paper's LOES (Eq 24),
-    the load's path drawn below the world's hover altitude."""
-    from quadload_drake.loes import PAPER_LOES
-    from quadload_drake.planning.collocation import plan_swing
-    from quadload_drake.planning.spec import paper_cases
-    pairs = []
-    for (y0, tf), spec in paper_cases():
-        plan = plan_swing(PAPER_LOES, spec, verify=False)
-        pairs.append((plan, {"color": Y0_COLOURS[y0], "linestyle": TF_STYLES[tf],
-                             "label": f"y0={y0:g} m, tF={tf:g} s"}))
-    fig = swing_figure(pairs, scenario.lab.hover.z)
-    fig.legend(*fig.axes[1].get_legend_handles_labels(), loc="lower center", ncol=5, fontsize=7)
-    fig.tight_layout(rect=(0.0, 0.07, 1.0, 1.0))  # the legend below the panels, hiding no curve
-    return fig
-
-
-def fig8(scenario):
-    """Fig 8: desired vs flown y_Q, ẏ_Q, ÿ_Q, y_e of the world's mission (identify → plan →
-    fly with its default tracker, ~10 s). A refused pass has no Fig 8: InputError."""
+def _fig8(scenario):
+    """Fig 8 of the world's mission (identify → plan → fly with its default tracker, ~10 s). A
+    refused pass has no Fig 8: InputError."""
     from quadload_drake.mission import run_mission
-    from quadload_drake.report import fig8_figure
     result = run_mission(scenario)
     if not result.flights:
         raise InputError(f"no Fig 8: the pass was refused before take-off ({result.mission_plan.refusal})")
     return fig8_figure(result, result.lab.mission.tracker)
 
 
-FIGURES = {"fig7": ("Fig 7: nine planned swing-ups, load path, y_Q, ẏ_Q, ÿ_Q", fig7),
-           "fig8": ("Fig 8: the mission's desired vs flown y_Q, ẏ_Q, ÿ_Q, y_e", fig8)}
+FIGURES = {"fig7": ("Fig 7: nine planned swing-ups, load path, y_Q, ẏ_Q, ÿ_Q", _fig7),
+           "fig8": ("Fig 8: the mission's desired vs flown y_Q, ẏ_Q, ÿ_Q, y_e", _fig8)}
 
 
 def add_arguments(parser):

@@ -63,8 +63,8 @@ def run(args) -> int:
     estimate = identify(log, f_max=args.f_max, numerator=args.numerator, method=args.method)
     figure = None
     if args.plot:
-        from quadload_drake.identification.figure import identification_figure_png
-        figure = identification_figure_png(log, estimate)
+        from quadload_drake.figures import figure_png, identification_figure
+        figure = figure_png(identification_figure(log, estimate))
     e = estimate
     if log.source:
         print(log.source)

@@ -81,7 +81,7 @@ def run(args) -> int:
     text = json_text(summary)
     png = None
     if args.plot:
-        from quadload_drake.commands.figures import swing_figure, figure_png
+        from quadload_drake.figures import figure_png, swing_figure
         png = figure_png(swing_figure([(plan, {"color": "tab:green"})]))
     files = {}
     if args.json and args.json != "-":

@@ -36,7 +36,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.autodiffutils import AutoDiffXd
 
 __all__ = ["PlanarQuadrotorLoad", "PlanarQuadrotorLoad_", "STATE_NAMES", "TAUT", "SLACK",
-           "hover_state", "gust_wind"]
+           "hover_state", "gust_wind", "load_position", "swing_offset"]
 
 STATE_NAMES = ("y_Q", "z_Q", "phi", "theta", "r", "yd_Q", "zd_Q", "phid", "thetad", "rd")
 TAUT, SLACK = 1.0, 0.0
@@ -49,6 +49,21 @@ def gust_wind(gust, t):
     if gust.peak_speed == 0.0 or s <= 0.0 or s >= 1.0:
         return 0.0
     return 0.5 * gust.peak_speed * (1.0 - pydrake.math.cos(2.0 * math.pi * s))
+
+
+def load_position(x, sin=np.sin, cos=np.cos):
+    """The load's (y_P, z_P) = (y_Q + r sin θ, z_Q − r cos θ) at plant state ``x``: one state,
+    or the rows of a log (n × 10). ``sin``, ``cos``: the scalar type's (AutoDiffXd inside the
+    plant)."""
+    y, z, _, theta, r = np.asarray(x).T[:5]
+    return y + r * sin(theta), z - r * cos(theta)
+
+
+def swing_offset(x, sin=np.sin):
+    """The load's offset y_e = y_P − y_Q = r sin θ (paper Fig 2) at plant state ``x`` (one state
+    or the rows of a log)."""
+    theta, r = np.asarray(x).T[3:5]
+    return r * sin(theta)
 
 
 def hover_state(world, y=None, z=None):
@@ -197,7 +212,7 @@ def PlanarQuadrotorLoad_(T):
             output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
 
         def load_position(self, x):
-            return x[0] + x[4] * sin(x[3]), x[1] - x[4] * cos(x[3])
+            return load_position(x, sin, cos)
 
         def _calc_positions(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()
@@ -209,7 +224,7 @@ def PlanarQuadrotorLoad_(T):
 
         def _calc_y_e(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()
-            output.SetAtIndex(0, x[4] * sin(x[3]))
+            output.SetAtIndex(0, swing_offset(x, sin))
 
         def _calc_tension(self, context, output):
             output.SetAtIndex(0, self.tension(context))
