@@ -8,9 +8,13 @@ state is ẏ_e − b1·u, so that the state-space form stays proper.
 """
 
 import dataclasses
+import math
 
 import numpy as np
 from pydrake.systems.primitives import LinearSystem
+
+from quadload_drake.errors import InputError
+from quadload_drake.world import GRAVITY
 
 __all__ = ["Loes", "PAPER_LOES"]
 
@@ -22,6 +26,25 @@ class Loes:
     wn: float
     zeta: float
     b1: float = 0.0
+
+    @classmethod
+    def parse(cls, text, where="--loes"):
+        """The LOES of "K,wn,zeta" (three numbers, as on the command line), validated; bad text
+        is an :class:`InputError` naming ``where``."""
+        try:
+            K, wn, zeta = (float(v) for v in str(text).split(","))
+        except ValueError:
+            raise InputError(f"{where} wants K,wn,zeta (three numbers), got {text!r}") from None
+        return cls(K, wn, zeta).validated(where)
+
+    def validated(self, where="LOES"):
+        """This LOES if it is one (finite K ≠ 0, ω_n > 0, ζ ≥ 0, b1), else an
+        :class:`InputError` naming ``where``."""
+        values = (self.K, self.wn, self.zeta, self.b1)
+        if not (all(map(math.isfinite, values)) and self.K != 0 and self.wn > 0 and self.zeta >= 0):
+            raise InputError(f"{where}: need finite K != 0, wn > 0 and zeta >= 0, got "
+                             f"K = {self.K:g}, wn = {self.wn:g}, zeta = {self.zeta:g}, b1 = {self.b1:g}")
+        return self
 
     @property
     def A(self) -> np.ndarray:
@@ -46,7 +69,6 @@ class Loes:
     @property
     def pendulum_length(self) -> float:
         """Equivalent cable length g/ω_n² (paper Eq 7 linearised) in m."""
-        from quadload_drake.world import GRAVITY
         return GRAVITY / self.wn ** 2
 
 

@@ -27,8 +27,8 @@ from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import as_scenario
 
 __all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "centred_altitude",
-           "plan_mission", "evaluate_flight", "outcome_line", "planner", "planner_text",
-           "run_mission", "trial"]
+           "plan_mission", "judge_plan", "fly_pass", "evaluate_flight", "outcome_line", "planner",
+           "planner_text", "run_mission", "trial"]
 
 ABORT_CAUSES = {ABORT_TRACKING: "tracking error", ABORT_SWING: "swing predicted off the plan",
                 ABORT_REPLAN: "no feasible re-plan to x_F"}
@@ -48,6 +48,7 @@ class MissionPlan:
     planning_time_s: float
     verdict: object = None
     refusal: str = None
+    dive: float = 0.0  # m: the stage-III dive asked for, reported when it was not rehearsed
 
     @property
     def refused(self) -> bool:
@@ -60,8 +61,8 @@ class MissionPlan:
 
     @property
     def dive_m(self) -> float:
-        """The stage-III dive the rehearsal chose (m; 0 when not rehearsed)."""
-        return 0.0 if self.rehearsal is None else self.rehearsal.dive_m
+        """The stage-III dive the rehearsal chose (m; when not rehearsed, the one asked for)."""
+        return self.dive if self.rehearsal is None else self.rehearsal.dive_m
 
     @property
     def replanner(self):
@@ -155,6 +156,19 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
         best.refusal = f"of {len(candidates)} rehearsed swing-ups none passes; the best: {best.refusal}"
     best.planning_time_s = time.perf_counter() - start
     return best
+
+
+def judge_plan(world, loes, plan, z_cruise=None, tracker=None, dive=0.0):
+    """A plan made elsewhere (a setpoint file) judged before stage II as ``plan_mission`` judges
+    its own: at ``z_cruise`` (default: quad top and load bottom centred in the gap at the plan's
+    final y_e), with the stage-III ``dive`` (m), rehearsed with ``tracker``; ``world`` is the
+    lab's. A :class:`MissionPlan` without a spec."""
+    start = time.perf_counter()
+    z = z_cruise if z_cruise is not None else centred_altitude(world, float(plan.y_e_pred[-1]))
+    verdict = preflight(world, loes, plan, z, tracker, dives=(dive,))
+    return MissionPlan(None, plan, z, "given", verdict.passage.least_clearance_m,
+                       time.perf_counter() - start, verdict, None if verdict.go else verdict.reason,
+                       dive=dive)
 
 
 def _rehearsed(mission_plan):
@@ -254,6 +268,19 @@ def evaluate_flight(world, record, plan):
     }
 
 
+def fly_pass(scenario, loes, mission_plan, tracker=None):
+    """Fly ``mission_plan`` with ``tracker`` (default the lab's) through the window and judge it
+    on the truth (``evaluate_flight``); a refused plan is not flown. ``(record, outcome)``, the
+    record None when not flown."""
+    scenario = as_scenario(scenario)
+    if mission_plan.refused:
+        return None, refused_outcome(mission_plan.refusal, mission_plan.verdict)
+    record = fly_window(scenario, mission_plan.plan, loes, mission_plan.z_cruise,
+                        tracker or scenario.lab.mission.tracker,
+                        replanner=mission_plan.replanner, dive=mission_plan.dive_m)
+    return record, evaluate_flight(scenario.truth, record, mission_plan.plan)
+
+
 PAPER_BASELINE = "paper PD, paper x_F"  # the paper's experiment as it was flown (Eq 18–20, Eq 26)
 
 
@@ -296,14 +323,12 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
                                        else f"REFUSED — {mission_plan.refusal}"))
     flights, outcomes = {}, {}
     for tracker in trackers:
-        if mission_plan.refused:
-            outcomes[tracker] = refused_outcome(mission_plan.refusal, mission_plan.verdict)
-            continue
-        say(f"window flight, tracker '{tracker}' ...")
-        flights[tracker] = fly_window(scenario, plan, estimate.loes, mission_plan.z_cruise, tracker,
-                                      replanner=mission_plan.replanner, dive=mission_plan.dive_m)
-        outcomes[tracker] = evaluate_flight(world, flights[tracker], plan)
-        say("  " + outcome_line(outcomes[tracker]))
+        if not mission_plan.refused:
+            say(f"window flight, tracker '{tracker}' ...")
+        flown, outcomes[tracker] = fly_pass(scenario, estimate.loes, mission_plan, tracker)
+        if flown is not None:
+            flights[tracker] = flown
+            say("  " + outcome_line(outcomes[tracker]))
     if paper_baseline and not mission_plan.refused:  # the paper had no verdict: its experiment
         # is flown as it was, where the mission itself is not refused
         say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")

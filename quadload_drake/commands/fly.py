@@ -11,13 +11,11 @@ from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED, InputError
 from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
-from quadload_drake.mission import centred_altitude, evaluate_flight, outcome_line, plan_mission
+from quadload_drake.mission import fly_pass, judge_plan, outcome_line, plan_mission
 from quadload_drake.outputs import check_file, json_text, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
-from quadload_drake.verdict import preflight, refused_outcome
-from quadload_drake.window_flight import TRACKERS, fly_window
+from quadload_drake.window_flight import TRACKERS
 from quadload_drake.world import TF_MAX_S, load_scenario
-
 
 
 def add_arguments(parser):
@@ -31,16 +29,6 @@ def add_arguments(parser):
                         "while it follows the load through (default: the rehearsal's choice; 0 for "
                         "a given plan)")
     parser.add_argument("--json", type=Path, required=True, help="where to write the outcome")
-
-
-def _loes(text):
-    try:
-        K, wn, zeta = (float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(f"--loes wants K,wn,zeta (three numbers), got {text!r}") from None
-    if not (all(map(math.isfinite, (K, wn, zeta))) and K != 0 and wn > 0 and zeta >= 0):
-        raise InputError(f"--loes: need finite K != 0, wn > 0 and zeta >= 0, got {text!r}")
-    return Loes(K, wn, zeta)
 
 
 def check_altitude(lab, z, name="--z"):
@@ -58,7 +46,7 @@ def check_altitude(lab, z, name="--z"):
 
 def run(args):
     scenario = load_scenario(args.world)
-    world, lab = scenario.truth, scenario.lab
+    lab = scenario.lab
     check_file(args.json, "--json")
     if args.z is not None:
         check_altitude(lab, args.z)
@@ -70,31 +58,23 @@ def run(args):
     if plan is not None and plan.tf > TF_MAX_S:
         raise InputError(f"{args.plan}: t_F = {plan.tf:g} s is beyond the longest swing-up flown, {TF_MAX_S:g} s")
     if args.loes:
-        loes = _loes(args.loes)
+        loes = Loes.parse(args.loes)
     else:
         print("identification flight ...", flush=True)
-        estimate = identify(fly_identification(scenario).flight_log(), f_max=lab.chirp.f_max)
-        loes = estimate.loes
+        loes = identify(fly_identification(scenario).flight_log(), f_max=lab.chirp.f_max).loes
         print(f"  K = {loes.K:.4f}, wn = {loes.wn:.4f} rad/s, zeta = {loes.zeta:.4f}")
     if plan is None:
         mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker, dive=args.dive)
-        plan, z, verdict, refusal = (mission_plan.plan, mission_plan.z_cruise, mission_plan.verdict,
-                                     mission_plan.refusal)
-        dive = mission_plan.dive_m
     else:
-        z = args.z if args.z is not None else centred_altitude(lab, float(plan.y_e_pred[-1]))
-        dive = args.dive or 0.0
-        verdict = preflight(lab, loes, plan, z, args.tracker, dives=(dive,))
-        refusal = None if verdict.go else verdict.reason
+        mission_plan = judge_plan(lab, loes, plan, args.z, args.tracker, dive=args.dive or 0.0)
     tracker = args.tracker or lab.mission.tracker
-    if refusal is not None:
-        outcome = refused_outcome(refusal, verdict)
-    else:
-        print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, stage-III dive {dive:.2f} m ...", flush=True)
-        reuse = None if verdict.rehearsal is None else verdict.rehearsal.replanner
-        outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker, replanner=reuse,
-                                                    dive=dive), plan)
-        outcome["verdict"] = verdict.summary()
+    z, dive = mission_plan.z_cruise, mission_plan.dive_m
+    if not mission_plan.refused:
+        print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, stage-III dive {dive:.2f} m ...",
+              flush=True)
+    _, outcome = fly_pass(scenario, loes, mission_plan, tracker)
+    if not mission_plan.refused:
+        outcome["verdict"] = mission_plan.verdict.summary()
     outcome.update({"tracker": tracker, "z_cruise": z, "dive_m": dive,  # (NaN is written as null)
                     "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})
     write_text_atomically(args.json, json_text(outcome))

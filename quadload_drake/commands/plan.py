@@ -1,7 +1,6 @@
 """``quadload-drake plan``: plan the swing-up on a LOES (paper §III, Eq 21–29) and export it."""
 
 import dataclasses
-import math
 import sys
 
 from quadload_drake.errors import InputError
@@ -52,10 +51,7 @@ def _problem(args):
     if args.spec:
         loes, spec = load_spec(args.spec)
     elif args.loes:
-        K, wn, zeta = _floats(args.loes, 3, "--loes")
-        if not (all(map(math.isfinite, (K, wn, zeta))) and wn > 0 and zeta >= 0 and K != 0):
-            raise InputError(f"--loes needs wn > 0, zeta >= 0 and K != 0, got {args.loes}")
-        loes, spec = Loes(K, wn, zeta), SwingSpec()
+        loes, spec = Loes.parse(args.loes), SwingSpec()
     else:
         loes, spec = PAPER_LOES, SwingSpec()
     if args.world:

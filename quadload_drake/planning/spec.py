@@ -134,6 +134,4 @@ def load_spec(path) -> tuple[Loes, SwingSpec]:
                                    defaults=spec, allow_schema_with_no_yaml=True)
     except (RuntimeError, ValueError, TypeError) as e:
         raise InputError(f"spec file {path}: {str(e).splitlines()[0]}") from None
-    if not (loes.wn > 0 and loes.zeta >= 0 and loes.K != 0):
-        raise InputError(f"spec file {path}: LOES needs wn > 0, zeta >= 0, K != 0, got {loes}")
-    return loes, spec.validate()
+    return loes.validated(f"spec file {path}: 'loes'"), spec.validate()
