@@ -21,8 +21,14 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from quadload_drake.errors import InputError
 
-__all__ = ["Pendulum", "Pendulum_", "pendulum_for", "simulate_pendulum", "to_loes_state",
-           "from_loes_state"]
+__all__ = ["Pendulum", "Pendulum_", "pendulum_for", "simulate_pendulum", "swing_acceleration",
+           "to_loes_state", "from_loes_state"]
+
+
+def swing_acceleration(theta, theta_dot, u, length, wn, zeta, K, sin=np.sin, cos=np.cos):
+    """θ̈ of Eq 7 matched to a LOES: (−ω_n² L sin θ − 2ζω_n L θ̇ + K u cos θ) / L, for float,
+    AutoDiffXd or symbolic arguments (``sin``, ``cos``: the scalar type's)."""
+    return -wn ** 2 * sin(theta) - 2 * zeta * wn * theta_dot + K / length * cos(theta) * u
 
 
 def to_loes_state(x, length):
@@ -62,8 +68,7 @@ def Pendulum_(T):
 
         def derivatives(self, x, u):
             """ẋ of the state x for the input u (float or AutoDiffXd)."""
-            theta_ddot = (-self.wn ** 2 * np.sin(x[2]) - 2 * self.zeta * self.wn * x[3]
-                          + self.K / self.length * np.cos(x[2]) * u)
+            theta_ddot = swing_acceleration(x[2], x[3], u, self.length, self.wn, self.zeta, self.K)
             return np.array([x[1], u, x[3], theta_ddot])
 
         def jacobian(self, x, u):
@@ -83,8 +88,7 @@ def Pendulum_(T):
 
         def _calc_loes_state(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()
-            output.SetFromVector([x[0], x[1], self.length * np.sin(x[2]),
-                                  self.length * np.cos(x[2]) * x[3]])
+            output.SetFromVector(to_loes_state(x, self.length))
 
     return Impl
 

@@ -31,6 +31,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from quadload_drake.errors import InputError, Refusal
+from quadload_drake.planning.pendulum import swing_acceleration, to_loes_state
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.systems.clearance import (BODIES, EDGES, balancing_shift, beyond_the_wall,
                                               clearance_table, past_the_wall, wall_faces)
@@ -115,17 +116,17 @@ def _stage_three(world, loes, xf, u_max):
     the wall (``past_the_wall``; the last sample is then the stop's entry) or 2 s have gone."""
     L = world.cable.length
     kp, kd = world.gains.kp_y, world.gains.kd_y
-    wn2, c = loes.wn ** 2, 2.0 * loes.zeta * loes.wn
 
     def ydd(x):
         y, yd, th, thd = x
         y_p, yd_p = y + L * math.sin(th), yd + L * thd * math.cos(th)
         return min(max(kp * (y_p - y) + kd * (yd_p - yd), -u_max), u_max)
 
-    def rhs(_, x):  # Eq 7 with the LOES's coefficients (planning/pendulum.py)
+    def rhs(_, x):  # Eq 7 with the LOES's coefficients
         y, yd, th, thd = x
         u = ydd(x)
-        return [yd, u, thd, -wn2 * math.sin(th) - c * thd + loes.K * u * math.cos(th) / L]
+        return [yd, u, thd, swing_acceleration(th, thd, u, L, loes.wn, loes.zeta, loes.K,
+                                               math.sin, math.cos)]
 
     passed = lambda _, x: beyond_the_wall(world, x[0], x[0] + L * math.sin(x[2]))  # noqa: E731
     passed.terminal = True
@@ -137,9 +138,9 @@ def _stage_three(world, loes, xf, u_max):
     t, states = sol.t, sol.y
     if sol.t_events[0].size:  # end on the event itself: the stop's entry state
         t, states = np.append(t, sol.t_events[0][0]), np.column_stack([states, sol.y_events[0][0]])
-    y, yd, th, thd = states
+    y, yd, y_e, yd_e = to_loes_state(states, L)
     u = np.array([ydd(col) for col in states.T])
-    return t, y, u, L * np.sin(th), yd, L * thd * np.cos(th)
+    return t, y, u, y_e, yd, yd_e
 
 
 def _predicted_states(world, loes, plan, xf):
