@@ -33,12 +33,11 @@ from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S, ModeSwitcher
 from quadload_drake.systems.plant import hover_state
-from quadload_drake.world import as_scenario
+from quadload_drake.world import TRACKERS, as_scenario
 
 __all__ = ["TRACKERS", "tracker_gains", "stop_gains", "ReplanTracker", "build_window_flight",
            "fly_window", "flight_duration"]
 
-TRACKERS = ("paper", "feedforward", "tvlqr", "replan")
 # LQR weights on (y_Q, ẏ_Q, y_e, ẏ_e) and ÿ_Q: position weight as the PD's K_p² (so the LQR's
 # position loop matches Eq 18's), the swing weighted to correct a 5 cm load error about as hard
 # as a 5 cm position error; the terminal weight pins x_F.

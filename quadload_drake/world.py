@@ -26,11 +26,17 @@ __all__ = [
     "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
     "Chirp", "PositionGains", "Gust", "Window", "Mission", "Simulation", "World", "Scenario",
     "as_scenario", "load_scenario", "load_world", "world_to_yaml", "scenario_to_yaml",
-    "lab_differences", "get_field", "replace_field", "GRAVITY", "TF_MAX_S",
+    "lab_differences", "check_keys", "get_field", "replace_field", "GRAVITY", "TF_MAX_S",
+    "TRACKERS", "PLANNING_MODELS", "TERMINALS", "INTEGRATORS",
 ]
 
 GRAVITY = 9.81  # m/s², standard gravity rounded as in the paper's Eq 20 use.
 TF_MAX_S = 30.0  # s: the longest swing-up planned (the paper's are 3–7 s; ~15 pendulum periods)
+# The choices of a world's named options (``Mission``, ``Simulation``), where each is read:
+TRACKERS = ("paper", "feedforward", "tvlqr", "replan")   # stage II (window_flight.py)
+PLANNING_MODELS = ("loes", "pendulum")                  # Eq 9 or Eq 7 (planning/collocation.py)
+TERMINALS = ("paper", "window")                          # x_F: Eq 26, or from the gap (planning/terminal.py)
+INTEGRATORS = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implicit_euler")
 
 
 @dataclasses.dataclass
@@ -235,18 +241,19 @@ _NON_NEGATIVE = {
     "mission.abort_commit_s", "mission.settle", "mission.clearance_allowance_m",
 }
 _CHOICES = {
-    "simulation.integrator": ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3",
-                              "implicit_euler"),
-    "mission.planning_model": ("loes", "pendulum"),
-    "mission.terminal": ("paper", "window"),
-    "mission.tracker": ("paper", "feedforward", "tvlqr", "replan"),
+    "simulation.integrator": INTEGRATORS,
+    "mission.planning_model": PLANNING_MODELS,
+    "mission.terminal": TERMINALS,
+    "mission.tracker": TRACKERS,
 }
 
 
-def _check_keys(data, schema, prefix):
-    """Unknown keys and mistyped scalars, named by their dotted path (Drake's own message lacks it)."""
+def check_keys(data, schema, prefix="", document="world"):
+    """Unknown keys and mistyped scalars of YAML ``data`` read for the dataclass ``schema`` (its
+    nested dataclasses too), named by their dotted path (Drake's own message lacks it);
+    ``document`` names the whole when it is not a mapping."""
     if not isinstance(data, dict):
-        raise InputError(f"'{prefix.rstrip('.') or 'world'}' must be a mapping, got {type(data).__name__}")
+        raise InputError(f"'{prefix.rstrip('.') or document}' must be a mapping, got {type(data).__name__}")
     fields = {f.name: f for f in dataclasses.fields(schema)}
     for key, value in data.items():
         path = f"{prefix}{key}"
@@ -254,7 +261,7 @@ def _check_keys(data, schema, prefix):
             raise InputError(f"unknown key '{path}' (known: {', '.join(fields)})")
         ftype = fields[key].type
         if dataclasses.is_dataclass(ftype):
-            _check_keys(value, ftype, path + ".")
+            check_keys(value, ftype, path + ".", document)
         elif ftype is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
             raise InputError(f"'{path}' must be a number, got {value!r}")
         elif ftype is int and (isinstance(value, bool) or not isinstance(value, int)):
@@ -355,8 +362,8 @@ def load_scenario(source=None) -> Scenario:
         raise InputError(f"'world' must be a mapping, got {type(data).__name__}")
     data = dict(data)
     lab = data.pop("lab", None) or {}
-    _check_keys(data, World, "")
-    _check_keys(lab, World, "lab.")
+    check_keys(data, World, "")
+    check_keys(lab, World, "lab.")
     for key in lab:
         if key not in LAB_SECTIONS:
             raise InputError(f"'lab.{key}' is not a belief: the lab's flight plan ({key}) is the world's "

@@ -16,7 +16,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from quadload_drake.errors import InputError, read_problem
 from quadload_drake.loes import PAPER_LOES, Loes
-from quadload_drake.world import TF_MAX_S
+from quadload_drake.world import TF_MAX_S, check_keys
 
 __all__ = ["SwingSpec", "PAPER_Y0", "PAPER_TF", "paper_cases", "load_spec"]
 
@@ -101,14 +101,11 @@ def paper_cases(spec: SwingSpec = None):
     return [((y0, tf), spec.with_y0(y0).with_tf(tf)) for y0 in PAPER_Y0 for tf in PAPER_TF]
 
 
-def _check_keys(data, allowed, prefix):
-    if not isinstance(data, dict):
-        raise InputError(f"spec file: '{prefix or 'the document'}' must be a mapping, "
-                         f"got {type(data).__name__}")
-    for key in data:
-        if key not in allowed:
-            raise InputError(f"unknown key '{prefix}{key}' in spec file "
-                             f"(known: {', '.join(allowed)})")
+@dataclasses.dataclass
+class _SpecFile:
+    """The sections of a spec file (for its key check)."""
+    loes: Loes = PAPER_LOES
+    swing: SwingSpec = dataclasses.field(default_factory=SwingSpec)
 
 
 def load_spec(path) -> tuple[Loes, SwingSpec]:
@@ -120,11 +117,10 @@ def load_spec(path) -> tuple[Loes, SwingSpec]:
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
         raise InputError(f"cannot read spec file {path}: {read_problem(e)}") from None
     data = {} if data is None else data
-    _check_keys(data, ("loes", "swing"), "")
-    loes_fields = [f.name for f in dataclasses.fields(Loes)]
-    swing_fields = [f.name for f in dataclasses.fields(SwingSpec)]
-    _check_keys(data.get("loes", {}), loes_fields, "loes.")
-    _check_keys(data.get("swing", {}), swing_fields, "swing.")
+    try:
+        check_keys(data, _SpecFile, document="the document")
+    except InputError as e:
+        raise InputError(f"spec file {path}: {e}") from None
     try:
         loes = Loes(**{**dataclasses.asdict(PAPER_LOES),
                        **{k: float(v) for k, v in data.get("loes", {}).items()}})
