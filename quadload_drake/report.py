@@ -17,6 +17,7 @@ from quadload_drake.mission import outcome_line
 from quadload_drake.outputs import json_text, jsonable, write_all
 from quadload_drake.replay import replay_html
 from quadload_drake.systems.clearance import BODIES
+from quadload_drake.tables import table_csv
 from quadload_drake.world import Scenario, lab_differences
 
 __all__ = ["reported_tracker", "fig8_png", "pass_png", "report_json", "report_markdown",
@@ -160,10 +161,9 @@ def _plan_lines(r, plan):
 
 def _window_flight_csv(record):
     """t, the captured markers, the stage and the reference (y_r, ẏ_r, ÿ_r, z_r), one row a frame."""
-    header = "t,y_Q,z_Q,y_P,z_P,stage,y_r,yd_r,ydd_r,z_r"
-    rows = [f"{t:.17g}," + ",".join(f"{v:.17g}" for v in m) + f",{int(s)}," + ",".join(f"{v:.17g}" for v in ref)
-            for t, m, s, ref in zip(record.t, record.markers, record.stage, record.reference)]
-    return "\n".join([header] + rows) + "\n"
+    columns = {"t": record.t, **dict(zip(("y_Q", "z_Q", "y_P", "z_P"), record.markers.T)),
+               "stage": record.stage, **dict(zip(("y_r", "yd_r", "ydd_r", "z_r"), record.reference.T))}
+    return table_csv(columns, integers=("stage",))
 
 
 def write_mission_outputs(result, out_dir) -> list:

@@ -27,7 +27,6 @@ Every reader (this CSV, a Motive export in ``mocap.py``, a ROS bag in ``rosbag.p
 Each repair is stated in ``FlightLog.repairs``, which the identification carries into its warnings.
 """
 
-import csv
 import dataclasses
 from pathlib import Path
 from typing import Optional, Tuple
@@ -38,6 +37,7 @@ from scipy.ndimage import median_filter
 
 from quadload_drake.errors import InputError
 from quadload_drake.outputs import write_text_atomically
+from quadload_drake.tables import read_table, table_csv
 
 __all__ = ["COLUMNS", "UNIFORM_JITTER", "MAX_GAP_S", "MAX_OUTLIER_SHARE", "TIME_UNITS",
            "LENGTH_UNITS", "FlightLog", "parse_columns", "read_log", "log_csv", "write_log"]
@@ -273,46 +273,10 @@ def read_log(path, columns=None, **options) -> FlightLog:
     """
     path = Path(path)
     columns = dict(columns or {})
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as f:
-            rows = list(csv.reader(f))
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"cannot read {path}: {getattr(e, 'strerror', None) or e}") from None
-    rows = [r for r in rows if any(cell.strip() for cell in r)]
-    if not rows:
-        raise InputError(f"{path} is empty: expected a header row {','.join(COLUMNS)}")
-    header = [h.strip() for h in rows[0]]
-    wanted = {name: columns.get(name, name) for name in COLUMNS}
-    for name in OPTIONAL_COLUMNS:
-        if name in columns or name in header:
-            wanted[name] = columns.get(name, name)
-    index = {}
-    for name, head in wanted.items():
-        if header.count(head) != 1:
-            problem = "appears twice in" if header.count(head) else "is missing from"
-            hint = "" if name in columns else f" (map it with --columns {name}=HEADER)"
-            raise InputError(f"{path}: column {head!r} {problem} the header "
-                             f"[{', '.join(header)}]{hint}")
-        index[name] = header.index(head)
-    data = rows[1:]
-    if not data:
-        raise InputError(f"{path} has a header but no data rows")
-    values = {name: np.empty(len(data)) for name in index}
-    for line, row in enumerate(data, start=2):
-        if len(row) != len(header):
-            raise InputError(f"{path}: line {line} has {len(row)} fields, the header has {len(header)}")
-        for name, i in index.items():
-            cell = row[i].strip()
-            where = f"{path}: line {line}, column {wanted[name]!r}"
-            try:
-                v = float(cell) if cell else np.nan   # an empty position: an occlusion
-            except ValueError:
-                raise InputError(f"{where}: {cell!r}, not a number") from None
-            if name == "t" and not cell:
-                raise InputError(f"{where}: an empty cell")
-            if np.isinf(v) or (name == "t" and np.isnan(v)):
-                raise InputError(f"{where}: {cell} is not finite")
-            values[name][line - 2] = v
+    wanted = {name: columns.get(name, name) for name in COLUMNS + OPTIONAL_COLUMNS}
+    values = read_table(path, wanted, blank=POSITIONS + OPTIONAL_COLUMNS,  # empty: an occlusion
+                        optional=[name for name in OPTIONAL_COLUMNS if name not in columns],
+                        hint=lambda name: "" if name in columns else f" (map it with --columns {name}=HEADER)")
     try:
         return FlightLog.from_arrays(**values, **options)
     except InputError as e:
@@ -322,9 +286,7 @@ def read_log(path, columns=None, **options) -> FlightLog:
 def log_csv(log: FlightLog) -> str:
     """``log`` as CSV text (``t,y_Q,z_Q,y_P,z_P[,y_r]``, 17 significant digits)."""
     names = list(COLUMNS) + (["y_r"] if log.y_r is not None else [])
-    table = np.column_stack([getattr(log, name) for name in names])
-    lines = [",".join(names)] + [",".join(f"{v:.17g}" for v in row) for row in table]
-    return "\n".join(lines) + "\n"
+    return table_csv({name: getattr(log, name) for name in names})
 
 
 def write_log(path, log: FlightLog) -> Path:

@@ -1,13 +1,12 @@
 """A plan given as the 50 Hz setpoint stream ``t,y_r,yd_r,ydd_r,y_e_pred`` (what ``plan --csv``
 writes and a lab streams to its controller), usable wherever a planned swing is flown."""
 
-import csv
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 
 from quadload_drake.errors import InputError
+from quadload_drake.tables import read_table
 
 __all__ = ["SetpointPlan", "read_setpoints", "COLUMNS"]
 
@@ -43,38 +42,12 @@ class SetpointPlan:
 
 
 def read_setpoints(path) -> SetpointPlan:
-    """Read and check a setpoint CSV; errors are :class:`InputError` naming the problem."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"plan file not found: {path}")
-    try:
-        with path.open(newline="") as f:
-            rows = list(csv.reader(f))
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"cannot read plan {path}: {e}") from None
-    if not rows:
-        raise InputError(f"{path}: empty plan file")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in COLUMNS if c not in header]
-    if missing:
-        raise InputError(f"{path}: missing column(s) {', '.join(missing)} (need {','.join(COLUMNS)})")
-    table = []
-    for line, row in enumerate(rows[1:], start=2):
-        values = []
-        for c in COLUMNS:
-            i = header.index(c)
-            try:
-                value = float(row[i])
-            except (ValueError, IndexError):
-                cell = repr(row[i]) if i < len(row) else "nothing"
-                raise InputError(f"{path}: line {line}, column '{c}': {cell} is not a number") from None
-            if not np.isfinite(value):
-                raise InputError(f"{path}: line {line}, column '{c}': {row[i].strip()} is not finite")
-            values.append(value)
-        table.append(values)
-    if len(table) < 2:
-        raise InputError(f"{path}: needs at least two rows of setpoints, got {len(table)}")
-    table = np.array(table)
+    """Read and check a setpoint CSV (``quadload_drake.tables``' rules; every cell a finite
+    number); errors are :class:`InputError` naming the problem."""
+    columns = read_table(path, {name: name for name in COLUMNS})
+    if len(columns["t"]) < 2:
+        raise InputError(f"{path}: needs at least two rows of setpoints, got {len(columns['t'])}")
+    table = np.column_stack([columns[name] for name in COLUMNS])
     t = table[:, 0]
     if t[0] != 0.0 or np.any(np.diff(t) <= 0):
         raise InputError(f"{path}: t must start at 0 and increase strictly")
