@@ -42,15 +42,19 @@ from pydrake.solvers import (ClarabelSolver, GetProgramType, IpoptSolver, NloptS
 from quadload_drake.errors import InputError
 from quadload_drake.planning.pendulum import (from_loes_state, pendulum_for, simulate_pendulum,
                                               to_loes_state)
+from quadload_drake.planning.setpoints import COLUMNS as SETPOINT_COLUMNS
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.verify import GRID_STEP, bound_violation, simulate_loes
+from quadload_drake.tables import table_csv
+from quadload_drake.world import PLANNING_MODELS
 
-__all__ = ["plan_swing", "sweep_tf", "SwingPlan", "SOLVERS", "available_solvers", "MODELS"]
+__all__ = ["plan_swing", "sweep_tf", "SwingPlan", "SOLVERS", "available_solvers", "MODELS",
+           "foh_square_integral", "foh_square_form"]
 
 SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver,
            "snopt": SnoptSolver, "ipopt": IpoptSolver, "nlopt": NloptSolver}
 CONVEX_SOLVERS = ("clarabel", "osqp")
-MODELS = ("loes", "pendulum")
+MODELS = PLANNING_MODELS
 
 PHASE_STEP = 0.3    # rad: ω_n·h per knot interval; Hermite–Simpson then lands within ~2e-4 of x_F
 CUT_TOLERANCE = 1e-6  # m, m/s, m/s²: bound excess of the trajectory that triggers a cut
@@ -181,6 +185,30 @@ def _refined_steps(tf, knots, corners):
                            for j in range(n)])
 
 
+def _time_step_bounds(dc, knots):
+    """The binding of DirectCollocation's own h_min ≤ h_k ≤ h_max, found by its variables (the
+    time steps), not by its place among the program's bounding boxes."""
+    steps = {dc.time_step(k)[0].get_id() for k in range(knots - 1)}
+    found = [b for b in dc.prog().bounding_box_constraints()
+             if {v.get_id() for v in b.variables()} == steps]
+    if len(found) != 1:
+        raise RuntimeError(f"DirectCollocation has {len(found)} bounds on its time steps, not one")
+    return found[0]
+
+
+def foh_square_integral(h, u):
+    """The exact ∫u² dt of the first-order hold through knot values ``u`` with steps ``h``:
+    Σ h_k/3 (u_k² + u_k u_{k+1} + u_{k+1}²)."""
+    u = np.asarray(u)
+    return float(np.sum(h / 3 * (u[:-1] ** 2 + u[:-1] * u[1:] + u[1:] ** 2)))
+
+
+def foh_square_form(h):
+    """The same integral as a quadratic form: the matrix H with ∫u² dt = uᵀ H u."""
+    h = np.asarray(h, float)
+    return np.diag(np.r_[h, 0.0] + np.r_[0.0, h]) / 3 + np.diag(h / 6, 1) + np.diag(h / 6, -1)
+
+
 class _Transcription:
     """DirectCollocation of Eq 21–22 for one model and knot count, built once and reused: each
     plan sets its numbers (``set_problem``: boundary states and bounds; ``set_mesh``: the time
@@ -202,7 +230,7 @@ class _Transcription:
         system = model.system
         self.dc = DirectCollocation(system, system.CreateDefaultContext(), knots, 0.1, 0.1)
         prog = self.prog = self.dc.prog()
-        self._h_box = prog.bounding_box_constraints()[0]  # DirectCollocation's h_min ≤ h ≤ h_max
+        self._h_box = _time_step_bounds(self.dc, knots)  # DirectCollocation's h_min ≤ h ≤ h_max
         self.X = np.column_stack([self.dc.state(k) for k in range(knots)])
         self.U = np.array([self.dc.input(k)[0] for k in range(knots)])
         self._xu = np.concatenate([self.X.T.ravel(), self.U])  # x_0, x_1, ..., u_0, u_1, ...
@@ -276,9 +304,7 @@ class _Transcription:
             return
         self.h = h
         self._h_box.evaluator().set_bounds(h, h)
-        H = (np.diag(np.r_[h, 0.0] + np.r_[0.0, h]) / 3
-             + np.diag(h / 6, 1) + np.diag(h / 6, -1))
-        self._cost.evaluator().UpdateCoefficients(2 * H, np.zeros(n))  # ∫u² = uᵀHu
+        self._cost.evaluator().UpdateCoefficients(2 * foh_square_form(h), np.zeros(n))
         if self.kind == "qp":  # exact: the LOES's defects are linear and vanish at zero
             self.linearise(np.zeros(len(self._xu)))
         self.add_cuts(cuts)
@@ -328,7 +354,7 @@ class _Transcription:
 
     def cost(self, Uk):
         """The exact ∫u² of the first-order-hold input through the knot values Uk."""
-        return float(np.sum(self.h / 3 * (Uk[:-1] ** 2 + Uk[:-1] * Uk[1:] + Uk[1:] ** 2)))
+        return foh_square_integral(self.h, Uk)
 
     def _columns(self, k):
         """Columns in the (x, u) ordering of (x_k, u_k, x_{k+1}, u_{k+1})."""
@@ -658,9 +684,7 @@ class SwingPlan:
 
     def setpoints_csv(self, rate_hz=50.0) -> str:
         """The 50 Hz setpoint stream a lab sends its controller, as CSV."""
-        lines = ["t,y_r,yd_r,ydd_r,y_e_pred"]
-        lines += [",".join(f"{v:.9g}" for v in row) for row in self.setpoints(rate_hz)]
-        return "\n".join(lines) + "\n"
+        return table_csv(dict(zip(SETPOINT_COLUMNS, self.setpoints(rate_hz).T)), digits=9)
 
     def summary(self) -> dict:
         """JSON-ready numbers of the plan."""
