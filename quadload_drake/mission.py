@@ -21,6 +21,7 @@ from quadload_drake.errors import Refusal
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
 from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
+from quadload_drake.systems.plant import swing_offset
 from quadload_drake.rehearsal import DIVES
 from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
@@ -263,7 +264,7 @@ def evaluate_flight(world, record, plan):
                         "beyond_wall": after["beyond_wall"]},
         "cable_events": [{"t": float(record.t[i + 1]),
                           "to": "taut" if record.taut[i + 1] else "slack"} for i in slack],
-        "y_e_at_tf": float(x_f[4] * math.sin(x_f[3])), "y_q_at_tf": float(x_f[0]),
+        "y_e_at_tf": float(swing_offset(x_f)), "y_q_at_tf": float(x_f[0]),
         "wall_time_s": record.wall_time_s, "real_time_factor": float(record.t[-1] / record.wall_time_s),
     }
 

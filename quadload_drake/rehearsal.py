@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from quadload_drake.systems.clearance import BODIES, balancing_shift
+from quadload_drake.systems.plant import load_position
 from quadload_drake.window_flight import ReplanTracker, fly_window
 from quadload_drake.world import Scenario, replace_field
 
@@ -74,7 +75,7 @@ def _fly(lab, plan, loes, z, dive, tracker, flights, replanner):
     least = report["min_clearance_m"]
     body = min(BODIES, key=least.get)
     x = record.state
-    lowest = float(np.min(x[:, 1] - x[:, 4] * np.cos(x[:, 3]))) - lab.load.radius
+    lowest = float(np.min(load_position(x)[1])) - lab.load.radius
     return Rehearsal(float(z), float(dive), float(least[body]), body,
                      dict(report["min_clearance_by_edge_m"]), len(report["contacts"]), lowest,
                      flights, replanner)

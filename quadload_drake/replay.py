@@ -18,6 +18,7 @@ from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
 from quadload_drake.systems.clearance import wall_rectangles
+from quadload_drake.systems.plant import load_position
 
 __all__ = ["ROOT", "replay_html"]
 
@@ -71,7 +72,7 @@ def _add_scene(meshcat, world, record, plan):
                           Rgba(0.7, 0.45, 0.3, 0.6))
         meshcat.SetTransform(f"{ROOT}/wall/{edge}", _pose(0.5 * (y0 + y1), 0.5 * (z0 + z1)))
     x = record.state
-    load = x[:, :2] + x[:, 4:5] * np.column_stack([np.sin(x[:, 3]), -np.cos(x[:, 3])])
+    load = np.column_stack(load_position(x))
     meshcat.SetLine(f"{ROOT}/paths/quad", _path(x[:, :2]), 2.0, Rgba(0.15, 0.25, 0.8, 1.0))
     meshcat.SetLine(f"{ROOT}/paths/load", _path(load), 2.0, Rgba(0.1, 0.6, 0.2, 1.0))
     if plan is not None:  # the planned quad path of stage II (τ = t − t_start)

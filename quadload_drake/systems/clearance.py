@@ -34,6 +34,8 @@ from pydrake.systems.framework import (
     EventStatus, LeafSystem, UnrestrictedUpdateEvent, ValueProducer, WitnessFunctionDirection,
 )
 
+from quadload_drake.systems.plant import load_position
+
 __all__ = ["BODIES", "EDGES", "wall_faces", "wall_rectangles", "body_geometry", "clearances",
            "clearance_table", "balancing_shift", "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
 
@@ -326,7 +328,7 @@ def body_geometry(world, x):
     v = np.array([-u[1], u[0]])
     arm, half = world.quadrotor.arm_length, 0.5 * world.quadrotor.body_height
     centre = np.array([y, z])
-    load = centre + r * np.array([math.sin(th), -math.cos(th)])
+    load = np.array(load_position(np.asarray(x, dtype=float)))
     corners = np.array([centre + su * arm * u + sv * half * v
                         for su, sv in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
     return {"quad": corners, "cable": np.array([centre, load]),
