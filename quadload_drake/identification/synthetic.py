@@ -15,6 +15,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from quadload_drake.identification.logs import FlightLog
 from quadload_drake.loes import Loes
+from quadload_drake.systems.chirp import chirp
 from quadload_drake.world import GRAVITY
 
 __all__ = ["tapered_chirp", "synthetic_log"]
@@ -24,9 +25,9 @@ KNOT = 5e-3  # s: first-order-hold knots of ÿ_Q and the integrator's fixed step
 
 
 def tapered_chirp(t, amplitude, f_max, t_max, taper):
-    """(y, ẏ, ÿ) of A·w(t)·sin(½λt²), λ = 2πf_max/t_max, w a cosine ramp of ``taper`` s at both ends."""
+    """(y, ẏ, ÿ) of w(t)·A·sin(½λt²), the chirp of Eq 23 (``systems.chirp.chirp``) tapered by w,
+    a cosine ramp of ``taper`` s at both ends."""
     t = np.clip(np.asarray(t, dtype=float), 0.0, t_max)
-    lam = 2.0 * np.pi * f_max / t_max
     a = np.pi / taper
     edge = np.minimum(t, t_max - t)                     # distance to the nearer end
     ramp = edge < taper
@@ -34,10 +35,8 @@ def tapered_chirp(t, amplitude, f_max, t_max, taper):
     sign = np.where(t < t_max - t, 1.0, -1.0)          # d(edge)/dt
     dw = np.where(ramp, 0.5 * a * np.sin(a * edge) * sign, 0.0)
     ddw = np.where(ramp, 0.5 * a * a * np.cos(a * edge), 0.0)
-    phase = 0.5 * lam * t * t
-    s, c = np.sin(phase), np.cos(phase)
-    ds, dds = lam * t * c, lam * c - (lam * t) ** 2 * s
-    return amplitude * w * s, amplitude * (dw * s + w * ds), amplitude * (ddw * s + 2 * dw * ds + w * dds)
+    y, yd, ydd = chirp(t, amplitude, f_max, t_max)
+    return w * y, dw * y + w * yd, ddw * y + 2 * dw * yd + w * ydd
 
 
 def synthetic_log(loes: Loes, noise=0.001, seed=0, rate_hz=100.0, amplitude=-0.05, f_max=1.0,

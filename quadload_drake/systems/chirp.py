@@ -7,21 +7,28 @@ Before the chirp it holds y_0; after it, the last position, both with zero deriv
 
 import math
 
+import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-__all__ = ["ChirpSource", "chirp_reference"]
+__all__ = ["ChirpSource", "chirp", "chirp_reference"]
+
+
+def chirp(tau, amplitude, f_max, t_max):
+    """(A sin(½ λ τ²), its first and second derivatives) of Eq 23 at τ (a float or an array),
+    λ = 2π f_max / t_max: the sweep alone, without start point, hold or taper."""
+    lam = 2.0 * math.pi * f_max / t_max
+    phase = 0.5 * lam * tau * tau
+    s, c = np.sin(phase), np.cos(phase)
+    return amplitude * s, amplitude * lam * tau * c, amplitude * lam * c - amplitude * lam * lam * tau * tau * s
 
 
 def chirp_reference(t, y0, amplitude, f_max, t_max, t_start=0.0):
-    """(y_r, ẏ_r, ÿ_r) of Eq 23 at time t."""
-    lam = 2.0 * math.pi * f_max / t_max
+    """(y_r, ẏ_r, ÿ_r) of Eq 23 at time t: y_0 before the chirp, the last position after it."""
     tau = min(max(t - t_start, 0.0), t_max)
-    phase = 0.5 * lam * tau * tau
-    s, c = math.sin(phase), math.cos(phase)
+    y, yd, ydd = chirp(tau, amplitude, f_max, t_max)
     if t - t_start < 0.0 or t - t_start > t_max:
-        return y0 + amplitude * s, 0.0, 0.0
-    return (y0 + amplitude * s, amplitude * lam * tau * c,
-            amplitude * lam * c - amplitude * lam * lam * tau * tau * s)
+        return y0 + y, 0.0, 0.0
+    return y0 + y, yd, ydd
 
 
 class ChirpSource(LeafSystem):
