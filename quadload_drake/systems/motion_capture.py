@@ -14,12 +14,20 @@ from pydrake.systems.primitives import (
     Adder, DiscreteTimeDelay, Gain, LinearSystem, RandomSource, ZeroOrderHold,
 )
 
-__all__ = ["MARKERS", "ESTIMATE_NAMES", "tracking_filter", "add_motion_capture", "add_delay", "DELAY_TICK"]
+__all__ = ["MARKERS", "ESTIMATE_NAMES", "tracking_filter", "add_motion_capture", "add_delay", "DELAY_TICK",
+           "estimated_loes_state"]
 
 MARKERS = ("y_Q", "z_Q", "y_P", "z_P")
 ESTIMATE_NAMES = MARKERS + ("yd_Q", "zd_Q", "yd_P", "zd_P")
 DELAY_TICK = 0.005  # s: time quantum of the latency and link delays (the onboard loop period).
 ACCELERATION_STD = 8.0  # m/s²: the filter's white-acceleration model, aggressive-manoeuvre scale.
+
+
+def estimated_loes_state(estimate):
+    """The LOES state (y_Q, ẏ_Q, y_e, ẏ_e) of Eq 9 the 8-vector estimate (``ESTIMATE_NAMES``)
+    gives."""
+    y, _, y_p, _, yd, _, yd_p, _ = estimate
+    return np.array([y, yd, y_p - y, yd_p - yd])
 
 
 def tracking_filter(period, noise_std, channels=4):
