@@ -20,6 +20,7 @@ import time
 from collections import Counter
 
 import numpy as np
+from scipy.stats import binomtest
 
 from quadload_drake.mission import PASS_CLEARANCE_M, trial
 from quadload_drake.window_flight import TRACKERS
@@ -164,12 +165,10 @@ def total_delay(record):
     return record["draws"].get("command_link.delay_s", 0.0) + record["draws"].get("motion_capture.latency_s", 0.0)
 
 
-def wilson_interval(passed, n, z=1.96):
-    """95 % Wilson score interval of a pass rate of ``passed`` out of ``n``."""
-    p = passed / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+def wilson_interval(passed, n, confidence=0.95):
+    """The Wilson score interval (95 %) of a pass rate of ``passed`` out of ``n`` (scipy's)."""
+    interval = binomtest(int(passed), int(n)).proportion_ci(confidence, method="wilson")
+    return float(interval.low), float(interval.high)
 
 
 def summarise(records, trackers):
