@@ -40,11 +40,6 @@ def _version():
 
 
 class _Parser(argparse.ArgumentParser):
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        # "-1.35,4.1,0.06" (a LOES with negative K) is a value, not an option.
-        self._negative_number_matcher = re.compile(r"^-\.?\d")
-
     def error(self, message):
         print(f"{self.prog}: error: {message}", file=sys.stderr)
         sys.exit(EXIT_BAD_INPUT)
@@ -65,8 +60,25 @@ def _parser(verb):
     return parser
 
 
+NEGATIVE_NUMBERS = re.compile(r"^-\.?\d")  # "-1.35", "-.5", "-1.35,4.1,0.06" (a LOES with K < 0)
+
+
+def _values_attached(argv):
+    """``argv`` with a negative number (or a list of numbers) that follows an option joined to
+    it as ``--option=-1.35,4.1,0.06``: argparse reads a word starting with "-" as an option unless
+    it is a single negative number, and no verb has an option that looks like a number."""
+    out = []
+    for word in argv:
+        if (out and NEGATIVE_NUMBERS.match(word) and out[-1].startswith("--")
+                and "=" not in out[-1]):
+            out[-1] = f"{out[-1]}={word}"
+        else:
+            out.append(word)
+    return out
+
+
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
+    argv = _values_attached(sys.argv[1:] if argv is None else list(argv))
     args = _parser(argv[0] if argv else None).parse_args(argv)
     try:
         return args.run(args)
