@@ -1,6 +1,6 @@
 """The one error type users see: bad input, reported as one line with exit status 2."""
 
-__all__ = ["InputError", "Refusal", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_REFUSED",
+__all__ = ["InputError", "Infeasible", "Refusal", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_REFUSED",
            "EXIT_INTERRUPTED", "EXIT_INTERNAL", "EXIT_STATUS", "read_problem"]
 
 # Exit status, the same for every verb. An internal error (a bug) is not a failed flight: 70.
@@ -13,6 +13,13 @@ EXIT_STATUS = ("exit status, the same for every verb: 0 ok/passed, 1 flown and f
 
 class InputError(Exception):
     """Bad input (file, config, option or infeasible request); its message is one line."""
+
+
+class Infeasible(InputError):
+    """A well-posed request that no swing meets: the solver found no solution to its program
+    (infeasible, or given up on), the sequential convex programming stalled, or a state lies
+    beyond the cable. Still bad input to the user (exit status 2); a search over candidates
+    skips exactly these, while anything else (an unavailable solver, a malformed spec) stops it."""
 
 
 class Refusal(Exception):

@@ -39,7 +39,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from pydrake.solvers import (ClarabelSolver, GetProgramType, IpoptSolver, NloptSolver,
                              OsqpSolver, SnoptSolver, SolutionResult, SolverOptions)
 
-from quadload_drake.errors import InputError
+from quadload_drake.errors import Infeasible, InputError
 from quadload_drake.planning.pendulum import (from_loes_state, pendulum_for, simulate_pendulum,
                                               to_loes_state)
 from quadload_drake.planning.setpoints import COLUMNS as SETPOINT_COLUMNS
@@ -713,7 +713,7 @@ def _knots(loes, tf):
 
 
 def _infeasible(spec, tf, solver_name, result):
-    return InputError(
+    return Infeasible(
         f"infeasible: no swing from x0={list(spec.x0)} to x_F={list(spec.xf)} in t_F={tf:g} s "
         f"within the bounds (|u| in [{spec.u_min:g}, {spec.u_max:g}]); "
         f"{solver_name} reports {_status(result)}")
@@ -878,7 +878,7 @@ def _plan(loes, spec, model, solver, knots, verify):
     if not best.is_success():
         raise _infeasible(spec, best_tf, solver_obj.solver_id().name(), best)
     if outcome == "stalled":
-        raise InputError(
+        raise Infeasible(
             f"infeasible: no swing from x0={list(spec.x0)} to x_F={list(spec.xf)} in "
             f"t_F={best_tf:g} s within the bounds on Eq 7: sequential convex programming "
             f"stalls with collocation defects up to "

@@ -19,7 +19,7 @@ from pydrake.symbolic import MakeVectorContinuousVariable, Variable
 from pydrake.systems.primitives import SymbolicVectorSystem, TrajectorySource
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from quadload_drake.errors import InputError
+from quadload_drake.errors import Infeasible, InputError
 
 __all__ = ["Pendulum", "Pendulum_", "pendulum_for", "simulate_pendulum", "swing_acceleration",
            "to_loes_state", "from_loes_state"]
@@ -37,10 +37,11 @@ def to_loes_state(x, length):
 
 
 def from_loes_state(x, length):
-    """(y_Q, ẏ_Q, y_e, ẏ_e) → (y_Q, ẏ_Q, θ, θ̇); InputError if |y_e| ≥ L (beyond the cable)."""
+    """(y_Q, ẏ_Q, y_e, ẏ_e) → (y_Q, ẏ_Q, θ, θ̇); :class:`Infeasible` if |y_e| ≥ L (beyond the
+    cable)."""
     ratio = np.asarray(x[2], dtype=float) / length
     if np.any(np.abs(ratio) >= 1):
-        raise InputError(f"infeasible: a load offset y_e = {np.max(np.abs(x[2])):.3g} m is beyond "
+        raise Infeasible(f"infeasible: a load offset y_e = {np.max(np.abs(x[2])):.3g} m is beyond "
                          f"the pendulum's reach L = {length:.3g} m (Eq 7)")
     theta = np.arcsin(ratio)
     return np.array([x[0], x[1], theta, x[3] / (length * np.cos(theta))])

@@ -30,7 +30,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from quadload_drake.errors import InputError, Refusal
+from quadload_drake.errors import Infeasible, Refusal
 from quadload_drake.planning.pendulum import swing_acceleration, to_loes_state
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.systems.clearance import (BODIES, EDGES, balancing_shift, beyond_the_wall,
@@ -217,7 +217,7 @@ def plan_stop(world, loes, entry, in_flight=False):
     for relaxed in tries:
         try:
             return plan_swing(loes, stop_spec(world, entry, **relaxed), verify=False)
-        except InputError:
+        except Infeasible:
             continue
     return None
 
@@ -236,7 +236,7 @@ def choose_terminal(world, loes, spec, plan_fn, count=1):
     those predicted to clear by CLEARANCE_ENOUGH first, then by predicted clearance.
 
     ``plan_fn(spec) -> plan`` plans (on the LOES: cheap) a candidate; infeasible ones raise
-    :class:`InputError` and are skipped. Returns a list of up to ``count`` ``(choice, spec,
+    :class:`Infeasible` and are skipped (any other error, an unavailable solver say, is raised). Returns a list of up to ``count`` ``(choice, spec,
     plan)``, best first; raises :class:`Refusal` when no candidate gets through and stops in
     the room.
     """
@@ -253,7 +253,7 @@ def choose_terminal(world, loes, spec, plan_fn, count=1):
                 candidate = dataclasses.replace(spec, xf=list(xf))
                 try:
                     plan = plan_fn(candidate)
-                except InputError:
+                except Infeasible:
                     continue
                 tried += 1
                 predicted, entry = _predicted_states(world, loes, plan, xf)
