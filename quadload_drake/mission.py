@@ -10,14 +10,15 @@ process pool (or a distributed executor) can run many.
 import dataclasses
 import math
 import time
+import traceback
 
 import numpy as np
 
+from quadload_drake.errors import InputError, Refusal
 from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.errors import Refusal
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
 from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
@@ -374,15 +375,25 @@ def planner_text(plan) -> str:
             f"{'' if plan.converged else ', NOT converged'})")
 
 
+def _first_line(error):
+    return f"{type(error).__name__}: {(str(error).splitlines() or [''])[0]}"
+
+
 def trial(scenario, seed, trackers=TRACKERS):
-    """One Monte Carlo trial on ``scenario`` with mocap noise seed ``seed``: a small record."""
+    """One Monte Carlo trial on ``scenario`` with mocap noise seed ``seed``: a small record.
+
+    A mission that raises :class:`InputError` (the trial's world cannot be planned) is a failed
+    trial whose ``error`` says why; any other exception is a bug, recorded with its
+    ``traceback`` as well."""
     scenario = as_scenario(scenario)
     truth = scenario.truth
     truth = dataclasses.replace(truth, motion_capture=dataclasses.replace(truth.motion_capture, seed=seed))
     try:
         result = run_mission(dataclasses.replace(scenario, truth=truth), trackers=trackers)
-    except Exception as e:  # a trial that cannot plan is a failed trial with its reason
-        return {"seed": seed, "error": f"{type(e).__name__}: {str(e).splitlines()[0]}"}
+    except InputError as e:  # a world this trial drew that cannot be planned: a failed trial
+        return {"seed": seed, "error": _first_line(e)}
+    except Exception as e:  # a bug: the sweep goes on, and the record keeps where it happened
+        return {"seed": seed, "error": _first_line(e), "traceback": traceback.format_exc()}
     est, mp = result.estimate, result.mission_plan
     keys = ("passed", "refused", "cause", "min_clearance_m", "aborted", "y_e_at_tf", "after_pass")
     return {"seed": seed, "K": est.K, "wn": est.wn, "zeta": est.zeta,

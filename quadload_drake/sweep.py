@@ -111,8 +111,8 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
     scenario, draws = perturbed_scenario(base_world, np.random.default_rng(seed), perturbations)
     result = trial(scenario, seed, trackers=trackers)
     record = {"seed": int(seed), "draws": draws}
-    if "error" in result:
-        return {**record, "error": result["error"]}
+    if "error" in result:  # (with its traceback when the error is a bug)
+        return {**record, **{k: result[k] for k in ("error", "traceback") if k in result}}
     record.update({k: float(result[k]) for k in ("K", "wn", "zeta")})
     record["z_cruise"] = None if not math.isfinite(result["z_cruise"]) else float(result["z_cruise"])
     record["xf"] = None if result["xf"] is None else [float(v) for v in result["xf"]]
