@@ -75,18 +75,35 @@ def test_system_hovers_past_the_wall_afterwards(demo):
     assert hover["y"] == pytest.approx(world.window.wall_y + world.mission.hover_beyond_m, abs=0.1)
 
 
-def test_cable_events_are_logged(demo):
-    record = demo.flights[demo.world.mission.tracker]
+def test_cable_events_alternate_from_the_taut_hover(demo):
+    """The cable hangs taut at the start: its events go slack, taut, slack, … in time order."""
     events = demo.default["cable_events"]
-    transitions = np.count_nonzero(np.diff(record.taut.astype(int)))
-    assert len(events) == transitions
-    assert record.min_tension_n >= 0.0
+    assert [e["to"] for e in events] == ["slack", "taut"] * (len(events) // 2) + ["slack"] * (len(events) % 2)
+    assert all(a["t"] < b["t"] for a, b in zip(events, events[1:]))
 
 
-def test_paper_experiment_is_measured_and_reported_as_it_is(demo):
+def test_each_cable_event_is_where_the_logged_mode_changes(demo):
+    record = demo.flights[demo.world.mission.tracker]
+    for event in demo.default["cable_events"]:
+        i = int(np.argmin(np.abs(record.t - event["t"])))
+        assert bool(record.taut[i]) == (event["to"] == "taut") != bool(record.taut[i - 1])
+
+
+def test_the_cable_never_pushes(demo):
+    assert demo.flights[demo.world.mission.tracker].min_tension_n >= 0.0
+
+
+def test_paper_experiment_is_flown_whatever_its_verdict(demo):
+    """The paper had no verdict before stage II: its experiment is flown as it was, and
+    reported with the verdict it would have had."""
+    record, outcome = demo.flights[PAPER_BASELINE], demo.outcomes[PAPER_BASELINE]
+    assert record.t[-1] > demo.world.mission.start + 5.0 and not outcome["refused"]
+    assert isinstance(outcome["verdict"]["go"], bool)
+
+
+def test_a_baseline_that_fails_names_its_cause(demo):
     baseline = demo.outcomes[PAPER_BASELINE]
-    assert set(baseline) >= {"passed", "cause", "min_clearance_m"}
-    assert baseline["passed"] or baseline["cause"]
+    assert baseline["passed"] == (baseline["cause"] is None)
 
 
 def test_plan_comes_from_the_identified_loes_not_the_truth():
@@ -242,3 +259,37 @@ def test_the_replanning_trackers_pipeline_timing_is_the_diagrams():
     assert held() == 0.0  # the onboard loop still holds the old command …
     simulator.AdvanceTo(3.0 + lead + 1e-3)
     assert held() == 1.0  # … and has taken the new one at 3 s + lead
+
+
+def test_an_unavailable_solver_is_not_an_infeasible_window():
+    """choose_terminal skips the terminal states no swing reaches (Infeasible), not other errors:
+    a planner that cannot run says so instead of "no terminal state is feasible"."""
+    from quadload_drake.errors import InputError, Refusal
+    from quadload_drake.mission import _spec
+    from quadload_drake.planning.terminal import choose_terminal
+    world = World()
+    with pytest.raises(InputError, match="solver") as raised:
+        choose_terminal(world, NOMINAL_LOES, _spec(world, PAPER_XF, "window"),
+                        lambda spec: plan_swing(NOMINAL_LOES, spec, solver="no-such-solver"))
+    assert not isinstance(raised.value, Refusal)
+
+
+def test_a_trial_records_a_bug_with_its_traceback(monkeypatch):
+    from quadload_drake import mission
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("a bug in the mission")
+    monkeypatch.setattr(mission, "run_mission", broken)
+    record = mission.trial(World(), seed=7)
+    assert record["error"] == "ZeroDivisionError: a bug in the mission"
+    assert "in broken" in record["traceback"] and "a bug in the mission" in record["traceback"]
+
+
+def test_a_trial_that_cannot_be_planned_is_a_failed_trial_without_a_traceback(monkeypatch):
+    from quadload_drake import mission
+    from quadload_drake.errors import InputError
+
+    def unplannable(*args, **kwargs):
+        raise InputError("infeasible: no swing")
+    monkeypatch.setattr(mission, "run_mission", unplannable)
+    assert mission.trial(World(), seed=7) == {"seed": 7, "error": "InputError: infeasible: no swing"}

@@ -90,10 +90,14 @@ def test_cost_falls_as_tf_grows():
     assert np.all(np.diff(costs) < 0)
 
 
-def test_default_solve_is_a_convex_qp_solved_without_snopt_or_ipopt(plans):
-    plan = plans[(0.0, 5.0)]
-    assert plan.program_type == "QP"
-    assert plan.solver == "Clarabel"
+def test_the_default_program_on_the_loes_is_a_convex_qp(plans):
+    """Drake's own reading of the program (``GetProgramType``): a QP, so no NLP solver is needed."""
+    assert plans[(0.0, 5.0)].program_type == "QP"
+
+
+def test_the_default_plan_is_the_qps_optimum_an_independent_convex_solver_finds(plans):
+    osqp = plan_swing(PAPER_LOES, SwingSpec(), solver="osqp", verify=False)
+    assert plans[(0.0, 5.0)].cost == pytest.approx(osqp.cost, rel=1e-6)
 
 
 def test_default_solve_agrees_with_snopt_on_the_same_transcription_to_1e6th():

@@ -39,17 +39,35 @@ def _with_outcome(result, **changes):
     return dataclasses.replace(result, outcomes=outcomes)
 
 
-def test_report_json_has_the_issues_keys_and_is_strict_json(result):
+def test_the_report_shows_the_tracker_that_flew_when_the_default_did_not(result):
+    assert report_json(result)["tracker"] == "tvlqr"
+
+
+def test_report_json_is_strict_json(result):
     report = report_json(result)
-    assert report["tracker"] == "tvlqr"  # the world's default was not flown: the one that was
-    assert isinstance(report["passed"], bool)
-    assert set(report["min_clearance_m"]) == {"quad", "cable", "load"}
-    assert all(k in report["identified"] for k in ("K", "wn", "zeta", "fit_percent", "warnings"))
-    assert report["plan"]["cost"] > 0 and report["plan"]["tf"] == pytest.approx(5.0)
-    assert report["solve_times_s"]["plan_solve"] > 0
-    assert isinstance(report["contacts"], list) and "tvlqr" in report["trackers"]
-    assert report["timings"]["total_s"] > 0
     assert json.loads(json.dumps(report, allow_nan=False)) == report
+
+
+def test_report_json_has_the_keys_a_reader_looks_up(result):
+    report = report_json(result)
+    assert {"tracker", "passed", "refused", "cause", "min_clearance_m", "contacts", "identified",
+            "plan", "solve_times_s", "trackers", "timings", "world"} <= set(report)
+    assert set(report["min_clearance_m"]) == {"quad", "cable", "load"}
+    assert {"K", "wn", "zeta", "fit_percent", "warnings"} <= set(report["identified"])
+
+
+def test_report_json_reports_the_flights_own_verdict_and_clearances(result):
+    report, outcome = report_json(result), result.outcomes["tvlqr"]
+    assert report["passed"] is outcome["passed"]
+    assert report["min_clearance_m"] == outcome["min_clearance_m"]
+    assert report["contacts"] == outcome["contacts"]
+
+
+def test_report_json_reports_the_identified_loes_and_the_plan(result):
+    report, plan = report_json(result), result.mission_plan.plan
+    assert (report["identified"]["K"], report["identified"]["wn"]) == (result.estimate.K, result.estimate.wn)
+    assert (report["plan"]["cost"], report["plan"]["tf"]) == (plan.cost, plan.tf)
+    assert report["solve_times_s"]["plan_solve"] == plan.solve_time_s > 0
 
 
 def test_the_default_mission_plans_without_snopt_or_ipopt_and_says_so(result):

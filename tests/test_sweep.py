@@ -181,11 +181,6 @@ def test_a_trial_names_the_solver_of_its_plan_and_it_is_convex(two_trials):
                                                                         "SCP")
 
 
-@pytest.fixture
-def sweep_verb(monkeypatch):
-    monkeypatch.setitem(cli.VERBS, "sweep", ("quadload_drake.commands.sweep", "Monte Carlo sweep"))
-
-
 def bad_world(tmp_path):
     path = tmp_path / "world.yaml"
     path.write_text("cable:\n  lenght: 1.0\n")
@@ -201,7 +196,7 @@ BAD_INPUT = {
 
 
 @pytest.mark.parametrize("name", list(BAD_INPUT))
-def test_bad_input_is_one_line_exit_2_and_nothing_written(sweep_verb, tmp_path, capsys, name):
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, name):
     out = tmp_path / "sweep.json"
     code = cli.main(["sweep", *BAD_INPUT[name](tmp_path), "--json", str(out)])
     err = capsys.readouterr().err
@@ -210,7 +205,7 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(sweep_verb, tmp_path, 
     assert not out.exists()
 
 
-def test_unknown_world_key_is_named(sweep_verb, tmp_path, capsys):
+def test_unknown_world_key_is_named(tmp_path, capsys):
     cli.main(["sweep", "--trials", "1", *bad_world(tmp_path), "--json", str(tmp_path / "s.json")])
     assert "cable.lenght" in capsys.readouterr().err
 
