@@ -1,4 +1,4 @@
-"""Speed of identification (issue 3): a 25 s, 100 Hz log end to end (CSV read → LoesEstimate),
+"""Speed of identification: a 25 s, 100 Hz log end to end (CSV read → LoesEstimate),
 goal ≤ 50 ms; and the online identifier's cost per sample in a Drake simulation, goal ≤ 50 µs.
 
     python bench/bench_identify.py [--repeats N]

@@ -35,6 +35,8 @@ __all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult",
 ABORT_CAUSES = {ABORT_TRACKING: "tracking error", ABORT_SWING: "swing predicted off the plan",
                 ABORT_REPLAN: "no feasible re-plan to x_F"}
 REST_SPEED = 0.1  # m/s: the vehicle has come to rest when its speed is under this at the end
+BEHIND_START_M = 2.0  # m: a window-chosen swing-up may back up this far behind its start point
+SPEED_BOUND = 4.0     # m/s: |ẏ_Q| and |ẏ_e| of a window-chosen swing-up (the paper's Eq 27 bound)
 
 
 @dataclasses.dataclass
@@ -98,7 +100,7 @@ class MissionResult:
 def _spec(world, xf, terminal):
     """The swing spec from the lab's hover point. The paper's terminal keeps its Eq 27 bounds;
     a window-chosen one bounds the swing by the cable (``swing_bound``), and y_Q by the room
-    behind the wall and 2 m behind the start."""
+    behind the wall and BEHIND_START_M behind the start, its speeds by SPEED_BOUND."""
     m = world.mission
     spec = dataclasses.replace(SwingSpec(), x0=[world.hover.y, 0.0, 0.0, 0.0], xf=list(xf),
                                tf_min=m.tf, tf_max=m.tf, cable_length=world.cable.length)
@@ -106,8 +108,9 @@ def _spec(world, xf, terminal):
         return spec
     w, bound = world.window, swing_bound(world.cable.length)
     front = wall_faces(w)[0] - world.quadrotor.arm_length
-    return dataclasses.replace(spec, x_min=[world.hover.y - 2.0, -4.0, -bound, -4.0],
-                               x_max=[front, 4.0, bound, 4.0])
+    v = SPEED_BOUND
+    return dataclasses.replace(spec, x_min=[world.hover.y - BEHIND_START_M, -v, -bound, -v],
+                               x_max=[front, v, bound, v])
 
 
 REHEARSED_CANDIDATES = 3  # of the search's best terminal states, this many at most are rehearsed

@@ -49,7 +49,7 @@ def pass_png(result, tracker) -> bytes:
 
 
 def report_json(result) -> dict:
-    """The mission's numbers (issue 5's report.json): identification, plan, solve times, the
+    """The mission's numbers (report.json): identification, plan, solve times, the
     reported tracker's verdict, clearances and contacts, every tracker's outcome, timings."""
     tracker = reported_tracker(result)
     outcome = result.outcomes[tracker]

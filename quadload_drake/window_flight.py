@@ -77,6 +77,7 @@ def stop_gains(loes):
     return K[0]
 
 
+PASS_TIME_S = 2.0       # s: flown after t_F for the pass (stage III), before ``mission.settle``
 REPLAN_COMMIT_S = 2.0   # s: the last re-solve is this long before t_F; then its trajectory is
                         # tracked with the tvlqr gains (a shorter horizon meets x_F only with
                         # commands that swing from bound to bound, and not at all near the end)
@@ -238,8 +239,9 @@ def actuation_latency(world):
 
 
 def flight_duration(world, plan):
+    """The whole window flight (s): hover, the swing-up, stage III's PASS_TIME_S, the settle."""
     m = world.mission
-    return m.start + plan.tf + 2.0 + m.settle
+    return m.start + plan.tf + PASS_TIME_S + m.settle
 
 
 def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0):

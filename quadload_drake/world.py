@@ -42,7 +42,7 @@ INTEGRATORS = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implic
 @dataclasses.dataclass
 class Quadrotor:
     """AscTec Hummingbird class vehicle, planar (roll) model."""
-    mass: float = 0.5               # kg: Hummingbird take-off mass with a small battery (issue spec).
+    mass: float = 0.5               # kg: Hummingbird take-off mass with a small battery (the project's vehicle).
     roll_inertia: float = 2.6e-3    # kg·m²: Hummingbird I_xx order (published identifications 2.5–3.6e-3).
     arm_length: float = 0.17        # m: rotor axis to centre (Hummingbird frame, 0.34 m between rotors).
     body_height: float = 0.10       # m: frame + battery + props, for the collision box.
@@ -54,7 +54,7 @@ class Quadrotor:
 @dataclasses.dataclass
 class Load:
     """Point-mass payload (paper assumption 2) with quadratic air drag."""
-    mass: float = 0.07              # kg: ≪ the quad (paper assumption 3); issue range 0.05–0.09 kg.
+    mass: float = 0.07              # kg: ≪ the quad (paper assumption 3); the loads flown, 0.05–0.09 kg.
     radius: float = 0.03            # m: collision sphere of the payload core.
     drag_coefficient: float = 0.47  # -: a sphere at Re ~ 1e4 (the load is the collision sphere).
     drag_area: float = 2.83e-3      # m²: its silhouette, π·(0.03 m)².

@@ -1,4 +1,5 @@
-"""The window mission (paper §IV-B/C) on the hybrid plant: the claims of issue 5."""
+"""The window mission (paper §IV-B/C) on the hybrid plant: a pass, its verdict, its stop, the
+paper's own experiment beside it."""
 
 import dataclasses
 import json
@@ -10,7 +11,7 @@ from quadload_drake import cli
 from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
-from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, evaluate_flight,
+from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, REST_SPEED, evaluate_flight,
                                     plan_mission, run_mission)
 from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.setpoints import SetpointPlan
@@ -71,7 +72,7 @@ def test_default_mission_passes_with_margin(demo):
 def test_system_hovers_past_the_wall_afterwards(demo):
     hover = demo.default["hover_after"]
     world = demo.world
-    assert hover["beyond_wall"] and hover["speed"] < 0.2
+    assert hover["beyond_wall"] and hover["speed"] < REST_SPEED
     assert hover["y"] == pytest.approx(world.window.wall_y + world.mission.hover_beyond_m, abs=0.1)
 
 

@@ -1,4 +1,4 @@
-"""The mission's report (issue 5): report.json, report.md, the output folder and the Meshcat replay
+"""The mission's report: report.json, report.md, the output folder and the Meshcat replay
 (paper Fig 9). One mission (tvlqr only, ~10 s) and one output folder are shared by the module."""
 
 import base64
