@@ -21,7 +21,7 @@ from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import paper_cases
 from quadload_drake.systems.clearance import BODIES, body_geometry, wall_faces, wall_rectangles
 from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, HOVER, PASSED, SWING
-from quadload_drake.systems.plant import load_position, swing_offset
+from quadload_drake.systems.plant import PlantState, load_position, swing_offset
 
 __all__ = ["identification_figure", "swing_figure", "fig7_figure", "fig8_figure", "pass_figure",
            "figure_png", "FIG3_DPI", "FIGURE_DPI"]
@@ -134,8 +134,8 @@ def fig8_figure(result, tracker):
     """
     record = result.flights[tracker]
     plan = result.plan_flown_by(tracker)
-    t, x = record.t, record.state
-    flown = (x[:, 0], x[:, 5], np.gradient(x[:, 5], t), swing_offset(x))
+    t, x = record.t, PlantState(record.state.T)
+    flown = (x.y_Q, x.yd_Q, np.gradient(x.yd_Q, t), swing_offset(record.state))
     desired = [record.reference[:, 0], record.reference[:, 1], record.reference[:, 2], None]
     if plan is not None:
         tau = t - result.lab.mission.start

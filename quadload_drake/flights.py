@@ -11,19 +11,27 @@ plant, the onboard loop, the markers' noise and latency and the link are built f
 
 import dataclasses
 import time
+from typing import Optional
 
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Multiplexer
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import (ConstantVectorSource, DiscreteTimeDelay, LinearSystem,
+                                        LogVectorOutput, Multiplexer, VectorLogSink, ZeroOrderHold)
+
+from quadload_drake.identification.logs import FlightLog
+from quadload_drake.identification.online import OnlineLoesIdentifier
 
 from quadload_drake.systems.attitude_loop import HummingbirdAttitudeLoop
 from quadload_drake.systems.chirp import ChirpSource
-from quadload_drake.systems.motion_capture import add_delay, add_motion_capture
-from quadload_drake.systems.plant import PlanarQuadrotorLoad, hover_state
+from quadload_drake.systems.clearance import ClearanceMonitor
+from quadload_drake.systems.mode_switcher import ModeSwitcher
+from quadload_drake.systems.motion_capture import (add_delay, add_motion_capture, hold_delay,
+                                                   start_capturing)
+from quadload_drake.systems.plant import PlanarQuadrotorLoad, PlantState, hover_state
 from quadload_drake.systems.position_pd import PositionPD
-from quadload_drake.world import as_scenario
+from quadload_drake.world import World, as_scenario
 
 __all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "build_identification_flight",
            "initialize", "simulate", "fly_identification", "identification_flight_duration"]
@@ -32,26 +40,29 @@ __all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "build_identificatio
 @dataclasses.dataclass
 class VehicleHandles:
     """Named subsystems and loggers of a flight diagram; ``world`` is the simulated truth and
-    ``lab`` what the desktop side believes."""
-    world: object
-    lab: object
-    plant: object
-    attitude_loop: object
-    controller: object
-    mocap: object
-    mocap_latency: object
-    link_delay: object
-    estimator: object
-    markers_log: object
-    state_log: object
-    tension_log: object
-    mode_log: object
-    reference: object = None
-    reference_log: object = None
-    stage_log: object = None
-    clearance: object = None
-    online_identifier: object = None
-    mode_switcher: object = None
+    ``lab`` what the desktop side believes. ``add_vehicle`` fills the vehicle's; a flight's
+    builder adds its own: the reference source and its log (``connect_reference``, or the
+    window flight's mode switcher), the online identifier (identification flight), the stage log
+    and the clearance monitor (window flight)."""
+    world: World
+    lab: World
+    plant: PlanarQuadrotorLoad
+    attitude_loop: HummingbirdAttitudeLoop
+    controller: PositionPD
+    mocap: ZeroOrderHold
+    mocap_latency: Optional[DiscreteTimeDelay]   # None: no capture latency
+    link_delay: Optional[DiscreteTimeDelay]      # None: no link delay
+    estimator: LinearSystem
+    markers_log: VectorLogSink
+    state_log: VectorLogSink
+    tension_log: VectorLogSink
+    mode_log: VectorLogSink
+    reference: Optional[LeafSystem] = None       # ChirpSource, or the window flight's ModeSwitcher
+    reference_log: Optional[VectorLogSink] = None
+    stage_log: Optional[VectorLogSink] = None
+    clearance: Optional[ClearanceMonitor] = None
+    online_identifier: Optional[OnlineLoesIdentifier] = None
+    mode_switcher: Optional[ModeSwitcher] = None
 
 
 @dataclasses.dataclass
@@ -71,14 +82,13 @@ class FlightRecord:
 
     def flight_log(self):
         """The mocap log as an identification :class:`FlightLog` (with the reference y_r)."""
-        from quadload_drake.identification.logs import FlightLog
         y_r = None if self.reference is None else self.reference[:, 0]
         return FlightLog.from_arrays(t=self.t, y_Q=self.markers[:, 0], z_Q=self.markers[:, 1],
                                      y_P=self.markers[:, 2], z_P=self.markers[:, 3], y_r=y_r)
 
     @property
     def peak_swing_rad(self) -> float:
-        return float(np.max(np.abs(self.state[:, 3])))
+        return float(np.max(np.abs(PlantState(self.state.T).theta)))
 
     @property
     def min_tension_n(self) -> float:
@@ -156,7 +166,6 @@ def build_identification_flight(scenario):
     (recursive DFT, Eq 14) fed by the motion capture. Returns ``(diagram, handles)``.
 
     The chirp, the hover point and the identifier are the lab's (its flight plan)."""
-    from quadload_drake.identification.online import OnlineLoesIdentifier
     builder = DiagramBuilder()
     handles = add_vehicle(builder, scenario)
     lab = handles.lab
@@ -174,23 +183,14 @@ def build_identification_flight(scenario):
 
 
 def initialize(diagram, context, handles, x0=None):
-    """Seed the noise, then put plant and every sampled signal at the hover state ``x0``."""
+    """Seed the noise, then put the plant at the hover state ``x0`` and start the motion capture
+    and the link as if the vehicle had hovered there (each by its own module's function)."""
     world = handles.world
     diagram.SetRandomContext(context, RandomGenerator(world.motion_capture.seed))
     x0 = hover_state(world, y=handles.lab.hover.y, z=handles.lab.hover.z) if x0 is None else np.asarray(x0, float)
-    plant_context = handles.plant.GetMyMutableContextFromRoot(context)
-    plant_context.SetContinuousState(x0)
-    mocap_context = handles.mocap.GetMyMutableContextFromRoot(context)
-    markers = handles.mocap.get_input_port(0).Eval(mocap_context)  # the first capture, noise included
-    mocap_context.SetDiscreteState(markers)
-    for delay, value in ((handles.mocap_latency, markers),
-                         (handles.link_delay, handles.controller.command(0.0, 0.0))):
-        if delay is not None:
-            delay_context = delay.GetMyMutableContextFromRoot(context)
-            size = delay_context.get_discrete_state_vector().size()
-            delay_context.SetDiscreteState(np.tile(value, size // len(value)))
-    handles.estimator.GetMyMutableContextFromRoot(context).SetDiscreteState(
-        np.concatenate([markers, np.zeros(4)]))
+    handles.plant.GetMyMutableContextFromRoot(context).SetContinuousState(x0)
+    start_capturing(context, handles.mocap, handles.mocap_latency, handles.estimator)
+    hold_delay(handles.link_delay, context, handles.controller.command(0.0, 0.0))
 
 
 def simulate(diagram, handles, duration, x0=None):

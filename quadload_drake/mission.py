@@ -22,7 +22,7 @@ from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
 from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
-from quadload_drake.systems.plant import swing_offset
+from quadload_drake.systems.plant import PlantState, swing_offset
 from quadload_drake.rehearsal import DIVES
 from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
@@ -169,7 +169,7 @@ def judge_plan(world, loes, plan, z_cruise=None, tracker=None, dive=0.0):
     final y_e), with the stage-III ``dive`` (m), rehearsed with ``tracker``; ``world`` is the
     lab's. A :class:`MissionPlan` without a spec."""
     start = time.perf_counter()
-    z = z_cruise if z_cruise is not None else centred_altitude(world, float(plan.y_e_pred[-1]))
+    z = z_cruise if z_cruise is not None else centred_altitude(world, float(plan.y_e_pred(plan.tf)[0]))
     verdict = preflight(world, loes, plan, z, tracker, dives=(dive,))
     return MissionPlan(None, plan, z, "given", verdict.passage.least_clearance_m,
                        time.perf_counter() - start, verdict, None if verdict.go else verdict.reason,
@@ -186,19 +186,19 @@ def _after_the_pass(world, record):
     pass time, the stopping distance beyond the far face (m), the peak speed (m/s), the largest
     swing (deg), the time the swing last exceeded the settle bound, and the verdicts."""
     m, far = world.mission, wall_faces(world.window)[1]
-    x = record.state
-    past = x[:, 0] - world.quadrotor.arm_length > far
-    speed = np.hypot(x[:, 5], x[:, 6])
+    x = PlantState(record.state.T)
+    past = x.y_Q - world.quadrotor.arm_length > far
+    speed = np.hypot(x.yd_Q, x.zd_Q)
     if not past.any():
         return {"t_pass": None, "beyond_wall": False, "at_rest": bool(speed[-1] < REST_SPEED)}
     i = int(np.argmax(past))
-    swing = np.degrees(np.abs(x[i:, 3]))
+    swing = np.degrees(np.abs(x.theta[i:]))
     over = np.flatnonzero(swing >= m.settle_swing_deg)
     t_swing = float(record.t[i + over[-1]]) if over.size else float(record.t[i])
     t_pass = float(record.t[i])
     return {
         "t_pass": t_pass, "beyond_wall": bool(past[-1]),
-        "stopping_distance_m": float(np.max(x[i:, 0]) - far),
+        "stopping_distance_m": float(np.max(x.y_Q[i:]) - far),
         "peak_speed_after_pass": float(np.max(speed[i:])),
         "largest_swing_deg_after_pass": float(np.max(swing)),
         "swing_settled_at_s": t_swing if t_swing < record.t[-1] else None,
@@ -226,7 +226,7 @@ def evaluate_flight(world, record, plan):
     slack = np.flatnonzero(np.diff(record.taut.astype(int)) != 0)
     t_f = world.mission.start + plan.tf
     i_f = int(np.argmin(np.abs(record.t - t_f)))
-    x_f = record.state[i_f]
+    x_f, last = record.state[i_f], PlantState(record.state[-1])
     after = _after_the_pass(world, record)
     room = world.mission.stop_room_m
     reported = not aborted or clearance["collided"]  # an abort's clearance is to no wall it met
@@ -263,8 +263,7 @@ def evaluate_flight(world, record, plan):
         "abort_time_s": float(record.t[np.argmax(stage == ABORT)]) if aborted else None,
         "passed_wall_time_s": after["t_pass"],
         "after_pass": after,
-        "hover_after": {"y": float(record.state[-1, 0]),
-                        "speed": float(np.hypot(record.state[-1, 5], record.state[-1, 6])),
+        "hover_after": {"y": float(last.y_Q), "speed": float(np.hypot(last.yd_Q, last.zd_Q)),
                         "beyond_wall": after["beyond_wall"]},
         "cable_events": [{"t": float(record.t[i + 1]),
                           "to": "taut" if record.taut[i + 1] else "slack"} for i in slack],

@@ -2,27 +2,45 @@
 writes and a lab streams to its controller), usable wherever a planned swing is flown."""
 
 import dataclasses
+from typing import Protocol
 
 import numpy as np
 
 from quadload_drake.errors import InputError
 from quadload_drake.tables import read_table
 
-__all__ = ["SetpointPlan", "read_setpoints", "COLUMNS"]
+__all__ = ["Plan", "SetpointPlan", "read_setpoints", "COLUMNS"]
 
 COLUMNS = ("t", "y_r", "yd_r", "ydd_r", "y_e_pred")
 MAX_STEP_S = 0.1     # s: setpoints further apart than this cannot describe a swing (ω_n·h > 0.3)
 MIN_DURATION_S = 1.0  # s: a swing-up shorter than this is not one (half a pendulum period)
 
 
+class Plan(Protocol):
+    """What a flight reads of a swing-up plan, whoever made it (a ``SwingPlan`` planned here, a
+    ``SetpointPlan`` read from a file): its final time t_F (s) and, at times ``t`` clamped to
+    [0, t_F], arrays of the set-points, the load offset it predicts and its LOES state."""
+    tf: float
+
+    def reference(self, t):
+        """(y_r, ẏ_r, ÿ_r) at t."""
+
+    def y_e_pred(self, t):
+        """The load offset y_e = y_P − y_Q predicted at t."""
+
+    def loes_state(self, t):
+        """(y_Q, ẏ_Q, y_e, ẏ_e) rows (4 × len(t)) at t."""
+
+
 @dataclasses.dataclass(frozen=True)
 class SetpointPlan:
-    """Setpoints linearly interpolated in time; t from 0 to ``tf`` (s)."""
+    """Setpoints linearly interpolated in time, t from 0 to ``tf`` (s): a :class:`Plan`; ``y_e``
+    holds the column y_e_pred of the file."""
     t: np.ndarray
     y_r: np.ndarray
     yd_r: np.ndarray
     ydd_r: np.ndarray
-    y_e_pred: np.ndarray
+    y_e: np.ndarray
 
     @property
     def tf(self) -> float:
@@ -35,10 +53,14 @@ class SetpointPlan:
         """(y_r, ẏ_r, ÿ_r) at t (arrays; clamped to [0, t_F])."""
         return self._at(self.y_r, t), self._at(self.yd_r, t), self._at(self.ydd_r, t)
 
+    def y_e_pred(self, t):
+        """The predicted load offset y_e at t (clamped to [0, t_F])."""
+        return self._at(self.y_e, t)
+
     def loes_state(self, t):
         """(y_Q, ẏ_Q, y_e, ẏ_e) rows at t; ẏ_e by differentiating the predicted y_e."""
-        return np.array([self._at(self.y_r, t), self._at(self.yd_r, t), self._at(self.y_e_pred, t),
-                         self._at(np.gradient(self.y_e_pred, self.t), t)])
+        return np.array([self._at(self.y_r, t), self._at(self.yd_r, t), self._at(self.y_e, t),
+                         self._at(np.gradient(self.y_e, self.t), t)])
 
 
 def read_setpoints(path) -> SetpointPlan:

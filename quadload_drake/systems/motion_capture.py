@@ -10,15 +10,17 @@ the controller sees only what the cameras see, velocities included (paper §IV).
 import numpy as np
 import scipy.linalg
 from pydrake.common import RandomDistribution
+from pydrake.common.containers import namedview
 from pydrake.systems.primitives import (
     Adder, DiscreteTimeDelay, Gain, LinearSystem, RandomSource, ZeroOrderHold,
 )
 
-__all__ = ["MARKERS", "ESTIMATE_NAMES", "tracking_filter", "add_motion_capture", "add_delay", "DELAY_TICK",
-           "estimated_loes_state"]
+__all__ = ["MARKERS", "ESTIMATE_NAMES", "Estimate", "tracking_filter", "add_motion_capture", "add_delay", "DELAY_TICK",
+           "estimated_loes_state", "hold_delay", "start_capturing"]
 
 MARKERS = ("y_Q", "z_Q", "y_P", "z_P")
 ESTIMATE_NAMES = MARKERS + ("yd_Q", "zd_Q", "yd_P", "zd_P")
+Estimate = namedview("Estimate", ESTIMATE_NAMES)  # the estimator's output by name: Estimate(v).yd_P
 DELAY_TICK = 0.005  # s: time quantum of the latency and link delays (the onboard loop period).
 ACCELERATION_STD = 8.0  # m/s²: the filter's white-acceleration model, aggressive-manoeuvre scale.
 
@@ -26,8 +28,8 @@ ACCELERATION_STD = 8.0  # m/s²: the filter's white-acceleration model, aggressi
 def estimated_loes_state(estimate):
     """The LOES state (y_Q, ẏ_Q, y_e, ẏ_e) of Eq 9 the 8-vector estimate (``ESTIMATE_NAMES``)
     gives."""
-    y, _, y_p, _, yd, _, yd_p, _ = estimate
-    return np.array([y, yd, y_p - y, yd_p - yd])
+    e = Estimate(estimate)
+    return np.array([e.y_Q, e.yd_Q, e.y_P - e.y_Q, e.yd_P - e.yd_Q])
 
 
 def tracking_filter(period, noise_std, channels=4):
@@ -55,6 +57,29 @@ def add_delay(builder, seconds, size, name):
     if steps == 0:
         return None
     return builder.AddNamedSystem(name, DiscreteTimeDelay(DELAY_TICK, steps, size))
+
+
+def hold_delay(delay, root_context, value):
+    """Fill the ``DiscreteTimeDelay`` ``delay`` (None: no delay) with ``value`` at every tick, as
+    if it had carried that value for ever (in the diagram's ``root_context``)."""
+    if delay is None:
+        return
+    context = delay.GetMyMutableContextFromRoot(root_context)
+    size = context.get_discrete_state_vector().size()
+    context.SetDiscreteState(np.tile(value, size // len(value)))
+
+
+def start_capturing(root_context, sampler, latency, estimator):
+    """Start the motion capture as if it had watched the markers at rest where they are now: the
+    sampler holds the first capture (noise included), the latency is full of it and the
+    estimator estimates it, at rest. Returns that capture."""
+    sampler_context = sampler.GetMyMutableContextFromRoot(root_context)
+    markers = sampler.get_input_port(0).Eval(sampler_context)
+    sampler_context.SetDiscreteState(markers)
+    hold_delay(latency, root_context, markers)
+    estimator.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
+        np.concatenate([markers, np.zeros(len(markers))]))
+    return markers
 
 
 def add_motion_capture(builder, positions_port, world, lab=None):

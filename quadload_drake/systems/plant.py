@@ -34,11 +34,15 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.autodiffutils import AutoDiffXd
+from pydrake.common.containers import namedview
 
 __all__ = ["PlanarQuadrotorLoad", "PlanarQuadrotorLoad_", "STATE_NAMES", "TAUT", "SLACK",
-           "hover_state", "gust_wind", "load_position", "swing_offset"]
+           "PlantState", "hover_state", "gust_wind", "load_position", "swing_offset"]
 
 STATE_NAMES = ("y_Q", "z_Q", "phi", "theta", "r", "yd_Q", "zd_Q", "phid", "thetad", "rd")
+# The state by name: ``PlantState(x).theta`` for one state, ``PlantState(log.T).theta`` for the
+# column of a log (n × 10, rows = time).
+PlantState = namedview("PlantState", STATE_NAMES)
 TAUT, SLACK = 1.0, 0.0
 _REST_SPEED = 1e-3  # m/s: a slower radial bounce is absorbed, so a bouncing cable cannot chatter.
 
@@ -55,24 +59,24 @@ def load_position(x, sin=np.sin, cos=np.cos):
     """The load's (y_P, z_P) = (y_Q + r sin θ, z_Q − r cos θ) at plant state ``x``: one state,
     or the rows of a log (n × 10). ``sin``, ``cos``: the scalar type's (AutoDiffXd inside the
     plant)."""
-    y, z, _, theta, r = np.asarray(x).T[:5]
-    return y + r * sin(theta), z - r * cos(theta)
+    s = PlantState(np.asarray(x).T)
+    return s.y_Q + s.r * sin(s.theta), s.z_Q - s.r * cos(s.theta)
 
 
 def swing_offset(x, sin=np.sin):
     """The load's offset y_e = y_P − y_Q = r sin θ (paper Fig 2) at plant state ``x`` (one state
     or the rows of a log)."""
-    theta, r = np.asarray(x).T[3:5]
-    return r * sin(theta)
+    s = PlantState(np.asarray(x).T)
+    return s.r * sin(s.theta)
 
 
 def hover_state(world, y=None, z=None):
     """The 10-vector of the system hovering at (y, z) (default: the world's hover point)."""
-    x = np.zeros(10)
-    x[0] = world.hover.y if y is None else y
-    x[1] = world.hover.z if z is None else z
-    x[4] = world.cable.length
-    return x
+    x = PlantState(np.zeros(len(STATE_NAMES)))
+    x.y_Q = world.hover.y if y is None else y
+    x.z_Q = world.hover.z if z is None else z
+    x.r = world.cable.length
+    return x[:]
 
 
 @TemplateSystem.define("PlanarQuadrotorLoad_", T_list=(float, AutoDiffXd))

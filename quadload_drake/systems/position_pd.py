@@ -21,6 +21,8 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from quadload_drake.systems.motion_capture import Estimate
+
 __all__ = ["PositionPD", "COMMAND_OFFSET_S"]
 
 COMMAND_OFFSET_S = 0.002  # s: the command is computed and sent this long after a capture frame,
@@ -48,7 +50,8 @@ class PositionPD(LeafSystem):
 
     def desired_acceleration(self, estimate, reference, feedback=None):
         """(ÿ_des, z̈_des) of Eq 18–19 (with the ``feedback`` extension when given)."""
-        y, z, y_p, _, yd, zd, yd_p, _ = estimate
+        e = Estimate(estimate)
+        y, z, y_p, yd, zd, yd_p = e.y_Q, e.z_Q, e.y_P, e.yd_Q, e.zd_Q, e.yd_P
         y_r, yd_r, ydd_r, z_r = reference
         k = self._gains
         zdd = k.kp_z * (z_r - z) - k.kd_z * zd
@@ -66,8 +69,9 @@ class PositionPD(LeafSystem):
         if estimate is None:  # hover: the cable hangs straight down and carries the load's weight
             f_z += self._m_load * self._g
         else:
-            y, z, y_p, z_p, yd, zd, yd_p, zd_p = estimate
-            dy, dz = y_p - y, z_p - z
+            e = Estimate(estimate)
+            dy, dz = e.y_P - e.y_Q, e.z_P - e.z_Q
+            yd, zd, yd_p, zd_p = e.yd_Q, e.zd_Q, e.yd_P, e.zd_P
             length = math.sqrt(dy * dy + dz * dz)
             e_y, e_z = dy / length, dz / length                  # unit vector quad → load
             v_t = (yd_p - yd) * e_z - (zd_p - zd) * e_y            # relative swing speed
