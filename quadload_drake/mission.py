@@ -10,29 +10,33 @@ process pool (or a distributed executor) can run many.
 import dataclasses
 import math
 import time
+import traceback
 
 import numpy as np
 
+from quadload_drake.errors import InputError, Refusal
 from quadload_drake.flights import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.errors import Refusal
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
 from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
+from quadload_drake.systems.plant import PlantState, swing_offset
 from quadload_drake.rehearsal import DIVES
 from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import as_scenario
 
 __all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "centred_altitude",
-           "plan_mission", "evaluate_flight", "outcome_line", "planner", "planner_text",
-           "run_mission", "trial"]
+           "plan_mission", "judge_plan", "fly_pass", "evaluate_flight", "outcome_line", "planner",
+           "planner_text", "run_mission", "trial"]
 
 ABORT_CAUSES = {ABORT_TRACKING: "tracking error", ABORT_SWING: "swing predicted off the plan",
                 ABORT_REPLAN: "no feasible re-plan to x_F"}
 REST_SPEED = 0.1  # m/s: the vehicle has come to rest when its speed is under this at the end
+BEHIND_START_M = 2.0  # m: a window-chosen swing-up may back up this far behind its start point
+SPEED_BOUND = 4.0     # m/s: |ẏ_Q| and |ẏ_e| of a window-chosen swing-up (the paper's Eq 27 bound)
 
 
 @dataclasses.dataclass
@@ -48,6 +52,7 @@ class MissionPlan:
     planning_time_s: float
     verdict: object = None
     refusal: str = None
+    dive: float = 0.0  # m: the stage-III dive asked for, reported when it was not rehearsed
 
     @property
     def refused(self) -> bool:
@@ -60,8 +65,8 @@ class MissionPlan:
 
     @property
     def dive_m(self) -> float:
-        """The stage-III dive the rehearsal chose (m; 0 when not rehearsed)."""
-        return 0.0 if self.rehearsal is None else self.rehearsal.dive_m
+        """The stage-III dive the rehearsal chose (m; when not rehearsed, the one asked for)."""
+        return self.dive if self.rehearsal is None else self.rehearsal.dive_m
 
     @property
     def replanner(self):
@@ -86,11 +91,16 @@ class MissionResult:
     def default(self):
         return self.outcomes[self.lab.mission.tracker]
 
+    def plan_flown_by(self, tracker):
+        """The plan ``tracker`` flew: the mission's plan for the trackers, None for the paper's
+        baseline (``PAPER_BASELINE``), flown on a plan of its own."""
+        return self.mission_plan.plan if tracker in TRACKERS else None
+
 
 def _spec(world, xf, terminal):
     """The swing spec from the lab's hover point. The paper's terminal keeps its Eq 27 bounds;
     a window-chosen one bounds the swing by the cable (``swing_bound``), and y_Q by the room
-    behind the wall and 2 m behind the start."""
+    behind the wall and BEHIND_START_M behind the start, its speeds by SPEED_BOUND."""
     m = world.mission
     spec = dataclasses.replace(SwingSpec(), x0=[world.hover.y, 0.0, 0.0, 0.0], xf=list(xf),
                                tf_min=m.tf, tf_max=m.tf, cable_length=world.cable.length)
@@ -98,8 +108,9 @@ def _spec(world, xf, terminal):
         return spec
     w, bound = world.window, swing_bound(world.cable.length)
     front = wall_faces(w)[0] - world.quadrotor.arm_length
-    return dataclasses.replace(spec, x_min=[world.hover.y - 2.0, -4.0, -bound, -4.0],
-                               x_max=[front, 4.0, bound, 4.0])
+    v = SPEED_BOUND
+    return dataclasses.replace(spec, x_min=[world.hover.y - BEHIND_START_M, -v, -bound, -v],
+                               x_max=[front, v, bound, v])
 
 
 REHEARSED_CANDIDATES = 3  # of the search's best terminal states, this many at most are rehearsed
@@ -152,6 +163,19 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
     return best
 
 
+def judge_plan(world, loes, plan, z_cruise=None, tracker=None, dive=0.0):
+    """A plan made elsewhere (a setpoint file) judged before stage II as ``plan_mission`` judges
+    its own: at ``z_cruise`` (default: quad top and load bottom centred in the gap at the plan's
+    final y_e), with the stage-III ``dive`` (m), rehearsed with ``tracker``; ``world`` is the
+    lab's. A :class:`MissionPlan` without a spec."""
+    start = time.perf_counter()
+    z = z_cruise if z_cruise is not None else centred_altitude(world, float(plan.y_e_pred(plan.tf)[0]))
+    verdict = preflight(world, loes, plan, z, tracker, dives=(dive,))
+    return MissionPlan(None, plan, z, "given", verdict.passage.least_clearance_m,
+                       time.perf_counter() - start, verdict, None if verdict.go else verdict.reason,
+                       dive=dive)
+
+
 def _rehearsed(mission_plan):
     """The rehearsed least clearance of a mission plan (−inf: not rehearsed)."""
     return -math.inf if mission_plan.rehearsal is None else mission_plan.rehearsal.least_clearance_m
@@ -162,19 +186,19 @@ def _after_the_pass(world, record):
     pass time, the stopping distance beyond the far face (m), the peak speed (m/s), the largest
     swing (deg), the time the swing last exceeded the settle bound, and the verdicts."""
     m, far = world.mission, wall_faces(world.window)[1]
-    x = record.state
-    past = x[:, 0] - world.quadrotor.arm_length > far
-    speed = np.hypot(x[:, 5], x[:, 6])
+    x = PlantState(record.state.T)
+    past = x.y_Q - world.quadrotor.arm_length > far
+    speed = np.hypot(x.yd_Q, x.zd_Q)
     if not past.any():
         return {"t_pass": None, "beyond_wall": False, "at_rest": bool(speed[-1] < REST_SPEED)}
     i = int(np.argmax(past))
-    swing = np.degrees(np.abs(x[i:, 3]))
+    swing = np.degrees(np.abs(x.theta[i:]))
     over = np.flatnonzero(swing >= m.settle_swing_deg)
     t_swing = float(record.t[i + over[-1]]) if over.size else float(record.t[i])
     t_pass = float(record.t[i])
     return {
         "t_pass": t_pass, "beyond_wall": bool(past[-1]),
-        "stopping_distance_m": float(np.max(x[i:, 0]) - far),
+        "stopping_distance_m": float(np.max(x.y_Q[i:]) - far),
         "peak_speed_after_pass": float(np.max(speed[i:])),
         "largest_swing_deg_after_pass": float(np.max(swing)),
         "swing_settled_at_s": t_swing if t_swing < record.t[-1] else None,
@@ -202,7 +226,7 @@ def evaluate_flight(world, record, plan):
     slack = np.flatnonzero(np.diff(record.taut.astype(int)) != 0)
     t_f = world.mission.start + plan.tf
     i_f = int(np.argmin(np.abs(record.t - t_f)))
-    x_f = record.state[i_f]
+    x_f, last = record.state[i_f], PlantState(record.state[-1])
     after = _after_the_pass(world, record)
     room = world.mission.stop_room_m
     reported = not aborted or clearance["collided"]  # an abort's clearance is to no wall it met
@@ -239,14 +263,26 @@ def evaluate_flight(world, record, plan):
         "abort_time_s": float(record.t[np.argmax(stage == ABORT)]) if aborted else None,
         "passed_wall_time_s": after["t_pass"],
         "after_pass": after,
-        "hover_after": {"y": float(record.state[-1, 0]),
-                        "speed": float(np.hypot(record.state[-1, 5], record.state[-1, 6])),
+        "hover_after": {"y": float(last.y_Q), "speed": float(np.hypot(last.yd_Q, last.zd_Q)),
                         "beyond_wall": after["beyond_wall"]},
         "cable_events": [{"t": float(record.t[i + 1]),
                           "to": "taut" if record.taut[i + 1] else "slack"} for i in slack],
-        "y_e_at_tf": float(x_f[4] * math.sin(x_f[3])), "y_q_at_tf": float(x_f[0]),
+        "y_e_at_tf": float(swing_offset(x_f)), "y_q_at_tf": float(x_f[0]),
         "wall_time_s": record.wall_time_s, "real_time_factor": float(record.t[-1] / record.wall_time_s),
     }
+
+
+def fly_pass(scenario, loes, mission_plan, tracker=None):
+    """Fly ``mission_plan`` with ``tracker`` (default the lab's) through the window and judge it
+    on the truth (``evaluate_flight``); a refused plan is not flown. ``(record, outcome)``, the
+    record None when not flown."""
+    scenario = as_scenario(scenario)
+    if mission_plan.refused:
+        return None, refused_outcome(mission_plan.refusal, mission_plan.verdict)
+    record = fly_window(scenario, mission_plan.plan, loes, mission_plan.z_cruise,
+                        tracker or scenario.lab.mission.tracker,
+                        replanner=mission_plan.replanner, dive=mission_plan.dive_m)
+    return record, evaluate_flight(scenario.truth, record, mission_plan.plan)
 
 
 PAPER_BASELINE = "paper PD, paper x_F"  # the paper's experiment as it was flown (Eq 18–20, Eq 26)
@@ -291,14 +327,12 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
                                        else f"REFUSED — {mission_plan.refusal}"))
     flights, outcomes = {}, {}
     for tracker in trackers:
-        if mission_plan.refused:
-            outcomes[tracker] = refused_outcome(mission_plan.refusal, mission_plan.verdict)
-            continue
-        say(f"window flight, tracker '{tracker}' ...")
-        flights[tracker] = fly_window(scenario, plan, estimate.loes, mission_plan.z_cruise, tracker,
-                                      replanner=mission_plan.replanner, dive=mission_plan.dive_m)
-        outcomes[tracker] = evaluate_flight(world, flights[tracker], plan)
-        say("  " + outcome_line(outcomes[tracker]))
+        if not mission_plan.refused:
+            say(f"window flight, tracker '{tracker}' ...")
+        flown, outcomes[tracker] = fly_pass(scenario, estimate.loes, mission_plan, tracker)
+        if flown is not None:
+            flights[tracker] = flown
+            say("  " + outcome_line(outcomes[tracker]))
     if paper_baseline and not mission_plan.refused:  # the paper had no verdict: its experiment
         # is flown as it was, where the mission itself is not refused
         say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")
@@ -343,15 +377,25 @@ def planner_text(plan) -> str:
             f"{'' if plan.converged else ', NOT converged'})")
 
 
+def _first_line(error):
+    return f"{type(error).__name__}: {(str(error).splitlines() or [''])[0]}"
+
+
 def trial(scenario, seed, trackers=TRACKERS):
-    """One Monte Carlo trial on ``scenario`` with mocap noise seed ``seed``: a small record."""
+    """One Monte Carlo trial on ``scenario`` with mocap noise seed ``seed``: a small record.
+
+    A mission that raises :class:`InputError` (the trial's world cannot be planned) is a failed
+    trial whose ``error`` says why; any other exception is a bug, recorded with its
+    ``traceback`` as well."""
     scenario = as_scenario(scenario)
     truth = scenario.truth
     truth = dataclasses.replace(truth, motion_capture=dataclasses.replace(truth.motion_capture, seed=seed))
     try:
         result = run_mission(dataclasses.replace(scenario, truth=truth), trackers=trackers)
-    except Exception as e:  # a trial that cannot plan is a failed trial with its reason
-        return {"seed": seed, "error": f"{type(e).__name__}: {str(e).splitlines()[0]}"}
+    except InputError as e:  # a world this trial drew that cannot be planned: a failed trial
+        return {"seed": seed, "error": _first_line(e)}
+    except Exception as e:  # a bug: the sweep goes on, and the record keeps where it happened
+        return {"seed": seed, "error": _first_line(e), "traceback": traceback.format_exc()}
     est, mp = result.estimate, result.mission_plan
     keys = ("passed", "refused", "cause", "min_clearance_m", "aborted", "y_e_at_tf", "after_pass")
     return {"seed": seed, "K": est.K, "wn": est.wn, "zeta": est.zeta,

@@ -35,12 +35,11 @@ from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S, ModeSwitcher
 from quadload_drake.systems.plant import hover_state
-from quadload_drake.world import as_scenario
+from quadload_drake.world import TRACKERS, as_scenario
 
 __all__ = ["TRACKERS", "tracker_gains", "stop_gains", "ReplanTracker", "build_window_flight",
            "fly_window", "fly_window_dives", "flight_duration"]
 
-TRACKERS = ("paper", "feedforward", "tvlqr", "replan")
 EVENT_GRID_S = 0.001  # s: every event of a window flight is on a whole millisecond (periods of
                       # 5, 10 and 20 ms, offsets of 0, 1 and 2 ms), so half one is between events
 # LQR weights on (y_Q, ẏ_Q, y_e, ẏ_e) and ÿ_Q: position weight as the PD's K_p² (so the LQR's
@@ -82,6 +81,7 @@ def stop_gains(loes):
     return K[0]
 
 
+PASS_TIME_S = 2.0       # s: flown after t_F for the pass (stage III), before ``mission.settle``
 REPLAN_COMMIT_S = 2.0   # s: the last re-solve is this long before t_F; then its trajectory is
                         # tracked with the tvlqr gains (a shorter horizon meets x_F only with
                         # commands that swing from bound to bound, and not at all near the end)
@@ -243,8 +243,9 @@ def actuation_latency(world):
 
 
 def flight_duration(world, plan):
+    """The whole window flight (s): hover, the swing-up, stage III's PASS_TIME_S, the settle."""
     m = world.mission
-    return m.start + plan.tf + 2.0 + m.settle
+    return m.start + plan.tf + PASS_TIME_S + m.settle
 
 
 def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0):

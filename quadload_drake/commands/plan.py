@@ -1,7 +1,6 @@
 """``quadload-drake plan``: plan the swing-up on a LOES (paper §III, Eq 21–29) and export it."""
 
 import dataclasses
-import math
 import sys
 
 from quadload_drake.errors import InputError
@@ -52,10 +51,7 @@ def _problem(args):
     if args.spec:
         loes, spec = load_spec(args.spec)
     elif args.loes:
-        K, wn, zeta = _floats(args.loes, 3, "--loes")
-        if not (all(map(math.isfinite, (K, wn, zeta))) and wn > 0 and zeta >= 0 and K != 0):
-            raise InputError(f"--loes needs wn > 0, zeta >= 0 and K != 0, got {args.loes}")
-        loes, spec = Loes(K, wn, zeta), SwingSpec()
+        loes, spec = Loes.parse(args.loes), SwingSpec()
     else:
         loes, spec = PAPER_LOES, SwingSpec()
     if args.world:
@@ -81,7 +77,7 @@ def run(args) -> int:
     text = json_text(summary)
     png = None
     if args.plot:
-        from quadload_drake.commands.figures import swing_figure, figure_png
+        from quadload_drake.figures import figure_png, swing_figure
         png = figure_png(swing_figure([(plan, {"color": "tab:green"})]))
     files = {}
     if args.json and args.json != "-":
