@@ -100,12 +100,15 @@ def _balanced(rehearsal):
     return shift, min(lower + shift, upper - shift)
 
 
-def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,), enough=math.inf):
+def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,), enough=math.inf,
+             required=-math.inf):
     """Rehearse flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
     lab's model, once per dive of ``dives``; keep the gentlest whose (with ``balance``, balanced)
     clearance reaches ``enough``, else the best, and with ``balance`` fly it again at its
-    balanced altitude (module docstring). Returns the :class:`Rehearsal` of the last flight; it
-    holds the ``replan`` tracker it built, for the flight itself to reuse."""
+    balanced altitude (module docstring) — unless even that cannot reach ``required``: a
+    translation by δ changes the least clearance by at most |δ|. Returns the :class:`Rehearsal`
+    of the last flight; it holds the ``replan`` tracker it built, for the flight itself to
+    reuse."""
     tracker = tracker or lab.mission.tracker
     replanner = ReplanTracker(lab, plan, loes) if tracker == "replan" else None
     best = None
@@ -119,7 +122,7 @@ def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,)
         if not grounded and expected >= enough:
             break
     flown, shift, _ = best
-    if abs(shift) < 1e-3:
+    if abs(shift) < 1e-3 or flown.least_clearance_m + abs(shift) < required:
         return dataclasses.replace(flown, flights=count)
     z = z_cruise + shift
     (dive, record), = _flights(lab, plan, loes, z, (flown.dive_m,), tracker, replanner)

@@ -79,7 +79,8 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
     }
     if all(ok for _, _, ok in checks.values()):
         rehearsal = rehearse(lab, plan, loes, z_cruise, tracker, balance, dives,
-                             enough=max(required + REHEARSAL_CUSHION_M, CLEARANCE_ENOUGH))
+                             enough=max(required + REHEARSAL_CUSHION_M, CLEARANCE_ENOUGH),
+                             required=required)
         least = rehearsal.least_clearance_m  # (inf: never near the wall)
         checks["ground"] = (rehearsal.lowest_load_m, GROUND_CLEARANCE_M,
                             rehearsal.lowest_load_m >= GROUND_CLEARANCE_M)
