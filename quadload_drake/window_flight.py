@@ -103,6 +103,9 @@ class _ReplanMemory:
     solved_at: int = -1
     failures: int = 0
 
+    def __deepcopy__(self, memo):
+        return self   # immutable: ``update`` makes a new memory (and a new ``sent``) each tick
+
 
 class ReplanTracker:
     """The ``replan`` tracker: a shrinking-horizon re-solve at every command tick.

@@ -138,15 +138,18 @@ class _Dynamics:
         self.wn2, self.damp, self.K = loes.wn ** 2, 2 * loes.zeta * loes.wn, loes.K
         self.L2, self.lag, self.pendulum = length ** 2, lag, model == "pendulum"
 
-    def f(self, x, c):
-        y, v, a = x[..., 2], x[..., 3], x[..., 4]
+    def rates(self, v_q, y, v, a, c):
+        """ξ̇ from ξ's components (floats or arrays alike): (ẏ_Q, ÿ_Q, ẏ_e, ÿ_e, ȧ)."""
         if self.pendulum:
             q = 1.0 - y * y / self.L2                     # cos²θ
-            ydd = (-self.wn2 * y * np.sqrt(q) - self.damp * v + self.K * a * q
+            ydd = (-self.wn2 * y * q ** 0.5 - self.damp * v + self.K * a * q
                    - y * v * v / (self.L2 * q))
         else:
             ydd = -self.wn2 * y - self.damp * v + self.K * a
-        return np.stack([x[..., 1], a, v, ydd, (c - a) / self.lag], axis=-1)
+        return v_q, a, v, ydd, (c - a) / self.lag
+
+    def f(self, x, c):
+        return np.stack(self.rates(x[..., 1], x[..., 2], x[..., 3], x[..., 4], c), axis=-1)
 
     def jacobian(self, x):
         y, v, a = x[..., 2], x[..., 3], x[..., 4]
@@ -409,16 +412,24 @@ class SwingReplanner:
         return x
 
     def _propagate(self, x, c, duration, m=None):
+        """ξ after ``duration`` s under the command c, by m classic RK4 steps (on floats: one
+        state, where numpy's per-call cost would be most of it)."""
         m = self._substeps(duration) if m is None else m
         dt = duration / m
-        f = self._dyn.f
+        rates = self._dyn.rates
+        x, c = [float(v) for v in x], float(c)
+
+        def f(s):
+            return rates(s[1], s[2], s[3], s[4], c)
+
         for _ in range(m):
-            k1 = f(x, c)
-            k2 = f(x + dt / 2 * k1, c)
-            k3 = f(x + dt / 2 * k2, c)
-            k4 = f(x + dt * k3, c)
-            x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return x
+            k1 = f(x)
+            k2 = f([a + dt / 2 * b for a, b in zip(x, k1)])
+            k3 = f([a + dt / 2 * b for a, b in zip(x, k2)])
+            k4 = f([a + dt * b for a, b in zip(x, k3)])
+            x = [a + dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+                 for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+        return np.array(x)
 
     def derivatives(self, xi, c):
         """ξ̇ = f(ξ, c) of the nonlinear augmented model (module docstring), ξ rows (..., 5)."""

@@ -55,6 +55,10 @@ class _Memory:
     stop_start: float = np.nan
     tracker: object = None
 
+    def __deepcopy__(self, memo):
+        return self   # immutable (replaced, never changed): Drake clones abstract state by
+                      # deepcopy at every update, and a stop plan is costly to copy
+
 
 def terminal_sensitivity(loes, gains, tf, period):
     """Rows r(τ_k), τ_k = k·period ≤ t_F, with y_e(t_F) − y_eF = r(τ_k)·e(τ_k) on the LOES closed
