@@ -16,7 +16,7 @@ import statistics
 import time
 
 from quadload_drake.loes import PAPER_LOES
-from quadload_drake.planning import collocation
+from quadload_drake.planning import collocation, transcription
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec, paper_cases
 
@@ -34,7 +34,7 @@ def timed(repeat, **kwargs):
 
 def cold_build(spec):
     """Wall time of the first plan of a knot count (the transcription built), s."""
-    collocation._TRANSCRIPTIONS.clear()
+    transcription._TRANSCRIPTIONS.clear()
     start = time.perf_counter()
     plan_swing(PAPER_LOES, spec)
     return time.perf_counter() - start

@@ -11,7 +11,7 @@ from pydrake.systems.primitives import Linearize
 
 from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
-from quadload_drake.planning import collocation
+from quadload_drake.planning import transcription
 from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.pendulum import Pendulum, pendulum_for
 from quadload_drake.planning.spec import SwingSpec
@@ -99,10 +99,10 @@ def test_pendulum_cannot_reach_a_load_offset_beyond_its_cable():
 
 def test_the_convex_iterations_linearise_drakes_own_collocation_constraint():
     """The defects and Jacobian the SCP linearises are DirectCollocationConstraint's (AutoDiff)."""
-    model = collocation._make_model(PAPER_LOES, "pendulum", 1.0)
+    model = transcription.make_model(PAPER_LOES, "pendulum", 1.0)
     rng = np.random.default_rng(7)
     h, X, U = 0.07, rng.normal(scale=0.6, size=(4, 2)), rng.normal(scale=3.0, size=2)
-    d, D = collocation._hermite_simpson(model, np.array([h]), X, U, jacobian=True)
+    d, D = transcription._hermite_simpson(model, np.array([h]), X, U, jacobian=True)
     dc = DirectCollocation(model.system, model.system.CreateDefaultContext(), 2, h, h)
     y = dc.prog().generic_constraints()[0].evaluator().Eval(
         InitializeAutoDiff(np.r_[h, X[:, 0], X[:, 1], U]))  # (h, x_k, x_k+1, u_k, u_k+1)
@@ -154,7 +154,7 @@ def test_a_swing_eq7_cannot_make_within_the_bounds_is_reported_infeasible():
 
 
 def test_an_iteration_cut_short_is_reported_not_converged(monkeypatch):
-    monkeypatch.setattr(collocation, "SCP_ITERATIONS", 2)
+    monkeypatch.setattr(transcription, "SCP_ITERATIONS", 2)
     plan = plan_swing(PAPER_LOES, SwingSpec(), model="pendulum", verify=False)
     assert not plan.converged and "NOT converged after 2 iterations" in plan.status
     assert plan.summary()["converged"] is False

@@ -1,0 +1,63 @@
+"""The solvers a plan may use: Drake's convex (Clarabel, OSQP) and nonlinear (SNOPT, IPOPT,
+NLopt) solvers, which of them this Drake build runs, their options, and their word on a result."""
+
+import functools
+
+import numpy as np
+from pydrake.solvers import (ClarabelSolver, IpoptSolver, NloptSolver, OsqpSolver, SnoptSolver,
+                             SolutionResult, SolverOptions)
+
+from quadload_drake.errors import InputError
+
+__all__ = ["SOLVERS", "CONVEX_SOLVERS", "INFEASIBLE_RESULTS", "available_solvers", "solver_for",
+           "solution_status"]
+
+SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver,
+           "snopt": SnoptSolver, "ipopt": IpoptSolver, "nlopt": NloptSolver}
+CONVEX_SOLVERS = ("clarabel", "osqp")
+INFEASIBLE_RESULTS = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
+
+
+@functools.cache
+def available_solvers():
+    """Names (keys of SOLVERS) of the solvers this Drake build can run (a tuple)."""
+    names = []
+    for name, cls in SOLVERS.items():
+        solver = cls()
+        if solver.available() and solver.enabled():
+            names.append(name)
+    return tuple(names)
+
+
+def solver_for(name):
+    """The solver called ``name`` and the options to try in turn; InputError if this build lacks it."""
+    name = name.lower()
+    available = available_solvers()
+    if name not in available:
+        raise InputError(f"unknown or unavailable solver '{name}' "
+                         f"(available: {', '.join(available)})")
+    options = SolverOptions()
+    if name == "clarabel":  # a small, well-scaled QP: refinement and equilibration only cost time;
+        fast = SolverOptions()  # on a failure the round is solved again with Clarabel's defaults
+        fast.SetOption(ClarabelSolver.id(), "iterative_refinement_enable", False)
+        fast.SetOption(ClarabelSolver.id(), "equilibrate_enable", False)
+        return SOLVERS[name](), [fast, options]
+    if name == "osqp":  # OSQP's defaults (1e-3) are far looser than the accuracy asked here
+        for key, value in (("eps_abs", 1e-9), ("eps_rel", 1e-9), ("max_iter", 100000)):
+            options.SetOption(OsqpSolver.id(), key, value)
+    if name == "ipopt":
+        options.SetOption(IpoptSolver.id(), "print_level", 0)
+    return SOLVERS[name](), [options]
+
+
+def solution_status(result):
+    """The solver's own word on the result (Clarabel/OSQP status, SNOPT info) and Drake's."""
+    details = result.get_solver_details()
+    own = getattr(details, "status", getattr(details, "info", None))
+    text = result.get_solution_result().name.lstrip("k")
+    if isinstance(own, (int, np.integer)):
+        own = f"{type(details).__name__.replace('SolverDetails', '')} code {own}"
+    elif own is not None and not isinstance(own, str):
+        own = str(own)
+    return f"{text} ({own})" if own else text
+

@@ -1,0 +1,528 @@
+"""Drake's DirectCollocation of Eq 21–22 for one model and knot count, built once and reused.
+
+A plan writes its numbers into the transcription (boundary states, bounds, time steps, the exact
+first-order-hold cost); on the LOES every collocation constraint is the exact linear equality it
+is (a QP), on Eq 7 the defects are linearised about the iterate (sequential convex programming),
+or Drake's generic constraints are kept for an NLP solver. Bounds between knots are "cuts" on
+Drake's cubic Hermite interpolant (see ``collocation.py``).
+"""
+
+import dataclasses
+import math
+import time
+from typing import Callable, Optional
+
+import numpy as np
+import scipy.sparse
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.planning import DirectCollocation
+from pydrake.trajectories import PiecewisePolynomial
+
+from quadload_drake.planning.pendulum import from_loes_state, pendulum_for, to_loes_state
+from quadload_drake.planning.solvers import CONVEX_SOLVERS, INFEASIBLE_RESULTS
+from quadload_drake.planning.verify import GRID_STEP
+
+__all__ = ["Transcription", "transcription", "make_model", "foh_square_integral", "foh_square_form"]
+
+CUT_TOLERANCE = 1e-6  # m, m/s, m/s²: bound excess of the trajectory that triggers a cut
+NLP_ROUNDS = 4      # the same on Eq 7 (NLP or SCP): there the interpolant's peaks drift between
+                    # rounds and the cuts need not settle (seen: 30 rounds, 160 s with SNOPT on a
+                    # 47° swing, when the simulated violation was 6e-6 after the first few);
+                    # the verification's simulated violation is what the plan reports
+NEAR_ACTIVE = 1e-3  # m, m/s, m/s²: how close to a bound a local maximum is cut along with it
+MAX_ROUNDS = 30     # solves per t_F (the first one and its refinements)
+KINK_TOLERANCE = 1e-6  # m/s² (m, m/s): an input (a state) this close to its bound is on it
+CACHE_SIZE = 16     # transcriptions kept (one per model, LOES, cable, knot count and program)
+# Sequential convex programming on Eq 7 (the pendulum with a convex solver):
+SCP_PENALTY = 100.0     # μ of the ℓ1 merit ∫u² + μ‖defects‖₁ (above any collocation multiplier)
+SCP_RADIUS = 0.5        # initial trust region on every knot value (m, m/s, rad, rad/s, m/s²)
+SCP_RADIUS_MIN, SCP_RADIUS_MAX = 1e-8, 4.0
+SCP_ACCEPT = 0.1        # a step is kept if the true merit falls by ≥ 10 % of the predicted fall,
+SCP_MEMORY = 4          # from the largest of the last merits kept (non-monotone: curved defects
+                        # and cuts otherwise reject the full steps near the optimum)
+SCP_TOL = 1e-5          # converged: the predicted fall of the merit, relative, and
+SCP_DEFECT_TOL = 1e-6   # the largest collocation defect (rad/s, rad/s², as Drake's)
+SCP_ITERATIONS = 60
+SCP_CUT_SLACK = 64      # cuts whose linearisation may be broken, at the merit's price
+
+
+@dataclasses.dataclass
+class _Model:
+    """What the transcription needs of a model: its system, ẋ = f(x, u) and ∂f/∂(x, u) on
+    columns, the map to LOES coordinates (y_Q, ẏ_Q, y_e, ẏ_e) and back, and [A B] if f is
+    linear (else None)."""
+    name: str
+    system: object
+    derivatives: Callable
+    jacobian: Callable
+    to_loes: Callable
+    from_loes: Callable
+    AB: Optional[np.ndarray]
+    length: float
+
+
+def make_model(loes, model, length):
+    if model == "loes":
+        A, b = loes.A, loes.B[:, 0]
+        return _Model("loes", loes.linear_system(),
+                      lambda x, u: A @ x + np.multiply.outer(b, u),
+                      lambda x, u: np.broadcast_to(np.hstack([A, loes.B]), (np.size(u), 4, 5)),
+                      lambda x: x, lambda x: x, np.hstack([A, loes.B]), length)
+    system = pendulum_for(loes, length)
+    L = system.length
+    return _Model("pendulum", system, system.derivatives, system.jacobian,
+                  lambda x: to_loes_state(x, L), lambda x: from_loes_state(x, L), None, L)
+
+
+def _hermite_basis(s):
+    """Cubic Hermite weights of (x_k, h·ẋ_k, x_{k+1}, h·ẋ_{k+1}) at s = τ/h (rows: s)."""
+    s = np.atleast_1d(s)
+    return np.column_stack([2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s,
+                            -2 * s**3 + 3 * s**2, s**3 - s**2])
+
+
+def _hermite_simpson(model, h, Xk, Uk, jacobian=False):
+    """Drake's DirectCollocationConstraint of every interval at once: the defect
+    −1.5 (x_k − x_{k+1})/h − (ẋ_k + ẋ_{k+1})/4 − f(x_c, u_c) at the Hermite–Simpson midpoint
+    x_c = (x_k + x_{k+1})/2 + h (ẋ_k − ẋ_{k+1})/8, u_c = (u_k + u_{k+1})/2, as a (4, N−1) array;
+    with ``jacobian`` also ∂/∂(x_k, u_k, x_{k+1}, u_{k+1}), (N−1, 4, 10), from the model's ∂f."""
+    F = model.derivatives(Xk, Uk)
+    x0, x1, f0, f1 = Xk[:, :-1], Xk[:, 1:], F[:, :-1], F[:, 1:]
+    xc, uc = 0.5 * (x0 + x1) + h / 8 * (f0 - f1), 0.5 * (Uk[:-1] + Uk[1:])
+    d = -1.5 * (x0 - x1) / h - 0.25 * (f0 + f1) - model.derivatives(xc, uc)
+    if not jacobian:
+        return d
+    G = model.jacobian(Xk, Uk)
+    Gc = model.jacobian(xc, uc)
+    E, hh = np.eye(4, 5), h[:, None, None]
+    du_c = np.r_[0.0, 0.0, 0.0, 0.0, 0.5]
+    ends = []
+    for G_end, sign in ((G[:-1], -1.0), (G[1:], 1.0)):
+        dxc = 0.5 * E - sign * hh / 8 * G_end
+        ends.append(sign * 1.5 / hh * E - 0.25 * G_end - Gc[:, :, :4] @ dxc
+                    - Gc[:, :, 4:] * du_c)
+    return d, np.concatenate(ends, axis=2)
+
+
+def _time_step_bounds(dc, knots):
+    """The binding of DirectCollocation's own h_min ≤ h_k ≤ h_max, found by its variables (the
+    time steps), not by its place among the program's bounding boxes."""
+    steps = {dc.time_step(k)[0].get_id() for k in range(knots - 1)}
+    found = [b for b in dc.prog().bounding_box_constraints()
+             if {v.get_id() for v in b.variables()} == steps]
+    if len(found) != 1:
+        raise RuntimeError(f"DirectCollocation has {len(found)} bounds on its time steps, not one")
+    return found[0]
+
+
+def foh_square_integral(h, u):
+    """The exact ∫u² dt of the first-order hold through knot values ``u`` with steps ``h``:
+    Σ h_k/3 (u_k² + u_k u_{k+1} + u_{k+1}²)."""
+    u = np.asarray(u)
+    return float(np.sum(h / 3 * (u[:-1] ** 2 + u[:-1] * u[1:] + u[1:] ** 2)))
+
+
+def foh_square_form(h):
+    """The same integral as a quadratic form: the matrix H with ∫u² dt = uᵀ H u."""
+    h = np.asarray(h, float)
+    return np.diag(np.r_[h, 0.0] + np.r_[0.0, h]) / 3 + np.diag(h / 6, 1) + np.diag(h / 6, -1)
+
+
+class Transcription:
+    """DirectCollocation of Eq 21–22 for one model and knot count, built once and reused: each
+    plan sets its numbers (``set_problem``: boundary states and bounds; ``set_mesh``: the time
+    steps, the exact FOH cost, the collocation rows, the cuts).
+
+    ``kind`` is the program solved on the same transcription: "qp" (a convex solver on the
+    LOES: every collocation constraint as the exact linear equality it is), "scp" (a convex
+    solver on the pendulum: the constraints linearised about the last iterate, inside a
+    trust region) or "nlp" (Drake's DirectCollocationConstraints as they are).
+    A bound is a "cut" (k, s, i): component i of (y_Q, ẏ_Q, y_e, ẏ_e, u) at t_k + s·h_k on the
+    collocation trajectory (cubic Hermite state, first-order-hold input). On the LOES every
+    bound, at knots too, is added lazily where the previous solution broke it (an active set:
+    the final program's optimum is feasible for all of them, hence optimal for all); on the
+    pendulum the knot bounds linear in its state are a bounding box from the start.
+    """
+
+    def __init__(self, model, knots, kind):
+        self.model, self.knots, self.kind = model, knots, kind
+        system = model.system
+        self.dc = DirectCollocation(system, system.CreateDefaultContext(), knots, 0.1, 0.1)
+        prog = self.prog = self.dc.prog()
+        self._h_box = _time_step_bounds(self.dc, knots)  # DirectCollocation's h_min ≤ h ≤ h_max
+        self.X = np.column_stack([self.dc.state(k) for k in range(knots)])
+        self.U = np.array([self.dc.input(k)[0] for k in range(knots)])
+        self._xu = np.concatenate([self.X.T.ravel(), self.U])  # x_0, x_1, ..., u_0, u_1, ...
+        self._x0_box = prog.AddBoundingBoxConstraint(np.zeros(4), np.zeros(4),
+                                                     self.dc.initial_state())
+        self._xf_box = prog.AddBoundingBoxConstraint(np.zeros(4), np.zeros(4),
+                                                     self.dc.final_state())
+        inf = np.full(len(self._xu), np.inf)
+        self._knot_box = (None if kind == "qp" else
+                          prog.AddBoundingBoxConstraint(-inf, inf, self._xu))
+        self._cost = prog.AddQuadraticCost(np.eye(knots), np.zeros(knots), self.U, is_convex=True)
+        self._dynamics = None
+        if kind != "nlp":
+            for binding in list(prog.generic_constraints()):
+                prog.RemoveConstraint(binding)
+            m, columns = 4 * (knots - 1), np.array([self._columns(k) for k in range(knots - 1)])
+            rows = np.repeat(np.arange(m).reshape(-1, 4, 1), 10, axis=2).ravel()
+            cols = np.repeat(columns[:, None, :], 4, axis=1).ravel()
+            pattern = scipy.sparse.csc_matrix((np.arange(1.0, rows.size + 1), (rows, cols)),
+                                              shape=(m, len(self._xu)))
+            self._pattern = (pattern.data.astype(int) - 1, pattern.indices, pattern.indptr,
+                             pattern.shape)  # the rows' entries in CSC order, and its structure
+            self._dynamics = prog.AddLinearEqualityConstraint(
+                scipy.sparse.csc_matrix((m, len(self._xu))), np.zeros(m), self._xu)
+        if kind == "scp":  # elastic cuts: s⁺, s⁻ ≥ 0 per row, priced as the merit prices them
+            self._slack = prog.NewContinuousVariables(2 * SCP_CUT_SLACK, "cut_slack")
+            self._slack_box = prog.AddBoundingBoxConstraint(0.0, 0.0, self._slack)
+            prog.AddLinearCost(np.full(2 * SCP_CUT_SLACK, SCP_PENALTY), 0.0, self._slack)
+        self.cuts, self._cut_bindings, self._cut_linear = [], [], None
+        self.h = self.spec = None
+        self._xu_index = prog.FindDecisionVariableIndices(self._xu)
+        if kind == "scp":
+            self._slack_index = prog.FindDecisionVariableIndices(self._slack)
+        self._h_index = prog.FindDecisionVariableIndices(self._h_box.variables())
+
+    def set_problem(self, spec):
+        """The spec's boundary states (Eq 25–26) and bounds (Eq 27–28); no cuts."""
+        self.spec, model, n = spec, self.model, self.knots
+        x0, xf = model.from_loes(np.array(spec.x0)), model.from_loes(np.array(spec.xf))
+        self._x0_box.evaluator().set_bounds(x0, x0)
+        self._xf_box.evaluator().set_bounds(xf, xf)
+        self.lo = np.r_[spec.x_min, spec.u_min]
+        self.hi = np.r_[spec.x_max, spec.u_max]
+        if self._knot_box is not None:
+            lo, hi = self._knot_bounds()
+            self.box = (np.r_[np.tile(lo, n), np.full(n, spec.u_min)],
+                        np.r_[np.tile(hi, n), np.full(n, spec.u_max)])
+            self._knot_box.evaluator().set_bounds(*self.box)
+        self._clear_cuts()
+
+    def _knot_bounds(self):
+        """Bounds of the state at the knots: the spec's, as far as the model's state says them."""
+        lo, hi = np.array(self.spec.x_min, float), np.array(self.spec.x_max, float)
+        if self.model.AB is not None:
+            return lo, hi
+        L = self.model.length
+        theta = np.arcsin(np.clip([lo[2] / L, hi[2] / L], -1, 1))  # y_e = L sin θ
+        return (np.array([lo[0], lo[1], theta[0], -np.inf]),
+                np.array([hi[0], hi[1], theta[1], np.inf]))
+
+    def set_mesh(self, steps):
+        """Fix the time steps (one, or one per interval): the exact FOH cost, the collocation
+        rows on the LOES (left as they are if the steps are), and the cuts again (at the same
+        fractions of their intervals)."""
+        n = self.knots
+        h = np.broadcast_to(np.asarray(steps, float), (n - 1,)).copy()
+        cuts = self.cuts
+        self._clear_cuts()
+        if self.h is not None and np.array_equal(h, self.h):  # the numbers are in place
+            self.add_cuts(cuts)
+            return
+        self.h = h
+        self._h_box.evaluator().set_bounds(h, h)
+        self._cost.evaluator().UpdateCoefficients(2 * foh_square_form(h), np.zeros(n))
+        if self.kind == "qp":  # exact: the LOES's defects are linear and vanish at zero
+            self.linearise(np.zeros(len(self._xu)))
+        self.add_cuts(cuts)
+
+    @property
+    def tf(self):
+        return float(np.sum(self.h))
+
+    def knot_values(self, result):
+        """z: the knot values of a result, in the (x, u) ordering."""
+        return result.get_x_val()[self._xu_index]
+
+    def guess(self, z):
+        """All decision variables: the knot values z and the time steps."""
+        guess = np.zeros(self.prog.num_vars())
+        guess[self._xu_index], guess[self._h_index] = z, self.h
+        return guess
+
+    def trajectories(self, z):
+        """The collocation trajectory through the knot values z, as Drake's
+        ``ReconstructStateTrajectory`` and ``ReconstructInputTrajectory`` give it: the cubic
+        Hermite state through (x_k, f(x_k, u_k)) and the first-order-hold input."""
+        Xk, Uk = self.split(z)
+        times = np.r_[0.0, np.cumsum(self.h)]
+        return (PiecewisePolynomial.CubicHermite(times, Xk, self.model.derivatives(Xk, Uk)),
+                PiecewisePolynomial.FirstOrderHold(times, Uk[None]))
+
+    def split(self, z):
+        """Knot values (X 4 × N, U N) of z in the (x, u) ordering."""
+        n = self.knots
+        return z[:4 * n].reshape(n, 4).T, z[4 * n:]
+
+    def linearise(self, z):
+        """The collocation rows linearised at z: D z' = D z − d(z)."""
+        Xk, Uk = self.split(z)
+        d, D = _hermite_simpson(self.model, self.h, Xk, Uk, jacobian=True)
+        order, indices, indptr, shape = self._pattern
+        A = scipy.sparse.csc_matrix((D.ravel()[order], indices, indptr), shape=shape)
+        rhs = A @ z - d.T.ravel()
+        self._dynamics.evaluator().UpdateCoefficients(A, rhs)
+        if self.kind == "scp" and self.cuts:
+            self._linearise_cuts(z)
+
+    def defects(self, z):
+        """Drake's collocation defects at z (4 × N−1)."""
+        return _hermite_simpson(self.model, self.h, *self.split(z))
+
+    def cost(self, Uk):
+        """The exact ∫u² of the first-order-hold input through the knot values Uk."""
+        return foh_square_integral(self.h, Uk)
+
+    def _columns(self, k):
+        """Columns in the (x, u) ordering of (x_k, u_k, x_{k+1}, u_{k+1})."""
+        n = 4 * self.knots
+        return np.r_[4 * k:4 * k + 4, n + k, 4 * k + 4:4 * k + 8, n + k + 1]
+
+    def interpolant(self, Xk, Uk, s):
+        """(y_Q, ẏ_Q, y_e, ẏ_e, u) of the collocation trajectory at fractions s of each interval.
+
+        Xk (4 × N) and Uk (N) are knot values; returns (5, N−1, len(s)).
+        """
+        F = self.model.derivatives(Xk, Uk)
+        P = np.stack([Xk[:, :-1], self.h * F[:, :-1], Xk[:, 1:], self.h * F[:, 1:]], axis=-1)
+        states = P @ _hermite_basis(s).T
+        states = self.model.to_loes(states.reshape(4, -1)).reshape(states.shape)
+        u = Uk[:-1, None] * (1 - s) + Uk[1:, None] * s
+        return np.concatenate([states, u[None]])
+
+    def _cut_value(self, z, k, s, i):
+        """Cut (k, s, i) from z = (x_k, u_k, x_{k+1}, u_{k+1}), float or AutoDiffXd."""
+        if i == 4:
+            return np.array([(1 - s) * z[4] + s * z[9]])
+        w, h = _hermite_basis(s)[0], self.h[k]
+        x = (w[0] * z[0:4] + w[1] * h * self.model.derivatives(z[0:4], z[4])
+             + w[2] * z[5:9] + w[3] * h * self.model.derivatives(z[5:9], z[9]))
+        return self.model.to_loes(x)[i:i + 1]
+
+    def _cut_rows(self, cuts):
+        """Rows over (x_k, u_k, x_{k+1}, u_{k+1}) of linear-model cuts (Hermite weights × [A B])."""
+        k, s, i = (np.array(v) for v in zip(*cuts))
+        w = _hermite_basis(s)
+        eye = np.eye(5)[i]                          # (c, 5) picks the component
+        ab = np.vstack([self.model.AB, np.zeros((1, 5))])[i] * self.h[k][:, None]  # h·ẋ_i
+        state = np.hstack([w[:, :1] * eye + w[:, 1:2] * ab, w[:, 2:3] * eye + w[:, 3:4] * ab])
+        foh = np.hstack([(1 - s)[:, None] * eye, s[:, None] * eye])
+        return np.where((i == 4)[:, None], foh, state)
+
+    def _cut_matrix(self, rows, cuts):
+        cols = np.array([self._columns(k) for k, _, _ in cuts])
+        return scipy.sparse.csc_matrix(
+            (rows.ravel(), (np.repeat(np.arange(len(cuts)), 10), cols.ravel())),
+            shape=(len(cuts), len(self._xu)))
+
+    def _linearise_cuts(self, z):
+        """The pendulum's cuts linearised at z, in one linear constraint (SCP), elastic: the
+        first SCP_CUT_SLACK rows may be broken at the merit's price μ per unit."""
+        values, rows = [], []
+        for k, s, i in self.cuts:
+            y = self._cut_value(InitializeAutoDiff(z[self._columns(k)]), k, s, i)
+            values.append(ExtractValue(y)[0, 0])
+            rows.append(ExtractGradient(y)[0])
+        A = self._cut_matrix(np.array(rows), self.cuts)
+        shift = A @ z - np.array(values)
+        i_s = [i for _, _, i in self.cuts]
+        c, pool = len(self.cuts), SCP_CUT_SLACK
+        elastic = np.arange(min(c, pool))  # rows with slack: row − s⁺ + s⁻ within the bounds
+        S = scipy.sparse.csc_matrix((np.r_[-np.ones(elastic.size), np.ones(elastic.size)],
+                                     (np.r_[elastic, elastic], np.r_[elastic, pool + elastic])),
+                                    shape=(c, 2 * pool))
+        A = scipy.sparse.hstack([A, S], format="csc")
+        upper = np.zeros(2 * pool)
+        upper[elastic], upper[pool + elastic] = np.inf, np.inf
+        self._slack_box.evaluator().set_bounds(np.zeros(2 * pool), upper)
+        if self._cut_linear is None:
+            self._cut_linear = self.prog.AddLinearConstraint(
+                A, self.lo[i_s] + shift, self.hi[i_s] + shift, np.r_[self._xu, self._slack])
+        else:
+            self._cut_linear.evaluator().UpdateCoefficients(A, self.lo[i_s] + shift,
+                                                            self.hi[i_s] + shift)
+
+    def _clear_cuts(self):
+        for binding in self._cut_bindings + ([self._cut_linear] if self._cut_linear else []):
+            self.prog.RemoveConstraint(binding)
+        self.cuts, self._cut_bindings, self._cut_linear = [], [], None
+        if self.kind == "scp":
+            self._slack_box.evaluator().set_bounds(np.zeros(2 * SCP_CUT_SLACK),
+                                                   np.zeros(2 * SCP_CUT_SLACK))
+
+    def add_cuts(self, cuts):
+        """Bound the trajectory at each cut: a linear row each on the LOES, linearised rows for
+        the SCP (at the next ``linearise``), else a generic constraint."""
+        if not cuts:
+            return
+        self.cuts += cuts
+        if self.model.AB is not None:
+            i_s = [i for _, _, i in cuts]
+            self._cut_bindings.append(self.prog.AddLinearConstraint(
+                self._cut_matrix(self._cut_rows(cuts), cuts), self.lo[i_s], self.hi[i_s],
+                self._xu))
+            return
+        if self.kind == "scp":
+            if self._cut_linear is not None:  # the number of rows changes: a new constraint
+                self.prog.RemoveConstraint(self._cut_linear)
+                self._cut_linear = None
+            return
+        for k, s, i in cuts:
+            self._cut_bindings.append(self.prog.AddConstraint(
+                lambda z, k=k, s=s, i=i: self._cut_value(z, k, s, i), self.lo[i:i + 1],
+                self.hi[i:i + 1], self._xu[self._columns(k)],
+                description=f"bound_{i}_interval_{k}"))
+
+    def new_cuts(self, Xk, Uk):
+        """Cuts for the trajectory through the knot values (Xk, Uk) sampled every ≤ 1 ms: none
+        if no bound is broken by more than CUT_TOLERANCE, else every local maximum of the excess
+        over a bound that comes within NEAR_ACTIVE of it (so that one round usually settles a
+        bound arc)."""
+        m = max(1, math.ceil(np.max(self.h) / GRID_STEP))
+        values = self.interpolant(Xk, Uk, np.arange(m + 1) / m)[..., :-1]  # (5, N−1, m)
+        last = np.r_[self.model.to_loes(Xk[:, -1]), Uk[-1]][:, None]
+        values = np.concatenate([values.reshape(5, -1), last], 1)
+        excess = np.maximum(values - self.hi[:, None], self.lo[:, None] - values)
+        if excess.max() <= CUT_TOLERANCE:
+            return []
+        padded = np.pad(excess, ((0, 0), (1, 1)), constant_values=-np.inf)
+        peak = ((excess >= padded[:, :-2]) & (excess > padded[:, 2:])
+                & (excess > -NEAR_ACTIVE))
+        i_s, j_s = np.nonzero(peak)
+        k_s = np.minimum(j_s // m, self.knots - 2)
+        return [(int(k), float(j / m - k), int(i)) for i, j, k in zip(i_s, j_s, k_s)]
+
+    def corners(self, z):
+        """Where the optimal input has a kink the first-order hold can only turn at a knot:
+        the middle of each interval where it meets or leaves an input bound (Eq 28), and each
+        cut that holds a state bound there (Eq 27: where the state touches its bound the
+        costate jumps); empty if no input bound is met and left."""
+        Uk, t = self.split(z)[1], np.r_[0.0, np.cumsum(self.h)]
+        corners = []
+        for bound in (self.spec.u_min, self.spec.u_max):
+            on = np.abs(Uk - bound) <= KINK_TOLERANCE
+            corners += [0.5 * (t[k] + t[k + 1]) for k in np.flatnonzero(on[:-1] != on[1:])]
+        if not corners:
+            return []
+        for k, s, i in self.cuts:
+            value = self._cut_value(z[self._columns(k)], k, s, i)[0]
+            if i < 4 and min(abs(value - self.lo[i]), abs(value - self.hi[i])) <= KINK_TOLERANCE:
+                corners.append(float(t[k] + s * self.h[k]))
+        return corners
+
+    def _solve_once(self, solver, options, guess):
+        start = time.perf_counter()
+        for option in options:
+            result = solver.Solve(self.prog, guess, option)
+            if result.is_success():
+                break
+        return result, time.perf_counter() - start
+
+    def solve(self, solver, options, guess=None):
+        """Solve, add cuts where bounds break, solve again until none do.
+
+        Returns (result, solve time, SCP iterations or None, outcome: see ``_scp``). ``options``: solver
+        options to try in turn while a round fails; ``guess``: all decision variables (the SCP
+        starts from its knot values).
+        """
+        if self.kind == "scp":
+            return self._scp(solver, options, guess)
+        solve_time = 0.0
+        for _ in range(MAX_ROUNDS if self.kind == "qp" else NLP_ROUNDS):
+            result, t = self._solve_once(solver, options, guess)
+            solve_time += t
+            if not result.is_success():
+                break
+            cuts = self.new_cuts(*self.split(self.knot_values(result)))
+            if not cuts:
+                break
+            self.add_cuts(cuts)
+            guess = result.GetSolution()
+        return result, solve_time, None, "converged"
+
+    def _merit(self, z):
+        """∫u² + μ (‖defects‖₁ + the cuts' excess over their bounds)."""
+        excess = 0.0
+        for k, s, i in self.cuts:
+            value = self._cut_value(z[self._columns(k)], k, s, i)[0]
+            excess += max(0.0, value - self.hi[i], self.lo[i] - value)
+        return (self.cost(self.split(z)[1])
+                + SCP_PENALTY * (np.abs(self.defects(z)).sum() + excess))
+
+    def _scp(self, solver, options, guess):
+        """Sequential convex programming on Eq 7: linearise the collocation defects (and the
+        cuts) about the iterate z, solve the QP inside the trust region |Δz|∞ ≤ r (one box with
+        the knot bounds), keep the step if the true merit (``_merit``) falls below the largest
+        of the last SCP_MEMORY kept by at least SCP_ACCEPT of the QP's predicted fall (then
+        widen r where the step reached it), else shrink r; a QP infeasible in its region is
+        tried again in a wider one. Converged when the QP predicts a change of the merit under
+        SCP_TOL of it (kept or not: nothing left to gain) and every defect is under
+        SCP_DEFECT_TOL; then cut where bounds break between knots and go on (NLP_ROUNDS
+        rounds in all, as the NLP).
+
+        The outcome: "converged"; "stalled" (the region shrinks to nothing with defects left,
+        or no region up to SCP_RADIUS_MAX holds a linearised swing: none near the iterate);
+        "iterations" (SCP_ITERATIONS were not enough); "failed" (a QP failed otherwise).
+        """
+        lo, hi = self.box
+        z = np.clip(guess[self._xu_index], lo, hi)
+        radius, merit, solve_time, accepted, result = SCP_RADIUS, self._merit(z), 0.0, None, None
+        recent, rounds = [merit], 0
+        self.linearise(z)
+        for iteration in range(1, SCP_ITERATIONS + 1):
+            self._knot_box.evaluator().set_bounds(np.maximum(lo, z - radius),
+                                                  np.minimum(hi, z + radius))
+            result, t = self._solve_once(solver, options, None)
+            solve_time += t
+            if not result.is_success():
+                if result.get_solution_result() not in INFEASIBLE_RESULTS:
+                    return accepted or result, solve_time, iteration, "failed"
+                if radius >= SCP_RADIUS_MAX:
+                    return accepted or result, solve_time, iteration, "stalled"
+                radius = min(4 * radius, SCP_RADIUS_MAX)
+                continue
+            z_new = self.knot_values(result)
+            predicted = merit - (self.cost(self.split(z_new)[1])
+                                 + SCP_PENALTY * result.get_x_val()[self._slack_index].sum())
+            merit_new, step = self._merit(z_new), np.max(np.abs(z_new - z))
+            kept = max(recent) - merit_new >= SCP_ACCEPT * predicted
+            if kept:
+                if step >= 0.9 * radius:
+                    radius = min(2 * radius, SCP_RADIUS_MAX)
+                z, merit, accepted = z_new, merit_new, result
+                recent = (recent + [merit])[-SCP_MEMORY:]
+            else:
+                radius = 0.5 * min(radius, step)
+            if abs(predicted) <= SCP_TOL * merit or radius < SCP_RADIUS_MIN:
+                if accepted is None or np.max(np.abs(self.defects(z))) > SCP_DEFECT_TOL:
+                    return accepted or result, solve_time, iteration, "stalled"
+                rounds += 1
+                cuts = [] if rounds >= NLP_ROUNDS else self.new_cuts(*self.split(z))
+                if not cuts:
+                    return accepted, solve_time, iteration, "converged"
+                self.add_cuts(cuts)
+                radius, merit = SCP_RADIUS, self._merit(z)
+                recent = [merit]
+            if kept or self.cuts and self._cut_linear is None:
+                self.linearise(z)
+        return accepted or result, solve_time, iteration, "iterations"
+
+
+_TRANSCRIPTIONS = {}
+
+
+
+def transcription(loes, model, length, knots, solver):
+    """The transcription of (model, LOES, cable, knot count) for ``solver``, built once."""
+    kind = ("qp" if model == "loes" else "scp") if solver in CONVEX_SOLVERS else "nlp"
+    key = (model, loes, length if model == "pendulum" else None, knots, kind)
+    trans = _TRANSCRIPTIONS.get(key)
+    if trans is None:
+        if len(_TRANSCRIPTIONS) >= CACHE_SIZE:
+            _TRANSCRIPTIONS.pop(next(iter(_TRANSCRIPTIONS)))
+        trans = _TRANSCRIPTIONS[key] = Transcription(make_model(loes, model, length), knots,
+                                                      kind)
+    return trans
+
