@@ -10,6 +10,7 @@ plant, the onboard loop, the markers' noise and latency and the link are built f
 """
 
 import dataclasses
+import math
 import time
 from typing import Optional
 
@@ -85,6 +86,15 @@ class FlightRecord:
         y_r = None if self.reference is None else self.reference[:, 0]
         return FlightLog.from_arrays(t=self.t, y_Q=self.markers[:, 0], z_Q=self.markers[:, 1],
                                      y_P=self.markers[:, 2], z_P=self.markers[:, 3], y_r=y_r)
+
+    def summary(self) -> dict:
+        """The flight in numbers (JSON-ready): duration, samples, peak swing, least tension,
+        slack samples, wall time and real-time factor."""
+        return {"duration_s": float(self.t[-1]), "samples": int(self.t.size),
+                "peak_swing_deg": float(math.degrees(self.peak_swing_rad)),
+                "min_tension_n": self.min_tension_n, "slack_samples": self.slack_samples,
+                "wall_time_s": self.wall_time_s,
+                "real_time_factor": float(self.t[-1] / self.wall_time_s)}
 
     @property
     def peak_swing_rad(self) -> float:

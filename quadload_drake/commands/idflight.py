@@ -21,27 +21,19 @@ def add_arguments(parser):
     parser.add_argument("--json", type=Path, help="write the flight (and identification) report here")
 
 
-def flight_summary(record):
-    return {"duration_s": float(record.t[-1]), "samples": int(record.t.size),
-            "peak_swing_deg": float(record.peak_swing_rad * 57.29577951308232),
-            "min_tension_n": record.min_tension_n, "slack_samples": record.slack_samples,
-            "wall_time_s": record.wall_time_s,
-            "real_time_factor": float(record.t[-1] / record.wall_time_s)}
-
-
 def run(args):
     scenario = load_scenario(args.world)
     check_file(args.csv, "--csv")
     check_file(args.json, "--json")
     if args.bag is not None:
         from quadload_drake.identification import rosbag
-        rosbag._rosbags()
+        rosbag.require_rosbags()
         check_folder(args.bag, "--bag")
     world = scenario.lab  # the chirp and its band are the lab's flight plan
     print(f"identification flight: chirp A = {world.chirp.amplitude} m, f_max = {world.chirp.f_max} Hz, "
           f"{world.chirp.duration} s ...", flush=True)
     record = fly_identification(scenario)
-    summary = flight_summary(record)
+    summary = record.summary()
     print(f"  flew {summary['duration_s']:.1f} s in {summary['wall_time_s']:.2f} s "
           f"({summary['real_time_factor']:.0f}x real time); peak swing {summary['peak_swing_deg']:.1f} deg, "
           f"min tension {summary['min_tension_n']:.3f} N, slack samples {summary['slack_samples']}")

@@ -20,7 +20,8 @@ from quadload_drake.errors import InputError
 from quadload_drake.identification.logs import FlightLog
 from quadload_drake.identification.mocap import swing_plane
 
-__all__ = ["POSE_TYPES", "QUAD_TOPIC", "LOAD_TOPIC", "STORAGES", "is_bag", "read_bag", "write_bag"]
+__all__ = ["POSE_TYPES", "QUAD_TOPIC", "LOAD_TOPIC", "STORAGES", "is_bag", "read_bag", "write_bag",
+           "require_rosbags"]
 
 POSE_TYPES = {  # message type -> its position
     "geometry_msgs/msg/PoseStamped": lambda m: m.pose.position,
@@ -32,7 +33,8 @@ STORAGES = ("sqlite3", "mcap", "ros1")
 EPOCH_NS = 1_700_000_000 * 10**9                      # the written bag's first stamp
 
 
-def _rosbags():
+def require_rosbags():
+    """The rosbags package, or an InputError naming the [ros] extra that installs it."""
     try:
         import rosbags.highlevel  # noqa: F401
         import rosbags.typesys    # noqa: F401
@@ -72,7 +74,7 @@ def _stream(reader, connections, topic, kinds):
 
 def read_bag(path, quad_topic, load_topic, axis=None, **options) -> FlightLog:
     """The log of a bag's two pose topics (module doc); ``options`` go to ``from_arrays``."""
-    _rosbags()
+    require_rosbags()
     from rosbags.highlevel import AnyReader, AnyReaderError
     from rosbags.typesys import Stores, get_typestore
     path = Path(path)
@@ -107,7 +109,7 @@ def write_bag(path, log: FlightLog, storage="sqlite3") -> Path:
     x, z up, frame ``world``, stamps from EPOCH_NS: a ROS 2 folder (``storage`` sqlite3 or mcap)
     or a ROS 1 file (``ros1``). Made beside ``path`` and moved there whole (onto nothing or an
     empty folder: never overwrites)."""
-    _rosbags()
+    require_rosbags()
     from rosbags.rosbag1 import Writer as Writer1
     from rosbags.rosbag2 import StoragePlugin, Writer as Writer2
     from rosbags.typesys import Stores, get_typestore
