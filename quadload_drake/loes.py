@@ -2,7 +2,10 @@
 
     y_e(s) / ÿ_Q(s) = (b1·s + K) / (s² + 2ζω_n s + ω_n²)          (Eq 8; b1 = 0 is the paper's form)
 
-with the state x = (y_Q, ẏ_Q, y_e, ẏ_e) and the input u = ÿ_Q of Eq 9. A numerator zero b1 (the
+with the state x = (y_Q, ẏ_Q, y_e, ẏ_e) and the input u = ÿ_Q of Eq 9. "LOES state" means this
+vector wherever it is read: a plan's at time τ (``plan.loes_state(τ)``), the pendulum's in these
+coordinates (``planning.pendulum.to_loes_state``), the flight's as estimated
+(``systems.motion_capture.estimated_loes_state``). A numerator zero b1 (the
 fourth column of the paper's restated X̃) is carried for identification; with b1 ≠ 0 the fourth
 state is ẏ_e − b1·u, so that the state-space form stays proper.
 """

@@ -167,3 +167,22 @@ def test_the_swing_up_starts_on_a_command_tick(tmp_path, capsys):
     world.write_text("mission: {start: 3.01}\n")
     assert cli.main(["world", "--world", str(world)]) == 2
     assert "whole number of command periods" in capsys.readouterr().err
+
+
+def test_a_negative_number_list_after_an_option_is_its_value():
+    assert cli._values_attached(["plan", "--loes", "-1.35,4.1,0.06", "--y0", "-1", "--json", "-"]) == [
+        "plan", "--loes=-1.35,4.1,0.06", "--y0=-1", "--json", "-"]
+
+
+def test_a_word_after_an_option_that_is_not_a_negative_number_stays_a_word():
+    argv = ["identify", "log.csv", "--columns", "t=time", "--plot", "-x.png"]
+    assert cli._values_attached(argv) == argv
+
+
+def test_the_verbs_and_the_report_choose_no_matplotlib_backend():
+    import subprocess
+    import sys
+    code = ("import sys, quadload_drake.report, quadload_drake.commands.figures, "
+            "quadload_drake.commands.identify, quadload_drake.commands.plan; "
+            "assert 'matplotlib.pyplot' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -134,3 +134,14 @@ def test_a_saturated_input_costs_within_1e_4_of_the_exact_optimum():
     knots agree within 2e-6); the uniform 29-knot mesh alone costs 0.36 % more."""
     plan = plan_swing(PAPER_LOES, SwingSpec().with_y0(1.0).with_tf(2.0), verify=False)
     assert plan.cost == pytest.approx(31.76440, rel=1e-4)
+
+
+def test_the_first_order_hold_cost_is_one_integral_as_a_sum_and_as_a_quadratic_form():
+    from quadload_drake.planning.transcription import foh_square_form, foh_square_integral
+    rng = np.random.default_rng(1)
+    h, u = rng.uniform(0.05, 0.2, 9), rng.standard_normal(10)
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    fine = np.linspace(0.0, t[-1], 400001)
+    exact = scipy.integrate.trapezoid(np.interp(fine, t, u) ** 2, fine)
+    assert foh_square_integral(h, u) == pytest.approx(exact, rel=1e-8)
+    assert u @ foh_square_form(h) @ u == pytest.approx(foh_square_integral(h, u), rel=1e-12)
