@@ -8,7 +8,7 @@ import re
 import shutil
 import subprocess
 
-from quadload_drake.flights import build_identification_flight
+from quadload_drake.identification_flight import build_identification_flight
 from quadload_drake.loes import PAPER_LOES
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec

@@ -15,7 +15,7 @@ import traceback
 import numpy as np
 
 from quadload_drake.errors import InputError, Refusal
-from quadload_drake.flights import fly_identification
+from quadload_drake.identification_flight import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec

@@ -26,7 +26,7 @@ from pydrake.systems.controllers import (
 from pydrake.systems.framework import DiagramBuilder
 
 from quadload_drake.errors import InputError
-from quadload_drake.flights import add_vehicle, log_port, simulate
+from quadload_drake.vehicle import add_vehicle, log_port, simulate
 from quadload_drake.planning.replan import SwingReplanner
 from quadload_drake.planning.terminal import plan_stop
 from quadload_drake.systems.motion_capture import DELAY_TICK

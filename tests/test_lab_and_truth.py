@@ -7,7 +7,7 @@ import pytest
 
 from quadload_drake.cli import main
 from quadload_drake.errors import InputError
-from quadload_drake.flights import build_identification_flight
+from quadload_drake.identification_flight import build_identification_flight
 from quadload_drake.loes import Loes
 from quadload_drake.mission import plan_mission, run_mission
 from quadload_drake.systems.motion_capture import tracking_filter

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quadload_drake import cli
-from quadload_drake.flights import fly_identification
+from quadload_drake.identification_flight import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
 from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, REST_SPEED, evaluate_flight,
@@ -16,7 +16,7 @@ from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, REST_SPEED
 from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude
-from quadload_drake.flights import FlightRecord
+from quadload_drake.vehicle import FlightRecord
 from quadload_drake.systems.mode_switcher import ABORT, PASSED
 from quadload_drake.verdict import preflight
 from quadload_drake.window_flight import TRACKERS, fly_window

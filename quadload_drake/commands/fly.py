@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED, InputError
-from quadload_drake.flights import fly_identification
+from quadload_drake.identification_flight import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
 from quadload_drake.mission import fly_pass, judge_plan, outcome_line, plan_mission

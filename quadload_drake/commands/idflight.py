@@ -5,7 +5,7 @@ from pathlib import Path
 
 from quadload_drake.errors import InputError
 
-from quadload_drake.flights import fly_identification
+from quadload_drake.identification_flight import fly_identification
 from quadload_drake.outputs import check_file, check_folder, json_text, write_all
 from quadload_drake.world import load_scenario
 

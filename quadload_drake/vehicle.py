@@ -1,8 +1,10 @@
-"""Diagram builders: the closed-loop vehicle, and the identification flight (paper §IV-A).
+"""The closed-loop vehicle as a Drake diagram part, and how any flight of it is flown and logged.
 
-Every builder returns ``(diagram, handles)``; the handles name the subsystems and loggers.
 The vehicle loop is: markers → motion capture → estimate → outer PD (Eq 18–20, link rate) →
-command link delay → onboard attitude loop → plant (hybrid, with drag and gusts).
+command link delay → onboard attitude loop → plant (hybrid, with drag and gusts). A flight's
+builder (``identification_flight.py``, ``window_flight.py``) adds the vehicle to its diagram
+(``add_vehicle``), a reference for the outer PD, and returns ``(diagram, handles)``;
+``simulate`` flies any of them from hover and returns a :class:`FlightRecord`.
 
 Builders take a :class:`~quadload_drake.world.Scenario` (or a world the lab knows exactly): the
 plant, the onboard loop, the markers' noise and latency and the link are built from its
@@ -17,7 +19,7 @@ from typing import Optional
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import (ConstantVectorSource, DiscreteTimeDelay, LinearSystem,
                                         LogVectorOutput, Multiplexer, VectorLogSink, ZeroOrderHold)
 
@@ -25,7 +27,6 @@ from quadload_drake.identification.logs import FlightLog
 from quadload_drake.identification.online import OnlineLoesIdentifier
 
 from quadload_drake.systems.attitude_loop import HummingbirdAttitudeLoop
-from quadload_drake.systems.chirp import ChirpSource
 from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import ModeSwitcher
 from quadload_drake.systems.motion_capture import (add_delay, add_motion_capture, hold_delay,
@@ -34,8 +35,8 @@ from quadload_drake.systems.plant import PlanarQuadrotorLoad, PlantState, hover_
 from quadload_drake.systems.position_pd import PositionPD
 from quadload_drake.world import World, as_scenario
 
-__all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "build_identification_flight",
-           "initialize", "simulate", "fly_identification", "identification_flight_duration"]
+__all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "log_port", "connect_reference",
+           "initialize", "simulate"]
 
 
 @dataclasses.dataclass
@@ -166,32 +167,6 @@ def connect_reference(builder, handles, y_reference_port, z_r):
                                  1.0 / handles.world.motion_capture.rate_hz, "reference_log")
 
 
-def identification_flight_duration(world):
-    c = world.chirp
-    return c.start + c.duration + c.settle
-
-
-def build_identification_flight(scenario):
-    """Hover → chirp of Eq 23 → hover (paper §IV-A, Fig 3), with the online identifier
-    (recursive DFT, Eq 14) fed by the motion capture. Returns ``(diagram, handles)``.
-
-    The chirp, the hover point and the identifier are the lab's (its flight plan)."""
-    builder = DiagramBuilder()
-    handles = add_vehicle(builder, scenario)
-    lab = handles.lab
-    handles.reference = builder.AddNamedSystem("chirp", ChirpSource.from_world(lab))
-    connect_reference(builder, handles, handles.reference.get_output_port(), lab.hover.z)
-    period = 1.0 / lab.motion_capture.rate_hz
-    samples = int(round(identification_flight_duration(lab) / period)) + 1
-    handles.online_identifier = builder.AddNamedSystem("online_identifier", OnlineLoesIdentifier(
-        lab.motion_capture.rate_hz, samples, f_max=lab.chirp.f_max, offset=period / 2))
-    builder.Connect(handles.mocap.get_output_port(0),
-                    handles.online_identifier.GetInputPort("positions"))
-    diagram = builder.Build()
-    diagram.set_name("identification_flight")
-    return diagram, handles
-
-
 def initialize(diagram, context, handles, x0=None):
     """Seed the noise, then put the plant at the hover state ``x0`` and start the motion capture
     and the link as if the vehicle had hovered there (each by its own module's function)."""
@@ -242,8 +217,3 @@ def simulate(diagram, handles, duration, x0=None):
                         wall_time_s=wall, stage=stage, clearance=clearance,
                         online_estimate=online, abort_reason=abort)
 
-
-def fly_identification(scenario):
-    """Build and fly the identification flight; return its :class:`FlightRecord`."""
-    diagram, handles = build_identification_flight(scenario)
-    return simulate(diagram, handles, identification_flight_duration(handles.lab))
