@@ -27,7 +27,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from quadload_drake.errors import InputError
-from quadload_drake.flights import (add_vehicle, configure, end_time, log_port, record_of, simulate,
+from quadload_drake.vehicle import (add_vehicle, configure, end_time, log_port, record_of, simulate,
                                     start_simulation)
 from quadload_drake.planning.replan import SwingReplanner
 from quadload_drake.planning.terminal import plan_stop

@@ -161,3 +161,14 @@ def test_a_bound_on_the_load_position_holds_between_knots_and_costs_what_it_bind
 def test_a_load_bound_above_its_upper_bound_is_bad_input():
     with pytest.raises(InputError, match="load_min"):
         plan_swing(PAPER_LOES, dataclasses.replace(SwingSpec(), load_min=1.0, load_max=0.5))
+
+
+def test_the_first_order_hold_cost_is_one_integral_as_a_sum_and_as_a_quadratic_form():
+    from quadload_drake.planning.transcription import foh_square_form, foh_square_integral
+    rng = np.random.default_rng(1)
+    h, u = rng.uniform(0.05, 0.2, 9), rng.standard_normal(10)
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    fine = np.linspace(0.0, t[-1], 400001)
+    exact = scipy.integrate.trapezoid(np.interp(fine, t, u) ** 2, fine)
+    assert foh_square_integral(h, u) == pytest.approx(exact, rel=1e-8)
+    assert u @ foh_square_form(h) @ u == pytest.approx(foh_square_integral(h, u), rel=1e-12)
