@@ -29,12 +29,13 @@ the stop plan and a replanning tracker's memory are abstract state.
 import dataclasses
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex
 from scipy.integrate import solve_ivp
 
 from quadload_drake.systems.clearance import past_the_wall
-from quadload_drake.systems.motion_capture import estimated_loes_state
+from quadload_drake.systems.motion_capture import Estimate, estimated_loes_state
 
 __all__ = ["ModeSwitcher", "terminal_sensitivity", "ABORT", "HOVER", "SWING", "FOLLOW", "PASSED",
            "ABORT_TRACKING", "ABORT_SWING", "ABORT_REPLAN", "COMPUTE_OFFSET_S"]
@@ -46,6 +47,11 @@ ADJOINT_RTOL, ADJOINT_ATOL = 1e-8, 1e-10  # the terminal sensitivity's integrati
                                           # it replaced (whose error was 2e-6 to 5e-5)
 COMPUTE_OFFSET_S = 0.001  # s: the desktop decides this long after a capture frame arrives; the
                           # outer PD sends its command after it (``PositionPD``), in the same tick
+
+
+# The discrete state, by name: why stage 2 aborted (0: it did not), the y the abort hovers at and
+# its time, whether quad and load are past the wall (0/1) and when they were.
+Flags = namedview("Flags", ["abort_reason", "abort_y", "abort_time", "passed", "pass_time"])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,8 +113,9 @@ class ModeSwitcher(LeafSystem):
         self._beyond_y = w.wall_y + m.hover_beyond_m
         self._stop_y = w.wall_y - m.abort_stop_m
         self._estimate = self.DeclareVectorInputPort("estimate", 8)
-        # flags: abort reason (0: none), abort hover y, abort time, passed, pass time
-        self._flags = self.DeclareDiscreteState(BasicVector([0.0, 0.0, np.nan, 0.0, np.nan]))
+        flags = Flags(np.zeros(len(Flags.get_fields())))
+        flags.abort_time = flags.pass_time = np.nan   # (no abort, not passed)
+        self._flags = self.DeclareDiscreteState(BasicVector(flags[:]))
         self._memory = self.DeclareAbstractState(AbstractValue.Make(
             _Memory(tracker=None if replanner is None else replanner.initial_memory())))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, COMPUTE_OFFSET_S, self._update)
@@ -125,36 +132,39 @@ class ModeSwitcher(LeafSystem):
 
     def abort_reason(self, context):
         """0, ABORT_TRACKING, ABORT_SWING or ABORT_REPLAN."""
-        return int(context.get_discrete_state(self._flags).GetAtIndex(0))
+        return int(self._flags_of(context).abort_reason)
 
     def stage(self, context):
-        aborted, _, _, passed, _ = context.get_discrete_state(self._flags).value()
+        flags = self._flags_of(context)
         t = context.get_time()
-        if aborted:
+        if flags.abort_reason:
             return ABORT
         if t < self._t_start:
             return HOVER
         if t < self._t_start + self._tf:
             return SWING
-        return PASSED if passed else FOLLOW
+        return PASSED if flags.passed else FOLLOW
 
     def _plan_state(self, tau):
         y_r, yd_r, ydd_r = (float(v[0]) for v in self._plan.reference(tau))
         y_e, yd_e = (float(v[0]) for v in self._plan.loes_state(tau)[2:])
         return y_r, yd_r, ydd_r, y_e, yd_e
 
+    def _flags_of(self, context):
+        return Flags(context.get_discrete_state(self._flags).value())
+
     def _memory_of(self, context):
         return context.get_abstract_state(self._memory).get_value()
 
     def _update(self, context, state):
-        flags = state.get_mutable_discrete_state(self._flags).get_mutable_value()
+        flags = Flags(state.get_mutable_discrete_state(self._flags).get_mutable_value())
         memory = self._memory_of(context)
         stage = self.stage(context)
-        estimate = self._estimate.Eval(context)
-        x = estimated_loes_state(estimate)
+        estimate = Estimate(self._estimate.Eval(context))
+        x = estimated_loes_state(estimate[:])
         t = context.get_time()
         reason = 0
-        if stage == SWING and not flags[0]:
+        if stage == SWING and not flags.abort_reason:
             tau = t - self._t_start
             y_r, yd_r, _, y_e, yd_e = self._plan_state(tau)
             checking = tau <= self._tf - self._mission.abort_commit_s
@@ -169,9 +179,9 @@ class ModeSwitcher(LeafSystem):
             if self._replanner is None and abs(x[0] - y_r) > self._mission.abort_tracking_m:
                 reason = ABORT_TRACKING  # (a replanning tracker leaves the plan on purpose)
             if reason:
-                flags[0], flags[1], flags[2] = float(reason), min(x[0], self._stop_y), t
-        elif stage == FOLLOW and past_the_wall(self._world, estimate[0], estimate[2]):
-            flags[3], flags[4] = 1.0, t
+                flags.abort_reason, flags.abort_y, flags.abort_time = reason, min(x[0], self._stop_y), t
+        elif stage == FOLLOW and past_the_wall(self._world, estimate.y_Q, estimate.y_P):
+            flags.passed, flags.pass_time = 1.0, t
             memory = dataclasses.replace(memory, stop=self._stop_planner(x), stop_start=t)
         state.get_mutable_abstract_state(self._memory).set_value(memory)
 
@@ -187,9 +197,9 @@ class ModeSwitcher(LeafSystem):
                 ydd_r = float(self._plan.reference(tau + self._lead)[2][0])
             output.SetFromVector([y_r, yd_r, ydd_r, self._z])
         elif stage == FOLLOW:
-            estimate = self._estimate.Eval(context)
+            estimate = Estimate(self._estimate.Eval(context))
             dive = context.get_numeric_parameter(self._dive).GetAtIndex(0)
-            output.SetFromVector([estimate[2], estimate[6], 0.0, self._z - dive])
+            output.SetFromVector([estimate.y_P, estimate.yd_P, 0.0, self._z - dive])
         elif stage == PASSED and self._memory_of(context).stop is not None:
             memory = self._memory_of(context)
             tau = t - memory.stop_start
@@ -199,7 +209,7 @@ class ModeSwitcher(LeafSystem):
             output.SetFromVector([y_r, yd_r, ydd_r, self._z])
         else:
             y = {HOVER: self._y0, PASSED: self._beyond_y,
-                 ABORT: context.get_discrete_state(self._flags).GetAtIndex(1)}[stage]
+                 ABORT: self._flags_of(context).abort_y}[stage]
             output.SetFromVector([y, 0.0, 0.0, self._z])
 
     def _calc_feedback(self, context, output):
