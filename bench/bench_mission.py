@@ -13,7 +13,7 @@ import argparse
 import statistics
 
 from quadload_drake.mission import outcome_line, planner_text, run_mission
-from quadload_drake.window_flight import TRACKERS
+from quadload_drake.world import TRACKERS
 from quadload_drake.world import World
 
 STAGES = (("identification flight", "identification_flight_s"), ("identify", "identify_s"),

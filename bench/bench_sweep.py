@@ -19,7 +19,7 @@ from scipy.stats import spearmanr
 from quadload_drake.outputs import json_text, write_text_atomically
 from quadload_drake.sweep import PERTURBATIONS, cause_category, sweep
 from quadload_drake.sweep_report import summary_table
-from quadload_drake.window_flight import TRACKERS
+from quadload_drake.world import TRACKERS
 from quadload_drake.world import World
 
 LABELS = {"cable.length": "L", "load.mass": "m_load", "load.drag_coefficient": "C_d",

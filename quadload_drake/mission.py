@@ -25,8 +25,8 @@ from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWIN
 from quadload_drake.systems.plant import PlantState, swing_offset
 from quadload_drake.rehearsal import DIVES
 from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
-from quadload_drake.window_flight import TRACKERS, fly_window
-from quadload_drake.world import as_scenario
+from quadload_drake.window_flight import fly_window
+from quadload_drake.world import TRACKERS, as_scenario
 
 __all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "centred_altitude",
            "plan_mission", "judge_plan", "fly_pass", "evaluate_flight", "outcome_line", "planner",

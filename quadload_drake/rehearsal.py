@@ -30,7 +30,8 @@ import numpy as np
 
 from quadload_drake.systems.clearance import BODIES, balancing_shift
 from quadload_drake.systems.plant import load_position
-from quadload_drake.window_flight import ReplanTracker, fly_window_dives
+from quadload_drake.trackers import ReplanTracker
+from quadload_drake.window_flight import fly_window_dives
 from quadload_drake.world import Scenario, replace_field
 
 __all__ = ["Rehearsal", "rehearsal_world", "rehearse", "DIVES", "GROUND_CLEARANCE_M",

@@ -23,7 +23,7 @@ import numpy as np
 from scipy.stats import binomtest
 
 from quadload_drake.mission import PASS_CLEARANCE_M, trial
-from quadload_drake.window_flight import TRACKERS
+from quadload_drake.world import TRACKERS
 from quadload_drake.world import Scenario, get_field, replace_field, validate, world_to_yaml
 
 __all__ = ["PERTURBATIONS", "MEASUREMENT_ERRORS", "perturbed_scenario", "run_trial", "trial_seeds", "cause_category",

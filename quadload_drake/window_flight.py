@@ -1,248 +1,27 @@
-"""The window pass (paper §IV-B/C): the three-stage flight on the hybrid plant, and its trackers.
-
-Trackers (stage II's outer loop; the same Eq 18 PD in stages I and III):
-    paper        the PD of Eq 18–20 as the paper flew it;
-    feedforward  the PD, with the cable's pull cancelled in the thrust (``PositionPD``);
-    tvlqr        feed-forward, and feedback on the swing itself: a finite-horizon LQR about the
-                 plan on the identified LOES (Drake ``FiniteHorizonLinearQuadraticRegulator``),
-                 ÿ_des = ÿ_plan − K(τ)(x̂ − x_plan), x = (y_Q, ẏ_Q, y_e, ẏ_e);
-    replan       the cable's pull cancelled, and at every command tick the swing-up re-solved
-                 from the current estimate to the same x_F at the same t_F (a shrinking horizon,
-                 ``planning.replan.SwingReplanner``: the Eq 7 pendulum on the identified LOES,
-                 with the onboard loop's lag), the estimate first predicted forward over the
-                 lab's nominal capture latency and link delay with the commands in flight.
-Every tracker's numbers are the lab's: its gains, its delays, its identified LOES.
+"""The window pass (paper §IV-B/C): the three-stage flight on the hybrid plant, with the tracker
+of stage II (``trackers.py``), the mode switcher and the clearance monitor as its referee.
 """
 
-import dataclasses
 import math
 import time
 
-import numpy as np
-from pydrake.systems.controllers import (
-    FiniteHorizonLinearQuadraticRegulator, FiniteHorizonLinearQuadraticRegulatorOptions,
-    LinearQuadraticRegulator,
-)
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from quadload_drake.errors import InputError
+from quadload_drake.planning.terminal import plan_stop
+from quadload_drake.systems.clearance import ClearanceMonitor
+from quadload_drake.systems.mode_switcher import ModeSwitcher
+from quadload_drake.systems.plant import hover_state
+from quadload_drake.trackers import ReplanTracker, actuation_latency, stop_gains, tracker_gains
 from quadload_drake.vehicle import (add_vehicle, configure, end_time, log_port, record_of, simulate,
                                     start_simulation)
-from quadload_drake.planning.replan import SwingReplanner
-from quadload_drake.planning.terminal import plan_stop
-from quadload_drake.systems.motion_capture import DELAY_TICK
-from quadload_drake.systems.clearance import ClearanceMonitor
-from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S, ModeSwitcher
-from quadload_drake.systems.plant import hover_state
-from quadload_drake.world import TRACKERS, as_scenario
+from quadload_drake.world import as_scenario
 
-__all__ = ["TRACKERS", "tracker_gains", "stop_gains", "ReplanTracker", "build_window_flight",
-           "fly_window", "fly_window_dives", "flight_duration"]
+__all__ = ["build_window_flight", "fly_window", "fly_window_dives", "flight_duration"]
 
 EVENT_GRID_S = 0.001  # s: every event of a window flight is on a whole millisecond (periods of
                       # 5, 10 and 20 ms, offsets of 0, 1 and 2 ms), so half one is between events
-# LQR weights on (y_Q, ẏ_Q, y_e, ẏ_e) and ÿ_Q: position weight as the PD's K_p² (so the LQR's
-# position loop matches Eq 18's), the swing weighted to correct a 5 cm load error about as hard
-# as a 5 cm position error; the terminal weight pins x_F.
-LQR_Q = np.diag([81.0, 0.0, 40.0, 4.0])
-LQR_QF = np.diag([100.0, 10.0, 400.0, 40.0])
-LQR_R = np.array([[1.0]])
-
-
-def tracker_gains(world, loes, tf, tracker):
-    """Stage-II feedback gains τ ↦ (k_y, k_ẏ, k_e, k_ė) of the tracker."""
-    if tracker not in TRACKERS:
-        raise ValueError(f"unknown tracker {tracker!r}")
-    k = world.gains
-    if tracker != "tvlqr":
-        constant = (k.kp_y, k.kd_y, 0.0, 0.0)
-        return lambda tau: constant
-    system = loes.linear_system()
-    context = system.CreateDefaultContext()
-    system.get_input_port().FixValue(context, [0.0])
-    options = FiniteHorizonLinearQuadraticRegulatorOptions()
-    options.Qf = LQR_QF
-    result = FiniteHorizonLinearQuadraticRegulator(system, context, 0.0, tf, LQR_Q, LQR_R, options)
-    K = result.K
-    return lambda tau: K.value(min(max(tau, 0.0), tf))[0]
-
-
-STOP_R = np.array([[4.0]])  # the stop's input weight: four times the tracker's, so that its loop
-                            # stays damped (ζ ≥ 0.24 on the LOES with the onboard lag) up to 60 ms
-                            # of delay, where R = 1 falls to ζ = 0.11
-
-
-def stop_gains(loes):
-    """Gains (k_y, k_ẏ, k_e, k_ė) of the stop and the hover after it, or after an abort: the
-    infinite-horizon LQR on the identified LOES (weights LQR_Q, STOP_R), so that the load's swing
-    (ζ ≈ 0.01 by itself) is damped by moving the quad (Drake ``LinearQuadraticRegulator``)."""
-    K, _ = LinearQuadraticRegulator(loes.A, loes.B, LQR_Q, STOP_R)
-    return K[0]
-
-
 PASS_TIME_S = 2.0       # s: flown after t_F for the pass (stage III), before ``mission.settle``
-REPLAN_COMMIT_S = 2.0   # s: the last re-solve is this long before t_F; then its trajectory is
-                        # tracked with the tvlqr gains (a shorter horizon meets x_F only with
-                        # commands that swing from bound to bound, and not at all near the end)
-REPLAN_FAILURES = 3     # consecutive failed re-solves before the commit: abort
-BOUND_MARGIN = np.array([0.05, 0.2, 0.05, 0.2])  # the re-solve's state bounds: the plan's, this
-                        # much wider (m, m/s), so that noise on a state the plan holds at a bound
-                        # does not make the re-solve infeasible
-
-
-@dataclasses.dataclass(frozen=True)
-class _ReplanMemory:
-    """What the replanning tracker remembers between ticks (the mode switcher's abstract state):
-    the command sent at each tick (NaN: not yet), the last solution (commands, and the predicted
-    states ξ at the grid points from its tick on) and its tick, and the count of consecutive failed
-    re-solves."""
-    sent: np.ndarray
-    solution: np.ndarray = None
-    states: np.ndarray = None
-    solved_at: int = -1
-    failures: int = 0
-
-    def __deepcopy__(self, memo):
-        return self   # immutable: ``update`` makes a new memory (and a new ``sent``) each tick
-
-
-class ReplanTracker:
-    """The ``replan`` tracker: a shrinking-horizon re-solve at every command tick.
-
-    At tick k (τ = k·h + COMPUTE_OFFSET_S into stage II) the estimate is of the state ``age`` ago
-    (``pipeline_timing``); the tracker predicts it forward to s_k = D + k·h, when this tick's
-    command will act (D = ``lead``), through the commands already sent,
-    with the actual acceleration a from its own lag model of them; then re-solves c_k, …, c_{N−1}
-    to x_F at t_F and sends c_k. A failed re-solve keeps the last solution's command. For the
-    last REPLAN_COMMIT_S the last solution is tracked: its commands, and the tvlqr gains on the
-    error to its predicted states. ``update``, ``reference`` and ``feedback`` are called by the
-    mode switcher.
-    """
-
-    def __init__(self, lab, plan, loes):
-        self.period = 1.0 / lab.command_link.rate_hz
-        self.age, self.lead = pipeline_timing(lab)
-        self.lag = onboard_lag(lab)
-        spec = plan.spec
-        self.replanner = SwingReplanner(
-            plan, loes, plan.pendulum_length, self.lag, period=self.period, lead_s=self.lead,
-            u_max=0.9 * lab.gravity * math.tan(lab.quadrotor.tilt_max),
-            x_min=np.array(spec.x_min) - BOUND_MARGIN, x_max=np.array(spec.x_max) + BOUND_MARGIN,
-            xf=spec.xf, model="pendulum" if plan.model == "pendulum" else "loes")
-        self.commit_tick = int(math.floor((plan.tf - REPLAN_COMMIT_S - self.lead) / self.period))
-        self.plan = plan
-        self.gains = tracker_gains(lab, loes, plan.tf, "tvlqr")
-
-    def initial_memory(self):
-        return _ReplanMemory(sent=np.full(self.replanner.num_ticks, np.nan))
-
-    def _tick(self, tau):
-        """The command tick of swing-up time ``tau`` (its update is COMPUTE_OFFSET_S after it)."""
-        return int(math.floor((tau - COMPUTE_OFFSET_S) / self.period + 1e-6))
-
-    def _sent(self, memory, t):
-        """The command acting at swing-up time t (0 before the first, hover)."""
-        k = math.floor((t - self.lead) / self.period + 1e-9)
-        return memory.sent[k] if 0 <= k < memory.sent.size and np.isfinite(memory.sent[k]) else 0.0
-
-    def _acceleration(self, memory, t):
-        """a(t) of the lag model under the commands sent (a = 0 in the hover before)."""
-        a, decay = 0.0, math.exp(-self.period / self.lag)
-        for k, c in enumerate(memory.sent):
-            s = self.lead + k * self.period
-            if not np.isfinite(c) or s + self.period > t:
-                c = c if np.isfinite(c) else 0.0
-                return c + (a - c) * math.exp(-(t - s) / self.lag) if t > s else a
-            a = c + (a - c) * decay
-        return a
-
-    def update(self, memory, tau, x):
-        """Re-solve at the tick of ``tau`` from the LOES estimate ``x``; (memory, ok)."""
-        k = self._tick(tau)
-        n = self.replanner.num_ticks
-        if k >= n:
-            return memory, True
-        solution, states = memory.solution, memory.states
-        solved_at, failures = memory.solved_at, memory.failures
-        if k <= self.commit_tick or solution is None:
-            t_est = tau - self.age
-            xi = np.r_[x, self._acceleration(memory, t_est)]
-            try:
-                xi = self.replanner.predict(xi, t_est, self.replanner.grid[k],
-                                            lambda t: self._sent(memory, t))
-                result = self.replanner.solve(k, xi)
-            except InputError:  # the estimate beyond the model (|y_e| ≥ L): a failed re-solve
-                result = None
-            if result is not None and result.success:
-                solution, states, solved_at, failures = result.commands, result.states, k, 0
-            else:
-                failures += 1
-        if solution is not None and 0 <= k - solved_at < solution.size:
-            command = float(solution[k - solved_at])
-        else:
-            command = self.replanner.nominal_command(k)
-        sent = memory.sent.copy()
-        sent[k] = command
-        memory = _ReplanMemory(sent, solution, states, solved_at, failures)
-        return memory, failures < REPLAN_FAILURES
-
-    def _committed(self, memory, tau):
-        return memory.states is not None and self._tick(tau) > self.commit_tick
-
-    def _predicted(self, memory, tau):
-        """The last solution's (y_Q, ẏ_Q, y_e, ẏ_e) at the time the estimate of ``tau`` is of."""
-        times = self.replanner.grid[memory.solved_at:]
-        return np.array([np.interp(tau - self.age, times, column) for column in memory.states[:, :4].T])
-
-    def reference(self, memory, tau):
-        """(y_r, ẏ_r, ÿ_r): the last command sent (hover before the first) and the position and
-        velocity it is tracked about (after the commit; the plan's before, where no gain acts)."""
-        sent = memory.sent[:self._tick(tau) + 1]
-        sent = sent[np.isfinite(sent)]
-        command = float(sent[-1]) if sent.size else 0.0
-        if self._committed(memory, tau):
-            y_r, yd_r = self._predicted(memory, tau)[:2]
-        else:
-            y_r, yd_r = (float(v[0]) for v in self.plan.reference(tau)[:2])
-        return y_r, yd_r, command
-
-    def feedback(self, memory, tau):
-        """(k_y, k_ẏ, k_e, k_ė, y_e_r, ẏ_e_r) for the outer PD: none while re-solving (the
-        command is the whole law), the tvlqr gains about the last solution after the commit."""
-        if not self._committed(memory, tau):
-            return np.zeros(6)
-        return np.r_[self.gains(tau), self._predicted(memory, tau)[2:]]
-
-
-def onboard_lag(world):
-    """The onboard roll loop's and the rotors' lag as one first-order time constant (s):
-    2ζ/ω of the attitude loop plus the motor time constant."""
-    a = world.attitude_loop
-    return 2.0 * a.damping_ratio / a.natural_frequency + a.motor_time_constant
-
-
-def pipeline_timing(world):
-    """(age, lead) of the desktop's pipeline (s), from its tick's capture frame.
-
-    age: the estimate read at a tick is of the state this long before the tick: the capture
-    latency, one frame (the latency line and the estimator read the hold's previous frame at
-    the instant it updates) and COMPUTE_OFFSET_S. lead: the tick's command first acts this long
-    after the tick: the link's sampling tick after COMMAND_OFFSET_S, its delay, and one tick
-    more for the onboard loop, which reads the link's output at the instant it updates (one tick
-    alone without a link delay)."""
-    mc, link = world.motion_capture, world.command_link
-    age = mc.latency_s + 1.0 / mc.rate_hz + COMPUTE_OFFSET_S
-    ticks = round(link.delay_s / DELAY_TICK)
-    lead = (ticks + 2) * DELAY_TICK if ticks else DELAY_TICK
-    return age, lead
-
-
-def actuation_latency(world):
-    """Seconds from an outer-loop command to the acceleration it asks for: half a command
-    period, the link delay, the onboard loop's lag 2ζ/ω and the rotor lag. The feed-forward
-    ÿ_r of the non-paper trackers is taken this far ahead in the plan."""
-    return 0.5 / world.command_link.rate_hz + world.command_link.delay_s + onboard_lag(world)
 
 
 def flight_duration(world, plan):

@@ -19,7 +19,8 @@ from quadload_drake.planning.terminal import PAPER_XF, centred_altitude
 from quadload_drake.vehicle import FlightRecord
 from quadload_drake.systems.mode_switcher import ABORT, PASSED
 from quadload_drake.verdict import preflight
-from quadload_drake.window_flight import TRACKERS, fly_window
+from quadload_drake.window_flight import fly_window
+from quadload_drake.world import TRACKERS
 from quadload_drake.world import Load, Scenario, World
 
 NOMINAL_LOES = Loes(K=-1.0, wn=3.13, zeta=0.01)
@@ -143,7 +144,7 @@ def test_abort_prediction_is_the_closed_loop_loes(tracker):
     tracker's gains, simulated from the error e(τ) to t_F."""
     from scipy.integrate import solve_ivp
     from quadload_drake.systems.mode_switcher import terminal_sensitivity
-    from quadload_drake.window_flight import tracker_gains
+    from quadload_drake.trackers import tracker_gains
     world, tf = World(), 5.0
     gains = tracker_gains(world, NOMINAL_LOES, tf, tracker)
     rows = terminal_sensitivity(NOMINAL_LOES, gains, tf, 0.02)
@@ -235,7 +236,7 @@ def test_the_replanning_trackers_pipeline_timing_is_the_diagrams():
     from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S
     from quadload_drake.systems.motion_capture import add_delay, add_motion_capture
     from quadload_drake.systems.position_pd import COMMAND_OFFSET_S
-    from quadload_drake.window_flight import pipeline_timing
+    from quadload_drake.trackers import pipeline_timing
     world = World()
     world.motion_capture.noise_std = 0.0
     age, lead = pipeline_timing(world)

@@ -12,7 +12,7 @@ from pathlib import Path
 from quadload_drake.outputs import check_folder, reserve_folder
 from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED
 from quadload_drake.mission import outcome_line, run_mission
-from quadload_drake.window_flight import TRACKERS
+from quadload_drake.world import TRACKERS
 from quadload_drake.world import load_scenario
 
 

@@ -14,7 +14,7 @@ from quadload_drake.loes import Loes
 from quadload_drake.mission import fly_pass, judge_plan, outcome_line, plan_mission
 from quadload_drake.outputs import check_file, json_text, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
-from quadload_drake.window_flight import TRACKERS
+from quadload_drake.world import TRACKERS
 from quadload_drake.world import TF_MAX_S, load_scenario
 
 

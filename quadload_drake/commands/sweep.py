@@ -27,7 +27,7 @@ def run(args):
         raise InputError(f"--jobs must be at least 1, got {args.jobs}")
     if args.seed < 0:
         raise InputError(f"--seed must be non-negative, got {args.seed}")
-    from quadload_drake.window_flight import TRACKERS
+    from quadload_drake.world import TRACKERS
     trackers = TRACKERS if args.trackers is None else tuple(dict.fromkeys(args.trackers.split(",")))
     unknown = [repr(name) for name in trackers if name not in TRACKERS]
     if unknown:
