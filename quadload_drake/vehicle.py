@@ -19,33 +19,29 @@ from typing import Optional
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import (ConstantVectorSource, DiscreteTimeDelay, LinearSystem,
                                         LogVectorOutput, Multiplexer, VectorLogSink, ZeroOrderHold)
 
 from quadload_drake.identification.logs import FlightLog
-from quadload_drake.identification.online import OnlineLoesIdentifier
-
 from quadload_drake.systems.attitude_loop import HummingbirdAttitudeLoop
-from quadload_drake.systems.clearance import ClearanceMonitor
-from quadload_drake.systems.mode_switcher import ModeSwitcher
 from quadload_drake.systems.motion_capture import (add_delay, add_motion_capture, hold_delay,
                                                    start_capturing)
 from quadload_drake.systems.plant import PlanarQuadrotorLoad, PlantState, hover_state
 from quadload_drake.systems.position_pd import PositionPD
 from quadload_drake.world import World, as_scenario
 
-__all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "log_port", "connect_reference",
-           "initialize", "simulate", "start_simulation", "configure", "end_time", "record_of"]
+__all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "vehicle_parts", "log_port",
+           "connect_reference", "initialize", "simulate", "start_simulation", "configure",
+           "end_time", "record_of"]
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(kw_only=True)
 class VehicleHandles:
-    """Named subsystems and loggers of a flight diagram; ``world`` is the simulated truth and
-    ``lab`` what the desktop side believes. ``add_vehicle`` fills the vehicle's; a flight's
-    builder adds its own: the reference source and its log (``connect_reference``, or the
-    window flight's mode switcher), the online identifier (identification flight), the stage log
-    and the clearance monitor (window flight)."""
+    """Named subsystems and loggers of the vehicle in a flight diagram; ``world`` is the
+    simulated truth and ``lab`` what the desktop side believes. ``add_vehicle`` makes them;
+    ``connect_reference`` adds the reference's log; a flight's builder makes its own handles,
+    these and its systems (``IdentificationFlightHandles``, ``WindowFlightHandles``), whose
+    ``record_parts`` add what those systems leave to the flight's record."""
     world: World
     lab: World
     plant: PlanarQuadrotorLoad
@@ -59,12 +55,16 @@ class VehicleHandles:
     state_log: VectorLogSink
     tension_log: VectorLogSink
     mode_log: VectorLogSink
-    reference: Optional[LeafSystem] = None       # ChirpSource, or the window flight's ModeSwitcher
-    reference_log: Optional[VectorLogSink] = None
-    stage_log: Optional[VectorLogSink] = None
-    clearance: Optional[ClearanceMonitor] = None
-    online_identifier: Optional[OnlineLoesIdentifier] = None
-    mode_switcher: Optional[ModeSwitcher] = None
+    reference_log: Optional[VectorLogSink] = None  # (y_r, ẏ_r, ÿ_r, z_r) at the capture rate
+
+    def record_parts(self, context, data):
+        """The :class:`FlightRecord` fields this flight's own systems fill (none here)."""
+        return {}
+
+
+def vehicle_parts(handles):
+    """The fields of :class:`VehicleHandles` of ``handles``, for a flight's own handles."""
+    return {field.name: getattr(handles, field.name) for field in dataclasses.fields(VehicleHandles)}
 
 
 @dataclasses.dataclass
@@ -157,14 +157,15 @@ def log_port(builder, handles, port, name):
 
 
 def connect_reference(builder, handles, y_reference_port, z_r):
-    """Feed (y_r, ẏ_r, ÿ_r) from ``y_reference_port`` and a constant z_r to the controller."""
+    """Feed (y_r, ẏ_r, ÿ_r) from ``y_reference_port`` and a constant z_r to the controller;
+    returns the handles with the reference's log."""
     altitude = builder.AddNamedSystem("altitude_reference", ConstantVectorSource([z_r]))
     mux = builder.AddNamedSystem("reference_mux", Multiplexer([3, 1]))
     builder.Connect(y_reference_port, mux.get_input_port(0))
     builder.Connect(altitude.get_output_port(), mux.get_input_port(1))
     builder.Connect(mux.get_output_port(), handles.controller.GetInputPort("reference"))
-    handles.reference_log = _log(builder, mux.get_output_port(),
-                                 1.0 / handles.world.motion_capture.rate_hz, "reference_log")
+    return dataclasses.replace(handles, reference_log=log_port(builder, handles, mux.get_output_port(),
+                                                               "reference_log"))
 
 
 def initialize(diagram, context, handles, x0=None):
@@ -217,20 +218,11 @@ def record_of(handles, context, duration, wall):
 
     captured = handles.markers_log.FindLog(context)
     reference = data(handles.reference_log) if handles.reference_log is not None else None
-    stage = data(handles.stage_log)[:, 0] if handles.stage_log is not None else None
-    clearance = (handles.clearance.report(handles.clearance.GetMyContextFromRoot(context))
-                 if handles.clearance is not None else None)
-    online = (handles.online_identifier.GetOutputPort("estimate").Eval(
-        handles.online_identifier.GetMyContextFromRoot(context)).copy()
-        if handles.online_identifier is not None else None)
-    abort = (handles.mode_switcher.abort_reason(handles.mode_switcher.GetMyContextFromRoot(context))
-             if handles.mode_switcher is not None else 0)
     return FlightRecord(t=captured.sample_times()[:frames + 1].copy(),
                         markers=captured.data().T[1:frames + 2].copy(),
                         state=data(handles.state_log), tension=data(handles.tension_log)[:, 0],
                         taut=data(handles.mode_log)[:, 0] > 0.5, reference=reference,
-                        wall_time_s=wall, stage=stage, clearance=clearance,
-                        online_estimate=online, abort_reason=abort)
+                        wall_time_s=wall, **handles.record_parts(context, data))
 
 
 def simulate(diagram, handles, duration, x0=None):

@@ -2,26 +2,44 @@
 of stage II (``trackers.py``), the mode switcher and the clearance monitor as its referee.
 """
 
+import dataclasses
 import math
 import time
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import VectorLogSink
 
 from quadload_drake.planning.terminal import plan_stop
 from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import ModeSwitcher
 from quadload_drake.systems.plant import hover_state
 from quadload_drake.trackers import ReplanTracker, actuation_latency, stop_gains, tracker_gains
-from quadload_drake.vehicle import (add_vehicle, configure, end_time, log_port, record_of, simulate,
-                                    start_simulation)
+from quadload_drake.vehicle import (VehicleHandles, add_vehicle, configure, end_time, log_port,
+                                    record_of, simulate, start_simulation, vehicle_parts)
 from quadload_drake.world import as_scenario
 
-__all__ = ["build_window_flight", "fly_window", "fly_window_dives", "flight_duration"]
+__all__ = ["WindowFlightHandles", "build_window_flight", "fly_window", "fly_window_dives",
+           "flight_duration"]
 
 EVENT_GRID_S = 0.001  # s: every event of a window flight is on a whole millisecond (periods of
                       # 5, 10 and 20 ms, offsets of 0, 1 and 2 ms), so half one is between events
 PASS_TIME_S = 2.0       # s: flown after t_F for the pass (stage III), before ``mission.settle``
+
+
+@dataclasses.dataclass(kw_only=True)
+class WindowFlightHandles(VehicleHandles):
+    """The vehicle's handles and the window flight's mode switcher, its stage log and the
+    clearance monitor (the referee)."""
+    mode_switcher: ModeSwitcher
+    stage_log: VectorLogSink
+    clearance: ClearanceMonitor
+
+    def record_parts(self, context, data):
+        return {"stage": data(self.stage_log)[:, 0],
+                "clearance": self.clearance.report(self.clearance.GetMyContextFromRoot(context)),
+                "abort_reason": self.mode_switcher.abort_reason(
+                    self.mode_switcher.GetMyContextFromRoot(context))}
 
 
 def flight_duration(world, plan):
@@ -38,14 +56,13 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
     the vehicle); the clearance monitor is the referee and watches the true wall.
     ``replanner``: the ``replan`` tracker's :class:`ReplanTracker` for this lab, plan and LOES,
     built once and reused by the flights of one plan (its nominal solve is the costly part).
-    Returns ``(diagram, handles)``; handles add ``mode_switcher``, ``stage_log`` and the
-    ``clearance`` monitor.
+    Returns ``(diagram, handles)``, :class:`WindowFlightHandles`.
     """
     scenario = as_scenario(scenario)
     lab = scenario.lab
     tracker = tracker or lab.mission.tracker
     builder = DiagramBuilder()
-    handles = add_vehicle(builder, scenario, cable_feedforward=tracker != "paper")
+    vehicle = add_vehicle(builder, scenario, cable_feedforward=tracker != "paper")
     y0 = float(plan.loes_state(0.0)[0][0])
     lead = 0.0 if tracker in ("paper", "replan") else actuation_latency(lab)
     if tracker != "replan":
@@ -56,14 +73,15 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
         lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead,
         replanner=replanner, stop_gains=stop_gains(loes),
         stop_planner=lambda entry: plan_stop(lab, loes, entry, in_flight=True), dive=dive))
-    builder.Connect(handles.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
-    builder.Connect(switcher.GetOutputPort("reference"), handles.controller.GetInputPort("reference"))
-    builder.Connect(switcher.GetOutputPort("feedback"), handles.controller.GetInputPort("feedback"))
-    handles.reference = handles.mode_switcher = switcher
-    handles.reference_log = log_port(builder, handles, switcher.GetOutputPort("reference"), "reference_log")
-    handles.stage_log = log_port(builder, handles, switcher.GetOutputPort("stage"), "stage_log")
-    handles.clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(scenario.truth))
-    builder.Connect(handles.plant.GetOutputPort("state"), handles.clearance.GetInputPort("state"))
+    builder.Connect(vehicle.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
+    builder.Connect(switcher.GetOutputPort("reference"), vehicle.controller.GetInputPort("reference"))
+    builder.Connect(switcher.GetOutputPort("feedback"), vehicle.controller.GetInputPort("feedback"))
+    reference_log = log_port(builder, vehicle, switcher.GetOutputPort("reference"), "reference_log")
+    stage_log = log_port(builder, vehicle, switcher.GetOutputPort("stage"), "stage_log")
+    clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(scenario.truth))
+    builder.Connect(vehicle.plant.GetOutputPort("state"), clearance.GetInputPort("state"))
+    handles = WindowFlightHandles(**{**vehicle_parts(vehicle), "reference_log": reference_log},
+                                  mode_switcher=switcher, stage_log=stage_log, clearance=clearance)
     diagram = builder.Build()
     diagram.set_name("window_flight")
     return diagram, handles

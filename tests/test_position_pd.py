@@ -27,7 +27,7 @@ def step_response(world, step=0.2, duration=6.0):
     builder = DiagramBuilder()
     handles = add_vehicle(builder, world)
     target = builder.AddSystem(ConstantVectorSource([step, 0.0, 0.0]))
-    connect_reference(builder, handles, target.get_output_port(), world.hover.z)
+    handles = connect_reference(builder, handles, target.get_output_port(), world.hover.z)
     record = simulate(builder.Build(), handles, duration)
     return record.t, record.state[:, 0]
 
