@@ -14,28 +14,11 @@ nominal delays and noise. Goal: >= 99 % for the default tracker, >= 95 % in ever
 import argparse
 import time
 
-from scipy.stats import spearmanr
-
-from quadload_drake.commands.sweep import summary_table
+from quadload_drake.sweep_report import summary_table
 from quadload_drake.outputs import json_text, write_text_atomically
-from quadload_drake.sweep import PERTURBATIONS, cause_category, sweep
+from quadload_drake.sweep import DRAW_LABELS, PERTURBATIONS, cause_category, rank_correlations, sweep
 from quadload_drake.window_flight import TRACKERS
 from quadload_drake.world import World
-
-LABELS = {"cable.length": "L", "load.mass": "m_load", "load.drag_coefficient": "C_d",
-          "motion_capture.noise_std": "noise", "motion_capture.latency_s": "latency",
-          "command_link.delay_s": "link", "gust.peak_speed": "gust v", "gust.duration": "gust T",
-          "gust.start": "gust t0"}
-
-
-def correlations(records, tracker):
-    """Spearman ρ of the least clearance against each draw, over the flights that crossed."""
-    crossed = [r for r in records if "error" not in r and r["trackers"][tracker]["least_clearance_m"] is not None]
-    if len(crossed) < 3:
-        return {}
-    least = [r["trackers"][tracker]["least_clearance_m"] for r in crossed]
-    return {k: float(spearmanr([r["draws"][k] for r in crossed], least)[0]) for k in crossed[0]["draws"]}
-
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -73,11 +56,11 @@ def main():
     print(f"wall time {result['wall_time_s']:.0f} s = {result['wall_time_s'] / args.trials:.1f} s per trial "
           f"with {args.jobs} jobs")
     print("Spearman rho of the least clearance with each draw (crossings only):")
-    print(f"  {'tracker':<12}" + "".join(f"{label:>9}" for label in LABELS.values()))
+    print(f"  {'tracker':<12}" + "".join(f"{label:>9}" for label in DRAW_LABELS.values()))
     for tracker in TRACKERS:
-        rho = correlations(result["records"], tracker)
+        rho = rank_correlations(result["records"], tracker)
         if rho:
-            print(f"  {tracker:<12}" + "".join(f"{rho[k]:9.2f}" for k in LABELS))
+            print(f"  {tracker:<12}" + "".join(f"{rho.get(k, float('nan')):9.2f}" for k in DRAW_LABELS))
     if args.json:
         write_text_atomically(args.json, json_text(result))
         print(f"records: {args.json}")

@@ -5,28 +5,31 @@ link delay, a gust); the lab measures what a lab measures (cable, masses, the wi
 errors of its instruments and keeps the nominal values of what it cannot measure (delays,
 noise, drag). It then identifies the true world, plans on what it identified and believes, and
 flies every tracker on the same plan (:func:`quadload_drake.mission.trial`). :func:`run_trial` is a pure
-function of (world, seed) returning a small JSON-able record, so any executor with a ``map``
-(a process pool here; Dask's ``Client.get_executor()``, Ray's ``ray.util.multiprocessing.Pool``
-or MPI's ``MPIPoolExecutor`` for thousands) can run the trials; :func:`summarise` turns the
-records into pass rates, clearance quantiles and failure causes per tracker.
+function of (world, seed) returning a small JSON-able record, so any :class:`concurrent.futures.Executor`
+can run the trials (a process pool or Dask: :mod:`quadload_drake.executors`; MPI's
+``MPIPoolExecutor`` would do too) and a stopped sweep can be resumed from the records it kept;
+:func:`summarise` turns the records into pass rates, clearance quantiles and failure causes per
+tracker.
 """
 
 import concurrent.futures
+import contextlib
 import functools
 import math
-import multiprocessing
 import re
 import time
 from collections import Counter
 
 import numpy as np
+from scipy.stats import spearmanr
 
+from quadload_drake.executors import trial_executor
 from quadload_drake.mission import PASS_CLEARANCE_M, trial
 from quadload_drake.window_flight import TRACKERS
 from quadload_drake.world import Scenario, get_field, replace_field, validate, world_to_yaml
 
 __all__ = ["PERTURBATIONS", "MEASUREMENT_ERRORS", "perturbed_scenario", "run_trial", "trial_seeds", "cause_category",
-           "wilson_interval", "summarise", "sweep", "QUANTILES"]
+           "wilson_interval", "DRAW_LABELS", "rank_correlations", "summarise", "missing_seeds", "sweep", "QUANTILES"]
 
 # What a flight gets wrong, as (dotted world field, how it is drawn). Relative draws scale the
 # base value, absolute ones replace it. Delays are drawn continuous; the flight rounds them to
@@ -172,6 +175,28 @@ def wilson_interval(passed, n, z=1.96):
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+# Short names of the draws, for tables and figures.
+DRAW_LABELS = {"cable.length": "L", "load.mass": "m_load", "load.drag_coefficient": "C_d",
+               "motion_capture.noise_std": "noise", "motion_capture.latency_s": "latency",
+               "command_link.delay_s": "link", "gust.peak_speed": "gust v", "gust.duration": "gust T",
+               "gust.start": "gust t0"}
+
+
+def rank_correlations(records, tracker):
+    """Spearman's rho of ``tracker``'s least clearance against each draw, over the flights that
+    crossed (``{}`` below three crossings; a draw that did not vary is left out)."""
+    crossed = [r for r in records if "error" not in r and r["trackers"][tracker]["least_clearance_m"] is not None]
+    if len(crossed) < 3:
+        return {}
+    least = [r["trackers"][tracker]["least_clearance_m"] for r in crossed]
+    rho = {}
+    for key in crossed[0]["draws"]:
+        draws = [r["draws"][key] for r in crossed]
+        if len(set(draws)) > 1 and len(set(least)) > 1:
+            rho[key] = float(spearmanr(draws, least)[0])
+    return rho
+
+
 def summarise(records, trackers):
     """Per tracker: passes out of all trials (a trial that could not plan fails every tracker),
     the pass rate and its 95 % interval, refusals, aborts and flights that touched the wall,
@@ -204,31 +229,51 @@ def summarise(records, trackers):
     return summary
 
 
+def missing_seeds(seeds, done):
+    """The seeds of ``seeds`` that no record of ``done`` answers, in order (a seed drawn twice
+    is the same trial twice, so it needs two records). A record of another sweep is a ValueError."""
+    left = Counter(r["seed"] for r in done)
+    if left - Counter(seeds):
+        raise ValueError(f"records of seeds {sorted(left - Counter(seeds))} are not trials of this sweep")
+    todo = []
+    for s in seeds:
+        if left[s]:
+            left[s] -= 1
+        else:
+            todo.append(s)
+    return todo
+
+
 def sweep(base_world, trials, seed=0, jobs=1, trackers=TRACKERS, executor=None, progress=None,
-          perturbations=None):
+          perturbations=None, done=()):
     """Run ``trials`` trials of ``base_world`` and summarise them per tracker.
 
-    Trials run on ``executor`` (anything with ``map(fn, iterable)`` yielding results in order)
-    or else on a pool of ``jobs`` fresh (spawned) processes. ``progress(i, record)`` is called
-    as each record arrives. Returns the summary (``trackers``), the ``records``, the base world
-    as YAML, the seeds' origin and the wall time (s).
+    Trials run on ``executor`` (a :class:`concurrent.futures.Executor`: a Dask client's, see
+    :mod:`quadload_drake.executors`) or else on a pool of ``jobs`` fresh (spawned) processes.
+    ``done`` holds records of this sweep already run (a resumed sweep): only the trials missing
+    from it run. ``progress(i, record)`` is called as each new record arrives, in completion
+    order (``i`` counts ``done`` too). Returns the summary (``trackers``), the ``records`` in
+    trial order, the base world as YAML, the seeds' origin and this run's wall time (s).
     """
     if trials < 1 or jobs < 1:
         raise ValueError(f"trials and jobs must be at least 1, got {trials} and {jobs}")
     seeds = trial_seeds(seed, trials)
+    todo = missing_seeds(seeds, done)
     one = functools.partial(run_trial, base_world, trackers=tuple(trackers), perturbations=perturbations)
     start = time.perf_counter()
-    records = []
-    pool = executor or concurrent.futures.ProcessPoolExecutor(
-        max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
-    try:
-        for record in pool.map(one, seeds):
-            records.append(record)
-            if progress:
-                progress(len(records), record)
-    finally:
-        if executor is None:
-            pool.shutdown(cancel_futures=True)
+    records = list(done)
+    with contextlib.nullcontext(executor) if executor is not None else trial_executor(jobs) as pool:
+        futures = [pool.submit(one, s) for s in todo]
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                records.append(future.result())
+                if progress:
+                    progress(len(records), records[-1])
+        finally:
+            for future in futures:
+                future.cancel()
+    order = {s: i for i, s in reversed(list(enumerate(seeds)))}
+    records.sort(key=lambda r: order[r["seed"]])
     return {"trials": trials, "seed": seed, "jobs": jobs, "pass_clearance_m": PASS_CLEARANCE_M,
             "perturbations": {k: list(v) for k, v in (perturbations or PERTURBATIONS).items()},
             "wall_time_s": time.perf_counter() - start, "trackers": summarise(records, trackers),

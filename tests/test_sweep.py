@@ -10,9 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from quadload_drake import cli, sweep as sweep_module
-from quadload_drake.sweep import (MEASUREMENT_ERRORS, PERTURBATIONS, perturbed_scenario, run_trial, summarise, sweep,
-                                  trial_seeds, wilson_interval)
+from quadload_drake.sweep import (MEASUREMENT_ERRORS, PERTURBATIONS, missing_seeds, perturbed_scenario, run_trial,
+                                  summarise, sweep, trial_seeds, wilson_interval)
 from quadload_drake.world import World
+from sweep_doubles import InlineExecutor
 
 BASE = World()
 UNPERTURBED = ("quadrotor", "attitude_loop", "hover", "chirp", "gains", "window", "mission",
@@ -135,11 +136,6 @@ def test_wilson_interval_brackets_the_rate():
     np.testing.assert_allclose((low, high), (0.8882, 0.9785), atol=1e-4)  # Wilson (1927) by hand
 
 
-class InlineExecutor:
-    """An executor in this process, standing in for a pool or a Dask client."""
-    map = staticmethod(map)
-
-
 def test_sweep_runs_the_derived_seeds_on_the_given_executor(monkeypatch):
     calls = []
 
@@ -154,9 +150,25 @@ def test_sweep_runs_the_derived_seeds_on_the_given_executor(monkeypatch):
     result = sweep(BASE, 6, seed=3, executor=InlineExecutor(), trackers=("paper",),
                    progress=lambda i, r: progress.append(i))
     assert calls == trial_seeds(3, 6) and progress == [1, 2, 3, 4, 5, 6]
+    assert [r["seed"] for r in result["records"]] == calls  # in trial order
     assert result["trackers"] == summarise(result["records"], ("paper",))
     assert result["trackers"]["paper"]["passed"] == sum(s % 2 == 0 for s in calls)
     json.dumps(result)
+
+
+def test_a_resumed_sweep_runs_only_the_missing_trials(monkeypatch):
+    """Records already run are kept, not rerun; a seed drawn twice needs two records."""
+    calls = []
+    monkeypatch.setattr(sweep_module, "run_trial", lambda world, seed, **kw: calls.append(seed) or {
+        "seed": seed, "draws": delays(0.0, 0.0), "trackers": {"paper": flown(True, 0.05)}})
+    seeds = trial_seeds(3, 5)
+    done = [{"seed": seeds[3], "draws": delays(0.0, 0.0), "trackers": {"paper": flown(True, 0.05)}}]
+    result = sweep(BASE, 5, seed=3, executor=InlineExecutor(), trackers=("paper",), done=done)
+    assert calls == seeds[:3] + seeds[4:]
+    assert [r["seed"] for r in result["records"]] == seeds
+    assert missing_seeds([7, 7, 8], [{"seed": 7}]) == [7, 8]
+    with pytest.raises(ValueError):
+        missing_seeds([7, 8], [{"seed": 9}])
 
 
 @pytest.fixture(scope="module")
