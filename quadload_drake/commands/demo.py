@@ -12,6 +12,7 @@ from pathlib import Path
 from quadload_drake.outputs import check_folder, reserve_folder
 from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED
 from quadload_drake.mission import outcome_line, run_mission
+from quadload_drake.progress import stage_printer
 from quadload_drake.window_flight import TRACKERS
 from quadload_drake.world import load_scenario
 
@@ -19,6 +20,7 @@ from quadload_drake.world import load_scenario
 def add_arguments(parser):
     parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
     parser.add_argument("--out", type=Path, help="output folder (default: out/<timestamp>/; never overwritten)")
+    parser.add_argument("--quiet", action="store_true", help="no stage lines on stderr")
 
 
 def run(args):
@@ -29,7 +31,7 @@ def run(args):
         out = reserve_folder(Path("out") / time.strftime("%Y%m%d-%H%M%S"), "out")
     from quadload_drake.report import write_mission_outputs
     try:
-        result = run_mission(scenario, trackers=TRACKERS, progress=lambda m: print(m, flush=True),
+        result = run_mission(scenario, trackers=TRACKERS, progress=stage_printer(args.quiet),
                              paper_baseline=True)
         written = write_mission_outputs(result, out)
     except BaseException:

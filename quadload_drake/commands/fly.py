@@ -14,6 +14,7 @@ from quadload_drake.loes import Loes
 from quadload_drake.mission import centred_altitude, evaluate_flight, outcome_line, plan_mission
 from quadload_drake.outputs import check_file, json_text, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
+from quadload_drake.progress import stage_printer
 from quadload_drake.verdict import preflight, refused_outcome
 from quadload_drake.window_flight import TRACKERS, fly_window
 from quadload_drake.world import TF_MAX_S, load_scenario
@@ -31,6 +32,7 @@ def add_arguments(parser):
                         "while it follows the load through (default: the rehearsal's choice; 0 for "
                         "a given plan)")
     parser.add_argument("--json", type=Path, required=True, help="where to write the outcome")
+    parser.add_argument("--quiet", action="store_true", help="no stage lines on stderr")
 
 
 def _loes(text):
@@ -66,17 +68,19 @@ def run(args):
         raise InputError(f"--dive must be a finite non-negative height in m, got {args.dive:g}")
     if args.dive is not None and args.z is not None:
         check_altitude(lab, args.z - args.dive, "--z minus --dive")
+    say = stage_printer(args.quiet)
     plan = read_setpoints(args.plan) if args.plan else None
     if plan is not None and plan.tf > TF_MAX_S:
         raise InputError(f"{args.plan}: t_F = {plan.tf:g} s is beyond the longest swing-up flown, {TF_MAX_S:g} s")
     if args.loes:
         loes = _loes(args.loes)
     else:
-        print("identification flight ...", flush=True)
+        say("identification flight ...")
         estimate = identify(fly_identification(scenario).flight_log(), f_max=lab.chirp.f_max)
         loes = estimate.loes
         print(f"  K = {loes.K:.4f}, wn = {loes.wn:.4f} rad/s, zeta = {loes.zeta:.4f}")
     if plan is None:
+        say("planning the swing-up and rehearsing the pass ...")
         mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker, dive=args.dive)
         plan, z, verdict, refusal = (mission_plan.plan, mission_plan.z_cruise, mission_plan.verdict,
                                      mission_plan.refusal)
@@ -90,7 +94,7 @@ def run(args):
     if refusal is not None:
         outcome = refused_outcome(refusal, verdict)
     else:
-        print(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, stage-III dive {dive:.2f} m ...", flush=True)
+        say(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, stage-III dive {dive:.2f} m ...")
         reuse = None if verdict.rehearsal is None else verdict.rehearsal.replanner
         outcome = evaluate_flight(world, fly_window(scenario, plan, loes, z, tracker, replanner=reuse,
                                                     dive=dive), plan)
