@@ -1,85 +1,135 @@
-"""``quadload-drake sweep``: Monte Carlo robustness of the mission, the trackers side by side."""
+"""``quadload-drake sweep``: Monte Carlo robustness of the mission, the trackers side by side.
 
+Trials run on a pool of processes (``--jobs``) or on Dask (``--dask local`` or a scheduler's
+address; the ``[cluster]`` extra). With ``--out DIR`` each record is written to
+``DIR/records.jsonl`` as it lands, and the report at the end; ``--resume DIR`` runs only the
+trials that folder lacks. Exit status 0 once every trial has run (its failures are the sweep's
+findings), 2 bad input (nothing written), 130 interrupted (the records so far kept).
+"""
+
+import sys
 from pathlib import Path
 
 from quadload_drake.errors import InputError
-from quadload_drake.outputs import check_file, json_text, write_text_atomically
-from quadload_drake.world import load_scenario
+from quadload_drake.outputs import check_file, check_folder, json_text, write_text_atomically
 
-__all__ = ["add_arguments", "run", "summary_table"]
+__all__ = ["add_arguments", "run"]
+
+# Options that fix the sweep's records: a resumed sweep reads them from its folder.
+FIXED_BY_THE_FOLDER = ("trials", "seed", "world", "trackers")
 
 
 def add_arguments(parser):
-    parser.add_argument("--trials", type=int, required=True, help="number of perturbed trials")
-    parser.add_argument("--seed", type=int, default=0, help="sweep seed; trial seeds derive from it (default 0)")
-    parser.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
-    parser.add_argument("--world", default="hummingbird", help="base world YAML file (default: hummingbird)")
+    parser.add_argument("--trials", type=int, help="number of perturbed trials")
+    parser.add_argument("--seed", type=int, help="sweep seed; trial seeds derive from it (default 0)")
+    parser.add_argument("--jobs", type=int, default=1, help="parallel processes, or Dask LocalCluster "
+                        "workers with --dask local (default 1)")
+    parser.add_argument("--world", help="base world YAML file (default: hummingbird)")
     parser.add_argument("--trackers", help="comma-separated trackers to fly in each trial "
                         "(default: all of paper, feedforward, tvlqr, replan)")
-    parser.add_argument("--json", type=Path, required=True, help="where to write summary and records")
+    parser.add_argument("--dask", metavar="ADDRESS", help="run the trials on Dask: 'local' starts a "
+                        "LocalCluster of --jobs worker processes, else a running scheduler's address "
+                        "(tcp://host:8786); needs the cluster extra")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--out", type=Path, help="new folder: records.jsonl streamed as trials land, "
+                       "then summary.json, sweep.md and figures")
+    where.add_argument("--resume", type=Path, metavar="DIR", help="finish the sweep in DIR (a folder "
+                       "of --out): run only its missing trials, with the parameters it holds")
+    parser.add_argument("--json", type=Path, help="also (or instead) write the summary and records here")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def summary_table(result):
-    """The per-tracker summary as lines of text (least clearance over the crossings, in cm)."""
-    keys = ("min", "q05", "q25", "median", "q95")
-    lines = [f"{result['trials']} trials, seed {result['seed']}, {result['jobs']} jobs, "
-             f"{result['wall_time_s']:.0f} s wall; pass = no contact, not aborted, every clearance "
-             f">= {result['pass_clearance_m'] * 100:g} cm, at rest in the room beyond, swing settled",
-             f"{'tracker':<12} {'passed':>9} {'95% CI':>9} {'refused':>7} {'aborted':>7} {'touched':>7} "
-             f"{'crossed':>7} " + " ".join(f"{k:>6}" for k in keys) + "  (least clearance, cm)"]
-    for name, s in result["trackers"].items():
-        c = s["least_clearance_m"]
-        low, high = s["pass_rate_95ci"]
-        quantiles = " ".join(f"{c[k] * 100:6.1f}" if c["crossings"] else f"{'-':>6}" for k in keys)
-        lines.append(f"{name:<12} {s['passed']:>4}/{s['trials']:<4} {low * 100:3.0f}-{high * 100:3.0f} % "
-                     f"{s['refused']:>7} {s['aborted']:>7} {s['touched_wall']:>7} {c['crossings']:>7} {quantiles}")
-    lines.append("pass rate by total delay (link + capture latency): " + "; ".join(
-        f"{name} " + ", ".join(f"{b['passed']}/{b['trials']} in {b['delay_s'][0] * 1e3:.0f}-"
-                               f"{b['delay_s'][1] * 1e3:.0f} ms" for b in s["by_total_delay"])
-        for name, s in result["trackers"].items()))
-    for name, s in result["trackers"].items():
-        if s["causes"]:
-            lines.append(f"{name} failures: " + "; ".join(f"{k} x{v}" for k, v in s["causes"].items()))
-    return lines
-
-
-def run(args):
-    if args.trials < 1:
-        raise InputError(f"--trials must be at least 1, got {args.trials}")
-    if args.jobs < 1:
-        raise InputError(f"--jobs must be at least 1, got {args.jobs}")
-    if args.seed < 0:
-        raise InputError(f"--seed must be non-negative, got {args.seed}")
+def _trackers(text):
     from quadload_drake.window_flight import TRACKERS
-    trackers = TRACKERS if args.trackers is None else tuple(dict.fromkeys(args.trackers.split(",")))
+    trackers = TRACKERS if text is None else tuple(dict.fromkeys(text.split(",")))
     unknown = [repr(name) for name in trackers if name not in TRACKERS]
     if unknown:
         raise InputError(f"--trackers: unknown tracker {', '.join(unknown)} "
                          f"(choose from {', '.join(TRACKERS)})")
-    check_file(args.json, "--json")
-    scenario = load_scenario(args.world)
+    return trackers
+
+
+def _new_sweep(args):
+    """The parameters and base world of a sweep given on the command line."""
+    from quadload_drake.sweep import PERTURBATIONS
+    from quadload_drake.sweep_folder import SweepParameters
+    from quadload_drake.world import load_scenario
+    if args.trials is None:
+        raise InputError("--trials N is required (or --resume DIR)")
+    if args.out is None and args.json is None:
+        raise InputError("say where the records go: --out DIR, --json FILE or both")
+    if args.trials < 1:
+        raise InputError(f"--trials must be at least 1, got {args.trials}")
+    seed = 0 if args.seed is None else args.seed
+    if seed < 0:
+        raise InputError(f"--seed must be non-negative, got {seed}")
+    trackers = _trackers(args.trackers)
+    world = args.world or "hummingbird"
+    scenario = load_scenario(world)
     if scenario.lab != scenario.truth:
-        raise InputError(f"sweep: the world file {args.world} has a 'lab:' mapping; a sweep draws the "
+        raise InputError(f"sweep: the world file {world} has a 'lab:' mapping; a sweep draws the "
                          "lab's beliefs itself (measurement errors about the base world)")
-    world = scenario.truth
-    from quadload_drake.sweep import cause_category, sweep
-    print(f"sweep: {args.trials} trials of world {args.world}, seed {args.seed}, {args.jobs} jobs, "
-          f"trackers {', '.join(trackers)} ...", flush=True)
+    if args.out is not None:
+        check_folder(args.out, "--out")
+    return SweepParameters(args.trials, seed, trackers, dict(PERTURBATIONS)), scenario.truth
 
-    def progress(i, record):
-        if "error" in record:
-            verdicts = f"error: {record['error']}"
-        else:
-            verdicts = ", ".join(f"{name} {'pass' if o['passed'] else 'FAIL'} "
-                                 + ("" if o["least_clearance_m"] is None else f"{o['least_clearance_m'] * 100:.1f} cm")
-                                 + ("" if o["passed"] else f" ({cause_category(o['cause'])})")
-                                 for name, o in record["trackers"].items())
-        print(f"  trial {i}/{args.trials} (seed {record['seed']}): {verdicts}", flush=True)
 
-    result = sweep(world, args.trials, seed=args.seed, jobs=args.jobs, trackers=trackers,
-                   progress=progress)
+def run(args):
+    if args.jobs < 1:
+        raise InputError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.resume is not None:
+        given = [f"--{name}" for name in FIXED_BY_THE_FOLDER if getattr(args, name) is not None]
+        if given:
+            raise InputError(f"--resume reads the sweep's parameters from {args.resume}; "
+                             f"{', '.join(given)} cannot be given with it")
+        from quadload_drake.sweep_folder import read
+        parameters, world, done, length = read(args.resume)
+    else:
+        (parameters, world), done, length = _new_sweep(args), [], 0
+    check_file(args.json, "--json")
+    from quadload_drake.executors import executor_name, trial_executor
+    from quadload_drake.progress import TrialBar
+    from quadload_drake.sweep import missing_seeds, sweep, trial_seeds
+    from quadload_drake.sweep_folder import RecordStream, start
+    from quadload_drake.sweep_report import summary_table, write_sweep_report
+    folder = args.out or args.resume
+    ran_on = executor_name(args.jobs, args.dask)
+    todo = len(missing_seeds(trial_seeds(parameters.seed, parameters.trials), done))
+    with trial_executor(args.jobs, args.dask) as executor:  # (an unreachable scheduler: exit 2, nothing written)
+        if args.out is not None:
+            start(args.out, parameters, world)
+        stream = RecordStream(folder, length) if folder is not None else None
+        print(f"sweep: {todo} of {parameters.trials} trials to run, seed {parameters.seed}, on {ran_on}, "
+              f"trackers {', '.join(parameters.trackers)}" + (f", records to {stream.path}" if stream else ""),
+              flush=True)
+        bar = TrialBar(parameters.trials, parameters.trackers, done, quiet=args.quiet)
+
+        def landed(i, record):
+            if stream is not None:
+                stream.write(record)
+            bar.update(record)
+
+        try:
+            result = sweep(world, parameters.trials, seed=parameters.seed, jobs=args.jobs,
+                           trackers=parameters.trackers, executor=executor, progress=landed,
+                           perturbations=parameters.perturbations, done=done)
+        except KeyboardInterrupt:
+            bar.close()
+            if stream is not None:
+                print(f"sweep: interrupted; {len(done) + stream.written} of {parameters.trials} records "
+                      f"kept in {stream.path} (go on with --resume {folder})", file=sys.stderr)
+            raise
+        finally:
+            bar.close()
+            if stream is not None:
+                stream.close()
+    result["executor"] = ran_on
     for line in summary_table(result):
         print(line)
-    write_text_atomically(args.json, json_text(result))
-    print(f"  report: {args.json}")
+    if folder is not None:
+        write_sweep_report(folder, result)
+        print(f"  report: {folder}/ (records.jsonl, summary.json, sweep.md, figures)")
+    if args.json is not None:
+        write_text_atomically(args.json, json_text(result))
+        print(f"  report: {args.json}")
     return 0
