@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip("distributed", reason='Dask is the optional cluster extra: pip install ".[cluster]"')
 
-from quadload_drake import cli  # noqa: E402  (after the skip)
+from quadload_drake import cli, executors  # noqa: E402  (after the skip)
 from quadload_drake.sweep_folder import RECORDS  # noqa: E402
 
 
@@ -42,3 +42,12 @@ def test_a_local_dask_cluster_gives_the_pools_records(tmp_path):
     assert_close(by_seed(dask), by_seed(pool))
     summary = json.loads((tmp_path / "dask" / "summary.json").read_text())
     assert summary["executor"] == "Dask LocalCluster, 2 worker processes"
+
+
+def test_an_unreachable_scheduler_is_bad_input_and_nothing_is_written(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(executors, "CONNECT_TIMEOUT_S", 1)
+    out = tmp_path / "A"
+    assert cli.main(["sweep", "--trials", "2", "--dask", "tcp://127.0.0.1:9", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "cannot reach the Dask scheduler" in err
+    assert not out.exists()

@@ -31,11 +31,11 @@ def add_arguments(parser):
                         "LocalCluster of --jobs worker processes, else a running scheduler's address "
                         "(tcp://host:8786); needs the cluster extra")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--out", type=Path, help="new folder: records.jsonl streamed as trials land, "
+    where.add_argument("--out", type=Path, metavar="DIR", help="new folder: records.jsonl streamed as trials land, "
                        "then summary.json, sweep.md and figures")
     where.add_argument("--resume", type=Path, metavar="DIR", help="finish the sweep in DIR (a folder "
                        "of --out): run only its missing trials, with the parameters it holds")
-    parser.add_argument("--json", type=Path, help="also (or instead) write the summary and records here")
+    parser.add_argument("--json", type=Path, metavar="FILE", help="also (or instead) write the summary and records here")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
