@@ -8,8 +8,10 @@ with one thread each; any other address is a running scheduler (``tcp://host:878
 
 import concurrent.futures
 import contextlib
+import logging
 import multiprocessing
 import signal
+import threading
 
 from quadload_drake.errors import InputError
 
@@ -49,12 +51,28 @@ def _distributed():
 
 
 @contextlib.contextmanager
+def _interrupts_ignored():
+    """Ctrl-C ignored while child processes start, which inherit that (a LocalCluster's workers,
+    whose start-up this module does not control): the sweep alone stops them."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
 def _dask(address, jobs):
     distributed = _distributed()
     with contextlib.ExitStack() as stack:
         if address == "local":
-            cluster = stack.enter_context(distributed.LocalCluster(
-                n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None))
+            with _interrupts_ignored():  # (its workers' warnings about cancelled trials: silenced)
+                cluster = stack.enter_context(distributed.LocalCluster(
+                    n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                    silence_logs=logging.ERROR))
             address = cluster.scheduler_address
         try:
             client = stack.enter_context(distributed.Client(address, timeout=CONNECT_TIMEOUT_S))
