@@ -233,8 +233,10 @@ def missing_seeds(seeds, done):
     """The seeds of ``seeds`` that no record of ``done`` answers, in order (a seed drawn twice
     is the same trial twice, so it needs two records). A record of another sweep is a ValueError."""
     left = Counter(r["seed"] for r in done)
-    if left - Counter(seeds):
-        raise ValueError(f"records of seeds {sorted(left - Counter(seeds))} are not trials of this sweep")
+    foreign = sorted((left - Counter(seeds)).elements())
+    if foreign:
+        raise ValueError(f"{len(foreign)} records (seeds {', '.join(map(str, foreign[:3]))}"
+                         f"{', ...' if len(foreign) > 3 else ''}) are not trials of this sweep")
     todo = []
     for s in seeds:
         if left[s]:

@@ -167,6 +167,16 @@ def test_out_on_a_folder_with_something_in_it_is_refused_not_overwritten(tmp_pat
     assert [p.name for p in folder.iterdir()] == ["records.jsonl"] and (folder / RECORDS).read_text() == "mine\n"
 
 
+def test_resume_on_records_of_another_sweep_is_bad_input(inline, tmp_path, capsys):
+    out = tmp_path / "A"
+    assert cli.main(sweep_args("--out", str(out), trials=2)) == 0
+    (out / "sweep.json").write_text((out / "sweep.json").read_text().replace('"seed": 4', '"seed": 5'))
+    capsys.readouterr()
+    before = (out / RECORDS).read_bytes()
+    assert cli.main(["sweep", "--resume", str(out)]) == 2
+    assert "not trials of this sweep" in one_line_error(capsys) and (out / RECORDS).read_bytes() == before
+
+
 @pytest.mark.parametrize("argv, why", [
     (["--trials", "3"], "--out DIR, --json FILE"),
     (["--out", "X"], "--trials N is required"),

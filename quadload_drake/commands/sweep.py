@@ -94,7 +94,10 @@ def run(args):
     from quadload_drake.sweep_report import summary_table, write_sweep_report
     folder = args.out or args.resume
     ran_on = executor_name(args.jobs, args.dask)
-    todo = len(missing_seeds(trial_seeds(parameters.seed, parameters.trials), done))
+    try:
+        todo = len(missing_seeds(trial_seeds(parameters.seed, parameters.trials), done))
+    except ValueError as e:  # (a records.jsonl beside another sweep's sweep.json)
+        raise InputError(f"--resume {folder}: {e}") from None
     with trial_executor(args.jobs, args.dask) as executor:  # (an unreachable scheduler: exit 2, nothing written)
         if args.out is not None:
             start(args.out, parameters, world)
