@@ -172,7 +172,8 @@ def wilson_interval(passed, n, z=1.96):
     p = passed / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # (it holds p; rounding alone could put an end a hair inside it, as at 6 of 6)
+    return max(0.0, min(centre - half, p)), min(1.0, max(centre + half, p))
 
 
 # Short names of the draws, for tables and figures.

@@ -134,6 +134,10 @@ def test_wilson_interval_brackets_the_rate():
     low, high = wilson_interval(95, 100)
     assert low < 0.95 < high
     np.testing.assert_allclose((low, high), (0.8882, 0.9785), atol=1e-4)  # Wilson (1927) by hand
+    for n in range(1, 60):  # the rate itself is inside, to the last bit (6/6 rounded out once)
+        for passed in range(n + 1):
+            low, high = wilson_interval(passed, n)
+            assert low <= passed / n <= high, (passed, n)
 
 
 def test_sweep_runs_the_derived_seeds_on_the_given_executor(monkeypatch):

@@ -102,6 +102,16 @@ def test_the_draw_figure_names_the_draw_the_clearance_follows(monkeypatch):
     assert "link" in ax.get_title() and "-1.00" in ax.get_title()
 
 
+def test_the_delay_figure_draws_bins_that_all_passed(monkeypatch):
+    """Six of six in a bin: its interval ends at 100 %, never an error bar below zero length."""
+    from quadload_drake.sweep_report import pass_rate_by_delay_figure
+    records = [{"seed": s, "draws": {"command_link.delay_s": 0.01}, "trackers": {"paper": {
+        "passed": True, "refused": False, "aborted": False, "contacts": 0, "cause": None,
+        "least_clearance_m": 0.05}}} for s in range(6)]
+    summary = sweep_module.summarise(records, ("paper",))
+    pass_rate_by_delay_figure({"trials": 6, "trackers": summary})
+
+
 def test_a_killed_sweep_resumed_has_the_records_of_one_that_ran_through(inline, tmp_path):
     """SIGKILL mid-sweep (the real pool, two workers), a record cut short as a kill mid-write
     leaves it; --resume reads the parameters back, reruns the missing and the cut trial."""
