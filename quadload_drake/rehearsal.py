@@ -12,7 +12,8 @@ edge's more by δ (exactly where the nearest wall point is on an edge's face, by
 a corner: a distance is 1-Lipschitz); the balanced altitude equalises them (δ capped at
 MAX_SHIFT_M), and the flight there is flown, not extrapolated. It is time-invariant too: in a
 noise-free hover at rest nothing changes, so a rehearsal's swing-up starts after
-REHEARSAL_HOVER_S instead of the mission's ``mission.start`` (the same clearances to 1e-12).
+REHEARSAL_HOVER_S instead of the mission's ``mission.start`` when that moves every event by whole
+periods (the same clearances to 1e-9).
 ``rehearse`` flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
 much while the quad catches up with the load, ``systems/mode_switcher.py``, so it crosses lower
 than the load did — what lets a gap narrower than the tilted hanging system pass; a dive that
@@ -31,14 +32,14 @@ import numpy as np
 from quadload_drake.systems.clearance import BODIES, balancing_shift
 from quadload_drake.systems.plant import load_position
 from quadload_drake.trackers import ReplanTracker
-from quadload_drake.window_flight import fly_window_dives
+from quadload_drake.window_flight import event_periods, fly_window_dives, whole_multiple
 from quadload_drake.world import Scenario, replace_field
 
 __all__ = ["Rehearsal", "rehearsal_world", "rehearse", "DIVES", "GROUND_CLEARANCE_M",
-           "REHEARSED_AFTER_TF_S", "REHEARSAL_HOVER_S", "MAX_SHIFT_M"]
+           "REHEARSED_AFTER_TF_S", "REHEARSAL_HOVER_S", "rehearsal_hover", "MAX_SHIFT_M"]
 
 REHEARSED_AFTER_TF_S = 2.0  # s: flown this long after t_F (stage III and the stop's start)
-REHEARSAL_HOVER_S = 0.2     # s: stage I of a rehearsal (ten command periods)
+REHEARSAL_HOVER_S = 0.2     # s: stage I of a rehearsal (ten command periods at 50 Hz)
 MAX_SHIFT_M = 0.1           # m: the balancing moves the altitude by at most this
 BLIND_SHIFT_M = 0.05        # m: the move when only one edge was ever near
 DIVES = (0.0, 0.25, 0.5)    # m: stage-III dives a narrow gap may use, gentlest first (the
@@ -72,12 +73,21 @@ def rehearsal_world(lab):
     return replace_field(replace_field(lab, "motion_capture.noise_std", 0.0), "gust.peak_speed", 0.0)
 
 
+def rehearsal_hover(lab):
+    """The rehearsal's stage I (s): REHEARSAL_HOVER_S where cutting the mission's hover to it
+    moves every event by whole periods (so the flight is the same, shifted), else the mission's."""
+    cut = lab.mission.start - REHEARSAL_HOVER_S
+    if cut >= 0.0 and all(whole_multiple(cut, period) for period in event_periods(lab)):
+        return REHEARSAL_HOVER_S
+    return lab.mission.start
+
+
 def _flights(lab, plan, loes, z, dives, tracker, replanner):
     """The rehearsal flights at ``z``, one per dive, lazily (``fly_window_dives``)."""
-    lab = replace_field(lab, "mission.start", REHEARSAL_HOVER_S)
+    hover = rehearsal_hover(lab)
+    lab = replace_field(lab, "mission.start", hover)
     return zip(dives, fly_window_dives(Scenario(rehearsal_world(lab), lab), plan, loes, z, dives,
-                                       tracker, REHEARSAL_HOVER_S + plan.tf + REHEARSED_AFTER_TF_S,
-                                       replanner))
+                                       tracker, hover + plan.tf + REHEARSED_AFTER_TF_S, replanner))
 
 
 def _rehearsal(lab, record, z, dive, flights, replanner):

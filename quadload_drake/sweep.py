@@ -25,8 +25,7 @@ from scipy.stats import binomtest, spearmanr
 
 from quadload_drake.executors import trial_executor
 from quadload_drake.mission import PASS_CLEARANCE_M, trial
-from quadload_drake.world import TRACKERS
-from quadload_drake.world import Scenario, get_field, replace_field, validate, world_to_yaml
+from quadload_drake.world import TRACKERS, Scenario, get_field, replace_field, validate, world_to_yaml
 
 __all__ = ["PERTURBATIONS", "MEASUREMENT_ERRORS", "perturbed_scenario", "run_trial", "trial_seeds", "cause_category",
            "wilson_interval", "DRAW_LABELS", "rank_correlations", "summarise", "missing_seeds", "sweep", "QUANTILES"]

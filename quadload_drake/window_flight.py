@@ -13,6 +13,7 @@ from pydrake.systems.primitives import VectorLogSink
 from quadload_drake.planning.terminal import plan_stop
 from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import ModeSwitcher
+from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.systems.plant import hover_state
 from quadload_drake.trackers import ReplanTracker, actuation_latency, stop_gains, tracker_gains
 from quadload_drake.vehicle import (VehicleHandles, add_vehicle, configure, end_time, log_port,
@@ -20,10 +21,11 @@ from quadload_drake.vehicle import (VehicleHandles, add_vehicle, configure, end_
 from quadload_drake.world import as_scenario
 
 __all__ = ["WindowFlightHandles", "build_window_flight", "fly_window", "fly_window_dives",
-           "flight_duration"]
+           "flight_duration", "event_periods", "whole_multiple", "on_event_grid"]
 
-EVENT_GRID_S = 0.001  # s: every event of a window flight is on a whole millisecond (periods of
-                      # 5, 10 and 20 ms, offsets of 0, 1 and 2 ms), so half one is between events
+EVENT_GRID_S = 0.001  # s: the events of a default window flight are on whole milliseconds
+                      # (periods of 5, 10 and 20 ms, offsets of 0, 1 and 2 ms): half one is
+                      # between events (``on_event_grid`` checks a world's)
 PASS_TIME_S = 2.0       # s: flown after t_F for the pass (stage III), before ``mission.settle``
 
 
@@ -40,6 +42,25 @@ class WindowFlightHandles(VehicleHandles):
                 "clearance": self.clearance.report(self.clearance.GetMyContextFromRoot(context)),
                 "abort_reason": self.mode_switcher.abort_reason(
                     self.mode_switcher.GetMyContextFromRoot(context))}
+
+
+def event_periods(world):
+    """The periods (s) of a flight's periodic events in ``world``: the onboard loop, the capture,
+    the command link and the delay lines (their offsets are whole milliseconds)."""
+    return (1.0 / world.attitude_loop.rate_hz, 1.0 / world.motion_capture.rate_hz,
+            1.0 / world.command_link.rate_hz, DELAY_TICK)
+
+
+def whole_multiple(duration, period):
+    """Whether ``duration`` is a whole number of ``period`` (to rounding)."""
+    return abs(duration / period - round(duration / period)) < 1e-9
+
+
+def on_event_grid(scenario):
+    """Whether every periodic event of the scenario's flights is on a whole ``EVENT_GRID_S``."""
+    scenario = as_scenario(scenario)
+    return all(whole_multiple(period, EVENT_GRID_S)
+               for world in (scenario.truth, scenario.lab) for period in event_periods(world))
 
 
 def flight_duration(world, plan):
@@ -100,9 +121,15 @@ def fly_window(scenario, plan, loes, z_cruise, tracker=None, duration=None, repl
 def fly_window_dives(scenario, plan, loes, z_cruise, dives, tracker=None, duration=None,
                      replanner=None):
     """The window pass flown once per stage-III dive of ``dives``: one flight until just before
-    stage III (where a dive first acts), its context then cloned and flown on with each dive.
-    Yields each dive's :class:`FlightRecord` in turn (lazily: a caller may stop at the first
-    that suffices); arguments as for :func:`fly_window`."""
+    stage III (where a dive first acts), its context then cloned and flown on with each dive
+    (between two events; a world whose events are off the millisecond grid flies each dive
+    whole). Yields each dive's :class:`FlightRecord` in turn (lazily: a caller may stop at the
+    first that suffices); arguments as for :func:`fly_window`."""
+    scenario = as_scenario(scenario)
+    if not on_event_grid(scenario):
+        for dive in dives:
+            yield fly_window(scenario, plan, loes, z_cruise, tracker, duration, replanner, dive)
+        return
     diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner,
                                            dives[0])
     world, switcher = handles.world, handles.mode_switcher

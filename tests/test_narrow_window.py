@@ -11,9 +11,9 @@ import pytest
 from quadload_drake import cli
 from quadload_drake.loes import Loes
 from quadload_drake.mission import PASS_CLEARANCE_M, evaluate_flight, plan_mission
-from quadload_drake.rehearsal import (REHEARSAL_HOVER_S, REHEARSED_AFTER_TF_S, rehearsal_world,
-                                      rehearse)
-from quadload_drake.window_flight import fly_window, fly_window_dives
+from quadload_drake.rehearsal import (REHEARSAL_HOVER_S, REHEARSED_AFTER_TF_S, rehearsal_hover,
+                                      rehearsal_world, rehearse)
+from quadload_drake.window_flight import fly_window, fly_window_dives, on_event_grid
 from quadload_drake.world import Scenario, World, replace_field
 
 NOMINAL_LOES = Loes(K=-0.976, wn=3.11, zeta=0.006)   # as identified on the hummingbird world
@@ -80,6 +80,16 @@ def test_the_rehearsal_is_time_invariant_in_its_hover(narrow):
                    for lab in (replace_field(world, "mission.start", REHEARSAL_HOVER_S), world))
     for edge, least in full.clearance["min_clearance_by_edge_m"].items():
         assert short.clearance["min_clearance_by_edge_m"][edge] == pytest.approx(least, abs=1e-9)
+
+
+def test_the_short_hover_and_the_branching_are_used_only_on_their_event_grids():
+    """A rehearsal's hover is cut only by whole periods of every event, and dives are branched
+    only where every event is on the millisecond grid; other worlds fly the whole of each."""
+    world = World()
+    assert rehearsal_hover(world) == REHEARSAL_HOVER_S and on_event_grid(world)
+    at_24_hz = replace_field(world, "command_link.rate_hz", 24.0)   # 2.8 s is 67.2 periods
+    assert rehearsal_hover(at_24_hz) == world.mission.start
+    assert not on_event_grid(replace_field(world, "attitude_loop.rate_hz", 400.0))
 
 
 def test_flights_branched_before_stage_three_are_the_flights_flown_whole(narrow):

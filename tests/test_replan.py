@@ -203,3 +203,14 @@ def test_bounds_hold_when_they_bind(pendulum_plan, replanner, solver):
     x = result.states[:, :4]
     assert np.all(x <= np.array(SPEC.x_max) + 1e-6) and np.all(x >= np.array(SPEC.x_min) - 1e-6)
     assert result.cuts > 0  # a state bound (y_Q ≤ 2 m, y_e ≤ 0.7 m) was active too
+
+
+def test_a_prediction_that_carries_the_load_past_the_cable_is_no_state_to_solve_from(replanner):
+    """Eq 7 ends at |y_e| = L: a prediction swung out past it is NaN (not a complex number, not a
+    crash), and a re-solve from it is refused, which the tracker counts as a failed one."""
+    xi = [0.0, 0.0, 0.99 * replanner.length, 2.0, 0.0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        beyond = replanner.predict(xi, replanner.lead, replanner.lead + 0.05, lambda t: 0.0)
+    assert beyond.dtype == float and np.isnan(beyond[2])
+    with pytest.raises(InputError):
+        replanner.solve(0, beyond)

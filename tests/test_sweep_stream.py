@@ -25,7 +25,10 @@ from sweep_doubles import InlineExecutor, cheap_trial
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
 # The verb in a child process with the cheap trial, on the real process pool.
-CHILD = ("import sys; sys.path.insert(0, sys.argv.pop(1)); import sweep_doubles, quadload_drake.sweep as s; "
+# The sweep verb in a child process with the cheap trial. Ctrl-C reaches it as at a terminal: a
+# test run started in the background has SIGINT ignored, and its children would inherit that.
+CHILD = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+         "sys.path.insert(0, sys.argv.pop(1)); import sweep_doubles, quadload_drake.sweep as s; "
          "s.run_trial = sweep_doubles.cheap_trial; from quadload_drake import cli; sys.exit(cli.main(sys.argv[1:]))")
 
 

@@ -136,13 +136,14 @@ class _Dynamics:
 
     def __init__(self, loes, length, lag, model):
         self.wn2, self.damp, self.K = loes.wn ** 2, 2 * loes.zeta * loes.wn, loes.K
-        self.L2, self.lag, self.pendulum = length ** 2, lag, model == "pendulum"
+        # (a numpy scalar: beyond the cable, on floats as on arrays, the rates are NaN, not complex)
+        self.L2, self.lag, self.pendulum = np.float64(length ** 2), lag, model == "pendulum"
 
     def rates(self, v_q, y, v, a, c):
         """ξ̇ from ξ's components (floats or arrays alike): (ẏ_Q, ÿ_Q, ẏ_e, ÿ_e, ȧ)."""
         if self.pendulum:
             q = 1.0 - y * y / self.L2                     # cos²θ
-            ydd = (-self.wn2 * y * q ** 0.5 - self.damp * v + self.K * a * q
+            ydd = (-self.wn2 * y * np.sqrt(q) - self.damp * v + self.K * a * q
                    - y * v * v / (self.L2 * q))
         else:
             ydd = -self.wn2 * y - self.damp * v + self.K * a

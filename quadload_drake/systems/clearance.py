@@ -323,7 +323,7 @@ def past_the_wall(world, y_q, y_p):
 
 def body_geometry(world, x):
     """The bodies' shapes at state ``x`` (m): quad corners (4×2), cable ends (2×2), load circle."""
-    y, z, phi, th, r = np.asarray(x, dtype=float)[:5]
+    y, z, phi = np.asarray(x, dtype=float)[:3]
     u = np.array([math.cos(phi), math.sin(phi)])
     v = np.array([-u[1], u[0]])
     arm, half = world.quadrotor.arm_length, 0.5 * world.quadrotor.body_height
