@@ -18,10 +18,10 @@ from quadload_drake.systems.plant import hover_state
 from quadload_drake.trackers import ReplanTracker, actuation_latency, stop_gains, tracker_gains
 from quadload_drake.vehicle import (VehicleHandles, add_vehicle, configure, end_time, log_port,
                                     record_of, simulate, start_simulation, vehicle_parts)
-from quadload_drake.world import as_scenario
+from quadload_drake.world import as_scenario, whole_multiple
 
 __all__ = ["WindowFlightHandles", "build_window_flight", "fly_window", "fly_window_dives",
-           "flight_duration", "event_periods", "whole_multiple", "on_event_grid"]
+           "flight_duration", "event_periods", "on_event_grid"]
 
 EVENT_GRID_S = 0.001  # s: the events of a default window flight are on whole milliseconds
                       # (periods of 5, 10 and 20 ms, offsets of 0, 1 and 2 ms): half one is
@@ -49,11 +49,6 @@ def event_periods(world):
     the command link and the delay lines (their offsets are whole milliseconds)."""
     return (1.0 / world.attitude_loop.rate_hz, 1.0 / world.motion_capture.rate_hz,
             1.0 / world.command_link.rate_hz, DELAY_TICK)
-
-
-def whole_multiple(duration, period):
-    """Whether ``duration`` is a whole number of ``period`` (to rounding)."""
-    return abs(duration / period - round(duration / period)) < 1e-9
 
 
 def on_event_grid(scenario):

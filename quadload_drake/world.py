@@ -26,8 +26,8 @@ __all__ = [
     "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
     "Chirp", "PositionGains", "Gust", "Window", "Mission", "Simulation", "World", "Scenario",
     "as_scenario", "load_scenario", "load_world", "world_to_yaml", "scenario_to_yaml",
-    "lab_differences", "check_keys", "get_field", "replace_field", "GRAVITY", "TF_MAX_S",
-    "TRACKERS", "PLANNING_MODELS", "TERMINALS", "INTEGRATORS",
+    "lab_differences", "check_keys", "get_field", "replace_field", "whole_multiple", "GRAVITY",
+    "TF_MAX_S", "TRACKERS", "PLANNING_MODELS", "TERMINALS", "INTEGRATORS",
 ]
 
 GRAVITY = 9.81  # m/s², standard gravity rounded as in the paper's Eq 20 use.
@@ -215,6 +215,11 @@ class Scenario:
     lab: World
 
 
+def whole_multiple(duration, period):
+    """Whether ``duration`` is a whole number of ``period`` (to rounding)."""
+    return abs(duration / period - round(duration / period)) < 1e-9
+
+
 def as_scenario(world_or_scenario) -> Scenario:
     """A scenario as it is, or a world that the lab knows exactly (truth and belief the same)."""
     if isinstance(world_or_scenario, Scenario):
@@ -300,7 +305,7 @@ def validate(world: World) -> World:
             raise InputError(f"'{path}' must be one of {', '.join(choices)}, got {get_field(world, path)!r}")
     m = world.mission
     period = 1.0 / world.command_link.rate_hz
-    if abs(m.start / period - round(m.start / period)) > 1e-9:
+    if not whole_multiple(m.start, period):
         raise InputError(f"'mission.start' = {m.start} s must be a whole number of command periods "
                          f"({period:g} s): the swing-up starts on a command tick")
     if not m.hover_beyond_m < m.stop_room_m + 0.5 * world.window.thickness:
