@@ -24,7 +24,7 @@ from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
 from quadload_drake.systems.plant import PlantState, swing_offset
 from quadload_drake.rehearsal import DIVES
-from quadload_drake.verdict import PASS_CLEARANCE_M, preflight, refused_outcome
+from quadload_drake.verdict import PASS_CLEARANCE_M, fit_check, preflight, refused_outcome
 from quadload_drake.window_flight import fly_window
 from quadload_drake.world import TRACKERS, as_scenario
 
@@ -128,6 +128,10 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
     start = time.perf_counter()
     terminal = terminal or world.mission.terminal
     model = world.mission.planning_model
+    *_, fits, reason = fit_check(world)
+    if not fits:   # (geometry alone: no plan can pass, so none is searched for)
+        return MissionPlan(None, None, math.nan, terminal, math.nan, time.perf_counter() - start,
+                           refusal=reason)
     if terminal == "paper":
         spec = _spec(world, PAPER_XF, terminal)
         candidates = [(spec, centred_altitude(world, PAPER_XF[2]), math.nan)]

@@ -3,6 +3,9 @@
 Every check reads the lab's world (its window, cable, vehicle and mission) and the identified
 LOES, never the simulated truth:
 
+    fit        the gap against the thinnest body's height (the quad's min(body_height, 2·arm),
+               its least vertical extent at any roll; the load's 2·radius) plus the required
+               clearance above and below it: geometry alone, judged before any planning;
     tilt       the plan's largest |ÿ_r| against g·tan φ_max, the onboard loop's roll limit;
     thrust     the thrust the plan asks for, m·√(ÿ_r² + g²) with m the weighed quad and load,
                against THRUST_SHARE of the rotors' 4·f_max (the rest is the attitude loop's);
@@ -27,7 +30,7 @@ import numpy as np
 from quadload_drake.planning.terminal import CLEARANCE_ENOUGH, predict_passage, stop_accel
 from quadload_drake.rehearsal import GROUND_CLEARANCE_M, rehearse
 
-__all__ = ["Verdict", "preflight", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
+__all__ = ["Verdict", "fit_check", "preflight", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
 
 PASS_CLEARANCE_M = 0.02  # m: a pass counts when every body clears every edge by this much.
 THRUST_SHARE = 0.9       # of the rotors' total thrust a plan may ask for (10 % left for attitude)
@@ -57,6 +60,22 @@ class Verdict:
                 "rehearsal": None if self.rehearsal is None else self.rehearsal.summary()}
 
 
+def fit_check(lab):
+    """The fit check, (value, limit, ok, reason): the gap's height against what the bodies need to
+    pass with the required clearance to both edges. The quad's box, rolled by φ, spans
+    2·arm·|sin φ| + body_height·cos φ in z, at least min(body_height, 2·arm); the load spans
+    2·radius; a pass needs the larger plus twice the required clearance. Necessary, not
+    sufficient: a gap refused here cannot be passed by any plan."""
+    q, w = lab.quadrotor, lab.window
+    required = PASS_CLEARANCE_M + lab.mission.clearance_allowance_m
+    quad, load = min(q.body_height, 2.0 * q.arm_length), 2.0 * lab.load.radius
+    body, name = (quad, "quad") if quad >= load else (load, "load")
+    need = body + 2.0 * required
+    reason = (f"the gap is {w.gap_height * 100:.1f} cm high, but the {name} ({body * 100:.1f} cm at its thinnest) "
+              f"with the {required * 100:g} cm required clearance above and below needs {need * 100:.1f} cm")
+    return w.gap_height, need, w.gap_height >= need, reason
+
+
 def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0,)):
     """Judge flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
     lab's world ``lab`` and the identified ``loes``. Once the other checks pass, the pass is
@@ -72,7 +91,9 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
     thrust_max = THRUST_SHARE * 4.0 * lab.quadrotor.rotor_thrust_max
     passage = predict_passage(lab, loes, plan, z_cruise)
     required = PASS_CLEARANCE_M + lab.mission.clearance_allowance_m
+    *fit, fit_reason = fit_check(lab)
     checks = {
+        "fit": tuple(fit),
         "tilt": (accel, tilt_accel, accel <= tilt_accel),
         "thrust": (thrust, thrust_max, thrust <= thrust_max),
         "room": (1.0 if passage.stop is not None else 0.0, 1.0, passage.stop is not None),
@@ -86,6 +107,7 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
                             rehearsal.lowest_load_m >= GROUND_CLEARANCE_M)
         checks["clearance"] = (least, required, required <= least < math.inf)
     reasons = {
+        "fit": fit_reason,
         "tilt": f"the plan asks for {accel:.2f} m/s² but the tilt limit "
                 f"{lab.quadrotor.tilt_max:.2f} rad allows {tilt_accel:.2f} m/s²",
         "thrust": f"the plan asks for {thrust:.2f} N of thrust, beyond {thrust_max:.2f} N "

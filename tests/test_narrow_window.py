@@ -11,6 +11,9 @@ import pytest
 from quadload_drake import cli
 from quadload_drake.loes import Loes
 from quadload_drake.mission import PASS_CLEARANCE_M, evaluate_flight, plan_mission
+from quadload_drake.systems.clearance import clearances
+from quadload_drake.systems.plant import PlantState
+from quadload_drake.verdict import fit_check
 from quadload_drake.rehearsal import (REHEARSAL_HOVER_S, REHEARSED_AFTER_TF_S, rehearsal_hover,
                                       rehearsal_world, rehearse)
 from quadload_drake.window_flight import fly_window, fly_window_dives, on_event_grid
@@ -131,6 +134,32 @@ def test_a_gap_that_cannot_be_passed_is_refused_before_stage_two(tmp_path):
     outcome = json.loads(out.read_text())
     assert outcome["refused"] and outcome["min_clearance_m"] is None
     assert "rehearsed least clearance" in outcome["reason"]
+
+
+@pytest.mark.parametrize("roll", [0.0, 0.3, -0.6])
+def test_the_fit_limit_is_the_gap_a_level_quad_clears_by_the_required_margin(roll):
+    """In a gap as high as the fit check's limit, the quad level at the gap's middle clears both
+    edges by exactly the required margin; rolled, it clears by less (the limit is necessary)."""
+    world = gap(0.8)
+    required = PASS_CLEARANCE_M + world.mission.clearance_allowance_m
+    _, need, _, _ = fit_check(world)
+    world = gap(need)
+    x = PlantState(np.zeros(10))
+    x.y_Q, x.z_Q, x.phi = world.window.wall_y, world.window.gap_bottom + 0.5 * need, roll
+    x.r, x.theta = world.cable.length, np.pi / 2   # the cable and load held out of the wall's way
+    quad = clearances(world, x[:])[0]
+    if roll == 0.0:
+        assert quad == pytest.approx(required, abs=1e-9)
+    else:
+        assert quad < required
+    assert fit_check(gap(need))[2] and not fit_check(gap(need - 1e-3))[2]
+
+
+def test_a_gap_no_body_fits_is_refused_before_any_plan_is_searched():
+    """A 0.15 m gap: refused by the fit check, with its numbers, and nothing planned."""
+    chosen = plan_mission(gap(0.15), NOMINAL_LOES)
+    assert chosen.refused and chosen.plan is None and chosen.verdict is None
+    assert "15.0 cm high" in chosen.refusal and "20.0 cm" in chosen.refusal
 
 
 def test_a_pass_that_brings_the_load_near_the_ground_is_refused(tmp_path):
