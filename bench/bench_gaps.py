@@ -8,7 +8,7 @@ written to DIR/gap<h, 2 decimals>.json; a gap whose file is already there is rea
 give the same records). Prints, per gap, the passes (>= 2 cm) with the 95 % Wilson interval, the
 refusals before take-off, the flights that touched the wall, the least clearance of the flown
 ones, the rehearsal's error (rehearsed minus flown least clearance) and the stage-III dives
-chosen; draws DIR/pass_rate_vs_gap.png.
+chosen; draws DIR/pass_rate_vs_gap.png. A gap's trials show the sweep's progress bar on a terminal.
 """
 
 import argparse
@@ -19,6 +19,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from quadload_drake.outputs import json_text, write_text_atomically
+from quadload_drake.progress import TrialBar
 from quadload_drake.sweep import sweep
 from quadload_drake.world import World, replace_field
 
@@ -31,7 +32,12 @@ def run_gap(height, trials, jobs, seed, out):
         return json.loads(path.read_text())
     world = replace_field(World(), "window.gap_height", height)
     tracker = world.mission.tracker
-    result = sweep(world, trials, seed=seed, jobs=jobs, trackers=(tracker,))
+    bar = TrialBar(trials, (tracker,))   # (on stderr, when it is a terminal)
+    try:
+        result = sweep(world, trials, seed=seed, jobs=jobs, trackers=(tracker,),
+                       progress=lambda i, record: bar.update(record))
+    finally:
+        bar.close()
     write_text_atomically(path, json_text(result))
     return result
 
