@@ -127,7 +127,7 @@ def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,)
                                                     replanner), start=1):
         flown = _rehearsal(lab, record, z_cruise, dive, count, replanner)
         shift, expected = _balanced(flown) if balance else (0.0, flown.least_clearance_m)
-        grounded = flown.lowest_load_m + min(shift, 0.0) < GROUND_CLEARANCE_M
+        grounded = flown.lowest_load_m + shift < GROUND_CLEARANCE_M  # (z + δ lifts the load by δ)
         if best is None or (not grounded and expected > best[2]):
             best = (flown, shift, -math.inf if grounded else expected)
         if not grounded and expected >= enough:

@@ -12,9 +12,10 @@ from quadload_drake import cli
 from quadload_drake.loes import Loes
 from quadload_drake.mission import PASS_CLEARANCE_M, evaluate_flight, plan_mission
 from quadload_drake.systems.clearance import clearances
-from quadload_drake.systems.plant import PlantState
-from quadload_drake.verdict import fit_check
-from quadload_drake.rehearsal import (REHEARSAL_HOVER_S, REHEARSED_AFTER_TF_S, rehearsal_hover,
+from quadload_drake.systems.plant import PlantState, load_position
+from quadload_drake.planning.terminal import CLEARANCE_ENOUGH
+from quadload_drake.verdict import REHEARSAL_CUSHION_M, fit_check
+from quadload_drake.rehearsal import (GROUND_CLEARANCE_M, REHEARSAL_HOVER_S, REHEARSED_AFTER_TF_S, rehearsal_hover,
                                       rehearsal_world, rehearse)
 from quadload_drake.window_flight import fly_window, fly_window_dives, on_event_grid
 from quadload_drake.world import Scenario, World, replace_field
@@ -69,6 +70,27 @@ def test_the_rehearsal_is_translation_invariant_in_altitude(narrow):
     edges = [flight.clearance["min_clearance_by_edge_m"] for flight in (low, high)]
     assert -delta - 1e-9 <= edges[1]["upper"] - edges[0]["upper"] < 0.0
     assert 0.0 < edges[1]["lower"] - edges[0]["lower"] <= delta + 1e-9
+    lowest = [np.min(load_position(flight.state)[1]) for flight in (low, high)]
+    assert lowest[1] - lowest[0] == pytest.approx(delta, abs=1e-4)   # (what the ground check uses)
+
+
+def test_a_dive_the_balancing_climb_lifts_off_the_ground_is_taken():
+    """0.7 m: the mission takes the 0.5 m dive. Rehearsed from an altitude where that dive brings
+    the load 1 cm under the ground margin, it is still taken: the balancing then climbs by more
+    than that, and the climb lifts the load's lowest point by exactly as much (translation
+    invariance), so the dive is judged at the altitude it will fly."""
+    world = gap(0.7)
+    chosen = plan_mission(world, NOMINAL_LOES)
+    taken = chosen.verdict.rehearsal
+    assert chosen.verdict.go and taken.dive_m == 0.5 and taken.lowest_load_m >= GROUND_CLEARANCE_M
+    start = taken.z_cruise - (taken.lowest_load_m - GROUND_CLEARANCE_M) - 0.01
+    required = PASS_CLEARANCE_M + world.mission.clearance_allowance_m
+    again = rehearse(world, chosen.plan, NOMINAL_LOES, start, dives=(0.25, 0.5), required=required,
+                     enough=max(required + REHEARSAL_CUSHION_M, CLEARANCE_ENOUGH))
+    assert again.dive_m == 0.5 and again.z_cruise > start
+    at_start = taken.lowest_load_m - (taken.z_cruise - start)   # 1 cm under the margin
+    assert again.lowest_load_m == pytest.approx(at_start + again.z_cruise - start, abs=1e-4)
+    assert again.lowest_load_m >= GROUND_CLEARANCE_M and again.least_clearance_m >= required
 
 
 def test_the_rehearsal_is_time_invariant_in_its_hover(narrow):
