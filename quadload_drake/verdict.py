@@ -30,7 +30,7 @@ import numpy as np
 from quadload_drake.planning.terminal import CLEARANCE_ENOUGH, predict_passage, stop_accel
 from quadload_drake.rehearsal import GROUND_CLEARANCE_M, rehearse
 
-__all__ = ["Verdict", "fit_check", "preflight", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
+__all__ = ["Verdict", "required_clearance", "fit_check", "preflight", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
 
 PASS_CLEARANCE_M = 0.02  # m: a pass counts when every body clears every edge by this much.
 THRUST_SHARE = 0.9       # of the rotors' total thrust a plan may ask for (10 % left for attitude)
@@ -60,6 +60,11 @@ class Verdict:
                 "rehearsal": None if self.rehearsal is None else self.rehearsal.summary()}
 
 
+def required_clearance(lab):
+    """The least clearance (m) a rehearsal must reach: the pass margin plus the lab's allowance."""
+    return PASS_CLEARANCE_M + lab.mission.clearance_allowance_m
+
+
 def fit_check(lab):
     """The fit check, (value, limit, ok, reason): the gap's height against what the bodies need to
     pass with the required clearance to both edges. The quad's box, rolled by φ, spans
@@ -67,7 +72,7 @@ def fit_check(lab):
     2·radius; a pass needs the larger plus twice the required clearance. Necessary, not
     sufficient: a gap refused here cannot be passed by any plan."""
     q, w = lab.quadrotor, lab.window
-    required = PASS_CLEARANCE_M + lab.mission.clearance_allowance_m
+    required = required_clearance(lab)
     quad, load = min(q.body_height, 2.0 * q.arm_length), 2.0 * lab.load.radius
     body, name = (quad, "quad") if quad >= load else (load, "load")
     need = body + 2.0 * required
@@ -90,7 +95,7 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
     thrust = lab.total_mass * math.hypot(accel, g)
     thrust_max = THRUST_SHARE * 4.0 * lab.quadrotor.rotor_thrust_max
     passage = predict_passage(lab, loes, plan, z_cruise)
-    required = PASS_CLEARANCE_M + lab.mission.clearance_allowance_m
+    required = required_clearance(lab)
     *fit, fit_reason = fit_check(lab)
     checks = {
         "fit": tuple(fit),
