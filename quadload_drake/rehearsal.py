@@ -17,7 +17,8 @@ periods (the same clearances to 1e-9).
 ``rehearse`` flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
 much while the quad catches up with the load, ``systems/mode_switcher.py``, so it crosses lower
 than the load did — what lets a gap narrower than the tilted hanging system pass; a dive that
-brings the load within GROUND_CLEARANCE_M of the ground is not taken; the flights are one until
+brings the load within GROUND_CLEARANCE_M of the ground at the altitude it would fly (the
+balanced one: the load's lowest point moves with the altitude, exactly) is not taken; the flights are one until
 stage III, then branch: ``window_flight.fly_window_dives``), takes the gentlest dive
 whose balanced clearance reaches ``enough`` (else the best), and flies again at its balanced altitude:
 that flight is the one the verdict reads (``verdict.preflight``), against the pass margin plus
