@@ -271,6 +271,7 @@ def evaluate_flight(world, record, plan):
                         "beyond_wall": after["beyond_wall"]},
         "cable_events": [{"t": float(record.t[i + 1]),
                           "to": "taut" if record.taut[i + 1] else "slack"} for i in slack],
+        "planned_slack_s": None if record.slack_window_s is None else list(record.slack_window_s),
         "y_e_at_tf": float(swing_offset(x_f)), "y_q_at_tf": float(x_f[0]),
         "wall_time_s": record.wall_time_s, "real_time_factor": float(record.t[-1] / record.wall_time_s),
     }

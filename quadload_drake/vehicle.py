@@ -81,6 +81,7 @@ class FlightRecord:
     clearance: dict = None    # the clearance monitor's report, when there is one
     online_estimate: np.ndarray = None  # the online identifier's final (K, ω_n, ζ), when flown
     abort_reason: int = 0     # the mode switcher's (systems/mode_switcher.py), when there is one
+    slack_window_s: tuple = None  # (s, s): stage III's planned slack cable, when one was planned
 
     def flight_log(self):
         """The mocap log as an identification :class:`FlightLog` (with the reference y_r)."""

@@ -10,6 +10,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
+from quadload_drake.planning.slack import plan_slack_phase
 from quadload_drake.planning.terminal import plan_stop
 from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import ModeSwitcher
@@ -38,10 +39,11 @@ class WindowFlightHandles(VehicleHandles):
     clearance: ClearanceMonitor
 
     def record_parts(self, context, data):
+        switcher = self.mode_switcher.GetMyContextFromRoot(context)
         return {"stage": data(self.stage_log)[:, 0],
                 "clearance": self.clearance.report(self.clearance.GetMyContextFromRoot(context)),
-                "abort_reason": self.mode_switcher.abort_reason(
-                    self.mode_switcher.GetMyContextFromRoot(context))}
+                "abort_reason": self.mode_switcher.abort_reason(switcher),
+                "slack_window_s": self.mode_switcher.slack_window(switcher)}
 
 
 def event_periods(world):
@@ -66,7 +68,8 @@ def flight_duration(world, plan):
 
 def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0):
     """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``;
-    stage III ``dive`` m lower: ``ModeSwitcher``).
+    stage III ``dive`` m lower: ``ModeSwitcher``; with the lab's ``mission.slack_phase_s`` > 0
+    stage III begins with a planned slack cable, ``planning.slack``).
 
     The mode switcher and the tracker are the lab's (its window, its mission, its beliefs of
     the vehicle); the clearance monitor is the referee and watches the true wall.
@@ -85,10 +88,16 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
         replanner = None
     elif replanner is None:
         replanner = ReplanTracker(lab, plan, loes)
+    latency = actuation_latency(lab)
+    slack_planner = (None if lab.mission.slack_phase_s == 0.0 else   # (the latency's commands:
+                     lambda estimate, tau: plan_slack_phase(           # the plan's, as sent)
+                         lab, estimate, latency,
+                         lambda s: float(plan.reference(min(tau + s, plan.tf))[2][0])))
     switcher = builder.AddNamedSystem("mode_switcher", ModeSwitcher(
         lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead,
         replanner=replanner, stop_gains=stop_gains(loes),
-        stop_planner=lambda entry: plan_stop(lab, loes, entry, in_flight=True), dive=dive))
+        stop_planner=lambda entry: plan_stop(lab, loes, entry, in_flight=True), dive=dive,
+        slack_planner=slack_planner, slack_lead=latency))
     builder.Connect(vehicle.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
     builder.Connect(switcher.GetOutputPort("reference"), vehicle.controller.GetInputPort("reference"))
     builder.Connect(switcher.GetOutputPort("feedback"), vehicle.controller.GetInputPort("feedback"))
@@ -131,9 +140,8 @@ def fly_window_dives(scenario, plan, loes, z_cruise, dives, tracker=None, durati
     duration = duration or flight_duration(handles.lab, plan)
     y0 = float(plan.loes_state(0.0)[0][0])
     simulator = start_simulation(diagram, handles, x0=hover_state(world, y=y0, z=z_cruise))
-    stage_three = handles.lab.mission.start + plan.tf
     start = time.perf_counter()
-    simulator.AdvanceTo(math.floor(stage_three / EVENT_GRID_S + 1e-9) * EVENT_GRID_S
+    simulator.AdvanceTo(math.floor(switcher.follow_start / EVENT_GRID_S + 1e-9) * EVENT_GRID_S
                         - 0.5 * EVENT_GRID_S)
     common = time.perf_counter() - start
     for dive in dives:

@@ -168,6 +168,9 @@ class Mission:
     clearance_allowance_m: float = 0.03  # m: the rehearsal before take-off must clear by the pass
                                     # margin plus this: what the lab's own model cannot know (the
                                     # true delays, masses, drag and noise; ``rehearsal.py``).
+    slack_phase_s: float = 0.0      # s: stage III begins with a planned slack cable this long, the
+                                    # paper's projectile phase (``planning/slack.py``); 0: the
+                                    # load followed on a taut cable throughout.
 
 
 @dataclasses.dataclass
@@ -244,6 +247,7 @@ _NON_NEGATIVE = {
     "cable.restitution", "motion_capture.noise_std", "motion_capture.latency_s",
     "command_link.delay_s", "chirp.start", "chirp.settle", "gust.start", "mission.start",
     "mission.abort_commit_s", "mission.settle", "mission.clearance_allowance_m",
+    "mission.slack_phase_s",
 }
 _CHOICES = {
     "simulation.integrator": INTEGRATORS,

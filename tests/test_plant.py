@@ -1,6 +1,9 @@
 """The hybrid plant against physics: energy, momentum, linearisation, slack flight."""
 
 
+import itertools
+import math
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
@@ -119,6 +122,26 @@ def test_hover_tension_is_the_load_weight():
     derivatives = plant.AllocateTimeDerivatives()
     plant.CalcTimeDerivatives(context, derivatives)
     np.testing.assert_allclose(derivatives.CopyToVector(), 0.0, atol=1e-12)
+
+
+def test_a_taut_cable_at_rest_slackens_only_when_the_thrust_leans_past_its_perpendicular():
+    """At θ̇ = 0 without drag the tension is T = μ (F/M) cos(θ + ψ), ψ the thrust's forward lean
+    (φ = −ψ): the cable goes slack only for θ + ψ > 90°, whatever the thrust (what
+    ``planning/slack.py`` plans on: at the 44° swing of Eq 27 a lean past 46°)."""
+    world = frictionless_world()
+    M, m = world.quadrotor.mass, world.load.mass
+    plant = PlanarQuadrotorLoad(world)
+    context = plant.CreateDefaultContext()
+    for theta, lean, thrust in itertools.product((30.0, 44.4, 60.0, 65.0), (0.0, 25.0, 40.0, 50.0),
+                                                 (5.0, 14.0)):
+        x = hover_state(world)
+        x[3], x[2] = math.radians(theta), -math.radians(lean)
+        context.SetContinuousState(x)
+        plant.get_input_port().FixValue(context, [thrust, 0.0])
+        tension = plant.tension(context)
+        assert tension == pytest.approx(m * M / (m + M) * thrust / M
+                                        * math.cos(math.radians(theta + lean)), abs=1e-9)
+        assert (tension > 0.0) == (theta + lean < 90.0)
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,10 @@
     stage 3  follow the load: the load's measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), until
              quad and load are ``pass_margin_m`` past the wall's far face; the altitude reference
              drops by ``dive`` (m) for this stage (it begins with the load at the wall): the quad
-             sinks while it catches up, so it crosses lower than the load did;
+             sinks while it catches up, so it crosses lower than the load did; with a
+             ``slack_planner`` stage 3 begins with the paper's projectile phase: planned from the
+             estimate at its first tick (``planning.slack``), the quad closes in behind the load
+             by the planned offset, the cable slack, then follows it again;
     stage 4  the stop: from the estimate at that instant, a minimum-∫ÿ² stop on the LOES to rest
              at ``hover_beyond_m`` beyond the wall with the load still, inside the room (the
              ``stop_planner``, ``planning.terminal.plan_stop``; planned once, as stage 4 begins),
@@ -50,16 +53,21 @@ COMPUTE_OFFSET_S = 0.001  # s: the desktop decides this long after a capture fra
 
 
 # The discrete state, by name: why stage 2 aborted (0: it did not), the y the abort hovers at and
-# its time, whether quad and load are past the wall (0/1) and when they were.
-Flags = namedview("Flags", ["abort_reason", "abort_y", "abort_time", "passed", "pass_time"])
+# its time, whether quad and load are past the wall (0/1) and when they were, whether stage 3's
+# slack phase was planned (0/1: tried, once; the plan itself, or None, is the memory's).
+Flags = namedview("Flags", ["abort_reason", "abort_y", "abort_time", "passed", "pass_time",
+                            "slack_tried"])
 
 
 @dataclasses.dataclass(frozen=True)
 class _Memory:
-    """Abstract state: the stop plan and its start time, a replanning tracker's memory."""
+    """Abstract state: the stop plan and its start time, a replanning tracker's memory, stage 3's
+    slack phase and its start time."""
     stop: object = None
     stop_start: float = np.nan
     tracker: object = None
+    slack: object = None
+    slack_start: float = np.nan
 
     def __deepcopy__(self, memo):
         return self   # immutable (replaced, never changed): Drake clones abstract state by
@@ -87,19 +95,24 @@ class ModeSwitcher(LeafSystem):
     ``gains(τ)`` gives the stage-2 feedback gains (k_y, k_ẏ, k_e, k_ė); ``loes`` predicts;
     ``stop_gains`` (k_y, k_ẏ, k_e, k_ė) hold the stop and an abort's hover, the swing damped
     (default: Eq 18's PD alone); ``stop_planner(entry)`` plans the stop from the LOES state as
-    stage 4 begins (None: hover there at once); ``replanner`` (optional) re-solves stage 2 at
-    each tick; ``dive`` (m) lowers stage 3's altitude reference (a numeric parameter, so that
+    stage 4 begins (None: hover there at once); ``slack_planner(estimate, τ)`` (optional) plans
+    stage 3's slack phase (``planning.slack.SlackPhase`` or None), stage 3 then beginning
+    ``slack_lead`` s before t_F (the actuation latency: the slack is needed at the apex);
+    ``replanner`` (optional)
+    re-solves stage 2 at each tick; ``dive`` (m) lowers stage 3's altitude reference (a numeric parameter, so that
     one flight's context can be flown on with another dive: ``set_dive``).
     """
 
     def __init__(self, world, plan, loes, gains, y0, z_cruise, lead=0.0, replanner=None,
-                 stop_gains=None, stop_planner=None, dive=0.0):
+                 stop_gains=None, stop_planner=None, dive=0.0, slack_planner=None, slack_lead=0.0):
         super().__init__()
         self._dive = self.DeclareNumericParameter(BasicVector([float(dive)]))
         self._lead = lead
         m, w, k = world.mission, world.window, world.gains
         self._world = world
         self._stop_planner = stop_planner or (lambda entry: None)
+        self._slack_planner = slack_planner
+        self._stage_three = plan.tf - (slack_lead if slack_planner is not None else 0.0)
         self._plan, self._gains = plan, gains
         self._replanner = replanner
         self._t_start, self._tf = m.start, plan.tf
@@ -130,6 +143,19 @@ class ModeSwitcher(LeafSystem):
         """Stage 3's dive (m) in ``context`` (this system's)."""
         context.get_mutable_numeric_parameter(self._dive).SetAtIndex(0, float(dive))
 
+    @property
+    def follow_start(self):
+        """When stage 3 begins (s): t_F after the swing-up's start, a latency sooner with a slack
+        phase."""
+        return self._t_start + self._stage_three
+
+    def slack_window(self, context):
+        """When stage 3's planned slack cable begins and ends (s), or None: none was planned."""
+        memory = self._memory_of(context)
+        if memory.slack is None:
+            return None
+        return memory.slack_start + memory.slack.onset, memory.slack_start + memory.slack.tf
+
     def abort_reason(self, context):
         """0, ABORT_TRACKING, ABORT_SWING or ABORT_REPLAN."""
         return int(self._flags_of(context).abort_reason)
@@ -141,7 +167,7 @@ class ModeSwitcher(LeafSystem):
             return ABORT
         if t < self._t_start:
             return HOVER
-        if t < self._t_start + self._tf:
+        if t < self.follow_start:
             return SWING
         return PASSED if flags.passed else FOLLOW
 
@@ -180,6 +206,11 @@ class ModeSwitcher(LeafSystem):
                 reason = ABORT_TRACKING  # (a replanning tracker leaves the plan on purpose)
             if reason:
                 flags.abort_reason, flags.abort_y, flags.abort_time = reason, min(x[0], self._stop_y), t
+        elif stage == FOLLOW and self._slack_planner is not None and not flags.slack_tried:
+            flags.slack_tried = 1.0
+            slack = self._slack_planner(estimate[:], t - self._t_start)
+            if slack is not None:
+                memory = dataclasses.replace(memory, slack=slack, slack_start=t)
         elif stage == FOLLOW and past_the_wall(self._world, estimate.y_Q, estimate.y_P):
             flags.passed, flags.pass_time = 1.0, t
             memory = dataclasses.replace(memory, stop=self._stop_planner(x), stop_start=t)
@@ -199,6 +230,13 @@ class ModeSwitcher(LeafSystem):
         elif stage == FOLLOW:
             estimate = Estimate(self._estimate.Eval(context))
             dive = context.get_numeric_parameter(self._dive).GetAtIndex(0)
+            memory = self._memory_of(context)
+            tau = t - memory.slack_start   # (NaN, so never in the phase, when there is none)
+            if memory.slack is not None and tau <= memory.slack.tf:   # closing in, cable slack
+                offset, rate = memory.slack.offset(tau)
+                output.SetFromVector([estimate.y_P - offset, estimate.yd_P - rate,
+                                      memory.slack.feedforward(tau), self._z - dive])
+                return
             output.SetFromVector([estimate.y_P, estimate.yd_P, 0.0, self._z - dive])
         elif stage == PASSED and self._memory_of(context).stop is not None:
             memory = self._memory_of(context)
