@@ -23,7 +23,7 @@ from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_
 from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
 from quadload_drake.systems.plant import PlantState, swing_offset
-from quadload_drake.rehearsal import DIVES
+from quadload_drake.rehearsal import DIVES, SLACK_DIVES
 from quadload_drake.verdict import PASS_CLEARANCE_M, fit_check, preflight, refused_outcome
 from quadload_drake.window_flight import fly_window
 from quadload_drake.world import TRACKERS, as_scenario
@@ -67,6 +67,11 @@ class MissionPlan:
     def dive_m(self) -> float:
         """The stage-III dive the rehearsal chose (m; when not rehearsed, the one asked for)."""
         return self.dive if self.rehearsal is None else self.rehearsal.dive_m
+
+    @property
+    def slack(self) -> bool:
+        """Whether the rehearsal chose stage III's planned slack phase (never when not rehearsed)."""
+        return self.rehearsal is not None and self.rehearsal.slack
 
     @property
     def replanner(self):
@@ -150,7 +155,8 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
         plan = plan_swing(loes, spec, model=model)
         z = z if z_cruise is None else z_cruise
         verdict = preflight(world, loes, plan, z, tracker, balance=z_cruise is None,
-                            dives=DIVES if dive is None else (dive,))
+                            dives=DIVES if dive is None else (dive,),
+                            slack_dives=SLACK_DIVES if dive is None else ())
         z = z if verdict.rehearsal is None else verdict.rehearsal.z_cruise
         if math.isnan(predicted) or z_cruise is not None:
             predicted = verdict.passage.least_clearance_m
@@ -286,7 +292,8 @@ def fly_pass(scenario, loes, mission_plan, tracker=None):
         return None, refused_outcome(mission_plan.refusal, mission_plan.verdict)
     record = fly_window(scenario, mission_plan.plan, loes, mission_plan.z_cruise,
                         tracker or scenario.lab.mission.tracker,
-                        replanner=mission_plan.replanner, dive=mission_plan.dive_m)
+                        replanner=mission_plan.replanner, dive=mission_plan.dive_m,
+                        slack=mission_plan.slack)
     return record, evaluate_flight(scenario.truth, record, mission_plan.plan)
 
 
@@ -405,7 +412,7 @@ def trial(scenario, seed, trackers=TRACKERS):
     keys = ("passed", "refused", "cause", "min_clearance_m", "aborted", "y_e_at_tf", "after_pass")
     return {"seed": seed, "K": est.K, "wn": est.wn, "zeta": est.zeta,
             "xf": None if mp.spec is None else list(mp.spec.xf), "z_cruise": mp.z_cruise,
-            "dive_m": mp.dive_m,
+            "dive_m": mp.dive_m, "slack": mp.slack,
             "predicted_clearance_m": mp.predicted_clearance_m, "refusal": mp.refusal,
             "rehearsed_clearance_m": _rehearsed(mp),
             "planner": None if mp.plan is None else planner(mp.plan),

@@ -9,9 +9,10 @@ the clearance monitor's least clearance per edge of the gap. Nothing of the trut
 The rehearsed flight is translation-invariant in altitude (nothing in it depends on z but the
 wall), so a rehearsal at z tells the clearances at z + δ: the upper edge's less by δ, the lower
 edge's more by δ (exactly where the nearest wall point is on an edge's face, by a little less at
-a corner: a distance is 1-Lipschitz); the balanced altitude equalises them (δ capped at
-MAX_SHIFT_M), and the flight there is flown, not extrapolated. It is time-invariant too: in a
-noise-free hover at rest nothing changes, so a rehearsal's swing-up starts after
+a corner: a distance is 1-Lipschitz); the balanced altitude equalises them, and the flight there
+is flown, not extrapolated (so the move is not capped: the search's altitude assumes a taut,
+ideal stage III, and a slack phase can leave the balance 17 cm above it). It is time-invariant
+too: in a noise-free hover at rest nothing changes, so a rehearsal's swing-up starts after
 REHEARSAL_HOVER_S instead of the mission's ``mission.start`` when that moves every event by whole
 periods (the same clearances to 1e-9).
 ``rehearse`` flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
@@ -22,7 +23,11 @@ balanced one: the load's lowest point moves with the altitude, exactly) is not t
 stage III, then branch: ``window_flight.fly_window_dives``), takes the gentlest dive
 whose balanced clearance reaches ``enough`` (else the best), and flies again at its balanced altitude:
 that flight is the one the verdict reads (``verdict.preflight``), against the pass margin plus
-``mission.clearance_allowance_m`` (what the lab's model cannot know).
+``mission.clearance_allowance_m`` (what the lab's model cannot know). When the lab allows a slack
+phase (``mission.slack_phase_s`` > 0) and no taut dive reaches ``enough``, the ``SLACK_DIVES``
+are tried after them, each with stage III's planned slack cable (``planning/slack.py``): the
+quad closes in behind the load and crosses lower still, and the balancing climb gives that to
+the load's edge.
 """
 
 import dataclasses
@@ -37,20 +42,21 @@ from quadload_drake.window_flight import event_periods, fly_window_dives
 from quadload_drake.world import Scenario, replace_field, whole_multiple
 
 __all__ = ["Rehearsal", "rehearsal_world", "rehearse", "DIVES", "GROUND_CLEARANCE_M",
-           "REHEARSED_AFTER_TF_S", "REHEARSAL_HOVER_S", "rehearsal_hover", "MAX_SHIFT_M"]
+           "REHEARSED_AFTER_TF_S", "REHEARSAL_HOVER_S", "rehearsal_hover", "SLACK_DIVES"]
 
 REHEARSED_AFTER_TF_S = 2.0  # s: flown this long after t_F (stage III and the stop's start)
 REHEARSAL_HOVER_S = 0.2     # s: stage I of a rehearsal (ten command periods at 50 Hz)
-MAX_SHIFT_M = 0.1           # m: the balancing moves the altitude by at most this
 BLIND_SHIFT_M = 0.05        # m: the move when only one edge was ever near
 DIVES = (0.0, 0.25, 0.5)    # m: stage-III dives a narrow gap may use, gentlest first (the
                             # quad sinks about a quarter of one by its crossing: the z loop's lag)
 GROUND_CLEARANCE_M = 0.1    # m: a dive keeps the load this far above the ground
+SLACK_DIVES = (0.25, 0.5)   # m: the dives tried with a slack phase, after the taut ones
 
 
 @dataclasses.dataclass(frozen=True)
 class Rehearsal:
-    """A rehearsed pass at ``z_cruise`` with a stage-III ``dive_m``: the least clearance (m) and
+    """A rehearsed pass at ``z_cruise`` with a stage-III ``dive_m`` (after a planned slack phase:
+    ``slack``): the least clearance (m) and
     its body, the least per edge of the gap (m; inf when no body came nearer that edge than the
     other), contacts, the load's lowest point above the ground (m) and the number of rehearsal
     flights it took."""
@@ -62,6 +68,7 @@ class Rehearsal:
     contacts: int
     lowest_load_m: float
     flights: int
+    slack: bool = False
     replanner: object = dataclasses.field(default=None, repr=False, compare=False)  # for reuse
 
     def summary(self) -> dict:
@@ -83,39 +90,42 @@ def rehearsal_hover(lab):
     return lab.mission.start
 
 
-def _flights(lab, plan, loes, z, dives, tracker, replanner):
-    """The rehearsal flights at ``z``, one per dive, lazily (``fly_window_dives``)."""
+def _flights(lab, plan, loes, z, stages, tracker, replanner):
+    """The rehearsal flights at ``z``, one per (dive, slack) of ``stages``, lazily
+    (``fly_window_dives``)."""
     hover = rehearsal_hover(lab)
     lab = replace_field(lab, "mission.start", hover)
-    return zip(dives, fly_window_dives(Scenario(rehearsal_world(lab), lab), plan, loes, z, dives,
-                                       tracker, hover + plan.tf + REHEARSED_AFTER_TF_S, replanner))
+    return zip(stages, fly_window_dives(Scenario(rehearsal_world(lab), lab), plan, loes, z, stages,
+                                        tracker, hover + plan.tf + REHEARSED_AFTER_TF_S, replanner))
 
 
-def _rehearsal(lab, record, z, dive, flights, replanner):
+def _rehearsal(lab, record, z, stage, flights, replanner):
     report = record.clearance
     least = report["min_clearance_m"]
     body = min(BODIES, key=least.get)
     x = record.state
     lowest = float(np.min(load_position(x)[1])) - lab.load.radius
+    dive, slack = stage
     return Rehearsal(float(z), float(dive), float(least[body]), body,
                      dict(report["min_clearance_by_edge_m"]), len(report["contacts"]), lowest,
-                     flights, replanner)
+                     flights, bool(slack), replanner)
 
 
 def _balanced(rehearsal):
-    """The altitude shift δ (m, ``balancing_shift`` capped at MAX_SHIFT_M) and the least
-    clearance it is expected to give (translation invariance)."""
+    """The altitude shift δ (m, ``balancing_shift``) and the least clearance it is expected to
+    give (translation invariance)."""
     lower, upper = rehearsal.by_edge_m["lower"], rehearsal.by_edge_m["upper"]
-    shift = min(max(balancing_shift(lower, upper, BLIND_SHIFT_M), -MAX_SHIFT_M), MAX_SHIFT_M)
+    shift = balancing_shift(lower, upper, BLIND_SHIFT_M)
     if math.isinf(lower) or math.isinf(upper):
         return shift, rehearsal.least_clearance_m
     return shift, min(lower + shift, upper - shift)
 
 
 def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,), enough=math.inf,
-             required=-math.inf):
+             required=-math.inf, slack_dives=()):
     """Rehearse flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
-    lab's model, once per dive of ``dives``; keep the gentlest whose (with ``balance``, balanced)
+    lab's model, once per dive of ``dives`` and then, when the lab allows a slack phase, once per
+    dive of ``slack_dives`` after one; keep the gentlest whose (with ``balance``, balanced)
     clearance reaches ``enough``, else the best, and with ``balance`` fly it again at its
     balanced altitude (module docstring) — unless even that cannot reach ``required``: a
     translation by δ changes the least clearance by at most |δ|. Returns the :class:`Rehearsal`
@@ -123,10 +133,13 @@ def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,)
     reuse."""
     tracker = tracker or lab.mission.tracker
     replanner = ReplanTracker(lab, plan, loes) if tracker == "replan" else None
+    stages = [(dive, False) for dive in dives]
+    if lab.mission.slack_phase_s > 0.0:
+        stages += [(dive, True) for dive in slack_dives]
     best = None
-    for count, (dive, record) in enumerate(_flights(lab, plan, loes, z_cruise, dives, tracker,
-                                                    replanner), start=1):
-        flown = _rehearsal(lab, record, z_cruise, dive, count, replanner)
+    for count, (stage, record) in enumerate(_flights(lab, plan, loes, z_cruise, stages, tracker,
+                                                     replanner), start=1):
+        flown = _rehearsal(lab, record, z_cruise, stage, count, replanner)
         shift, expected = _balanced(flown) if balance else (0.0, flown.least_clearance_m)
         grounded = flown.lowest_load_m + shift < GROUND_CLEARANCE_M  # (z + δ lifts the load by δ)
         if best is None or (not grounded and expected > best[2]):
@@ -137,5 +150,6 @@ def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,)
     if abs(shift) < 1e-3 or flown.least_clearance_m + abs(shift) < required:
         return dataclasses.replace(flown, flights=count)
     z = z_cruise + shift
-    (dive, record), = _flights(lab, plan, loes, z, (flown.dive_m,), tracker, replanner)
-    return _rehearsal(lab, record, z, dive, count + 1, replanner)
+    (stage, record), = _flights(lab, plan, loes, z, [(flown.dive_m, flown.slack)], tracker,
+                                replanner)
+    return _rehearsal(lab, record, z, stage, count + 1, replanner)

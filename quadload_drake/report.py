@@ -57,7 +57,7 @@ def report_json(result) -> dict:
     least = outcome["min_clearance_m"]
     planned = None if plan is None else {
         "cost": plan.cost, "tf": plan.tf, "x0": list(mp.spec.x0), "xf": list(mp.spec.xf),
-        "z_cruise": mp.z_cruise, "dive_m": mp.dive_m, "terminal": mp.terminal,
+        "z_cruise": mp.z_cruise, "dive_m": mp.dive_m, "slack": mp.slack, "terminal": mp.terminal,
         "predicted_clearance_m": mp.predicted_clearance_m, "model": plan.model,
         "solver": plan.solver, "method": plan.method, "status": plan.status,
         "details": plan.summary()}
@@ -152,7 +152,8 @@ def _plan_lines(r, plan):
     if rehearsal is not None:
         lines[-1] += (f" Rehearsed on the lab's model ({rehearsal['flights']} flights): least "
                       f"clearance {_cm(rehearsal['least_clearance_m'])} cm ({rehearsal['body']}) "
-                      f"with a stage-III dive of {rehearsal['dive_m']:g} m.")
+                      f"with a stage-III dive of {rehearsal['dive_m']:g} m"
+                      f"{' after a slack phase' if rehearsal['slack'] else ''}.")
     if r["verdict"] is not None:
         lines[-1] += " Verdict before stage II: " + ("go." if r["verdict"]["go"] else
                                                      f"refused — {r['verdict']['reason']}.")

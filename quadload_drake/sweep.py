@@ -100,7 +100,8 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
 
     ``seed`` seeds both the perturbation (``np.random.default_rng(seed)``) and the mocap noise.
     The record: ``seed``, ``draws``, the identified LOES (``K``, ``wn`` rad/s, ``zeta``), the
-    chosen ``xf``, ``z_cruise`` (m; None when refused while planning) and stage-III ``dive_m``, the
+    chosen ``xf``, ``z_cruise`` (m; None when refused while planning), stage-III ``dive_m`` and
+    ``slack`` (whether stage III began with a planned slack phase), the
     ``predicted_clearance_m`` (the search's), the ``rehearsed_clearance_m`` (the verdict's
     rehearsal; None when not rehearsed), the ``refusal`` (None: go), the ``planner`` of the plan
     (model, solver, method; None when refused while planning), and per tracker ``passed``,
@@ -118,6 +119,7 @@ def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
     record["z_cruise"] = None if not math.isfinite(result["z_cruise"]) else float(result["z_cruise"])
     record["xf"] = None if result["xf"] is None else [float(v) for v in result["xf"]]
     record["dive_m"] = float(result["dive_m"])
+    record["slack"] = bool(result["slack"])
     predicted = result["predicted_clearance_m"]
     record["predicted_clearance_m"] = float(predicted) if math.isfinite(predicted) else None
     record["refusal"] = result["refusal"]

@@ -30,7 +30,7 @@ import numpy as np
 from quadload_drake.planning.terminal import CLEARANCE_ENOUGH, predict_passage, stop_accel
 from quadload_drake.rehearsal import GROUND_CLEARANCE_M, rehearse
 
-__all__ = ["Verdict", "required_clearance", "fit_check", "preflight", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
+__all__ = ["Verdict", "required_clearance", "fit_check", "preflight", "stage_three_text", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
 
 PASS_CLEARANCE_M = 0.02  # m: a pass counts when every body clears every edge by this much.
 THRUST_SHARE = 0.9       # of the rotors' total thrust a plan may ask for (10 % left for attitude)
@@ -81,12 +81,18 @@ def fit_check(lab):
     return w.gap_height, need, w.gap_height >= need, reason
 
 
-def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0,)):
+def stage_three_text(rehearsal):
+    """How a rehearsal flew stage III, in words: "stage-III dive 0.5 m (after a slack phase)"."""
+    return f"stage-III dive {rehearsal.dive_m:g} m" + (" after a slack phase" if rehearsal.slack else "")
+
+
+def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0,), slack_dives=()):
     """Judge flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
     lab's world ``lab`` and the identified ``loes``. Once the other checks pass, the pass is
     rehearsed (``rehearsal.rehearse``: at ``z_cruise``, or with ``balance`` at the altitude that
-    equalises the gap's edges, with the gentlest of ``dives`` that clears; the verdict is then
-    for that altitude and dive, ``verdict.rehearsal``)."""
+    equalises the gap's edges, with the gentlest of ``dives`` that clears, then of
+    ``slack_dives`` after a slack phase; the verdict is then for that altitude and stage III,
+    ``verdict.rehearsal``)."""
     rehearsal = None
     g = lab.gravity
     t = np.arange(0.0, plan.tf + 1e-9, CHECK_STEP)
@@ -106,11 +112,11 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
     if all(ok for _, _, ok in checks.values()):
         rehearsal = rehearse(lab, plan, loes, z_cruise, tracker, balance, dives,
                              enough=max(required + REHEARSAL_CUSHION_M, CLEARANCE_ENOUGH),
-                             required=required)
+                             required=required, slack_dives=slack_dives)
         least = rehearsal.least_clearance_m  # (inf: never near the wall)
-        checks["ground"] = (rehearsal.lowest_load_m, GROUND_CLEARANCE_M,
-                            rehearsal.lowest_load_m >= GROUND_CLEARANCE_M)
-        checks["clearance"] = (least, required, required <= least < math.inf)
+        checks["clearance"] = (least, required, required <= least < math.inf)  # (the wall
+        checks["ground"] = (rehearsal.lowest_load_m, GROUND_CLEARANCE_M,      # first: a pass
+                            rehearsal.lowest_load_m >= GROUND_CLEARANCE_M)    # into it is worse)
     reasons = {
         "fit": fit_reason,
         "tilt": f"the plan asks for {accel:.2f} m/s² but the tilt limit "
@@ -119,12 +125,12 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
                   f"({THRUST_SHARE:.0%} of the rotors' {4 * lab.quadrotor.rotor_thrust_max:.1f} N)",
         "clearance": ("" if rehearsal is None else
                       f"rehearsed least clearance {rehearsal.least_clearance_m * 100:.1f} cm "
-                      f"({rehearsal.body}, on the lab's model, stage-III dive {rehearsal.dive_m:g} m) "
+                      f"({rehearsal.body}, on the lab's model, {stage_three_text(rehearsal)}) "
                       f"is under the {PASS_CLEARANCE_M * 100:g} cm pass margin plus "
                       f"{lab.mission.clearance_allowance_m * 100:g} cm allowance"),
         "ground": ("" if rehearsal is None else
                    f"the rehearsal brought the load to {rehearsal.lowest_load_m * 100:.0f} cm above the "
-                   f"ground (stage-III dive {rehearsal.dive_m:g} m), under {GROUND_CLEARANCE_M * 100:g} cm"),
+                   f"ground ({stage_three_text(rehearsal)}), under {GROUND_CLEARANCE_M * 100:g} cm"),
         "room": ("quad and load are not predicted past the wall" if passage.entry is None else
                  f"the stop from {passage.entry[1]:.2f} m/s does not fit within "
                  f"{lab.mission.stop_room_m:g} m beyond the wall at {stop_accel(lab):.1f} m/s²"),

@@ -66,10 +66,12 @@ def flight_duration(world, plan):
     return m.start + plan.tf + PASS_TIME_S + m.settle
 
 
-def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0):
+def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0,
+                        slack=False):
     """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``;
-    stage III ``dive`` m lower: ``ModeSwitcher``; with the lab's ``mission.slack_phase_s`` > 0
-    stage III begins with a planned slack cable, ``planning.slack``).
+    stage III ``dive`` m lower: ``ModeSwitcher``; with ``slack``, and the lab's
+    ``mission.slack_phase_s`` > 0, stage III begins with a planned slack cable,
+    ``planning.slack``).
 
     The mode switcher and the tracker are the lab's (its window, its mission, its beliefs of
     the vehicle); the clearance monitor is the referee and watches the true wall.
@@ -97,7 +99,7 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
         lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead,
         replanner=replanner, stop_gains=stop_gains(loes),
         stop_planner=lambda entry: plan_stop(lab, loes, entry, in_flight=True), dive=dive,
-        slack_planner=slack_planner, slack_lead=latency))
+        slack=slack, slack_planner=slack_planner, slack_lead=latency))
     builder.Connect(vehicle.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
     builder.Connect(switcher.GetOutputPort("reference"), vehicle.controller.GetInputPort("reference"))
     builder.Connect(switcher.GetOutputPort("feedback"), vehicle.controller.GetInputPort("feedback"))
@@ -113,41 +115,47 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
 
 
 def fly_window(scenario, plan, loes, z_cruise, tracker=None, duration=None, replanner=None,
-               dive=0.0):
+               dive=0.0, slack=False):
     """Build and fly the window pass (for ``duration`` s, default ``flight_duration``); return
-    its :class:`FlightRecord`. ``replanner`` and ``dive`` as for :func:`build_window_flight`."""
-    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner, dive)
+    its :class:`FlightRecord`. ``replanner``, ``dive`` and ``slack`` as for
+    :func:`build_window_flight`."""
+    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner, dive,
+                                           slack)
     y0 = float(plan.loes_state(0.0)[0][0])
     return simulate(diagram, handles, duration or flight_duration(handles.lab, plan),
                     x0=hover_state(handles.world, y=y0, z=z_cruise))
 
 
-def fly_window_dives(scenario, plan, loes, z_cruise, dives, tracker=None, duration=None,
+def fly_window_dives(scenario, plan, loes, z_cruise, stages, tracker=None, duration=None,
                      replanner=None):
-    """The window pass flown once per stage-III dive of ``dives``: one flight until just before
-    stage III (where a dive first acts), its context then cloned and flown on with each dive
-    (between two events; a world whose events are off the millisecond grid flies each dive
-    whole). Yields each dive's :class:`FlightRecord` in turn (lazily: a caller may stop at the
-    first that suffices); arguments as for :func:`fly_window`."""
+    """The window pass flown once per stage III of ``stages``, each a (dive, slack) pair (as for
+    :func:`build_window_flight`): one flight until just before the earliest stage III (where a
+    dive or a slack phase first acts), its context then cloned and flown on with each (between
+    two events; a world whose events are off the millisecond grid flies each whole). Yields each
+    one's :class:`FlightRecord` in turn (lazily: a caller may stop at the first that suffices);
+    arguments as for :func:`fly_window`."""
     scenario = as_scenario(scenario)
     if not on_event_grid(scenario):
-        for dive in dives:
-            yield fly_window(scenario, plan, loes, z_cruise, tracker, duration, replanner, dive)
+        for dive, slack in stages:
+            yield fly_window(scenario, plan, loes, z_cruise, tracker, duration, replanner, dive,
+                             slack)
         return
     diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner,
-                                           dives[0])
+                                           *stages[0])
     world, switcher = handles.world, handles.mode_switcher
     duration = duration or flight_duration(handles.lab, plan)
     y0 = float(plan.loes_state(0.0)[0][0])
     simulator = start_simulation(diagram, handles, x0=hover_state(world, y=y0, z=z_cruise))
     start = time.perf_counter()
-    simulator.AdvanceTo(math.floor(switcher.follow_start / EVENT_GRID_S + 1e-9) * EVENT_GRID_S
+    earliest = switcher.follow_start(any(slack for _, slack in stages))
+    simulator.AdvanceTo(math.floor(earliest / EVENT_GRID_S + 1e-9) * EVENT_GRID_S
                         - 0.5 * EVENT_GRID_S)
     common = time.perf_counter() - start
-    for dive in dives:
+    for dive, slack in stages:
         branch = Simulator(diagram, simulator.get_context().Clone())
         configure(branch, world)
-        switcher.set_dive(switcher.GetMyMutableContextFromRoot(branch.get_mutable_context()), dive)
+        switcher.set_stage_three(switcher.GetMyMutableContextFromRoot(branch.get_mutable_context()),
+                                 dive, slack)
         branch.Initialize()
         start = time.perf_counter()
         branch.AdvanceTo(end_time(world, duration))

@@ -168,9 +168,9 @@ class Mission:
     clearance_allowance_m: float = 0.03  # m: the rehearsal before take-off must clear by the pass
                                     # margin plus this: what the lab's own model cannot know (the
                                     # true delays, masses, drag and noise; ``rehearsal.py``).
-    slack_phase_s: float = 0.0      # s: stage III begins with a planned slack cable this long, the
-                                    # paper's projectile phase (``planning/slack.py``); 0: the
-                                    # load followed on a taut cable throughout.
+    slack_phase_s: float = 0.1      # s: a stage III may begin with a planned slack cable this
+                                    # long, the paper's projectile phase (``planning/slack.py``),
+                                    # when no taut dive clears (``rehearsal.py``); 0: never.
 
 
 @dataclasses.dataclass

@@ -118,17 +118,19 @@ def test_the_short_hover_and_the_branching_are_used_only_on_their_event_grids():
 
 
 def test_flights_branched_before_stage_three_are_the_flights_flown_whole(narrow):
-    """One context flown to just before stage III, cloned and flown on with each dive, gives each
-    dive's own flight (to the restarted integrator's error)."""
+    """One context flown to just before the earliest stage III, cloned and flown on with each
+    dive, with or without a slack phase, gives each one's own flight (to the restarted
+    integrator's error)."""
     world, chosen, _ = narrow
     world = replace_field(world, "mission.start", REHEARSAL_HOVER_S)
-    scenario, dives = Scenario(rehearsal_world(world), world), (0.0, 0.25)
+    scenario, stages = Scenario(rehearsal_world(world), world), ((0.0, False), (0.25, False),
+                                                                 (0.5, True))
     duration = REHEARSAL_HOVER_S + chosen.plan.tf + REHEARSED_AFTER_TF_S
-    branched = fly_window_dives(scenario, chosen.plan, NOMINAL_LOES, chosen.z_cruise, dives,
+    branched = fly_window_dives(scenario, chosen.plan, NOMINAL_LOES, chosen.z_cruise, stages,
                                 duration=duration, replanner=chosen.replanner)
-    for dive, flight in zip(dives, branched):
+    for (dive, slack), flight in zip(stages, branched):
         whole = fly_window(scenario, chosen.plan, NOMINAL_LOES, chosen.z_cruise, duration=duration,
-                           replanner=chosen.replanner, dive=dive)
+                           replanner=chosen.replanner, dive=dive, slack=slack)
         np.testing.assert_array_equal(flight.t, whole.t)
         np.testing.assert_allclose(flight.state, whole.state, atol=1e-4)
         for edge, least in whole.clearance["min_clearance_by_edge_m"].items():
@@ -147,10 +149,11 @@ def test_a_stage_three_dive_lowers_the_quads_crossing(narrow):
 
 
 def test_a_gap_that_cannot_be_passed_is_refused_before_stage_two(tmp_path):
-    """0.5 m: the load at the largest swing the cable allows is still too low at its crossing.
+    """0.4 m: the load at the largest swing the cable allows is still too low at its crossing,
+    with the deepest dive and a slack phase (0.5 m now passes: the README's narrow windows).
     Refused, with the rehearsal's numbers, and ``fly`` exits 3 without flying."""
     world_file, out = tmp_path / "narrow.yaml", tmp_path / "out.json"
-    world_file.write_text("window: {gap_height: 0.5}\n")
+    world_file.write_text("window: {gap_height: 0.4}\n")
     assert cli.main(["fly", "--world", str(world_file), "--loes", "-0.976,3.11,0.006",
                      "--json", str(out)]) == 3
     outcome = json.loads(out.read_text())

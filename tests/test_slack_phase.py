@@ -66,7 +66,7 @@ def test_no_slack_phase_where_the_thrust_cannot_lean_past_the_cable():
 @pytest.fixture(scope="module")
 def slack_flights():
     """The 0.7 m gap's swing-up (the mission's x_F on the nominal world, its 0.5 m dive) flown
-    without and with a 0.1 s slack phase; the lab knows the world exactly."""
+    taut and with a 0.1 s slack phase; the lab knows the world exactly."""
     world = replace_field(World(), "window.gap_height", 0.7)
     bound, front = swing_bound(1.0), wall_faces(world.window)[0] - world.quadrotor.arm_length
     spec = dataclasses.replace(SwingSpec(), x0=[world.hover.y, 0.0, 0.0, 0.0],
@@ -74,15 +74,15 @@ def slack_flights():
                                x_min=[world.hover.y - 2.0, -4.0, -bound, -4.0],
                                x_max=[front, 4.0, bound, 4.0])
     plan = plan_swing(NOMINAL_LOES, spec, model="pendulum")
-    return {duration: fly_window(replace_field(world, "mission.slack_phase_s", duration), plan,
-                                 NOMINAL_LOES, 1.544, dive=0.5)
-            for duration in (0.0, 0.1)}
+    world = replace_field(world, "mission.slack_phase_s", 0.1)
+    return {slack: fly_window(world, plan, NOMINAL_LOES, 1.544, dive=0.5, slack=slack)
+            for slack in (False, True)}
 
 
 def test_a_planned_slack_phase_is_flown_slack(slack_flights):
     """The cable goes slack (a logged cable event) before the planned window, stays slack through
     it, reaches the planned margin in it, and tautens again after it."""
-    record = slack_flights[0.1]
+    record = slack_flights[True]
     assert record.slack_window_s is not None
     start, end = record.slack_window_s
     changes = np.flatnonzero(np.diff(record.taut.astype(int))) + 1
@@ -97,6 +97,6 @@ def test_a_planned_slack_phase_is_flown_slack(slack_flights):
 
 def test_without_a_slack_phase_the_cable_stays_taut(slack_flights):
     """The same swing-up followed on a taut cable: no slack phase, no cable event."""
-    record = slack_flights[0.0]
+    record = slack_flights[False]
     assert record.slack_window_s is None
     assert record.taut.all()

@@ -73,12 +73,13 @@ def run(args):
     tracker = args.tracker or lab.mission.tracker
     z, dive = mission_plan.z_cruise, mission_plan.dive_m
     if not mission_plan.refused:
-        say(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, stage-III dive {dive:.2f} m ...")
+        say(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, stage-III dive {dive:.2f} m"
+            f"{' after a slack phase' if mission_plan.slack else ''} ...")
     _, outcome = fly_pass(scenario, loes, mission_plan, tracker)
     if not mission_plan.refused:
         outcome["verdict"] = mission_plan.verdict.summary()
-    outcome.update({"tracker": tracker, "z_cruise": z, "dive_m": dive,  # (NaN is written as null)
-                    "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})
+    outcome.update({"tracker": tracker, "z_cruise": z, "dive_m": dive, "slack": mission_plan.slack,
+                    "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})  # (NaN: null)
     write_text_atomically(args.json, json_text(outcome))
     print(outcome_line(outcome))
     if outcome["refused"]:

@@ -6,10 +6,11 @@
     stage 3  follow the load: the load's measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), until
              quad and load are ``pass_margin_m`` past the wall's far face; the altitude reference
              drops by ``dive`` (m) for this stage (it begins with the load at the wall): the quad
-             sinks while it catches up, so it crosses lower than the load did; with a
-             ``slack_planner`` stage 3 begins with the paper's projectile phase: planned from the
-             estimate at its first tick (``planning.slack``), the quad closes in behind the load
-             by the planned offset, the cable slack, then follows it again;
+             sinks while it catches up, so it crosses lower than the load did; with ``slack``
+             (and a ``slack_planner``) stage 3 begins one actuation latency before t_F with the
+             paper's projectile phase: planned from the estimate at its first tick
+             (``planning.slack``), the quad closes in behind the load by the planned offset, the
+             cable slack, then follows it again;
     stage 4  the stop: from the estimate at that instant, a minimum-∫ÿ² stop on the LOES to rest
              at ``hover_beyond_m`` beyond the wall with the load still, inside the room (the
              ``stop_planner``, ``planning.terminal.plan_stop``; planned once, as stage 4 begins),
@@ -96,23 +97,25 @@ class ModeSwitcher(LeafSystem):
     ``stop_gains`` (k_y, k_ẏ, k_e, k_ė) hold the stop and an abort's hover, the swing damped
     (default: Eq 18's PD alone); ``stop_planner(entry)`` plans the stop from the LOES state as
     stage 4 begins (None: hover there at once); ``slack_planner(estimate, τ)`` (optional) plans
-    stage 3's slack phase (``planning.slack.SlackPhase`` or None), stage 3 then beginning
-    ``slack_lead`` s before t_F (the actuation latency: the slack is needed at the apex);
-    ``replanner`` (optional)
-    re-solves stage 2 at each tick; ``dive`` (m) lowers stage 3's altitude reference (a numeric parameter, so that
-    one flight's context can be flown on with another dive: ``set_dive``).
+    stage 3's slack phase (``planning.slack.SlackPhase`` or None) when ``slack``, stage 3 then
+    beginning ``slack_lead`` s before t_F (the actuation latency: the slack is needed at the
+    apex);
+    ``replanner`` (optional) re-solves stage 2 at each tick; ``dive`` (m) lowers stage 3's
+    altitude reference; ``dive`` and ``slack`` are numeric parameters, so that one flight's
+    context can be flown on with another stage 3: ``set_stage_three``.
     """
 
     def __init__(self, world, plan, loes, gains, y0, z_cruise, lead=0.0, replanner=None,
-                 stop_gains=None, stop_planner=None, dive=0.0, slack_planner=None, slack_lead=0.0):
+                 stop_gains=None, stop_planner=None, dive=0.0, slack=False, slack_planner=None,
+                 slack_lead=0.0):
         super().__init__()
-        self._dive = self.DeclareNumericParameter(BasicVector([float(dive)]))
+        self._stage_three = self.DeclareNumericParameter(BasicVector([float(dive), float(slack)]))
         self._lead = lead
         m, w, k = world.mission, world.window, world.gains
         self._world = world
         self._stop_planner = stop_planner or (lambda entry: None)
         self._slack_planner = slack_planner
-        self._stage_three = plan.tf - (slack_lead if slack_planner is not None else 0.0)
+        self._slack_lead = slack_lead if slack_planner is not None else 0.0
         self._plan, self._gains = plan, gains
         self._replanner = replanner
         self._t_start, self._tf = m.start, plan.tf
@@ -134,20 +137,23 @@ class ModeSwitcher(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, COMPUTE_OFFSET_S, self._update)
         deps = {self.time_ticket(), self.discrete_state_ticket(self._flags),
                 self.abstract_state_ticket(self._memory), self._estimate.ticket(),
-                self.numeric_parameter_ticket(NumericParameterIndex(self._dive))}
+                self.numeric_parameter_ticket(NumericParameterIndex(self._stage_three))}
         self.DeclareVectorOutputPort("reference", 4, self._calc_reference, deps)
         self.DeclareVectorOutputPort("feedback", 6, self._calc_feedback, deps)
         self.DeclareVectorOutputPort("stage", 1, self._calc_stage, deps)
 
-    def set_dive(self, context, dive):
-        """Stage 3's dive (m) in ``context`` (this system's)."""
-        context.get_mutable_numeric_parameter(self._dive).SetAtIndex(0, float(dive))
+    def set_stage_three(self, context, dive, slack=False):
+        """Stage 3's dive (m) and slack phase (bool) in ``context`` (this system's)."""
+        context.get_mutable_numeric_parameter(self._stage_three).SetFromVector([dive, float(slack)])
 
-    @property
-    def follow_start(self):
-        """When stage 3 begins (s): t_F after the swing-up's start, a latency sooner with a slack
-        phase."""
-        return self._t_start + self._stage_three
+    def _dive_and_slack(self, context):
+        dive, slack = context.get_numeric_parameter(self._stage_three).get_value()
+        return dive, slack > 0.5
+
+    def follow_start(self, slack):
+        """When stage 3 begins (s): t_F after the swing-up's start, ``slack_lead`` sooner with a
+        slack phase."""
+        return self._t_start + self._tf - (self._slack_lead if slack else 0.0)
 
     def slack_window(self, context):
         """When stage 3's planned slack cable begins and ends (s), or None: none was planned."""
@@ -167,7 +173,7 @@ class ModeSwitcher(LeafSystem):
             return ABORT
         if t < self._t_start:
             return HOVER
-        if t < self.follow_start:
+        if t < self.follow_start(self._dive_and_slack(context)[1]):
             return SWING
         return PASSED if flags.passed else FOLLOW
 
@@ -206,7 +212,8 @@ class ModeSwitcher(LeafSystem):
                 reason = ABORT_TRACKING  # (a replanning tracker leaves the plan on purpose)
             if reason:
                 flags.abort_reason, flags.abort_y, flags.abort_time = reason, min(x[0], self._stop_y), t
-        elif stage == FOLLOW and self._slack_planner is not None and not flags.slack_tried:
+        elif (stage == FOLLOW and self._slack_planner is not None and not flags.slack_tried
+              and self._dive_and_slack(context)[1]):
             flags.slack_tried = 1.0
             slack = self._slack_planner(estimate[:], t - self._t_start)
             if slack is not None:
@@ -229,7 +236,7 @@ class ModeSwitcher(LeafSystem):
             output.SetFromVector([y_r, yd_r, ydd_r, self._z])
         elif stage == FOLLOW:
             estimate = Estimate(self._estimate.Eval(context))
-            dive = context.get_numeric_parameter(self._dive).GetAtIndex(0)
+            dive, _ = self._dive_and_slack(context)
             memory = self._memory_of(context)
             tau = t - memory.slack_start   # (NaN, so never in the phase, when there is none)
             if memory.slack is not None and tau <= memory.slack.tf:   # closing in, cable slack
