@@ -12,6 +12,7 @@ from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.slack import SLACK_ACCEL_SHARE, SLACK_MARGIN_M, plan_slack_phase
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import swing_bound
+from quadload_drake.rehearsal import rehearse
 from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.plant import PlantState
 from quadload_drake.trackers import actuation_latency
@@ -64,17 +65,23 @@ def test_no_slack_phase_where_the_thrust_cannot_lean_past_the_cable():
 
 
 @pytest.fixture(scope="module")
-def slack_flights():
-    """The 0.7 m gap's swing-up (the mission's x_F on the nominal world, its 0.5 m dive) flown
-    taut and with a 0.1 s slack phase; the lab knows the world exactly."""
+def narrow_plan():
+    """The 0.7 m gap (the lab knows the world exactly) and the mission's swing-up there."""
     world = replace_field(World(), "window.gap_height", 0.7)
     bound, front = swing_bound(1.0), wall_faces(world.window)[0] - world.quadrotor.arm_length
     spec = dataclasses.replace(SwingSpec(), x0=[world.hover.y, 0.0, 0.0, 0.0],
                                xf=[1.0937, 2.5, 0.9063, 0.0], tf_min=5.0, tf_max=5.0,
                                x_min=[world.hover.y - 2.0, -4.0, -bound, -4.0],
                                x_max=[front, 4.0, bound, 4.0])
-    plan = plan_swing(NOMINAL_LOES, spec, model="pendulum")
-    world = replace_field(world, "mission.slack_phase_s", 0.1)
+    return replace_field(world, "mission.slack_phase_s", 0.1), plan_swing(NOMINAL_LOES, spec,
+                                                                         model="pendulum")
+
+
+@pytest.fixture(scope="module")
+def slack_flights(narrow_plan):
+    """That swing-up at the mission's altitude and 0.5 m dive, flown taut and with a 0.1 s slack
+    phase."""
+    world, plan = narrow_plan
     return {slack: fly_window(world, plan, NOMINAL_LOES, 1.544, dive=0.5, slack=slack)
             for slack in (False, True)}
 
@@ -100,3 +107,25 @@ def test_without_a_slack_phase_the_cable_stays_taut(slack_flights):
     record = slack_flights[False]
     assert record.slack_window_s is None
     assert record.taut.all()
+
+
+def test_the_rehearsal_takes_the_slack_phase_when_it_clears_more(narrow_plan):
+    """Asked for more than the taut 0.5 m dive can give, the rehearsal takes it after a slack
+    phase: the quad crosses lower, and the balancing climb gives the load's edge half of it."""
+    world, plan = narrow_plan
+    taut = rehearse(world, plan, NOMINAL_LOES, 1.544, dives=(0.5,))
+    chosen = rehearse(world, plan, NOMINAL_LOES, 1.544, dives=(0.5,), slack_dives=(0.5,),
+                      enough=taut.least_clearance_m + 0.03)
+    assert not taut.slack and chosen.slack
+    assert chosen.least_clearance_m >= taut.least_clearance_m + 0.03
+    assert chosen.z_cruise > taut.z_cruise + 0.03   # (the climb that trades the quad's margin)
+
+
+def test_the_balancing_climb_goes_as_far_as_the_balance(narrow_plan):
+    """Rehearsed 15 cm below its balance, the pass is flown again at the balance (no cap), and
+    clears as the balanced rehearsal does."""
+    world, plan = narrow_plan
+    balanced = rehearse(world, plan, NOMINAL_LOES, 1.544, dives=(0.5,))
+    low = rehearse(world, plan, NOMINAL_LOES, balanced.z_cruise - 0.15, dives=(0.5,))
+    assert low.z_cruise == pytest.approx(balanced.z_cruise, abs=0.01)
+    assert low.least_clearance_m == pytest.approx(balanced.least_clearance_m, abs=0.01)
