@@ -1,10 +1,12 @@
 """The narrow window: the default tracker's pass rate against the gap's height.
 
     python bench/bench_gaps.py --trials 100 --jobs 2 --out DIR [--gaps 1.0,0.9,0.8,0.7,0.6]
+                               [--world W.yaml]
 
 For each gap height (the 1.0 m cable, the lower edge 0.9 m up) a sweep of ``--trials`` honest
 trials (the truth perturbed, the lab as it measures: quadload_drake.sweep) of the default tracker,
-written to DIR/gap<h, 2 decimals>.json; a gap whose file is already there is read, not rerun (the same seeds
+written to DIR/gap<h, 2 decimals>.json (``--world``: on that world instead of the default, e.g.
+a mission that allows a slack phase); a gap whose file is already there is read, not rerun (the same seeds
 give the same records). Prints, per gap, the passes (>= 2 cm) with the 95 % Wilson interval, the
 refusals before take-off, the flights that touched the wall, the least clearance of the flown
 ones, the rehearsal's error (rehearsed minus flown least clearance) and the stage-III dives
@@ -18,19 +20,20 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from quadload_drake.errors import InputError
 from quadload_drake.outputs import json_text, write_text_atomically
 from quadload_drake.progress import TrialBar
 from quadload_drake.sweep import sweep
-from quadload_drake.world import World, replace_field
+from quadload_drake.world import load_world, replace_field
 
 GAPS = (1.0, 0.9, 0.8, 0.7, 0.6)
 
 
-def run_gap(height, trials, jobs, seed, out):
+def run_gap(base, height, trials, jobs, seed, out):
     path = out / f"gap{height:.2f}.json"
     if path.exists():
         return json.loads(path.read_text())
-    world = replace_field(World(), "window.gap_height", height)
+    world = replace_field(base, "window.gap_height", height)
     tracker = world.mission.tracker
     bar = TrialBar(trials, (tracker,))   # (on stderr, when it is a terminal)
     try:
@@ -89,9 +92,14 @@ def main():
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--gaps", default=",".join(f"{g:g}" for g in GAPS))
     parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--world", help="a world YAML to sweep (default: the hummingbird world)")
     args = parser.parse_args()
+    try:
+        base = load_world(args.world)
+    except InputError as error:
+        parser.error(str(error))   # (one line, exit 2)
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = [row(g, run_gap(g, args.trials, args.jobs, args.seed, args.out))
+    rows = [row(g, run_gap(base, g, args.trials, args.jobs, args.seed, args.out))
             for g in (float(v) for v in args.gaps.split(","))]
     print(f"{'gap m':>6} {'passed':>8} {'95% CI':>10} {'refused':>7} {'touched':>7} {'flown':>5} "
           f"{'least cm min/q05/med':>21} {'rehearsal err cm med/q95/max':>29}  dives")

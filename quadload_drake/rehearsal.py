@@ -9,10 +9,10 @@ the clearance monitor's least clearance per edge of the gap. Nothing of the trut
 The rehearsed flight is translation-invariant in altitude (nothing in it depends on z but the
 wall), so a rehearsal at z tells the clearances at z + δ: the upper edge's less by δ, the lower
 edge's more by δ (exactly where the nearest wall point is on an edge's face, by a little less at
-a corner: a distance is 1-Lipschitz); the balanced altitude equalises them, and the flight there
-is flown, not extrapolated (so the move is not capped: the search's altitude assumes a taut,
-ideal stage III, and a slack phase can leave the balance 17 cm above it). It is time-invariant
-too: in a noise-free hover at rest nothing changes, so a rehearsal's swing-up starts after
+a corner: a distance is 1-Lipschitz); the balanced altitude equalises them (δ capped at the
+lab's ``mission.balancing_shift_max_m``: the search's altitude assumes a taut, ideal stage III,
+and a slack phase can leave the balance 17 cm above it), and the flight there is flown, not
+extrapolated. It is time-invariant too: in a noise-free hover at rest nothing changes, so a rehearsal's swing-up starts after
 REHEARSAL_HOVER_S instead of the mission's ``mission.start`` when that moves every event by whole
 periods (the same clearances to 1e-9).
 ``rehearse`` flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
@@ -111,11 +111,11 @@ def _rehearsal(lab, record, z, stage, flights, replanner):
                      flights, bool(slack), replanner)
 
 
-def _balanced(rehearsal):
-    """The altitude shift δ (m, ``balancing_shift``) and the least clearance it is expected to
-    give (translation invariance)."""
+def _balanced(rehearsal, cap):
+    """The altitude shift δ (m, ``balancing_shift`` capped at ``cap``) and the least clearance
+    it is expected to give (translation invariance)."""
     lower, upper = rehearsal.by_edge_m["lower"], rehearsal.by_edge_m["upper"]
-    shift = balancing_shift(lower, upper, BLIND_SHIFT_M)
+    shift = min(max(balancing_shift(lower, upper, BLIND_SHIFT_M), -cap), cap)
     if math.isinf(lower) or math.isinf(upper):
         return shift, rehearsal.least_clearance_m
     return shift, min(lower + shift, upper - shift)
@@ -140,7 +140,8 @@ def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,)
     for count, (stage, record) in enumerate(_flights(lab, plan, loes, z_cruise, stages, tracker,
                                                      replanner), start=1):
         flown = _rehearsal(lab, record, z_cruise, stage, count, replanner)
-        shift, expected = _balanced(flown) if balance else (0.0, flown.least_clearance_m)
+        shift, expected = (_balanced(flown, lab.mission.balancing_shift_max_m) if balance
+                           else (0.0, flown.least_clearance_m))
         grounded = flown.lowest_load_m + shift < GROUND_CLEARANCE_M  # (z + δ lifts the load by δ)
         if best is None or (not grounded and expected > best[2]):
             best = (flown, shift, -math.inf if grounded else expected)

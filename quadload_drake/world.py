@@ -168,9 +168,12 @@ class Mission:
     clearance_allowance_m: float = 0.03  # m: the rehearsal before take-off must clear by the pass
                                     # margin plus this: what the lab's own model cannot know (the
                                     # true delays, masses, drag and noise; ``rehearsal.py``).
-    slack_phase_s: float = 0.1      # s: a stage III may begin with a planned slack cable this
-                                    # long, the paper's projectile phase (``planning/slack.py``),
-                                    # when no taut dive clears (``rehearsal.py``); 0: never.
+    slack_phase_s: float = 0.0      # s: > 0 lets a stage III begin with a planned slack cable
+                                    # this long, the paper's projectile phase
+                                    # (``planning/slack.py``), where no taut dive clears
+                                    # (``rehearsal.py``); 0: never (README, narrow windows).
+    balancing_shift_max_m: float = 0.1  # m: the rehearsal moves the cruise altitude by at most
+                                    # this to balance the gap's edges (a slack phase needs ~0.2).
 
 
 @dataclasses.dataclass
@@ -241,6 +244,7 @@ _POSITIVE = {
     "simulation.max_step", "mission.tf", "mission.abort_tracking_m", "mission.abort_terminal_m",
     "mission.abort_stop_m", "mission.pass_margin_m", "mission.hover_beyond_m",
     "mission.stop_room_m", "mission.settle_time_s", "mission.settle_swing_deg",
+    "mission.balancing_shift_max_m",
 }
 _NON_NEGATIVE = {
     "quadrotor.linear_drag", "load.drag_coefficient", "load.drag_area", "load.air_density",

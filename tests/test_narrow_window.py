@@ -122,7 +122,8 @@ def test_flights_branched_before_stage_three_are_the_flights_flown_whole(narrow)
     dive, with or without a slack phase, gives each one's own flight (to the restarted
     integrator's error)."""
     world, chosen, _ = narrow
-    world = replace_field(world, "mission.start", REHEARSAL_HOVER_S)
+    world = replace_field(replace_field(world, "mission.start", REHEARSAL_HOVER_S),
+                          "mission.slack_phase_s", 0.1)
     scenario, stages = Scenario(rehearsal_world(world), world), ((0.0, False), (0.25, False),
                                                                  (0.5, True))
     duration = REHEARSAL_HOVER_S + chosen.plan.tf + REHEARSED_AFTER_TF_S
@@ -149,11 +150,10 @@ def test_a_stage_three_dive_lowers_the_quads_crossing(narrow):
 
 
 def test_a_gap_that_cannot_be_passed_is_refused_before_stage_two(tmp_path):
-    """0.4 m: the load at the largest swing the cable allows is still too low at its crossing,
-    with the deepest dive and a slack phase (0.5 m now passes: the README's narrow windows).
+    """0.5 m: the load at the largest swing the cable allows is still too low at its crossing.
     Refused, with the rehearsal's numbers, and ``fly`` exits 3 without flying."""
     world_file, out = tmp_path / "narrow.yaml", tmp_path / "out.json"
-    world_file.write_text("window: {gap_height: 0.4}\n")
+    world_file.write_text("window: {gap_height: 0.5}\n")
     assert cli.main(["fly", "--world", str(world_file), "--loes", "-0.976,3.11,0.006",
                      "--json", str(out)]) == 3
     outcome = json.loads(out.read_text())

@@ -20,7 +20,8 @@ from quadload_drake.window_flight import fly_window
 from quadload_drake.world import World, replace_field
 
 NOMINAL_LOES = Loes(K=-0.976, wn=3.11, zeta=0.006)   # as identified on the hummingbird world
-SLACK_WORLD = replace_field(World(), "mission.slack_phase_s", 0.1)
+SLACK_WORLD = replace_field(replace_field(World(), "mission.slack_phase_s", 0.1),
+                            "mission.balancing_shift_max_m", 1.0)   # (the README's slack recipe)
 
 
 def apex_estimate(theta_deg, speed=2.1, y=1.0, z=1.5, length=1.0):
@@ -66,15 +67,15 @@ def test_no_slack_phase_where_the_thrust_cannot_lean_past_the_cable():
 
 @pytest.fixture(scope="module")
 def narrow_plan():
-    """The 0.7 m gap (the lab knows the world exactly) and the mission's swing-up there."""
-    world = replace_field(World(), "window.gap_height", 0.7)
+    """The 0.7 m gap (the lab knows the world exactly; a slack phase allowed, the balancing
+    uncapped) and the mission's swing-up there."""
+    world = replace_field(SLACK_WORLD, "window.gap_height", 0.7)
     bound, front = swing_bound(1.0), wall_faces(world.window)[0] - world.quadrotor.arm_length
     spec = dataclasses.replace(SwingSpec(), x0=[world.hover.y, 0.0, 0.0, 0.0],
                                xf=[1.0937, 2.5, 0.9063, 0.0], tf_min=5.0, tf_max=5.0,
                                x_min=[world.hover.y - 2.0, -4.0, -bound, -4.0],
                                x_max=[front, 4.0, bound, 4.0])
-    return replace_field(world, "mission.slack_phase_s", 0.1), plan_swing(NOMINAL_LOES, spec,
-                                                                         model="pendulum")
+    return world, plan_swing(NOMINAL_LOES, spec, model="pendulum")
 
 
 @pytest.fixture(scope="module")
@@ -121,11 +122,15 @@ def test_the_rehearsal_takes_the_slack_phase_when_it_clears_more(narrow_plan):
     assert chosen.z_cruise > taut.z_cruise + 0.03   # (the climb that trades the quad's margin)
 
 
-def test_the_balancing_climb_goes_as_far_as_the_balance(narrow_plan):
-    """Rehearsed 15 cm below its balance, the pass is flown again at the balance (no cap), and
-    clears as the balanced rehearsal does."""
+def test_the_balancing_climb_goes_as_far_as_its_cap(narrow_plan):
+    """Rehearsed 15 cm below its balance, the pass is flown again at the balance with the cap at
+    1 m, and clears as the balanced rehearsal does; with the default 10 cm cap it climbs 10 cm."""
     world, plan = narrow_plan
     balanced = rehearse(world, plan, NOMINAL_LOES, 1.544, dives=(0.5,))
-    low = rehearse(world, plan, NOMINAL_LOES, balanced.z_cruise - 0.15, dives=(0.5,))
+    start = balanced.z_cruise - 0.15
+    low = rehearse(world, plan, NOMINAL_LOES, start, dives=(0.5,))
     assert low.z_cruise == pytest.approx(balanced.z_cruise, abs=0.01)
     assert low.least_clearance_m == pytest.approx(balanced.least_clearance_m, abs=0.01)
+    capped = rehearse(replace_field(world, "mission.balancing_shift_max_m", 0.1), plan,
+                      NOMINAL_LOES, start, dives=(0.5,))
+    assert capped.z_cruise == pytest.approx(start + 0.1, abs=1e-9)

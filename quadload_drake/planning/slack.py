@@ -10,16 +10,15 @@ beyond the Hummingbird's 40° roll limit; at a narrow window's 65° swing, past 
 The plan, from the estimate as stage III begins, one actuation latency before t_F (a command
 acts that much later, and the slack is wanted at the apex): the latency is predicted on the taut
 pendulum with the commands already sent, then one convex QP (Clarabel through Drake) per onset
-tried. The load flies ballistically (the lab's model, its drag neglected: drag slows it towards the quad,
-so the plan is the harder case), and the quad keeps its vertical speed. Relative to the quad the
-load is at (d, −h) with d̈ = −a, a the quad's horizontal acceleration, and ḧ = g. The cable is
-slack by at least ``SLACK_MARGIN_M`` while the quad is that much inside the cable's reach of the
-load, |d| ≤ √((L − δ)² − h²): linear in d at each instant, held at every knot and between
-(half-knots). Minimum ∫a², a piecewise constant at the command period and within
-``SLACK_ACCEL_SHARE`` of the tilt-limited g·tan φ_max; slack from the earliest onset that can
-be had, for ``mission.slack_phase_s``.
-After it the follower takes the load again, and the cable tautens with the plant's inelastic
-jerk.
+tried. The load flies ballistically (the lab's model, its drag neglected: drag slows it towards
+the quad, so the plan is the harder case), and the quad keeps its vertical speed. Relative to
+the quad the load is at (d, −h) with d̈ = −a, a the quad's horizontal acceleration, and ḧ = g.
+The cable is slack by at least ``SLACK_MARGIN_M`` while the quad is that much inside the cable's
+reach of the load, |d| ≤ √((L − δ)² − h²): linear in d at each instant, held at every knot and
+between (half-knots). Minimum ∫a², a piecewise constant at the command period and within
+``SLACK_ACCEL_SHARE`` of the tilt-limited g·tan φ_max; slack from the earliest onset that can be
+had, for ``mission.slack_phase_s``. After it the follower takes the load again, and the cable
+tautens with the plant's inelastic jerk.
 """
 
 import dataclasses
@@ -108,8 +107,7 @@ def plan_slack_phase(world, estimate, latency, accel_before=lambda s: 0.0):
     d, dd, h, hd = e.y_P - e.y_Q, e.yd_P - e.yd_Q, e.z_Q - e.z_P, e.zd_Q - e.zd_P
     theta, thetad = math.atan2(d, h), (dd * h - d * hd) / (d * d + h * h)
     taut = solve_ivp(lambda s, x: (x[1], -(g * math.sin(x[0]) + accel_before(s) * math.cos(x[0])) / L),
-                     (0.0, latency),
-                     (theta, thetad), dense_output=True, rtol=1e-9, atol=1e-12)
+                     (0.0, latency), (theta, thetad), dense_output=True, rtol=1e-9, atol=1e-12)
     th, thd = taut.y[:, -1]
     start = (L * math.sin(th), L * math.cos(th) * thd, L * math.cos(th), -L * math.sin(th) * thd)
     a_max = SLACK_ACCEL_SHARE * g * math.tan(world.quadrotor.tilt_max)
