@@ -42,8 +42,8 @@ ONSET_SEARCH_S = 0.3      # s: the slack's onset is searched this far past the l
 @dataclasses.dataclass(frozen=True)
 class SlackPhase:
     """The planned relative motion, τ from its start: the load ``offset`` (d, ḋ) ahead of the
-    quad, the quad's acceleration commanded ``latency`` ahead (``feedforward``), the cable slack
-    over [onset, tf]."""
+    quad, the acceleration to command at τ (``feedforward``: it acts one actuation latency
+    later), the cable slack over [onset, tf]."""
     times: np.ndarray      # (n,) s: where the offset is tabulated …
     offsets: np.ndarray    # (n, 2) m, m/s: … d and ḋ there
     accel: np.ndarray      # (k,) m/s²: the acceleration commanded on [k·period, (k+1)·period)
