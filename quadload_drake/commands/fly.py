@@ -15,6 +15,7 @@ from quadload_drake.mission import fly_pass, judge_plan, outcome_line, plan_miss
 from quadload_drake.outputs import check_file, json_text, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
 from quadload_drake.progress import stage_printer
+from quadload_drake.verdict import stage_three_text
 from quadload_drake.world import TF_MAX_S, TRACKERS, load_scenario
 
 
@@ -73,8 +74,8 @@ def run(args):
     tracker = args.tracker or lab.mission.tracker
     z, dive = mission_plan.z_cruise, mission_plan.dive_m
     if not mission_plan.refused:
-        say(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, stage-III dive {dive:.2f} m"
-            f"{' after a slack phase' if mission_plan.slack else ''} ...")
+        say(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, "
+            f"{stage_three_text(mission_plan.rehearsal)} ...")   # (a go was rehearsed)
     _, outcome = fly_pass(scenario, loes, mission_plan, tracker)
     if not mission_plan.refused:
         outcome["verdict"] = mission_plan.verdict.summary()
