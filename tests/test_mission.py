@@ -15,7 +15,9 @@ from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, REST_SPEED
                                     plan_mission, run_mission)
 from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.setpoints import SetpointPlan
-from quadload_drake.planning.terminal import PAPER_XF, centred_altitude
+from quadload_drake.errors import Infeasible
+from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred_altitude, plan_stop,
+                                             stop_spec)
 from quadload_drake.vehicle import FlightRecord
 from quadload_drake.systems.mode_switcher import ABORT, PASSED
 from quadload_drake.verdict import preflight
@@ -200,6 +202,29 @@ def test_the_pass_ends_in_a_stop(stop_at, swing_deg, decay_s, cause):
     assert outcome["passed"] == (cause is None)
     if cause:
         assert outcome["cause"].startswith(cause)
+
+
+def test_an_in_flight_stop_that_cannot_keep_the_load_off_the_wall_lets_it_come_nearest():
+    """Quad and load just past the wall, the load swinging back at 0.9 m/s 12 cm from the far face
+    (a gusted 0.8 m pass): no stop keeps it off the wall, so the planning-time stop refuses it,
+    but the in-flight one plans the stop of the least eased load bound that fits (braking
+    forward, the quad never back towards the wall), not a hover that would pull it back."""
+    world = World()
+    entry = (2.268, 1.624, -0.116, -2.517)   # (y_Q, ẏ_Q, y_e, ẏ_e) as stage IV began
+    far = world.window.wall_y + 0.5 * world.window.thickness
+    touching = far + world.load.radius
+    assert plan_stop(world, NOMINAL_LOES, entry) is None
+    stop = plan_stop(world, NOMINAL_LOES, entry, in_flight=True)
+    tau = np.linspace(0.0, stop.tf, 601)
+    y_q, _, y_e, _ = np.hstack([stop.loes_state(t) for t in tau])
+    give = next(g for g in STOP_LOAD_GIVES if touching - (y_q + y_e).min() <= g + 1e-6)
+    eased = [g for g in STOP_LOAD_GIVES if g < give]
+    for g in eased:   # no smaller give fits
+        with pytest.raises(Infeasible):
+            plan_swing(NOMINAL_LOES, stop_spec(world, entry, margin=0.05, share=1.0, load_give=g),
+                       verify=False)
+    assert 0.0 < touching - (y_q + y_e).min() <= give + 1e-6
+    assert float(stop.reference(0.0)[2][0]) > 0.0 and y_q.min() >= entry[0] - 1e-6
 
 
 def test_an_aborted_flight_reports_no_clearance():

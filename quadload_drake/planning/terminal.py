@@ -55,6 +55,7 @@ CLEARANCE_ENOUGH = 0.10                             # m: of the candidates predi
 STOP_TIME = 3.0                                     # s: the stop's duration (1.5 pendulum periods)
 STOP_ACCEL_SHARE = 0.8                              # the stop plans with this share of g·tan φ_max
 STOP_ROOM_MARGIN = 0.3                              # m: the stop plan stays this far inside the room
+STOP_LOAD_GIVES = (0.01, 0.02, 0.04, 0.08, 0.16)    # m: an in-flight stop's eased load bounds
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,12 +87,12 @@ def stop_accel(world, share=STOP_ACCEL_SHARE):
     return share * world.gravity * math.tan(world.quadrotor.tilt_max)
 
 
-def stop_spec(world, entry, margin=STOP_ROOM_MARGIN, share=STOP_ACCEL_SHARE):
+def stop_spec(world, entry, margin=STOP_ROOM_MARGIN, share=STOP_ACCEL_SHARE, load_give=0.0):
     """The stop (stage IV) as a swing spec on the LOES: from ``entry`` (y_Q, ẏ_Q, y_e, ẏ_e) as
     quad and load are past the wall, to rest at wall_y + hover_beyond_m with the load still, in
-    STOP_TIME, neither quad nor load back onto the wall, staying ``margin`` inside
-    ``mission.stop_room_m`` of its far face, braking with ``share`` of the tilt-limited
-    acceleration."""
+    STOP_TIME, neither quad nor load back onto the wall (the load's centre may come ``load_give``
+    m nearer its far face than its radius), staying ``margin`` inside ``mission.stop_room_m`` of
+    that face, braking with ``share`` of the tilt-limited acceleration."""
     m, far = world.mission, wall_faces(world.window)[1]
     a = stop_accel(world, share)
     bound = swing_bound(world.cable.length)
@@ -99,7 +100,7 @@ def stop_spec(world, entry, margin=STOP_ROOM_MARGIN, share=STOP_ACCEL_SHARE):
                      x_min=[far + world.quadrotor.arm_length, -10.0, -bound, -10.0],
                      x_max=[far + m.stop_room_m - margin, 10.0, bound, 10.0],
                      u_min=-a, u_max=a, tf_min=STOP_TIME, tf_max=STOP_TIME,
-                     cable_length=world.cable.length, load_min=far + world.load.radius)
+                     cable_length=world.cable.length, load_min=far + world.load.radius - load_give)
 
 
 def _plant_states(world, y_q, ydd_q, y_e, yd_q, yd_e, z):
@@ -209,12 +210,16 @@ def plan_stop(world, loes, entry, in_flight=False):
     """The stop plan (``stop_spec``) from ``entry`` on the LOES, or None when it does not fit.
 
     ``in_flight``: the stop is needed now, so when the planned one does not fit, the whole room
-    and the whole tilt-limited acceleration are tried before giving up (then the hover's LQR
-    brakes as it can)."""
+    and the whole tilt-limited acceleration are tried, and then, if the load cannot be kept off
+    the wall, the stop that lets it come nearest (the load's bound eased by STOP_LOAD_GIVES in
+    turn: a stop that keeps braking forward, not a hover whose swing damping would pull the quad
+    back towards the wall), before giving up (then the hover's gains brake as they can)."""
     from quadload_drake.planning.collocation import plan_swing
     if entry is None:
         return None
-    tries = [{}] + ([{"margin": 0.05, "share": 1.0}] if in_flight else [])
+    relaxed = {"margin": 0.05, "share": 1.0}
+    tries = [{}] + ([relaxed] + [{**relaxed, "load_give": give} for give in STOP_LOAD_GIVES]
+                    if in_flight else [])
     for relaxed in tries:
         try:
             return plan_swing(loes, stop_spec(world, entry, **relaxed), verify=False)
