@@ -172,8 +172,10 @@ class Mission:
                                     # this long, the paper's projectile phase
                                     # (``planning/slack.py``), where no taut dive clears
                                     # (``rehearsal.py``); 0: never (README, narrow windows).
-    balancing_shift_max_m: float = 0.1  # m: the rehearsal moves the cruise altitude by at most
-                                    # this to balance the gap's edges (a slack phase needs ~0.2).
+    balancing_shift_max_m: float = 1.0  # m: the rehearsal moves the cruise altitude by at most
+                                    # this to balance the gap's edges (the flight there is flown
+                                    # and judged, not extrapolated; a cable length: no cap on the
+                                    # swept gaps, README, narrow windows).
 
 
 @dataclasses.dataclass

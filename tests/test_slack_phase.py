@@ -20,8 +20,7 @@ from quadload_drake.window_flight import fly_window
 from quadload_drake.world import World, replace_field
 
 NOMINAL_LOES = Loes(K=-0.976, wn=3.11, zeta=0.006)   # as identified on the hummingbird world
-SLACK_WORLD = replace_field(replace_field(World(), "mission.slack_phase_s", 0.1),
-                            "mission.balancing_shift_max_m", 1.0)   # (the README's slack recipe)
+SLACK_WORLD = replace_field(World(), "mission.slack_phase_s", 0.1)   # (the README's slack recipe)
 
 
 def apex_estimate(theta_deg, speed=2.1, y=1.0, z=1.5, length=1.0):
@@ -124,7 +123,7 @@ def test_the_rehearsal_takes_the_slack_phase_when_it_clears_more(narrow_plan):
 
 def test_the_balancing_climb_goes_as_far_as_its_cap(narrow_plan):
     """Rehearsed 15 cm below its balance, the pass is flown again at the balance with the cap at
-    1 m, and clears as the balanced rehearsal does; with the default 10 cm cap it climbs 10 cm."""
+    default 1 m cap, and clears as the balanced rehearsal does; with a 10 cm cap it climbs 10 cm."""
     world, plan = narrow_plan
     balanced = rehearse(world, plan, NOMINAL_LOES, 1.544, dives=(0.5,))
     start = balanced.z_cruise - 0.15
