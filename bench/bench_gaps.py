@@ -78,8 +78,10 @@ def figure(rows, path):
     ax.set_ylabel("% of trials")
     ax.set_ylim(-3, 103)
     ax.invert_xaxis()
-    ax.set_title("default tracker; honest trials per gap: "
-                 + ", ".join(f"{r['trials']} at {r['gap_m']:g} m" for r in rows), fontsize=9)
+    counts = {r["trials"] for r in rows}
+    ax.set_title("default tracker; honest trials per gap: " + (
+        f"{counts.pop()}" if len(counts) == 1 else
+        ", ".join(f"{r['trials']} at {r['gap_m']:g} m" for r in rows)), fontsize=9)
     ax.legend(loc="center left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
