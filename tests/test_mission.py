@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from quadload_drake import cli
+from quadload_drake.errors import Infeasible
 from quadload_drake.identification_flight import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
@@ -15,7 +16,6 @@ from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, REST_SPEED
                                     plan_mission, run_mission)
 from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.setpoints import SetpointPlan
-from quadload_drake.errors import Infeasible
 from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred_altitude, plan_stop,
                                              stop_spec)
 from quadload_drake.vehicle import FlightRecord

@@ -122,7 +122,7 @@ def test_the_rehearsal_takes_the_slack_phase_when_it_clears_more(narrow_plan):
 
 
 def test_the_balancing_climb_goes_as_far_as_its_cap(narrow_plan):
-    """Rehearsed 15 cm below its balance, the pass is flown again at the balance with the cap at
+    """Rehearsed 15 cm below its balance, the pass is flown again at the balance with the
     default 1 m cap, and clears as the balanced rehearsal does; with a 10 cm cap it climbs 10 cm."""
     world, plan = narrow_plan
     balanced = rehearse(world, plan, NOMINAL_LOES, 1.544, dives=(0.5,))

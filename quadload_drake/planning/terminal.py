@@ -217,8 +217,8 @@ def plan_stop(world, loes, entry, in_flight=False):
     from quadload_drake.planning.collocation import plan_swing
     if entry is None:
         return None
-    relaxed = {"margin": 0.05, "share": 1.0}
-    tries = [{}] + ([relaxed] + [{**relaxed, "load_give": give} for give in STOP_LOAD_GIVES]
+    whole = {"margin": 0.05, "share": 1.0}   # (the whole room, the whole braking)
+    tries = [{}] + ([whole] + [{**whole, "load_give": give} for give in STOP_LOAD_GIVES]
                     if in_flight else [])
     for relaxed in tries:
         try:
