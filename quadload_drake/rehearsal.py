@@ -9,11 +9,12 @@ the clearance monitor's least clearance per edge of the gap. Nothing of the trut
 The rehearsed flight is translation-invariant in altitude (nothing in it depends on z but the
 wall), so a rehearsal at z tells the clearances at z + δ: the upper edge's less by δ, the lower
 edge's more by δ (exactly where the nearest wall point is on an edge's face, by a little less at
-a corner: a distance is 1-Lipschitz); the balanced altitude equalises them (δ capped at the
-lab's ``mission.balancing_shift_max_m``: the search's altitude assumes a taut, ideal stage III,
-and a slack phase can leave the balance 17 cm above it), and the flight there is flown, not
-extrapolated. It is time-invariant too: in a noise-free hover at rest nothing changes, so a rehearsal's swing-up starts after
-REHEARSAL_HOVER_S instead of the mission's ``mission.start`` when that moves every event by whole
+a corner: a distance is 1-Lipschitz); the balanced altitude equalises them, and the flight there
+is flown, not extrapolated, so the move needs no small cap (at most the lab's
+``mission.balancing_shift_max_m``, a cable length by default: the search's altitude assumes a
+taut, ideal stage III, and a slack phase can leave the balance 17 cm above it). It is
+time-invariant too: in a noise-free hover at rest nothing changes, so a rehearsal's swing-up
+starts after REHEARSAL_HOVER_S instead of the mission's ``mission.start`` when that moves every event by whole
 periods (the same clearances to 1e-9).
 ``rehearse`` flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
 much while the quad catches up with the load, ``systems/mode_switcher.py``, so it crosses lower
