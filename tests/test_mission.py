@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import Simulator
 
 from quadload_drake import cli
 from quadload_drake.errors import Infeasible
@@ -19,7 +20,9 @@ from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred_altitude, plan_stop,
                                              stop_spec)
 from quadload_drake.vehicle import FlightRecord
-from quadload_drake.systems.mode_switcher import ABORT, PASSED
+from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, PASSED, ModeSwitcher
+from quadload_drake.systems.motion_capture import ESTIMATE_NAMES, Estimate
+from quadload_drake.trackers import tracker_gains
 from quadload_drake.verdict import preflight
 from quadload_drake.window_flight import fly_window
 from quadload_drake.world import TRACKERS
@@ -225,6 +228,36 @@ def test_an_in_flight_stop_that_cannot_keep_the_load_off_the_wall_lets_it_come_n
                        verify=False)
     assert 0.0 < touching - (y_q + y_e).min() <= give + 1e-6
     assert float(stop.reference(0.0)[2][0]) > 0.0 and y_q.min() >= entry[0] - 1e-6
+
+
+def test_stage_three_drops_its_damping_once_the_load_swings_back():
+    """Stage III follows the load's (y_P, ẏ_P) with Eq 18's PD while the load moves away from the
+    wall; once it swings back (ẏ_P ≤ 0) the follower keeps its position gain and drops its
+    damping, latched, so the quad is not braked to the load's speed (braking would pull the
+    load, through the cable, back onto the wall); the reference is still the load's."""
+    world = World()
+    plan = level_traverse(0.0, 1.0, 2.0)
+    gains = tracker_gains(world, NOMINAL_LOES, plan.tf, "paper")
+    switcher = ModeSwitcher(world, plan, NOMINAL_LOES, gains, 0.0, 1.5)
+    context = switcher.CreateDefaultContext()
+    follow = world.mission.start + plan.tf + 0.01
+    context.SetTime(follow)
+    simulator = Simulator(switcher, context)
+    estimate = Estimate(np.zeros(len(ESTIMATE_NAMES)))
+    estimate.y_Q, estimate.z_Q, estimate.y_P, estimate.z_P = 1.5, 1.5, 2.1, 0.7   # load ahead
+    k = world.gains
+
+    def fly_on(yd_p, seconds=0.05):
+        estimate.yd_Q, estimate.yd_P = 2.0, yd_p
+        switcher.GetInputPort("estimate").FixValue(context, estimate[:])
+        simulator.AdvanceTo(context.get_time() + seconds)
+        assert switcher.stage(context) == FOLLOW
+        assert switcher.GetOutputPort("reference").Eval(context)[:2] == pytest.approx((2.1, yd_p))
+        return switcher.GetOutputPort("feedback").Eval(context)[:2]
+
+    assert fly_on(0.5) == pytest.approx((k.kp_y, k.kd_y))    # moving away: followed, damped
+    assert fly_on(-0.3) == pytest.approx((k.kp_y, 0.0))      # swinging back: undamped
+    assert fly_on(0.5) == pytest.approx((k.kp_y, 0.0))       # latched for the rest of stage III
 
 
 def test_an_aborted_flight_reports_no_clearance():

@@ -8,8 +8,9 @@ How the passage is predicted (from the identified LOES and the measured geometry
   - until t_F the plan itself: the LOES plan's y_Q(t), y_e(t) (Eq 9, exact under its input);
   - after t_F stage III: the load swings on the nonlinear pendulum of Eq 7 with the LOES's
     (K, ω_n, ζ) and the cable's measured length, while the quad follows the load as the
-    stage-III PD would with perfect tracking, ÿ_Q = K_p(y_P − y_Q) + K_d(ẏ_P − ẏ_Q) (clipped to
-    the tilt limit's g·tan φ_max), at constant altitude, rolled by φ = −atan(ÿ_Q/g);
+    stage-III PD would with perfect tracking, ÿ_Q = K_p(y_P − y_Q) + K_d(ẏ_P − ẏ_Q) (its
+    damping term dropped once the load swings back, ẏ_P ≤ 0, as the mode switcher does; clipped
+    to the tilt limit's g·tan φ_max), at constant altitude, rolled by φ = −atan(ÿ_Q/g);
   - the clearances of the predicted bodies (``systems/clearance.py``) until quad and load are
     past the wall (the stop begins); the candidate's score is the least of them at the altitude
     that equalises the gap's two edges (``_best_altitude``); of the candidates that score
@@ -119,30 +120,43 @@ def _stage_three(world, loes, xf, u_max):
     L = world.cable.length
     kp, kd = world.gains.kp_y, world.gains.kd_y
 
-    def ydd(x):
+    def ydd(x, returning):
         y, yd, th, thd = x
         y_p, yd_p = y + L * math.sin(th), yd + L * thd * math.cos(th)
-        return min(max(kp * (y_p - y) + kd * (yd_p - yd), -u_max), u_max)
+        damping = 0.0 if returning else kd * (yd_p - yd)
+        return min(max(kp * (y_p - y) + damping, -u_max), u_max)
 
-    def rhs(_, x):  # Eq 7 with the LOES's coefficients
+    def rhs(_, x, returning):  # Eq 7 with the LOES's coefficients
         y, yd, th, thd = x
-        u = ydd(x)
+        u = ydd(x, returning)
         return [yd, u, thd, swing_acceleration(th, thd, u, L, loes.wn, loes.zeta, loes.K,
                                                math.sin, math.cos)]
 
-    passed = lambda _, x: beyond_the_wall(world, x[0], x[0] + L * math.sin(x[2]))  # noqa: E731
-    passed.terminal = True
-    passed.direction = 1
+    passed = lambda _, x, returning: beyond_the_wall(world, x[0], x[0] + L * math.sin(x[2]))  # noqa: E731
+    passed.terminal, passed.direction = True, 1
+    swung_back = lambda _, x, returning: x[1] + L * x[3] * math.cos(x[2])  # noqa: E731  (ẏ_P)
+    swung_back.terminal, swung_back.direction = True, -1
     theta = math.asin(min(xf[2] / L, 1.0))
-    x0 = [xf[0], xf[1], theta, xf[3] / (L * math.cos(theta))]
-    sol = solve_ivp(rhs, (0.0, 2.0), x0, max_step=TIME_STEP, events=passed,
-                    t_eval=np.arange(0.0, 2.0, TIME_STEP), rtol=1e-6, atol=1e-8)
-    t, states = sol.t, sol.y
-    if sol.t_events[0].size:  # end on the event itself: the stop's entry state
-        t, states = np.append(t, sol.t_events[0][0]), np.column_stack([states, sol.y_events[0][0]])
+    x0, t0 = [xf[0], xf[1], theta, xf[3] / (L * math.cos(theta))], 0.0
+    returning = swung_back(t0, x0, False) <= 0.0
+    times, columns, accels = [], [], []
+    while True:   # following the load, then (once it swings back) closing on it undamped
+        sol = solve_ivp(rhs, (t0, 2.0), x0, max_step=TIME_STEP, args=(returning,),
+                        events=[passed] if returning else [passed, swung_back],
+                        t_eval=np.arange(t0, 2.0, TIME_STEP), rtol=1e-6, atol=1e-8)
+        t, states = sol.t, sol.y
+        turned = not returning and sol.t_events[1].size > 0
+        if sol.t_events[0].size:  # end on the event itself: the stop's entry state
+            t, states = np.append(t, sol.t_events[0][0]), np.column_stack([states, sol.y_events[0][0]])
+        times.append(t)
+        columns.append(states)
+        accels.append([ydd(col, returning) for col in states.T])
+        if not turned:
+            break
+        t0, x0, returning = float(sol.t_events[1][0]), sol.y_events[1][0], True
+    states = np.concatenate(columns, axis=1)
     y, yd, y_e, yd_e = to_loes_state(states, L)
-    u = np.array([ydd(col) for col in states.T])
-    return t, y, u, y_e, yd, yd_e
+    return np.concatenate(times), y, np.concatenate(accels), y_e, yd, yd_e
 
 
 def _predicted_states(world, loes, plan, xf):

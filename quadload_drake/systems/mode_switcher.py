@@ -4,7 +4,10 @@
     stage 2  track the plan: (y_r, ẏ_r, ÿ_r) = plan(τ), τ = t − t_start ∈ [0, t_F], with the
              tracker's feedback gains on the LOES state (y_Q, ẏ_Q, y_e, ẏ_e);
     stage 3  follow the load: the load's measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), until
-             quad and load are ``pass_margin_m`` past the wall's far face; the altitude reference
+             quad and load are ``pass_margin_m`` past the wall's far face; once the load swings
+             back (ẏ_P ≤ 0, latched) the follower drops its damping and closes on the load by
+             position alone (braking to the load's speed would pull it, through the cable,
+             back onto the wall's far face); the altitude reference
              drops by ``dive`` (m) for this stage (it begins with the load at the wall): the quad
              sinks while it catches up, so it crosses lower than the load did; with ``slack``
              (and a ``slack_planner``) stage 3 begins one actuation latency before t_F with the
@@ -55,9 +58,10 @@ COMPUTE_OFFSET_S = 0.001  # s: the desktop decides this long after a capture fra
 
 # The discrete state, by name: why stage 2 aborted (0: it did not), the y the abort hovers at and
 # its time, whether quad and load are past the wall (0/1) and when they were, whether stage 3's
-# slack phase was planned (0/1: tried, once; the plan itself, or None, is the memory's).
+# slack phase was planned (0/1: tried, once; the plan itself, or None, is the memory's), whether
+# stage 3's load has swung back (0/1).
 Flags = namedview("Flags", ["abort_reason", "abort_y", "abort_time", "passed", "pass_time",
-                            "slack_tried"])
+                            "slack_tried", "load_returning"])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,6 +129,7 @@ class ModeSwitcher(LeafSystem):
         self._y0, self._z = y0, z_cruise
         self._mission = m
         self._pd_gains = np.array([k.kp_y, k.kd_y, 0.0, 0.0, 0.0, 0.0])
+        self._returning_gains = np.array([k.kp_y, 0.0, 0.0, 0.0, 0.0, 0.0])   # (no damping)
         self._stop_gains = self._pd_gains[:4] if stop_gains is None else np.asarray(stop_gains)
         self._beyond_y = w.wall_y + m.hover_beyond_m
         self._stop_y = w.wall_y - m.abort_stop_m
@@ -221,6 +226,8 @@ class ModeSwitcher(LeafSystem):
         elif stage == FOLLOW and past_the_wall(self._world, estimate.y_Q, estimate.y_P):
             flags.passed, flags.pass_time = 1.0, t
             memory = dataclasses.replace(memory, stop=self._stop_planner(x), stop_start=t)
+        elif stage == FOLLOW and estimate.yd_P <= 0.0 and not self._in_slack_phase(memory, t):
+            flags.load_returning = 1.0
         state.get_mutable_abstract_state(self._memory).set_value(memory)
 
     def _calc_reference(self, context, output):
@@ -238,8 +245,8 @@ class ModeSwitcher(LeafSystem):
             estimate = Estimate(self._estimate.Eval(context))
             dive, _ = self._dive_and_slack(context)
             memory = self._memory_of(context)
-            tau = t - memory.slack_start   # (NaN, so never in the phase, when there is none)
-            if memory.slack is not None and tau <= memory.slack.tf:   # closing in, cable slack
+            if self._in_slack_phase(memory, t):   # closing in, cable slack
+                tau = t - memory.slack_start
                 offset, rate = memory.slack.offset(tau)
                 output.SetFromVector([estimate.y_P - offset, estimate.yd_P - rate,
                                       memory.slack.feedforward(tau), self._z - dive])
@@ -257,6 +264,10 @@ class ModeSwitcher(LeafSystem):
                  ABORT: self._flags_of(context).abort_y}[stage]
             output.SetFromVector([y, 0.0, 0.0, self._z])
 
+    @staticmethod
+    def _in_slack_phase(memory, t):
+        return memory.slack is not None and t - memory.slack_start <= memory.slack.tf
+
     def _calc_feedback(self, context, output):
         stage = self.stage(context)
         if stage in (PASSED, ABORT):  # stop and hover with the swing damped
@@ -268,7 +279,8 @@ class ModeSwitcher(LeafSystem):
             output.SetFromVector([*self._stop_gains, y_e, yd_e])
             return
         if stage != SWING:
-            output.SetFromVector(self._pd_gains)
+            returning = stage == FOLLOW and self._flags_of(context).load_returning
+            output.SetFromVector(self._returning_gains if returning else self._pd_gains)
             return
         tau = context.get_time() - self._t_start
         if self._replanner is not None:
