@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import example, given, strategies as st
+from hypothesis import assume, example, given, strategies as st
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
@@ -179,6 +179,7 @@ def _cable_shape(q, p, bends):
     lo, hi = 0.0, 1.0
     while length(hi) < L:
         hi *= 2
+        assert math.isfinite(hi), "bends on the chord: no cable of length L goes through them"
     for _ in range(80):   # bisect the scale k for length L
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if length(mid) < L else (lo, mid)
@@ -189,6 +190,7 @@ def _cable_shape(q, p, bends):
        st.lists(st.tuples(st.floats(0.0, 1.0), st.floats(-1.0, 1.0)), min_size=1, max_size=4))
 def test_a_slack_cable_clears_at_least_by_its_conservative_clearance(y, z, theta, r, bends):
     """Whatever shape a slack cable takes, it is never nearer the wall than its clearance."""
+    assume(any(abs(across) > 1e-6 for _, across in bends))   # (bends on the chord: no shape)
     q = np.array([y, z])
     p = q + r * np.array([math.sin(theta), -math.cos(theta)])
     conservative = clearances(WORLD, state(y, z, theta=theta, r=r))[1]
