@@ -14,8 +14,8 @@ is flown, not extrapolated, so the move needs no small cap (at most the lab's
 ``mission.balancing_shift_max_m``, a cable length by default: the search's altitude assumes a
 taut, ideal stage III, and a slack phase can leave the balance 17 cm above it). It is
 time-invariant too: in a noise-free hover at rest nothing changes, so a rehearsal's swing-up
-starts after REHEARSAL_HOVER_S instead of the mission's ``mission.start`` when that moves every event by whole
-periods (the same clearances to 1e-9).
+starts after REHEARSAL_HOVER_S instead of the mission's ``mission.start`` when that moves every
+event by whole periods (the same clearances to 1e-9).
 ``rehearse`` flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
 much while the quad catches up with the load, ``systems/mode_switcher.py``, so it crosses lower
 than the load did — what lets a gap narrower than the tilted hanging system pass; a dive that

@@ -126,32 +126,36 @@ def _stage_three(world, loes, xf, u_max):
         damping = 0.0 if returning else kd * (yd_p - yd)
         return min(max(kp * (y_p - y) + damping, -u_max), u_max)
 
-    def rhs(_, x, returning):  # Eq 7 with the LOES's coefficients
+    def rhs(x, returning):  # Eq 7 with the LOES's coefficients
         y, yd, th, thd = x
         u = ydd(x, returning)
         return [yd, u, thd, swing_acceleration(th, thd, u, L, loes.wn, loes.zeta, loes.K,
                                                math.sin, math.cos)]
 
-    passed = lambda _, x, returning: beyond_the_wall(world, x[0], x[0] + L * math.sin(x[2]))  # noqa: E731
+    def passed(_, x):
+        return beyond_the_wall(world, x[0], x[0] + L * math.sin(x[2]))
+
+    def swung_back(_, x):  # ẏ_P
+        return x[1] + L * x[3] * math.cos(x[2])
+
     passed.terminal, passed.direction = True, 1
-    swung_back = lambda _, x, returning: x[1] + L * x[3] * math.cos(x[2])  # noqa: E731  (ẏ_P)
     swung_back.terminal, swung_back.direction = True, -1
     theta = math.asin(min(xf[2] / L, 1.0))
-    x0, t0 = [xf[0], xf[1], theta, xf[3] / (L * math.cos(theta))], 0.0
-    returning = swung_back(t0, x0, False) <= 0.0
+    t0, x0 = 0.0, [xf[0], xf[1], theta, xf[3] / (L * math.cos(theta))]
+    returning = swung_back(t0, x0) <= 0.0
     times, columns, accels = [], [], []
     while True:   # following the load, then (once it swings back) closing on it undamped
-        sol = solve_ivp(rhs, (t0, 2.0), x0, max_step=TIME_STEP, args=(returning,),
+        sol = solve_ivp(lambda _, x: rhs(x, returning), (t0, 2.0), x0, max_step=TIME_STEP,
                         events=[passed] if returning else [passed, swung_back],
                         t_eval=np.arange(t0, 2.0, TIME_STEP), rtol=1e-6, atol=1e-8)
         t, states = sol.t, sol.y
-        turned = not returning and sol.t_events[1].size > 0
         if sol.t_events[0].size:  # end on the event itself: the stop's entry state
-            t, states = np.append(t, sol.t_events[0][0]), np.column_stack([states, sol.y_events[0][0]])
+            t = np.append(t, sol.t_events[0][0])
+            states = np.column_stack([states, sol.y_events[0][0]])
         times.append(t)
         columns.append(states)
         accels.append([ydd(col, returning) for col in states.T])
-        if not turned:
+        if returning or not sol.t_events[1].size:
             break
         t0, x0, returning = float(sol.t_events[1][0]), sol.y_events[1][0], True
     states = np.concatenate(columns, axis=1)
