@@ -33,7 +33,9 @@ def swing_acceleration(theta, theta_dot, u, length, wn, zeta, K, sin=np.sin, cos
 
 def to_loes_state(x, length):
     """(y_Q, ẏ_Q, θ, θ̇) → (y_Q, ẏ_Q, y_e, ẏ_e); works on columns of a 4×n array too."""
-    return np.array([x[0], x[1], length * np.sin(x[2]), length * np.cos(x[2]) * x[3]])
+    x = np.array(x)   # (a copy, filled in place: cheaper than stacking four new rows)
+    x[2], x[3] = length * np.sin(x[2]), length * np.cos(x[2]) * x[3]
+    return x
 
 
 def from_loes_state(x, length):

@@ -73,8 +73,14 @@ class SwingPlan:
         return self._loes_state(t)[1]
 
     def _loes_state(self, t):
-        t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.tf)
-        x = self.state_trajectory.vector_values(t)
+        """(t clamped, LOES state rows). One time (a number, as a flight's systems ask) takes
+        the trajectory's own ``value``: the same numbers, without numpy's per-call cost."""
+        if np.ndim(t) == 0:
+            t = min(max(float(t), 0.0), self.tf)
+            x = self.state_trajectory.value(t)
+        else:
+            t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.tf)
+            x = self.state_trajectory.vector_values(t)
         if self.model == "pendulum":
             x = to_loes_state(x, self.pendulum_length)
         return t, x
@@ -82,7 +88,8 @@ class SwingPlan:
     def reference(self, t):
         """(y_r, ẏ_r, ÿ_r) at t (clamped to [0, t_F]): the quadrotor setpoints of Eq 18."""
         t, x = self._loes_state(t)
-        return x[0], x[1], self.input_trajectory.vector_values(t)[0]
+        u = self.input_trajectory.value(t) if np.ndim(t) == 0 else self.input_trajectory.vector_values(t)
+        return x[0], x[1], u[0]
 
     def y_e_pred(self, t):
         """The load offset y_e = y_P − y_Q the plan predicts at t (clamped to [0, t_F])."""

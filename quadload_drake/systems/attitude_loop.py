@@ -44,10 +44,10 @@ class HummingbirdAttitudeLoop(LeafSystem):
         return f1 + f2 + 2.0 * f34, self._arm * (f1 - f2)
 
     def _update(self, context, discrete_state):
-        F_des, phi_des = self._command.Eval(context)
-        phi, phid = self._attitude.Eval(context)
+        F_des, phi_des = self._command.Eval(context).tolist()   # (floats: numpy's scalars cost)
+        phi, phid = self._attitude.Eval(context).tolist()
         phi_des = min(max(phi_des, -self._tilt), self._tilt)
         tau_cmd = self._kp * (phi_des - phi) - self._kd * phid
-        target = np.array(self.rotor_limited(F_des, tau_cmd))
         x = discrete_state.get_mutable_vector()
-        x.SetFromVector(self._lag * x.CopyToVector() + (1.0 - self._lag) * target)
+        x.SetFromVector([self._lag * now + (1.0 - self._lag) * target for now, target in
+                         zip(x.CopyToVector().tolist(), self.rotor_limited(F_des, tau_cmd))])

@@ -402,6 +402,10 @@ class ClearanceMonitor(LeafSystem):
 
     def _folded(self, record, t, evaluation):
         """``record`` with the clearances at time t folded in (itself if nothing changed)."""
+        if all(d >= least[0] and d >= edges[edge] and (d <= 0.0) == touching
+               for (d, _, edge, _, _), least, edges, touching in
+               zip(evaluation, record.least, record.by_edge, record.touching)):
+            return record   # (the common case, checked before anything is built)
         least, touching, contacts = list(record.least), list(record.touching), record.contacts
         by_edge = [list(edges) for edges in record.by_edge]
         changed = False

@@ -30,7 +30,8 @@ import numpy as np
 import pydrake.math
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (
-    BasicVector_, LeafSystem_, UnrestrictedUpdateEvent_, ValueProducer, WitnessFunctionDirection,
+    BasicVector_, ContinuousStateIndex, LeafSystem_, UnrestrictedUpdateEvent_, ValueProducer,
+    WitnessFunctionDirection,
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.autodiffutils import AutoDiffXd
@@ -104,6 +105,7 @@ def PlanarQuadrotorLoad_(T):
             self._g, self._L, self._c_quad = world.gravity, cb.length, q.linear_drag
             self._k_load = 0.5 * ld.air_density * ld.drag_coefficient * ld.drag_area
             self._gust = world.gust
+            self._still_air = world.gust.peak_speed == 0.0
 
             self._u = self.DeclareVectorInputPort("thrust_torque", 2)
             self.DeclareContinuousState(BasicVector_[T](hover_state(world)), 5, 5, 0)
@@ -122,12 +124,16 @@ def PlanarQuadrotorLoad_(T):
                 "accelerations and tension",
                 ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_dynamics),
                 xu_ticket)
-            self.DeclareVectorOutputPort("state", 10, self._calc_state, x_ticket)
+            # The state and the mode are copied out by Drake itself (no Python call per read).
+            self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
             self.DeclareVectorOutputPort("positions", 4, self._calc_positions, x_ticket)
             self.DeclareVectorOutputPort("attitude", 2, self._calc_attitude, x_ticket)
             self.DeclareVectorOutputPort("y_e", 1, self._calc_y_e, x_ticket)
             self.DeclareVectorOutputPort("tension", 1, self._calc_tension, xu_ticket)
-            self.DeclareVectorOutputPort("cable_mode", 1, self._calc_mode, x_ticket)
+            if taut_only:
+                self.DeclareVectorOutputPort("cable_mode", 1, self._calc_mode, x_ticket)
+            else:
+                self.DeclareStateOutputPort("cable_mode", self._mode)
             self.DeclareVectorOutputPort("energy", 1, self._calc_energy, x_ticket)
             self.DeclareVectorOutputPort("actuator_power", 1, self._calc_power, xu_ticket)
 
@@ -145,7 +151,7 @@ def PlanarQuadrotorLoad_(T):
             """(ÿ_Q, z̈_Q, φ̈, θ̈, r̈) and the tension T for state x."""
             y, z, phi, th, r, yd, zd, phid, thd, rd = x
             F, tau = self._u.Eval(context).tolist()
-            wind = gust_wind(self._gust, context.get_time())
+            wind = 0.0 if self._still_air else gust_wind(self._gust, context.get_time())
             s, c = sin(th), cos(th)
             by, bz = -sin(phi), cos(phi)
             # Load velocity and its quadratic drag, relative to the air.
@@ -173,7 +179,7 @@ def PlanarQuadrotorLoad_(T):
             value.set_value((x[5:] + list(acc), T))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            derivatives.get_mutable_vector().SetFromVector(self._dynamics.Eval(context)[0])
+            derivatives.SetFromVector(self._dynamics.Eval(context)[0])
 
         def tension(self, context):
             """Cable tension (N); 0 while slack."""
@@ -212,9 +218,6 @@ def PlanarQuadrotorLoad_(T):
                     state.get_mutable_discrete_state(self._mode).SetAtIndex(0, TAUT)
 
         # --- outputs -------------------------------------------------------------------------
-        def _calc_state(self, context, output):
-            output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
-
         def load_position(self, x):
             return load_position(x, sin, cos)
 
@@ -223,8 +226,8 @@ def PlanarQuadrotorLoad_(T):
             output.SetFromVector([x[0], x[1], *self.load_position(x)])
 
         def _calc_attitude(self, context, output):
-            x = context.get_continuous_state_vector()
-            output.SetFromVector([x.GetAtIndex(2), x.GetAtIndex(7)])
+            x = context.get_continuous_state_vector().CopyToVector()
+            output.SetFromVector(x[[2, 7]])
 
         def _calc_y_e(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()
@@ -234,7 +237,7 @@ def PlanarQuadrotorLoad_(T):
             output.SetAtIndex(0, self.tension(context))
 
         def _calc_mode(self, context, output):
-            output.SetAtIndex(0, self.mode(context))
+            output.SetAtIndex(0, TAUT)
 
         def energy(self, x):
             """Total mechanical energy (J), ground at z = 0."""
