@@ -5,8 +5,8 @@
 run_mission(World(), trackers=TRACKERS): identification flight → identify → plan → one window
 flight per tracker. Median of N (default 3) runs, the split of where the time goes, and each
 window flight's real-time factor (simulated s per wall s), and the final plan's solver and times
-(the rest of the planning step is the x_F/altitude search). Goals: demo ≤ 60 s; the planning
-step ≤ 0.3 s.
+(the rest of the planning step is the x_F/altitude search and the rehearsal). Goals: the whole
+mission ≤ 2 s (a demo ≤ 60 s); the planning step ≤ 0.3 s.
 """
 
 import argparse
@@ -31,12 +31,12 @@ def main():
         runs = [r.timings[key] for r in results]
         print(f"  {label:<22} {statistics.median(runs):7.2f} s   (runs: "
               f"{', '.join(f'{v:.2f}' for v in runs)})")
-    print("  goal: total <= 60 s, planning <= 0.3 s")
+    print("  goals: total <= 2 s (a demo <= 60 s), planning <= 0.3 s")
     plans = [r.mission_plan.plan for r in results]
     print(f"  final plan: {planner_text(plans[0])}, solve "
           f"{statistics.median(p.solve_time_s for p in plans) * 1e3:.1f} ms, build and the rest "
           f"{statistics.median(p.build_time_s for p in plans) * 1e3:.1f} ms (medians); the search "
-          f"the rest of the planning step")
+          f"and the rehearsal the rest of the planning step")
     identification = [r.identification for r in results]
     print(f"  identification flight: {identification[0].t[-1]:.1f} s simulated, real-time factor "
           f"{statistics.median(f.t[-1] / f.wall_time_s for f in identification):.1f}x")

@@ -88,7 +88,8 @@ class SwingPlan:
     def reference(self, t):
         """(y_r, ẏ_r, ÿ_r) at t (clamped to [0, t_F]): the quadrotor setpoints of Eq 18."""
         t, x = self._loes_state(t)
-        u = self.input_trajectory.value(t) if np.ndim(t) == 0 else self.input_trajectory.vector_values(t)
+        u = (self.input_trajectory.value(t) if np.ndim(t) == 0 else
+             self.input_trajectory.vector_values(t))
         return x[0], x[1], u[0]
 
     def y_e_pred(self, t):
