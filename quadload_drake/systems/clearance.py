@@ -401,25 +401,24 @@ class ClearanceMonitor(LeafSystem):
         return self._witnesses if near else []
 
     def _folded(self, record, t, evaluation):
-        """``record`` with the clearances at time t folded in (itself if nothing changed)."""
-        if all(d >= least[0] and d >= edges[edge] and (d <= 0.0) == touching
-               for (d, _, edge, _, _), least, edges, touching in
-               zip(evaluation, record.least, record.by_edge, record.touching)):
-            return record   # (the common case, checked before anything is built)
+        """``record`` with the clearances at time t folded in (itself if nothing changed: the
+        common case, told before anything is built)."""
+        if not any(d < least[0] or d < edges[edge] or (d <= 0.0) != touching
+                   for (d, _, edge, _, _), least, edges, touching in
+                   zip(evaluation, record.least, record.by_edge, record.touching)):
+            return record
         least, touching, contacts = list(record.least), list(record.touching), record.contacts
         by_edge = [list(edges) for edges in record.by_edge]
-        changed = False
         for i, (d, _, edge, y, z) in enumerate(evaluation):
             if d < least[i][0]:
-                least[i], changed = (d, t, y, z), True
+                least[i] = (d, t, y, z)
             if d < by_edge[i][edge]:
-                by_edge[i][edge], changed = d, True
+                by_edge[i][edge] = d
             if (d <= 0.0) != touching[i]:
                 if not touching[i]:
                     contacts += ((t, i, edge, y, z),)
-                touching[i], changed = d <= 0.0, True
-        return (_Record(tuple(least), tuple(touching), contacts, tuple(map(tuple, by_edge)))
-                if changed else record)
+                touching[i] = d <= 0.0
+        return _Record(tuple(least), tuple(touching), contacts, tuple(map(tuple, by_edge)))
 
     def _fold(self, context, state):
         value = state.get_mutable_abstract_state(self._record)

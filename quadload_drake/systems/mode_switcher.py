@@ -178,7 +178,8 @@ class ModeSwitcher(LeafSystem):
             return ABORT
         if t < self._t_start:
             return HOVER
-        slack = self._slack_lead != 0.0 and self._dive_and_slack(context)[1]  # (else: no matter)
+        # (without a slack planner stage III begins at t_F either way: its flag is not read)
+        slack = self._slack_lead != 0.0 and self._dive_and_slack(context)[1]
         if t < self.follow_start(slack):
             return SWING
         return PASSED if flags.passed else FOLLOW
