@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 
 from quadload_drake.errors import InputError
-from quadload_drake.loes import PAPER_LOES
+from quadload_drake.loes import PAPER_LOES, Loes
 from quadload_drake.planning.collocation import plan_swing, sweep_tf
 from quadload_drake.planning.spec import SwingSpec, paper_cases
 
@@ -137,6 +137,23 @@ def test_a_saturated_input_costs_within_1e_4_of_the_exact_optimum():
     knots agree within 2e-6); the uniform 29-knot mesh alone costs 0.36 % more."""
     plan = plan_swing(PAPER_LOES, SwingSpec().with_y0(1.0).with_tf(2.0), verify=False)
     assert plan.cost == pytest.approx(31.76440, rel=1e-4)
+
+
+def test_an_input_on_its_bound_is_found_when_the_rounds_of_cuts_come_back_to_it():
+    """A swing (K = −1.88, ω_n = 5.19 rad/s, ζ = 0.09, 7.37 s) whose optimum rides u = 6 m/s²
+    with y_Q, y_e and ẏ_e on their bounds, so that later rounds of cuts peak where earlier ones
+    cut. Cut twice, the same row made the QP degenerate: Clarabel stopped short ("AlmostSolved",
+    u = 5.99998, off the bound it is on), the corners went unseen and the uniform mesh stood,
+    1.1 % above the optimum. The optimum, 20.096685 m²/s³: a QP of its own on 4000 and on 8000
+    uniform first-order-hold steps, the LOES discretised exactly, bounds at every step (agreeing
+    within 1e-7)."""
+    loes = Loes(K=-1.8774939439661802, wn=5.18706065044514, zeta=0.09012602444372109)
+    spec = dataclasses.replace(SwingSpec(), x0=[0.3244294766769076, 0.0, 0.0, 0.0],
+                               xf=[-1.105152552575083, 1.7253716043727643, 0.5339378053739755,
+                                   0.8078335763918536]).with_tf(7.37)
+    plan = plan_swing(loes, spec, verify=False)
+    assert "AlmostSolved" not in plan.status
+    assert plan.cost == pytest.approx(20.096685, rel=1e-4)
 
 
 @pytest.mark.parametrize("model", ["loes", "pendulum"])

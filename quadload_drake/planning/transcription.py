@@ -384,7 +384,8 @@ class Transcription:
         """Cuts for the trajectory through the knot values (Xk, Uk) sampled every ≤ 1 ms: none
         if no bound is broken by more than CUT_TOLERANCE, else every local maximum of the excess
         over a bound that comes within NEAR_ACTIVE of it (so that one round usually settles a
-        bound arc)."""
+        bound arc), less the cuts the program has already (the same row twice makes the QP
+        degenerate: Clarabel then stops short, "AlmostSolved", its input off the bound it is on)."""
         m = max(1, math.ceil(np.max(self.h) / GRID_STEP))
         values = self.interpolant(Xk, Uk, np.arange(m + 1) / m)[..., :-1]  # (6, N−1, m)
         last = COMPONENTS @ np.r_[self.model.to_loes(Xk[:, -1]), Uk[-1]]
@@ -397,7 +398,9 @@ class Transcription:
                 & (excess > -NEAR_ACTIVE))
         i_s, j_s = np.nonzero(peak)
         k_s = np.minimum(j_s // m, self.knots - 2)
-        return [(int(k), float(j / m - k), int(i)) for i, j, k in zip(i_s, j_s, k_s)]
+        have = set(self.cuts)  # a cut the solver already holds to its tolerance is not a new one
+        cuts = [(int(k), float(j / m - k), int(i)) for i, j, k in zip(i_s, j_s, k_s)]
+        return [cut for cut in cuts if cut not in have]
 
     def corners(self, z):
         """Where the optimal input has a kink the first-order hold can only turn at a knot:
