@@ -1,8 +1,10 @@
 """Output files are written whole or not at all, and checked before the work that makes them.
 
-A file is written to a temporary file beside the target, then renamed over it. A verb names
-its outputs first (``check_file``, ``check_folder``: an unwritable one is an :class:`InputError`,
-exit 2, before any work) and writes several together with ``write_all`` (every one or none).
+A file is written to a temporary file beside the target, then renamed over it (through a
+symbolic link: the file it points to). A verb names its outputs first (``check_file``,
+``check_folder``: an unwritable one is an :class:`InputError`, exit 2, before any work; so is an
+output that is one of the run's inputs or another of its outputs, ``check_apart``) and writes
+several together with ``write_all`` (every one or none).
 """
 
 import json
@@ -16,7 +18,7 @@ import numpy as np
 from quadload_drake.errors import InputError
 
 __all__ = ["write_text_atomically", "write_bytes_atomically", "write_all", "check_file",
-           "check_png", "check_folder", "reserve_folder", "jsonable", "json_text"]
+           "check_png", "check_folder", "check_apart", "reserve_folder", "jsonable", "json_text"]
 
 
 def _encoded(data):
@@ -53,17 +55,18 @@ def write_all(files) -> list:
     done = []
     try:
         for path, data in files.items():
-            done.append((Path(path), _temporary(Path(path), data)))
-        for i, (path, tmp) in enumerate(done):
-            os.replace(tmp, path)
-            done[i] = (path, None)
+            target = Path(path).resolve()  # a link stays a link: its file is written
+            done.append([Path(path), target, _temporary(target, data)])
+        for entry in done:
+            os.replace(entry[2], entry[1])
+            entry[2] = None
     except OSError as e:  # (the paths were checked before the work: a full disk, a race)
         raise InputError(f"cannot write {e.filename or 'an output'}: {e.strerror or e}") from None
     finally:
-        for _, tmp in done:
+        for _, _, tmp in done:
             if tmp is not None:
                 Path(tmp).unlink(missing_ok=True)
-    return [path for path, _ in done]
+    return [path for path, _, _ in done]
 
 
 def _probe(folder, what):
@@ -90,8 +93,37 @@ def check_file(path, option):
     what = f"{option} {path}"
     if path.is_dir():
         raise InputError(f"{what}: is a folder, not a file")
-    _probe(path.parent, what)
+    if path.exists() and not path.is_file():
+        raise InputError(f"{what}: is not a regular file (a device, a pipe or a socket); "
+                         f"give the path of a file")
+    _probe(path.resolve().parent, what)
     return path
+
+
+def _identity(path):
+    """What makes two paths one file: its device and inode if it exists (hard and symbolic
+    links alike), else the absolute path with links resolved."""
+    path = Path(path)
+    if path.exists():
+        st = path.stat()
+        return ("file", st.st_dev, st.st_ino)
+    return ("path", str(path.resolve()))
+
+
+def check_apart(outputs, inputs=None):
+    """Refuse an output that is one of the run's inputs or another of its outputs (a run never
+    writes over what it reads, nor two results into one file): :class:`InputError`.
+    ``outputs``: {option: path or None}; ``inputs``: {what it is: path or None}."""
+    taken = {_identity(path): what for what, path in (inputs or {}).items()
+             if path is not None and Path(path).is_file()}  # (a world by name is no file)
+    for option, path in outputs.items():
+        if path is None:
+            continue
+        key = _identity(path)
+        if key in taken:
+            raise InputError(f"{option} {path}: is also {taken[key]}; each output needs a file "
+                             f"of its own, apart from the inputs")
+        taken[key] = option
 
 
 def check_png(path, option):

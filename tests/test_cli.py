@@ -2,11 +2,16 @@
 per meaning, and the small contracts of the command line (``--version``, ``--world``, messages)."""
 
 import json
+import os
+import stat
 
 import pytest
 
 from quadload_drake import cli
 from quadload_drake.commands import demo
+from quadload_drake.identification.logs import write_log
+from quadload_drake.identification.synthetic import synthetic_log
+from quadload_drake.loes import PAPER_LOES
 
 UNWRITABLE = "/proc/quadload-drake/out"  # no file can be made under /proc, not even by root
 
@@ -35,6 +40,54 @@ def test_an_unwritable_output_is_bad_input_before_any_work_and_nothing_is_writte
     assert cli.main(argv) == 2
     assert one_line(capsys)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]  # the other output neither
+
+
+@pytest.mark.parametrize("argv", [
+    ["identify", "{log}", "--json", "{log}"],
+    ["identify", "{log}", "--json", "{tmp}/both.png", "--plot", "{tmp}/both.png"],
+    ["identify", "{log}", "--json", "{tmp}/linked.csv"],
+    ["plan", "--csv", "{tmp}/plan.out", "--json", "{tmp}/plan.out"],
+    ["plan", "--spec", "{tmp}/spec.yaml", "--json", "{tmp}/spec.yaml"],
+    ["fly", "--plan", "{plan}", "--json", "{plan}"],
+    ["idflight", "--csv", "{tmp}/id.out", "--json", "{tmp}/id.out"],
+    ["sweep", "--trials", "1", "--world", "{tmp}/world.yaml", "--json", "{tmp}/world.yaml"],
+    ["sweep", "--trials", "1", "--out", "{tmp}/sweep", "--json", "{tmp}/sweep/summary.json"],
+])
+def test_an_output_that_is_an_input_or_another_output_is_bad_input(argv, tmp_path, capsys):
+    """A run never writes over what it reads (also through a link) nor two results into one
+    file: one line, exit 2, before any work, the inputs as they were (each would do: the log
+    identifies, the plan flies, the spec plans, the world is the default)."""
+    log = write_log(tmp_path / "log.csv", synthetic_log(PAPER_LOES, f_max=0.7))
+    spec, world, plan = tmp_path / "spec.yaml", tmp_path / "world.yaml", tmp_path / "plan.csv"
+    spec.write_text("swing: {tf_min: 5.0, tf_max: 5.0}\n")
+    world.write_text("{}\n")
+    assert cli.main(["plan", "--preset", "paper", "--csv", str(plan)]) == 0
+    (tmp_path / "linked.csv").symlink_to(log)
+    inputs = (log, spec, world, plan)
+    before = {p.name: p.read_text() for p in inputs}
+    capsys.readouterr()
+    assert cli.main([a.format(tmp=tmp_path, log=log, plan=plan) for a in argv]) == 2
+    assert one_line(capsys)
+    assert {p.name: p.read_text() for p in inputs} == before
+    assert not any(p.suffix in (".out", ".png", ".json") or p.name == "sweep"
+                   for p in tmp_path.iterdir())
+
+
+def test_an_output_through_a_link_writes_the_file_it_points_to(tmp_path):
+    target, link = tmp_path / "target.csv", tmp_path / "link.csv"
+    target.write_text("old")
+    link.symlink_to(target)
+    assert cli.main(["plan", "--preset", "paper", "--csv", str(link)]) == 0
+    assert link.is_symlink() and target.read_text().startswith("t,")
+
+
+def test_an_output_that_is_a_pipe_or_a_device_is_bad_input(tmp_path, capsys):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for path in (fifo, "/dev/null"):
+        assert cli.main(["plan", "--preset", "paper", "--csv", str(path)]) == 2
+        assert one_line(capsys)
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode) and stat.S_ISCHR(os.stat("/dev/null").st_mode)
 
 
 def test_demo_into_an_existing_file_is_bad_input(tmp_path, capsys):

@@ -100,6 +100,9 @@ BAD_INPUTS = {
                         "'load_y' is missing"),
     "bad mapping": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--columns", "load=y"], "not one of"),
     "NaN cells over the gap limit": (nan_rows, [], "a 410 ms gap in z_Q from t = 0.49 s"),
+    "a column never measured": (lambda tmp: write_rows(tmp / "log.csv", [r.replace(",1.0,", ",,")
+                                                                        for r in rows_of()]),
+                                [], "z_Q holds no measured value"),
     "infinite cell": (inf_rows, [], "line 52, column 'z_Q': inf is not finite"),
     "empty time cell": (empty_rows, [], "line 62, column 't': an empty cell"),
     "time not increasing": (backwards_rows, [], "not strictly increasing"),
@@ -142,8 +145,18 @@ def test_a_tiny_swing_warns(tmp_path):
     assert "tiny swing" in warnings_of(log, tmp_path)
 
 
-def test_a_load_that_does_not_swing_is_ill_conditioned_and_still_answers(tmp_path):
-    t, y_Q = np.arange(2000) / 100.0, 0.05 * np.sin(np.arange(2000) / 30.0)
-    rigid = FlightLog.from_arrays(t, y_Q, np.ones(2000), y_Q, np.zeros(2000))
-    warnings = warnings_of(rigid, tmp_path)
-    assert "ill-conditioned" in warnings and "non-physical" in warnings
+@pytest.mark.parametrize("case", ["the load does not swing", "the quad does not move"])
+def test_a_log_with_no_damped_pendulum_is_bad_input_and_nothing_is_written(case, tmp_path, capsys):
+    """No swing (y_P = y_Q: K = 0, ω_n undefined) or no excitation (y_Q constant: a singular
+    regression, K ~ 1e-14): the log does not determine a LOES, so there is nothing to plan on:
+    one line, exit 2 (a doubtful but determined estimate is answered with warnings, above)."""
+    t = np.arange(2000) / 100.0
+    y_Q = 0.05 * np.sin(t * 100.0 / 30.0) if case == "the load does not swing" else np.zeros(2000)
+    y_P = y_Q if case == "the load does not swing" else 0.02 * np.sin(t * 100.0 / 30.0)
+    log = write_log(tmp_path / "log.csv", FlightLog.from_arrays(t, y_Q, np.ones(2000), y_P,
+                                                                np.zeros(2000)))
+    out = tmp_path / "id.json"
+    assert identify(log, "--json", out) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no damped pendulum" in err and "Traceback" not in err
+    assert not out.exists()

@@ -12,7 +12,7 @@ from quadload_drake.identification_flight import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.loes import Loes
 from quadload_drake.mission import fly_pass, judge_plan, outcome_line, plan_mission
-from quadload_drake.outputs import check_file, json_text, write_text_atomically
+from quadload_drake.outputs import check_apart, check_file, json_text, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
 from quadload_drake.progress import stage_printer
 from quadload_drake.verdict import stage_three_text
@@ -50,6 +50,7 @@ def run(args):
     scenario = load_scenario(args.world)
     lab = scenario.lab
     check_file(args.json, "--json")
+    check_apart({"--json": args.json}, {"the plan": args.plan, "the world file": args.world})
     if args.z is not None:
         check_altitude(lab, args.z)
     if args.dive is not None and not (math.isfinite(args.dive) and args.dive >= 0.0):

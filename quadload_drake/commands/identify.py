@@ -5,15 +5,18 @@ then repaired and checked by one pipeline (``logs.py``).
 """
 
 import math
+import sys
 
 from quadload_drake.errors import InputError
 from quadload_drake.identification.estimator import METHODS, NUMERATORS, identify
 from quadload_drake.identification import mocap, rosbag
 from quadload_drake.identification.logs import (COLUMNS, LENGTH_UNITS, MAX_GAP_S, TIME_UNITS,
                                                 parse_columns, read_log)
-from quadload_drake.outputs import check_file, check_png, json_text, write_all
+from quadload_drake.outputs import check_apart, check_file, check_png, json_text, write_all
 
 __all__ = ["add_arguments", "run"]
+
+SINGULAR = 1.0 / sys.float_info.epsilon  # cond of the scaled regression: beyond it, no digit holds
 
 
 def add_arguments(parser):
@@ -59,8 +62,11 @@ def run(args) -> int:
         raise InputError(f"f_max must be a finite number of Hz, got {args.f_max}")
     check_file(args.json, "--json")
     check_png(args.plot, "--plot")
+    check_apart({"--json": args.json, "--plot": args.plot},
+                {"the log": args.log, "the world file": args.world})
     log = read_any(args)
     estimate = identify(log, f_max=args.f_max, numerator=args.numerator, method=args.method)
+    _determined(estimate, args.log)
     figure = None
     if args.plot:
         from quadload_drake.figures import figure_png, identification_figure
@@ -84,6 +90,21 @@ def run(args) -> int:
         files[args.json] = json_text(summary)
     write_all(files)
     return 0
+
+
+def _determined(estimate, log):
+    """Bad input if the log does not determine the LOES: a singular regression (no excitation)
+    or numbers that are not finite (no swing). A determined but doubtful estimate (a tiny swing,
+    ζ < 0, a poor fit) is answered, with its warnings."""
+    low, high = estimate.band_hz
+    nothing = (f"{log}: no damped pendulum in the band {low:.3g}–{high:.3g} Hz (does the quad "
+               "move, and the load swing?)")
+    if not estimate.condition_number_scaled < SINGULAR:
+        raise InputError(f"{nothing}: the regression is singular (cond "
+                         f"{estimate.condition_number_scaled:.2g}); the log does not determine K")
+    if not all(math.isfinite(v) for v in (estimate.K, estimate.wn, estimate.zeta)):
+        raise InputError(f"{nothing}: K = {estimate.K:.3g}, ω_n = {estimate.wn:.3g} rad/s, "
+                         f"ζ = {estimate.zeta:.3g}")
 
 
 def read_any(args):

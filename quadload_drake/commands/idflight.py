@@ -6,7 +6,7 @@ from pathlib import Path
 from quadload_drake.errors import InputError
 
 from quadload_drake.identification_flight import fly_identification
-from quadload_drake.outputs import check_file, check_folder, json_text, write_all
+from quadload_drake.outputs import check_apart, check_file, check_folder, json_text, write_all
 from quadload_drake.world import load_scenario
 
 
@@ -25,6 +25,7 @@ def run(args):
     scenario = load_scenario(args.world)
     check_file(args.csv, "--csv")
     check_file(args.json, "--json")
+    check_apart({"--csv": args.csv, "--json": args.json}, {"the world file": args.world})
     if args.bag is not None:
         from quadload_drake.identification import rosbag
         rosbag.require_rosbags()

@@ -5,7 +5,7 @@ import sys
 
 from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
-from quadload_drake.outputs import check_file, check_png, json_text, write_all
+from quadload_drake.outputs import check_apart, check_file, check_png, json_text, write_all
 from quadload_drake.planning.collocation import MODELS, plan_swing
 from quadload_drake.planning.spec import SwingSpec, load_spec
 
@@ -71,6 +71,8 @@ def run(args) -> int:
         check_file(args.json, "--json")
     check_file(args.csv, "--csv")
     check_png(args.plot, "--plot")
+    check_apart({"--json": None if args.json == "-" else args.json, "--csv": args.csv,
+                 "--plot": args.plot}, {"the spec file": args.spec, "the world file": args.world})
     loes, spec = _problem(args)
     plan = plan_swing(loes, spec, model=args.model, solver=args.solver)
     summary = plan.summary()

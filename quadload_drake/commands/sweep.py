@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from quadload_drake.errors import InputError
-from quadload_drake.outputs import check_file, check_folder, json_text, write_text_atomically
+from quadload_drake.outputs import check_apart, check_file, check_folder, json_text, write_text_atomically
 
 __all__ = ["add_arguments", "run"]
 
@@ -87,12 +87,17 @@ def run(args):
     else:
         (parameters, world), done, length = _new_sweep(args), [], 0
     check_file(args.json, "--json")
+    check_apart({"--json": args.json}, {"the world file": args.world})
+    folder = args.out or args.resume
+    if args.json is not None and folder is not None and \
+            folder.resolve() in args.json.resolve().parents:
+        raise InputError(f"--json {args.json}: is inside the sweep's folder {folder}, which holds "
+                         "the sweep's own files; give a path outside it")
     from quadload_drake.executors import executor_name, trial_executor
     from quadload_drake.progress import TrialBar
     from quadload_drake.sweep import missing_seeds, sweep, trial_seeds
     from quadload_drake.sweep_folder import RecordStream, start
     from quadload_drake.sweep_report import summary_table, write_sweep_report
-    folder = args.out or args.resume
     ran_on = executor_name(args.jobs, args.dask)
     try:
         todo = len(missing_seeds(trial_seeds(parameters.seed, parameters.trials), done))

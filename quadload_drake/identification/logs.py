@@ -169,6 +169,9 @@ def check_units(h, signals, time_unit, length_unit):
         raise InputError(f"the median time step is {raw:.4g} {time_unit} ({1.0 / h:.4g} Hz), "
                          f"outside any capture rate ({RATE_RANGE_HZ[0]:g} Hz–{RATE_RANGE_HZ[1] / 1e3:g} kHz)"
                          f"{hint}")
+    for name in POSITIONS:
+        if not np.any(np.isfinite(signals[name])):
+            raise InputError(f"{name} holds no measured value (every entry empty, NaN or infinite)")
     size = {name: float(np.nanmedian(np.abs(signals[name]))) for name in POSITIONS}
     name = max(size, key=size.get)
     if size[name] > MAX_POSITION_M:
