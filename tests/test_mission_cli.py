@@ -1,5 +1,7 @@
 """demo and fly: bad input is one line, exit status 2, nothing written."""
 
+import json
+
 import pytest
 
 from quadload_drake.cli import main
@@ -33,6 +35,24 @@ def test_fly_rejects_a_bad_plan(text, tmp_path, capsys):
     out = tmp_path / "fly.json"
     assert main(["fly", "--plan", str(plan), "--loes", "-1,3.1,0.01", "--json", str(out)]) == 2
     assert one_line_error(capsys) and not out.exists()
+
+
+def test_the_readmes_setpoint_file_is_judged_with_tvlqr_where_the_world_flies_replan(tmp_path, capsys):
+    """Quick start steps 3 and 4: the world's tracker, replan, re-solves on its own plan's spec,
+    which a setpoint file does not carry, so the file is judged (and refused: the paper's x_F
+    leaves too little clearance here) with tvlqr; replan asked for by name is bad input."""
+    plan, loes = tmp_path / "plan.csv", "-0.976,3.11,0.0056"
+    assert main(["plan", "--loes", loes, "--csv", str(plan)]) == 0
+    out = tmp_path / "outcome.json"
+    assert main(["fly", "--plan", str(plan), "--loes", loes, "--json", str(out)]) == 3
+    outcome = json.loads(out.read_text())
+    assert outcome["refused"] and outcome["tracker"] == "tvlqr"
+    capsys.readouterr()
+    named = tmp_path / "named.json"
+    assert main(["fly", "--plan", str(plan), "--loes", loes, "--tracker", "replan",
+                 "--json", str(named)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "setpoint file" in err and not named.exists()
 
 
 def test_fly_rejects_a_bad_loes(tmp_path, capsys):

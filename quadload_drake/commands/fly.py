@@ -19,13 +19,19 @@ from quadload_drake.verdict import stage_three_text
 from quadload_drake.world import TF_MAX_S, TRACKERS, load_scenario
 
 
+# The replanning tracker re-solves the swing on its own plan's spec (bounds, x_F, the cable of
+# Eq 7), which a setpoint file does not carry; such a file is tracked with the LOES-state feedback.
+SETPOINT_TRACKER = "tvlqr"
+
+
 def add_arguments(parser):
     parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
     parser.add_argument("--plan", type=Path, help="setpoint CSV t,y_r,yd_r,ydd_r,y_e_pred (default: plan now)")
     parser.add_argument("--loes", help="K,wn,zeta of the LOES (default: fly the chirp and identify)")
     parser.add_argument("--z", type=float, help="cruise altitude in m (default: from the window; for a "
                         "given plan, quad top and load bottom centred in the gap at its final y_e)")
-    parser.add_argument("--tracker", choices=TRACKERS, help="stage-II tracker (default: the world's)")
+    parser.add_argument("--tracker", choices=TRACKERS, help="stage-II tracker (default: the world's; "
+                        f"a --plan file's: the world's, or '{SETPOINT_TRACKER}' for 'replan')")
     parser.add_argument("--dive", type=float, help="stage-III dive in m: the quad sinks this much "
                         "while it follows the load through (default: the rehearsal's choice; 0 for "
                         "a given plan)")
@@ -44,6 +50,20 @@ def check_altitude(lab, z, name="--z"):
     if z - lab.cable.length - lab.load.radius <= 0.0:
         raise InputError(f"{name} {z:g} m puts the hanging load below the ground (cable "
                          f"{lab.cable.length:g} m + load radius {lab.load.radius:g} m)")
+
+
+def _setpoint_tracker(asked, tracker, say):
+    """The tracker of a setpoint file: the world's, or SETPOINT_TRACKER for 'replan' (which
+    re-solves on a spec the file does not carry); 'replan' asked for by name is bad input."""
+    if tracker != "replan":
+        return tracker
+    if asked:
+        raise InputError("--tracker replan re-solves the swing on its own plan's bounds and x_F, "
+                         f"which a setpoint file does not carry: give --tracker {SETPOINT_TRACKER} "
+                         "or paper, or fly without --plan")
+    say(f"the world's tracker 'replan' re-solves its own plans; a setpoint file is flown with "
+        f"'{SETPOINT_TRACKER}'")
+    return SETPOINT_TRACKER
 
 
 def run(args):
@@ -67,12 +87,13 @@ def run(args):
         say("identification flight ...")
         loes = identify(fly_identification(scenario).flight_log(), f_max=lab.chirp.f_max).loes
         print(f"  K = {loes.K:.4f}, wn = {loes.wn:.4f} rad/s, zeta = {loes.zeta:.4f}")
+    tracker = args.tracker or lab.mission.tracker
     if plan is None:
         say("planning the swing-up and rehearsing the pass ...")
         mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker, dive=args.dive)
     else:
-        mission_plan = judge_plan(lab, loes, plan, args.z, args.tracker, dive=args.dive or 0.0)
-    tracker = args.tracker or lab.mission.tracker
+        tracker = _setpoint_tracker(args.tracker, tracker, say)
+        mission_plan = judge_plan(lab, loes, plan, args.z, tracker, dive=args.dive or 0.0)
     z, dive = mission_plan.z_cruise, mission_plan.dive_m
     if not mission_plan.refused:
         say(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, "
