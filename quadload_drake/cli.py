@@ -77,8 +77,24 @@ def _values_attached(argv):
     return out
 
 
+def _empty_option(argv):
+    """The first option given an empty value (``--loes ""`` or ``--loes=``), or None: argparse
+    takes it, and a verb would read it as "not given" and use the default."""
+    for before, word in zip([""] + argv, argv):
+        if word.startswith("--") and word.endswith("="):
+            return word[:-1]
+        if word == "" and before.startswith("--") and "=" not in before:
+            return before
+    return None
+
+
 def main(argv=None) -> int:
     argv = _values_attached(sys.argv[1:] if argv is None else list(argv))
+    empty = _empty_option(argv)
+    if empty is not None:
+        print(f"quadload-drake: error: {empty} is given an empty value (leave it out for its "
+              "default)", file=sys.stderr)
+        return EXIT_BAD_INPUT
     args = _parser(argv[0] if argv else None).parse_args(argv)
     try:
         return args.run(args)

@@ -15,6 +15,7 @@ everything on the desktop side (planner, trackers, estimator, verdict) reads ``l
 import copy
 import dataclasses
 import math
+import re
 from pathlib import Path
 
 import yaml
@@ -255,12 +256,45 @@ _NON_NEGATIVE = {
     "mission.abort_commit_s", "mission.settle", "mission.clearance_allowance_m",
     "mission.slack_phase_s",
 }
+_FINITE = {"hover.y", "hover.z", "chirp.amplitude", "gust.peak_speed", "window.wall_y",
+           "window.gap_bottom"}
+SEED_MAX = 2 ** 32 - 1  # the noise generator's seeds: 0 … 2³² − 1
 _CHOICES = {
     "simulation.integrator": INTEGRATORS,
     "mission.planning_model": PLANNING_MODELS,
     "mission.terminal": TERMINALS,
     "mission.tracker": TRACKERS,
 }
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses a key given twice in one mapping (``safe_load`` would
+    keep the last one silently)."""
+
+
+def _mapping_once(loader, node):
+    loader.flatten_mapping(node)
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(None, None, f"the key {key!r} is given twice",
+                                                    key_node.start_mark)
+        seen.add(key)
+    return loader.construct_mapping(node)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping_once)
+# YAML 1.1 reads 1e-3 (no point) as text; YAML 1.2, which Drake's own reader follows, as a number.
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
+
+
+def read_yaml(text):
+    """The YAML document ``text`` as Python data, every key of a mapping once (a config file's
+    reader: a repeated key is a ``yaml.YAMLError``)."""
+    return yaml.load(text, Loader=_StrictLoader)
 
 
 def check_keys(data, schema, prefix="", document="world"):
@@ -310,6 +344,14 @@ def validate(world: World) -> World:
         v = get_field(world, path)
         if not (math.isfinite(v) and v >= 0):
             raise InputError(f"'{path}' must be a finite non-negative number, got {v}")
+    for path in sorted(_FINITE):
+        v = get_field(world, path)
+        if not math.isfinite(v):
+            raise InputError(f"'{path}' must be a finite number, got {v}")
+    seed = world.motion_capture.seed
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+        raise InputError(f"'motion_capture.seed' must be a whole number from 0 to {SEED_MAX}, "
+                         f"got {seed!r}")
     for path, choices in _CHOICES.items():
         if get_field(world, path) not in choices:
             raise InputError(f"'{path}' must be one of {', '.join(choices)}, got {get_field(world, path)!r}")
@@ -327,6 +369,17 @@ def validate(world: World) -> World:
         raise InputError(f"'cable.restitution' must be at most 1, got {world.cable.restitution}")
     if world.quadrotor.tilt_max >= math.pi / 2:
         raise InputError(f"'quadrotor.tilt_max' must be below pi/2, got {world.quadrotor.tilt_max}")
+    if world.cable.length <= world.load.radius:
+        raise InputError(f"'cable.length' = {world.cable.length} m is not longer than the load's "
+                         f"radius ({world.load.radius} m)")
+    if world.window.gap_bottom < 0:
+        raise InputError(f"'window.gap_bottom' = {world.window.gap_bottom} m is below the ground (z = 0)")
+    near = world.window.wall_y - 0.5 * world.window.thickness
+    reach = world.hover.y + max(world.quadrotor.arm_length, world.load.radius)
+    if not reach < near:
+        raise InputError(f"'window.wall_y' = {world.window.wall_y} m puts the wall's near face "
+                         f"({near:g} m) at or behind the start (hover.y {world.hover.y} m, the quad "
+                         f"reaching {reach:g} m): the window must lie ahead, along +y")
     hang = world.hover.z - world.cable.length - world.load.radius
     if hang <= 0:
         raise InputError(f"'hover.z' = {world.hover.z} m puts the load below the ground at hover "
@@ -368,7 +421,7 @@ def load_scenario(source=None) -> Scenario:
     if not path.is_file():
         raise InputError(f"world file not found: {path}")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = read_yaml(path.read_text())
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
         raise InputError(f"cannot read world file {path}: {read_problem(e)}") from None
     if data is None:
@@ -376,7 +429,8 @@ def load_scenario(source=None) -> Scenario:
     if not isinstance(data, dict):
         raise InputError(f"'world' must be a mapping, got {type(data).__name__}")
     data = dict(data)
-    lab = data.pop("lab", None) or {}
+    lab = data.pop("lab", None)
+    lab = {} if lab is None else lab   # (lab: 0, false or [] is no mapping: check_keys says so)
     check_keys(data, World, "")
     check_keys(lab, World, "lab.")
     for key in lab:

@@ -12,6 +12,7 @@ from quadload_drake.commands import demo
 from quadload_drake.identification.logs import write_log
 from quadload_drake.identification.synthetic import synthetic_log
 from quadload_drake.loes import PAPER_LOES
+from quadload_drake.planning.setpoints import read_setpoints
 
 UNWRITABLE = "/proc/quadload-drake/out"  # no file can be made under /proc, not even by root
 
@@ -146,6 +147,14 @@ def test_a_figure_must_be_named_png(verb, tmp_path, capsys):
     assert one_line(capsys) and not (tmp_path / "fig.xyz").exists()
 
 
+@pytest.mark.parametrize("argv", [["plan", "--loes", ""], ["plan", "--solver="],
+                                  ["fly", "--loes", "", "--json", "x.json"]])
+def test_an_option_given_an_empty_value_is_bad_input_not_its_default(argv, capsys):
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "empty value" in err
+
+
 def test_version(capsys):
     with pytest.raises(SystemExit) as exit_:
         cli.main(["--version"])
@@ -193,6 +202,13 @@ def test_a_plan_csv_message_names_the_line_and_the_problem(rows, message, tmp_pa
     assert cli.main(["fly", "--plan", str(plan), "--loes", "-1,3.13,0.01", "--json", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err and not out.exists()
+
+
+def test_setpoints_written_every_tenth_of_a_second_are_read_despite_rounding(tmp_path):
+    """0.1 s is the widest step a swing allows; decimal times 0.1 apart differ by 0.1 ± 1e-16."""
+    plan = tmp_path / "plan.csv"
+    plan.write_text("t,y_r,yd_r,ydd_r,y_e_pred\n" + "".join(f"{k / 10:.1f},0,0,0,0\n" for k in range(51)))
+    assert read_setpoints(plan).tf == 5.0
 
 
 def test_an_internal_error_is_not_a_failed_flight(monkeypatch, capsys):

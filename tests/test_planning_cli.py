@@ -47,6 +47,13 @@ def test_unknown_spec_key_is_named(tmp_path, capsys):
     assert "swing.x_final" in capsys.readouterr().err
 
 
+def test_an_infinite_cable_is_bad_input_not_a_plan_of_nan(tmp_path, capsys):
+    csv = tmp_path / "p.csv"
+    assert main(["plan", "--model", "pendulum", "--spec", spec_file(tmp_path, {"cable_length": ".inf"}),
+                 "--csv", str(csv)]) == 2
+    assert "cable_length" in capsys.readouterr().err and not csv.exists()
+
+
 def test_plan_writes_json_csv_and_plot(tmp_path):
     paths = [tmp_path / n for n in ("p.json", "p.csv", "p.png")]
     assert main(["plan", "--preset", "paper", "--y0", "-1", "--tf", "3", "--json", str(paths[0]),

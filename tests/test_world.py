@@ -34,7 +34,26 @@ BAD = {
     "rest outside the room": ("mission: {hover_beyond_m: 2.0}\n", "mission.hover_beyond_m"),
     "unknown tracker": ("mission: {tracker: mpc}\n", "mission.tracker"),
     "unknown lab key": ("lab: {cable: {lenght: 1.0}}\n", "lab.cable.lenght"),
+    "a key given twice": ("load: {mass: 0.07}\nload: {mass: 0.09}\n", "the key 'load' is given twice"),
+    "a nested key given twice": ("load:\n  mass: 0.07\n  mass: 0.09\n", "'mass' is given twice"),
+    "a lab that is no mapping": ("lab: 0\n", "'lab' must be a mapping"),
+    "hover altitude not a number": ("hover: {z: .nan}\n", "hover.z"),
+    "gust not a number": ("gust: {peak_speed: .nan}\n", "gust.peak_speed"),
+    "negative seed": ("motion_capture: {seed: -1}\n", "motion_capture.seed"),
+    "seed beyond 32 bits": ("motion_capture: {seed: 99999999999999999999}\n", "motion_capture.seed"),
+    "window behind the start": ("window: {wall_y: -1.0}\n", "window.wall_y"),
+    "start past the wall": ("hover: {y: 3.0}\n", "behind the start (hover.y 3.0 m"),
+    "cable shorter than the load": ("cable: {length: 0.02}\n", "cable.length"),
+    "gap below the ground": ("window: {gap_bottom: -0.5}\n", "window.gap_bottom"),
 }
+
+
+def test_an_exponent_without_a_point_is_a_number(tmp_path):
+    """YAML 1.1 would read 1e-3 as text; a world file reads it as Drake's YAML 1.2 does."""
+    path = tmp_path / "w.yaml"
+    path.write_text("motion_capture: {noise_std: 1e-3, latency_s: 2E-2}\n")
+    world = load_world(path)
+    assert (world.motion_capture.noise_std, world.motion_capture.latency_s) == (0.001, 0.02)
 
 
 @pytest.mark.parametrize("case", sorted(BAD))

@@ -75,7 +75,7 @@ def read_setpoints(path) -> SetpointPlan:
         raise InputError(f"{path}: t must start at 0 and increase strictly")
     if t[-1] < MIN_DURATION_S:
         raise InputError(f"{path}: the plan lasts {t[-1]:g} s; a swing-up takes at least {MIN_DURATION_S:g} s")
-    if np.max(np.diff(t)) > MAX_STEP_S:
+    if np.max(np.diff(t)) > MAX_STEP_S * (1.0 + 1e-9):  # (0.8 − 0.7 is 0.1 + 1e-16 in floats)
         raise InputError(f"{path}: setpoints {np.max(np.diff(t)):g} s apart; a swing needs them at most "
                          f"{MAX_STEP_S:g} s apart (plan --csv writes them at 50 Hz)")
     return SetpointPlan(*table.T)

@@ -16,7 +16,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from quadload_drake.errors import InputError, read_problem
 from quadload_drake.loes import PAPER_LOES, Loes
-from quadload_drake.world import TF_MAX_S, check_keys
+from quadload_drake.world import TF_MAX_S, check_keys, read_yaml
 
 __all__ = ["SwingSpec", "PAPER_Y0", "PAPER_TF", "paper_cases", "load_spec"]
 
@@ -105,8 +105,10 @@ class SwingSpec:
         if None not in (self.load_min, self.load_max) and not self.load_min < self.load_max:
             raise InputError(f"spec 'load_min' = {self.load_min} must be below 'load_max' = "
                              f"{self.load_max}")
-        if self.cable_length is not None and not self.cable_length > 0:
-            raise InputError(f"spec 'cable_length' must be positive, got {self.cable_length}")
+        if self.cable_length is not None and not (math.isfinite(self.cable_length)
+                                                  and self.cable_length > 0):
+            raise InputError(f"spec 'cable_length' must be a finite positive length, got "
+                             f"{self.cable_length}")
         return self
 
 
@@ -128,7 +130,7 @@ def load_spec(path) -> tuple[Loes, SwingSpec]:
     path = Path(path)
     try:
         text = path.read_text()
-        data = yaml.safe_load(text)
+        data = read_yaml(text)
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
         raise InputError(f"cannot read spec file {path}: {read_problem(e)}") from None
     data = {} if data is None else data
