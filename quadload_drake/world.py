@@ -336,20 +336,15 @@ def replace_field(world, path, value):
 
 def validate(world: World) -> World:
     """Reject unphysical worlds with an error naming the field; return the world unchanged."""
-    for path in sorted(_POSITIVE):
-        v = get_field(world, path)
-        if not (math.isfinite(v) and v > 0):
-            raise InputError(f"'{path}' must be a finite positive number, got {v}")
-    for path in sorted(_NON_NEGATIVE):
-        v = get_field(world, path)
-        if not (math.isfinite(v) and v >= 0):
-            raise InputError(f"'{path}' must be a finite non-negative number, got {v}")
-    for path in sorted(_FINITE):
-        v = get_field(world, path)
-        if not math.isfinite(v):
-            raise InputError(f"'{path}' must be a finite number, got {v}")
-    seed = world.motion_capture.seed
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+    for paths, holds, what in ((_POSITIVE, lambda v: v > 0, "positive "),
+                               (_NON_NEGATIVE, lambda v: v >= 0, "non-negative "),
+                               (_FINITE, lambda v: True, "")):
+        for path in sorted(paths):
+            v = get_field(world, path)
+            if not (math.isfinite(v) and holds(v)):
+                raise InputError(f"'{path}' must be a finite {what}number, got {v}")
+    seed = world.motion_capture.seed   # (its type is checked with the file's keys)
+    if not 0 <= seed <= SEED_MAX:
         raise InputError(f"'motion_capture.seed' must be a whole number from 0 to {SEED_MAX}, "
                          f"got {seed!r}")
     for path, choices in _CHOICES.items():
