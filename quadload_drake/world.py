@@ -108,9 +108,9 @@ class Hover:
 class Chirp:
     """The identification excitation, paper Eq 23."""
     amplitude: float = -0.04        # m: deviation from the paper's A = −0.2 m, which at the pendulum
-                                    # resonance swings the load to 67° here (README). −0.04 m keeps
-                                    # the peak near 20°, where the LOES gain stays within ~3 % of its
-                                    # small-angle value (K ∝ 1 − θ²/4).
+                                    # resonance swings the load to 67° here (docs/world.md). −0.04 m
+                                    # keeps the peak near 20°, where the LOES gain stays within ~3 %
+                                    # of its small-angle value (K ∝ 1 − θ²/4).
     f_max: float = 0.7              # Hz: the paper's f_max.
     duration: float = 20.0          # s: the paper's t_max.
     start: float = 2.0              # s: hover before the chirp.
@@ -154,7 +154,7 @@ class Mission:
                                     # (+ swing feedback), "replan" (re-solved each tick). The
                                     # default by the sweeps: replan and tvlqr 200/200 in the stated
                                     # ranges; at 40–80 ms of link delay unknown to the lab replan
-                                    # 57/60 and tvlqr 40/60 (README, Robustness).
+                                    # 57/60 and tvlqr 40/60 (docs/results/2026-12-15-robustness.md).
     abort_tracking_m: float = 0.3   # m: stage II aborts when |y_Q − y_r| exceeds this …
     abort_terminal_m: float = 0.12  # m: … or the predicted y_e(t_F) misses the plan by this …
     abort_commit_s: float = 1.0     # s: … checked up to this long before t_F (then committed).
@@ -172,11 +172,12 @@ class Mission:
     slack_phase_s: float = 0.0      # s: > 0 lets a stage III begin with a planned slack cable
                                     # this long, the paper's projectile phase
                                     # (``planning/slack.py``), where no taut dive clears
-                                    # (``rehearsal.py``); 0: never (README, narrow windows).
+                                    # (``rehearsal.py``); 0: never (why:
+                                    # docs/results/2026-12-16-slack-phase.md).
     balancing_shift_max_m: float = 1.0  # m: the rehearsal moves the cruise altitude by at most
                                     # this to balance the gap's edges (the flight there is flown
                                     # and judged, not extrapolated; a cable length: no cap on the
-                                    # swept gaps, README, narrow windows).
+                                    # swept gaps: docs/results/2026-12-16-narrow-windows.md).
 
 
 @dataclasses.dataclass

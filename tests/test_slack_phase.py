@@ -20,7 +20,7 @@ from quadload_drake.window_flight import fly_window
 from quadload_drake.world import World, replace_field
 
 NOMINAL_LOES = Loes(K=-0.976, wn=3.11, zeta=0.006)   # as identified on the hummingbird world
-SLACK_WORLD = replace_field(World(), "mission.slack_phase_s", 0.1)   # (the README's slack recipe)
+SLACK_WORLD = replace_field(World(), "mission.slack_phase_s", 0.1)   # (the slack recipe of docs/method.md)
 
 
 def apex_estimate(theta_deg, speed=2.1, y=1.0, z=1.5, length=1.0):

@@ -34,7 +34,8 @@ from quadload_drake.systems.motion_capture import Estimate
 __all__ = ["SlackPhase", "plan_slack_phase", "SLACK_MARGIN_M", "SLACK_ACCEL_SHARE"]
 
 SLACK_MARGIN_M = 0.005    # m: the plan keeps the quad this far inside the cable's reach (within
-                          # the tilt limit, a 60° apex allows ~5 mm for 0.1 s, 65° ~1 cm: README)
+                          # the tilt limit, a 60° apex allows ~5 mm for 0.1 s, 65° ~1 cm:
+                          # docs/results/2026-12-16-slack-phase.md)
 SLACK_ACCEL_SHARE = 1.0   # of g·tan φ_max: the whole tilt (the onboard loop clips the rest)
 ONSET_SEARCH_S = 0.3      # s: the slack's onset is searched this far past the latency
 
