@@ -26,8 +26,8 @@ from quadload_drake.errors import InputError, read_problem
 __all__ = [
     "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
     "Chirp", "PositionGains", "Gust", "Window", "Mission", "Simulation", "World", "Scenario",
-    "as_scenario", "load_scenario", "load_world", "world_to_yaml", "scenario_to_yaml",
-    "lab_differences", "check_keys", "get_field", "replace_field", "whole_multiple", "GRAVITY",
+    "as_scenario", "load_scenario", "scenario_from_yaml", "load_world", "world_to_yaml",
+    "scenario_to_yaml", "lab_differences", "check_keys", "get_field", "replace_field", "whole_multiple", "GRAVITY",
     "TF_MAX_S", "TRACKERS", "PLANNING_MODELS", "TERMINALS", "INTEGRATORS",
 ]
 
@@ -416,8 +416,18 @@ def load_scenario(source=None) -> Scenario:
     if not path.is_file():
         raise InputError(f"world file not found: {path}")
     try:
-        data = read_yaml(path.read_text())
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read world file {path}: {read_problem(e)}") from None
+    return scenario_from_yaml(text, path)
+
+
+def scenario_from_yaml(text, path) -> Scenario:
+    """The scenario of a world file's YAML ``text`` (see :func:`load_scenario`); ``path`` names
+    it in errors (a file, or where the text is embedded)."""
+    try:
+        data = read_yaml(text)
+    except yaml.YAMLError as e:
         raise InputError(f"cannot read world file {path}: {read_problem(e)}") from None
     if data is None:
         data = {}

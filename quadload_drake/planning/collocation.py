@@ -38,7 +38,7 @@ from pydrake.solvers import GetProgramType
 from quadload_drake.errors import Infeasible, InputError
 from quadload_drake.planning.solvers import SOLVERS, available_solvers, solution_status, solver_for
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.planning.swing_plan import SwingPlan
+from quadload_drake.planning.swing_plan import SwingPlan, knot_trajectories
 from quadload_drake.planning.transcription import foh_square_form, foh_square_integral, transcription
 from quadload_drake.planning.verify import bound_violation, simulate_loes
 from quadload_drake.world import PLANNING_MODELS
@@ -164,7 +164,8 @@ def _plan(loes, spec, model, solver, knots, verify):
     def plan_of(result, status=""):
         z = trans.knot_values(result)
         cost, tf = trans.cost(trans.split(z)[1]), trans.tf
-        state, u = trans.trajectories(z)
+        knots = trans.knots_of(z)
+        state, u = knot_trajectories(*knots)
         return SwingPlan(
             loes=loes, spec=spec.with_tf(tf), model=model, tf=tf, knots=trans.knots,
             solver=result.get_solver_id().name(), status=status,
@@ -176,7 +177,7 @@ def _plan(loes, spec, model, solver, knots, verify):
             cuts=len(trans.cuts), tf_sweep=sweep,
             method="NLP" if trans.kind == "nlp" else trans.kind.upper(),
             iterations=iterations if trans.kind == "scp" else None,
-            converged=outcome == "converged")
+            converged=outcome == "converged", knot_points=knots)
 
     def refine(tf, result):
         """A saturated input is planned again on ``_refined_steps`` (its own transcription);

@@ -6,6 +6,7 @@ import functools
 import math
 
 import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
 
 from quadload_drake.errors import InputError
 from quadload_drake.planning.pendulum import simulate_pendulum, to_loes_state
@@ -13,7 +14,17 @@ from quadload_drake.planning.setpoints import COLUMNS as SETPOINT_COLUMNS
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.tables import table_csv
 
-__all__ = ["SwingPlan"]
+__all__ = ["SwingPlan", "knot_trajectories"]
+
+
+def knot_trajectories(times, states, derivatives, inputs):
+    """The collocation trajectory through its knots, as Drake's ``ReconstructStateTrajectory``
+    and ``ReconstructInputTrajectory`` give it: the cubic Hermite state through (x_k, ẋ_k) and
+    the first-order-hold input (the same numbers give the same trajectories, bit for bit)."""
+    times, inputs = np.asarray(times, float), np.asarray(inputs, float)
+    return (PiecewisePolynomial.CubicHermite(times, np.asarray(states, float),
+                                             np.asarray(derivatives, float)),
+            PiecewisePolynomial.FirstOrderHold(times, inputs[None]))
 
 
 @dataclasses.dataclass
@@ -28,7 +39,8 @@ class SwingPlan:
     ``terminal_error`` (x(t_F) − x_F, LOES coordinates) and ``max_bound_violation`` come from
     simulating the planning model on a 1 ms grid (the LOES exactly, Eq 7 by RK5);
     ``pendulum_miss`` is x(t_F) − x_F for the same input through Eq 7 (simulated when first
-    asked for on a LOES plan).
+    asked for on a LOES plan). ``knot_points`` are the trajectories' knots (times, states,
+    state derivatives, inputs: ``knot_trajectories``), what a mission file keeps.
     """
     loes: object
     spec: SwingSpec
@@ -52,6 +64,7 @@ class SwingPlan:
     converged: bool = True
     terminal_error: np.ndarray = None
     max_bound_violation: float = None
+    knot_points: tuple = dataclasses.field(default=None, repr=False)
 
     @functools.cached_property
     def eq7_response(self):
@@ -104,9 +117,14 @@ class SwingPlan:
             t = np.append(t, self.tf)
         return np.column_stack([t, *self.reference(t), self.y_e_pred(t)])
 
-    def setpoints_csv(self, rate_hz=50.0) -> str:
-        """The 50 Hz setpoint stream a lab sends its controller, as CSV."""
-        return table_csv(dict(zip(SETPOINT_COLUMNS, self.setpoints(rate_hz).T)), digits=9)
+    def setpoints_csv(self, rate_hz=50.0, z_r=None) -> str:
+        """The 50 Hz setpoint stream a lab sends its controller, as CSV; with ``z_r`` (m, the
+        cruise altitude) a column ``z_r`` after ``ydd_r``."""
+        columns = dict(zip(SETPOINT_COLUMNS, self.setpoints(rate_hz).T))
+        if z_r is not None:
+            columns = {**dict(list(columns.items())[:4]), "z_r": np.full(len(columns["t"]), z_r),
+                       "y_e_pred": columns["y_e_pred"]}
+        return table_csv(columns, digits=9)
 
     def summary(self) -> dict:
         """JSON-ready numbers of the plan."""

@@ -16,7 +16,6 @@ import numpy as np
 import scipy.sparse
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.planning import DirectCollocation
-from pydrake.trajectories import PiecewisePolynomial
 
 from quadload_drake.planning.pendulum import from_loes_state, pendulum_for, to_loes_state
 from quadload_drake.planning.solvers import CONVEX_SOLVERS, INFEASIBLE_RESULTS
@@ -247,14 +246,11 @@ class Transcription:
         guess[self._xu_index], guess[self._h_index] = z, self.h
         return guess
 
-    def trajectories(self, z):
-        """The collocation trajectory through the knot values z, as Drake's
-        ``ReconstructStateTrajectory`` and ``ReconstructInputTrajectory`` give it: the cubic
-        Hermite state through (x_k, f(x_k, u_k)) and the first-order-hold input."""
+    def knots_of(self, z):
+        """The knots of the collocation trajectory through the knot values z: (times, states
+        X 4 × N, their derivatives f(x_k, u_k), inputs U N), what ``knot_trajectories`` reads."""
         Xk, Uk = self.split(z)
-        times = np.r_[0.0, np.cumsum(self.h)]
-        return (PiecewisePolynomial.CubicHermite(times, Xk, self.model.derivatives(Xk, Uk)),
-                PiecewisePolynomial.FirstOrderHold(times, Uk[None]))
+        return np.r_[0.0, np.cumsum(self.h)], Xk, self.model.derivatives(Xk, Uk), Uk
 
     def split(self, z):
         """Knot values (X 4 × N, U N) of z in the (x, u) ordering."""

@@ -1,0 +1,264 @@
+"""The mission file (``mission.json``): the mission a lab takes out of the tool, as planned and judged.
+
+``plan --mission DIR`` writes it; ``fly --mission FILE`` and the desktop controller read it. It
+holds the lab's world (YAML text) and every choice the mission made on it — the LOES, the swing
+spec (Eq 25–29) with its x_F and t_F, the cruise altitude, the stage-III dive and slack phase,
+the tracker and its parameters, the stop's target, the plan's knots (so that its cubic Hermite
+state and first-order-hold input rebuild bit for bit: ``knot_trajectories``), the verdict with
+every check's numbers — and its ``digest``, the SHA-256 of the canonical JSON (sorted keys,
+compact separators) of everything else. Derived numbers (the trackers' gains, the re-solve's
+matrices, the stop plan) are rebuilt from these at flight time, deterministically. Another
+schema or a digest that does not match is an :class:`InputError`. The schema is in
+docs/mission-file.md.
+"""
+
+import dataclasses
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from quadload_drake import __version__
+from quadload_drake.errors import InputError
+from quadload_drake.loes import Loes
+from quadload_drake.outputs import jsonable, json_text, write_all
+from quadload_drake.planning.spec import SwingSpec
+from quadload_drake.planning.swing_plan import SwingPlan, knot_trajectories
+from quadload_drake.planning.terminal import Passage, plan_stop, stop_accel
+from quadload_drake.rehearsal import Rehearsal
+from quadload_drake.verdict import Verdict, fit_check
+from quadload_drake.world import scenario_from_yaml, world_to_yaml
+
+__all__ = ["SCHEMA", "MISSION_NAME", "MissionFile", "mission_data", "mission_files",
+           "write_mission", "read_mission", "tracker_parameters", "digest"]
+
+SCHEMA = 1
+MISSION_NAME = "mission.json"
+SETPOINTS_NAME = "setpoints.csv"
+PLOT_NAME = "plan.png"
+# the plan's numbers kept as they are (the rest of a SwingPlan is its trajectories and knots)
+PLAN_FIELDS = ("model", "tf", "knots", "solver", "status", "program_type", "cost", "objective",
+               "solve_time_s", "build_time_s", "pendulum_length", "cuts", "method", "iterations",
+               "converged", "max_bound_violation")
+
+
+def digest(data) -> str:
+    """The SHA-256 (hex) of ``data``'s canonical JSON (sorted keys, compact separators), its
+    ``digest`` field left out."""
+    body = {key: value for key, value in data.items() if key != "digest"}
+    text = json.dumps(jsonable(body), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def tracker_parameters(lab, tracker):
+    """What configures ``tracker`` on the lab's world beyond its plan and LOES: the outer PD's
+    gains (Eq 18–19) and the mode switcher's abort thresholds, the LQR weights of ``tvlqr`` and
+    ``replan``, the re-solve's commit time, failures and bound margins (``trackers.py``)."""
+    from quadload_drake import trackers
+    m = lab.mission
+    parameters = {"gains": dataclasses.asdict(lab.gains),
+                  "abort": {"tracking_m": m.abort_tracking_m, "terminal_m": m.abort_terminal_m,
+                            "commit_s": m.abort_commit_s, "stop_m": m.abort_stop_m}}
+    if tracker in ("tvlqr", "replan"):
+        parameters["lqr"] = {"Q": np.diag(trackers.LQR_Q).tolist(),
+                             "Qf": np.diag(trackers.LQR_QF).tolist(),
+                             "R": trackers.LQR_R.ravel().tolist()}
+    if tracker == "replan":
+        parameters["replan"] = {"commit_s": trackers.REPLAN_COMMIT_S,
+                                "failures": trackers.REPLAN_FAILURES,
+                                "bound_margin": trackers.BOUND_MARGIN.tolist()}
+    return jsonable(parameters)
+
+
+def _plan_data(plan):
+    times, states, derivatives, inputs = plan.knot_points
+    data = {name: getattr(plan, name) for name in PLAN_FIELDS}
+    data.update(spec=dataclasses.asdict(plan.spec), tf_sweep=[list(p) for p in plan.tf_sweep],
+                terminal_error=None if plan.terminal_error is None else list(plan.terminal_error),
+                knot_times=list(times), knot_states=np.asarray(states).tolist(),
+                knot_derivatives=np.asarray(derivatives).tolist(), knot_inputs=list(inputs))
+    return data
+
+
+def _binding(lab, mission_plan):
+    """The check that refused the mission: its name, value and limit (None where it has none)."""
+    verdict = mission_plan.verdict
+    if verdict is not None:
+        failed = [name for name, (_, _, ok) in verdict.checks.items() if not ok]
+        if failed:
+            value, limit, _ = verdict.checks[failed[0]]
+            return {"check": failed[0], "value": value, "limit": limit}
+    value, limit, fits, _ = fit_check(lab)
+    if not fits:
+        return {"check": "fit", "value": value, "limit": limit}
+    return {"check": "search", "value": None, "limit": None}
+
+
+def mission_data(lab, loes, mission_plan, tracker=None, identification=None) -> dict:
+    """The mission file's content (with its digest) for ``mission_plan`` planned on ``loes`` and
+    the lab's world ``lab`` for ``tracker`` (default the lab's); ``identification``: what the
+    belief checks read of the identification (a JSON-ready dict), if anything."""
+    tracker = tracker or lab.mission.tracker
+    plan, verdict = mission_plan.plan, mission_plan.verdict
+    passage = None if verdict is None else verdict.passage
+    m = lab.mission
+    data = {
+        "schema": SCHEMA, "package_version": __version__, "world": world_to_yaml(lab),
+        "loes": dataclasses.asdict(loes), "identification": identification,
+        "terminal": mission_plan.terminal,
+        "spec": None if mission_plan.spec is None else dataclasses.asdict(mission_plan.spec),
+        "x_F": None if mission_plan.spec is None else list(mission_plan.spec.xf),
+        "t_F": None if plan is None else plan.tf,
+        "z_cruise": mission_plan.z_cruise, "dive_m": mission_plan.dive_m,
+        "slack": {"planned": mission_plan.slack, "phase_s": m.slack_phase_s},
+        "tracker": {"name": tracker, "parameters": tracker_parameters(lab, tracker)},
+        "stop": {"target_y": lab.window.wall_y + m.hover_beyond_m, "room_m": m.stop_room_m,
+                 "accel_m_s2": stop_accel(lab),
+                 "entry": None if passage is None or passage.entry is None
+                 else list(passage.entry)},
+        "plan": None if plan is None else _plan_data(plan),
+        "predicted_clearance_m": mission_plan.predicted_clearance_m,
+        "predicted_body": None if passage is None else passage.body,
+        "verdict": None if verdict is None else verdict.summary(),
+        "refused": mission_plan.refused, "refusal": mission_plan.refusal,
+        "binding": _binding(lab, mission_plan) if mission_plan.refused else None,
+    }
+    data = jsonable(data)
+    data["digest"] = digest(data)
+    return data
+
+
+def mission_files(folder, lab, loes, mission_plan, tracker=None, identification=None) -> dict:
+    """``{path: content}`` of a mission folder: ``mission.json``, and unless refused the plan's
+    50 Hz ``setpoints.csv`` (``plan --csv``'s columns and ``z_r``, the cruise altitude) and its
+    figure ``plan.png``."""
+    folder = Path(folder)
+    files = {folder / MISSION_NAME: json_text(mission_data(lab, loes, mission_plan, tracker,
+                                                           identification))}
+    if not mission_plan.refused:
+        from quadload_drake.figures import figure_png, swing_figure
+        plan = mission_plan.plan
+        files[folder / SETPOINTS_NAME] = plan.setpoints_csv(z_r=mission_plan.z_cruise)
+        files[folder / PLOT_NAME] = figure_png(swing_figure([(plan, {"color": "tab:green"})]))
+    return files
+
+
+def write_mission(dir_or_path, lab, loes, mission_plan, tracker=None, identification=None):
+    """Write the mission: into the folder ``dir_or_path`` (``mission_files``), or only its
+    mission file when ``dir_or_path`` names a ``.json`` file. All or nothing; the paths."""
+    target = Path(dir_or_path)
+    if target.suffix == ".json":
+        return write_all({target: json_text(mission_data(lab, loes, mission_plan, tracker,
+                                                         identification))})
+    return write_all(mission_files(target, lab, loes, mission_plan, tracker, identification))
+
+
+@dataclasses.dataclass(frozen=True)
+class MissionFile:
+    """A mission file read back: the lab's world ``lab``, the ``loes``, the ``mission_plan`` (a
+    :class:`~quadload_drake.mission.MissionPlan` whose plan is rebuilt from its knots and whose
+    numbers are the recorded ones), the ``tracker`` it was judged with, ``refused`` and the
+    ``refusal``, the stop's target ``stop_target_y`` (m; reached by the stop planned in flight),
+    the stage-III ``slack_phase_s`` (the lab's), ``identification`` and the raw ``data``."""
+    path: Path
+    lab: object
+    loes: Loes
+    mission_plan: object
+    tracker: str
+    refused: bool
+    refusal: str
+    stop_target_y: float
+    slack_phase_s: float
+    identification: dict
+    data: dict = dataclasses.field(repr=False)
+
+    @property
+    def plan(self):
+        return self.mission_plan.plan
+
+
+def _number(value):
+    """A recorded number (strict JSON has no NaN or infinity: null stands for one)."""
+    return math.nan if value is None else value
+
+
+def _plan(data, loes):
+    """The SwingPlan of the recorded plan: its trajectories rebuilt from its knots."""
+    knots = (data["knot_times"], data["knot_states"], data["knot_derivatives"],
+             data["knot_inputs"])
+    state, u = knot_trajectories(*knots)
+    fields = {name: data[name] for name in PLAN_FIELDS}
+    fields["max_bound_violation"] = data["max_bound_violation"]
+    times, states, derivatives, inputs = (np.asarray(v, float) for v in knots)
+    return SwingPlan(loes=loes, spec=SwingSpec(**data["spec"]), state_trajectory=state,
+                     input_trajectory=u, tf_sweep=[tuple(p) for p in data["tf_sweep"]],
+                     terminal_error=(None if data["terminal_error"] is None
+                                     else np.array(data["terminal_error"], float)),
+                     knot_points=(times, states, derivatives, inputs), **fields)
+
+
+def _verdict(data, lab, loes):
+    """The recorded verdict: its checks' numbers, its rehearsal, and the search's prediction
+    (the stop from the recorded entry planned again: a derived number)."""
+    summary = data["verdict"]
+    if summary is None:
+        return None
+    checks = {name: (_number(c["value"]), _number(c["limit"]), c["ok"])
+              for name, c in summary["checks"].items()}
+    rehearsal = summary["rehearsal"]
+    if rehearsal is not None:
+        rehearsal = Rehearsal(**{**rehearsal, "by_edge_m": {k: math.inf if v is None else v
+                                                            for k, v in rehearsal["by_edge_m"].items()}})
+    entry = data["stop"]["entry"]
+    entry = None if entry is None else tuple(entry)
+    passage = Passage(_number(summary["predicted_clearance_m"]), data["predicted_body"], entry,
+                      plan_stop(lab, loes, entry))
+    return Verdict(summary["go"], summary["reason"], checks, passage, rehearsal)
+
+
+def _read_json(path):
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read mission file {path}: {getattr(e, 'strerror', None) or e}"
+                         ) from None
+    except json.JSONDecodeError as e:
+        raise InputError(f"mission file {path}: not JSON (line {e.lineno}, column {e.colno}: "
+                         f"{e.msg})") from None
+
+
+def read_mission(path) -> MissionFile:
+    """Read a mission file, checked: its schema, its digest, its world and its tracker's
+    parameters against this package's (a mission planned with other parameters would not fly
+    as it was judged). Errors are :class:`InputError` naming the file."""
+    from quadload_drake.mission import MissionPlan
+    path = Path(path)
+    data = _read_json(path)
+    if not isinstance(data, dict) or data.get("schema") != SCHEMA:
+        schema = data.get("schema") if isinstance(data, dict) else None
+        raise InputError(f"mission file {path}: schema {schema!r}, this package reads schema "
+                         f"{SCHEMA}")
+    if data.get("digest") != digest(data):
+        raise InputError(f"mission file {path}: its digest does not match its content (edited "
+                         "or damaged); plan the mission again")
+    try:
+        lab = scenario_from_yaml(data["world"], f"embedded in mission file {path}").truth
+        loes = Loes(**data["loes"]).validated(f"mission file {path}: 'loes'")
+        tracker = data["tracker"]["name"]
+        if data["tracker"]["parameters"] != tracker_parameters(lab, tracker):
+            raise InputError(f"mission file {path}: the tracker '{tracker}' was judged with "
+                             "parameters this package does not fly (another version); plan "
+                             "the mission again")
+        plan = None if data["plan"] is None else _plan(data["plan"], loes)
+        spec = None if data["spec"] is None else SwingSpec(**data["spec"])
+        mission_plan = MissionPlan(spec, plan, _number(data["z_cruise"]), data["terminal"],
+                                   _number(data["predicted_clearance_m"]), math.nan,
+                                   _verdict(data, lab, loes), data["refusal"],
+                                   dive=data["dive_m"])
+        return MissionFile(path, lab, loes, mission_plan, tracker, bool(data["refused"]),
+                           data["refusal"], data["stop"]["target_y"], data["slack"]["phase_s"],
+                           data["identification"], data)
+    except (KeyError, TypeError, ValueError) as e:
+        raise InputError(f"mission file {path}: malformed ({type(e).__name__}: {e})") from None
