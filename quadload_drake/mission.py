@@ -14,6 +14,7 @@ import traceback
 
 import numpy as np
 
+from quadload_drake.beliefs import belief_checks, evidence_of
 from quadload_drake.errors import InputError, Refusal
 from quadload_drake.identification_flight import fly_identification
 from quadload_drake.identification import identify
@@ -87,6 +88,7 @@ class MissionResult:
     lab: object
     identification: object        # FlightRecord of the chirp flight
     estimate: object              # LoesEstimate
+    evidence: object              # beliefs.Evidence: what the identification says beyond it
     mission_plan: MissionPlan
     flights: dict                 # tracker -> FlightRecord
     outcomes: dict                # tracker -> evaluate_flight(...) dict
@@ -121,11 +123,13 @@ def _spec(world, xf, terminal):
 REHEARSED_CANDIDATES = 3  # of the search's best terminal states, this many at most are rehearsed
 
 
-def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=None):
+def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=None,
+                 evidence=None):
     """Plan the swing-up on the identified ``loes`` (x_F from the window or the paper's) and
     judge it before stage II; ``world`` is what the lab believes (its window, its cable, its
     mission). ``z_cruise`` overrides the chosen altitude and ``dive`` the stage-III dive (m);
-    ``tracker`` (default the mission's) is the one the verdict's rehearsal flies.
+    ``tracker`` (default the mission's) is the one the verdict's rehearsal flies; ``evidence``
+    is what the identification says beyond the LOES (``beliefs.Evidence``).
 
     The window's x_F: the search's best REHEARSED_CANDIDATES (``choose_terminal``), each planned
     on the mission's model and rehearsed (``rehearsal.rehearse``, at its balanced altitude)
@@ -133,10 +137,11 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
     start = time.perf_counter()
     terminal = terminal or world.mission.terminal
     model = world.mission.planning_model
+    wrong = [check[3] for check in belief_checks(world, loes, evidence).values() if not check[2]]
     *_, fits, reason = fit_check(world)
-    if not fits:   # (geometry alone: no plan can pass, so none is searched for)
-        return MissionPlan(None, None, math.nan, terminal, math.nan, time.perf_counter() - start,
-                           refusal=reason)
+    if wrong or not fits:   # (a wrong belief, or geometry alone: no plan can pass, so none is
+        return MissionPlan(None, None, math.nan, terminal, math.nan,  # searched for)
+                           time.perf_counter() - start, refusal=wrong[0] if wrong else reason)
     if terminal == "paper":
         spec = _spec(world, PAPER_XF, terminal)
         candidates = [(spec, centred_altitude(world, PAPER_XF[2]), math.nan)]
@@ -156,7 +161,7 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
         z = z if z_cruise is None else z_cruise
         verdict = preflight(world, loes, plan, z, tracker, balance=z_cruise is None,
                             dives=DIVES if dive is None else (dive,),
-                            slack_dives=SLACK_DIVES if dive is None else ())
+                            slack_dives=SLACK_DIVES if dive is None else (), evidence=evidence)
         z = z if verdict.rehearsal is None else verdict.rehearsal.z_cruise
         if math.isnan(predicted) or z_cruise is not None:
             predicted = verdict.passage.least_clearance_m
@@ -173,14 +178,15 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
     return best
 
 
-def judge_plan(world, loes, plan, z_cruise=None, tracker=None, dive=0.0):
+def judge_plan(world, loes, plan, z_cruise=None, tracker=None, dive=0.0, evidence=None):
     """A plan made elsewhere (a setpoint file) judged before stage II as ``plan_mission`` judges
     its own: at ``z_cruise`` (default: quad top and load bottom centred in the gap at the plan's
     final y_e), with the stage-III ``dive`` (m), rehearsed with ``tracker``; ``world`` is the
-    lab's. A :class:`MissionPlan` without a spec."""
+    lab's, ``evidence`` the identification's (as for ``plan_mission``). A :class:`MissionPlan`
+    without a spec."""
     start = time.perf_counter()
     z = z_cruise if z_cruise is not None else centred_altitude(world, float(plan.y_e_pred(plan.tf)[0]))
-    verdict = preflight(world, loes, plan, z, tracker, dives=(dive,))
+    verdict = preflight(world, loes, plan, z, tracker, dives=(dive,), evidence=evidence)
     return MissionPlan(None, plan, z, "given", verdict.passage.least_clearance_m,
                        time.perf_counter() - start, verdict, None if verdict.go else verdict.reason,
                        dive=dive)
@@ -319,7 +325,9 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
     say("identification flight (chirp, Eq 23) ...")
     record = fly_identification(scenario)
     timings["identification_flight_s"] = time.perf_counter() - start
-    estimate = identify(record.flight_log(), f_max=lab.chirp.f_max)
+    log = record.flight_log()
+    estimate = identify(log, f_max=lab.chirp.f_max)
+    evidence = evidence_of(estimate, log, lab)
     timings["identify_s"] = time.perf_counter() - start - timings["identification_flight_s"]
     say(f"identified LOES: K = {estimate.K:.4f}, wn = {estimate.wn:.4f} rad/s, "
         f"zeta = {estimate.zeta:.4f}, fit {estimate.fit_percent:.1f} %")
@@ -327,7 +335,7 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
         say(f"  warning: {warning}")
     say(f"planning the swing-up ({lab.mission.planning_model} model, "
         f"x_F from the {terminal or lab.mission.terminal}) ...")
-    mission_plan = plan_mission(lab, estimate.loes, terminal)
+    mission_plan = plan_mission(lab, estimate.loes, terminal, evidence=evidence)
     timings["planning_s"] = mission_plan.planning_time_s
     plan = mission_plan.plan
     if plan is not None:
@@ -349,7 +357,7 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
         # is flown as it was, where the mission itself is not refused
         say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")
         baseline = plan_mission(lab, estimate.loes, terminal="paper", tracker="paper", dive=0.0,
-                                z_cruise=centred_altitude(lab, PAPER_XF[2]))
+                                z_cruise=centred_altitude(lab, PAPER_XF[2]), evidence=evidence)
         flights[PAPER_BASELINE] = fly_window(scenario, baseline.plan, estimate.loes, baseline.z_cruise,
                                              "paper")
         o = outcomes[PAPER_BASELINE] = evaluate_flight(world, flights[PAPER_BASELINE], baseline.plan)
@@ -357,7 +365,8 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
         say("  " + outcome_line(o))
     timings["window_flights_s"] = sum(f.wall_time_s for f in flights.values())
     timings["total_s"] = time.perf_counter() - start
-    return MissionResult(world, lab, record, estimate, mission_plan, flights, outcomes, timings)
+    return MissionResult(world, lab, record, estimate, evidence, mission_plan, flights, outcomes,
+                         timings)
 
 
 def outcome_line(outcome):

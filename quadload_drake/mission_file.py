@@ -23,7 +23,7 @@ import numpy as np
 from quadload_drake import __version__
 from quadload_drake.errors import InputError
 from quadload_drake.loes import Loes
-from quadload_drake.outputs import jsonable, json_text, write_all
+from quadload_drake.outputs import json_text, jsonable, write_all
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.swing_plan import SwingPlan, knot_trajectories
 from quadload_drake.planning.terminal import Passage, plan_stop, stop_accel
@@ -31,8 +31,8 @@ from quadload_drake.rehearsal import Rehearsal
 from quadload_drake.verdict import Verdict, fit_check
 from quadload_drake.world import scenario_from_yaml, world_to_yaml
 
-__all__ = ["SCHEMA", "MISSION_NAME", "MissionFile", "mission_data", "mission_files",
-           "write_mission", "read_mission", "tracker_parameters", "digest"]
+__all__ = ["MISSION_NAME", "SCHEMA", "MissionFile", "digest", "mission_data", "mission_files",
+           "read_mission", "tracker_parameters", "write_mission"]
 
 SCHEMA = 1
 MISSION_NAME = "mission.json"

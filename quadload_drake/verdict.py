@@ -3,6 +3,9 @@
 Every check reads the lab's world (its window, cable, vehicle and mission) and the identified
 LOES, never the simulated truth:
 
+    cable      the lab's cable length against the identified pendulum (``beliefs.py``);
+    mass       the weighed quad and load against the mass the identification flight's hover
+               lifted (``beliefs.py``; when its log's hover is known);
     fit        the gap against the thinnest body's height (the quad's min(body_height, 2·arm),
                its least vertical extent at any roll; the load's 2·radius) plus the required
                clearance above and below it: geometry alone, judged before any planning;
@@ -17,7 +20,8 @@ LOES, never the simulated truth:
                the wall's far face, braking at a share of the tilt-limited acceleration
                (``planning.terminal.stop_spec``).
 
-The rehearsal is flown only when the other checks pass (a plan beyond the vehicle is not
+The belief checks come first: a plan judged on a wrong belief is not judged. The rehearsal is
+flown only when the other checks pass (a plan beyond the vehicle is not
 rehearsed). A refused flight is not flown: the vehicle stays in hover and the outcome says why
 (``refused_outcome``), with exit status 3 from the verbs.
 """
@@ -27,6 +31,7 @@ import math
 
 import numpy as np
 
+from quadload_drake.beliefs import belief_checks
 from quadload_drake.planning.terminal import CLEARANCE_ENOUGH, predict_passage, stop_accel
 from quadload_drake.rehearsal import GROUND_CLEARANCE_M, rehearse
 
@@ -86,9 +91,11 @@ def stage_three_text(rehearsal):
     return f"stage-III dive {rehearsal.dive_m:g} m" + (" after a slack phase" if rehearsal.slack else "")
 
 
-def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0,), slack_dives=()):
+def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0,), slack_dives=(),
+              evidence=None):
     """Judge flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
-    lab's world ``lab`` and the identified ``loes``. Once the other checks pass, the pass is
+    lab's world ``lab``, the identified ``loes`` and the identification's ``evidence``
+    (``beliefs.Evidence``; None: the LOES alone). Once the other checks pass, the pass is
     rehearsed (``rehearsal.rehearse``: at ``z_cruise``, or with ``balance`` at the altitude that
     equalises the gap's edges, with the gentlest of ``dives`` that clears, then of
     ``slack_dives`` after a slack phase; the verdict is then for that altitude and stage III,
@@ -103,7 +110,9 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
     passage = predict_passage(lab, loes, plan, z_cruise)
     required = required_clearance(lab)
     *fit, fit_reason = fit_check(lab)
+    beliefs = belief_checks(lab, loes, evidence)
     checks = {
+        **{name: check[:3] for name, check in beliefs.items()},
         "fit": tuple(fit),
         "tilt": (accel, tilt_accel, accel <= tilt_accel),
         "thrust": (thrust, thrust_max, thrust <= thrust_max),
@@ -118,6 +127,7 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
         checks["ground"] = (rehearsal.lowest_load_m, GROUND_CLEARANCE_M,      # first: a pass
                             rehearsal.lowest_load_m >= GROUND_CLEARANCE_M)    # into it is worse)
     reasons = {
+        **{name: check[3] for name, check in beliefs.items()},
         "fit": fit_reason,
         "tilt": f"the plan asks for {accel:.2f} m/s² but the tilt limit "
                 f"{lab.quadrotor.tilt_max:.2f} rad allows {tilt_accel:.2f} m/s²",

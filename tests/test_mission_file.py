@@ -44,7 +44,7 @@ def test_a_mission_read_back_is_the_mission_planned(planned):
 
 
 def test_the_setpoint_file_holds_the_cruise_altitude(planned):
-    lab, mission_plan, folder = planned
+    _, mission_plan, folder = planned
     lines = (folder / "setpoints.csv").read_text().splitlines()
     assert lines[0] == "t,y_r,yd_r,ydd_r,z_r,y_e_pred"
     rows = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])

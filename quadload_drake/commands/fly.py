@@ -1,22 +1,24 @@
-"""``quadload-drake fly``: one window pass — of a given setpoint plan, or planning itself.
+"""``quadload-drake fly``: one window pass — of a given setpoint plan, of a mission file, or
+planning itself.
 
-The pass is judged before stage II on what the lab knows (``quadload_drake.verdict``). Exit
-status: 0 passed, 1 flown and failed (an abort included), 2 bad input, 3 refused before take-off.
+The pass is judged before stage II on what the lab knows (``quadload_drake.verdict``); a mission
+file (``plan --mission``) was judged when it was planned and is flown as it is. Exit status: 0
+passed, 1 flown and failed (an abort included), 2 bad input, 3 refused before take-off.
 """
 
 import math
 from pathlib import Path
 
+from quadload_drake.beliefs import evidence_of, read_loes
 from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED, InputError
 from quadload_drake.identification_flight import fly_identification
 from quadload_drake.identification import identify
-from quadload_drake.loes import Loes
 from quadload_drake.mission import fly_pass, judge_plan, outcome_line, plan_mission
 from quadload_drake.outputs import check_apart, check_file, json_text, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
 from quadload_drake.progress import stage_printer
 from quadload_drake.verdict import stage_three_text
-from quadload_drake.world import TF_MAX_S, TRACKERS, load_scenario
+from quadload_drake.world import TF_MAX_S, TRACKERS, Scenario, load_scenario
 
 
 # The replanning tracker re-solves the swing on its own plan's spec (bounds, x_F, the cable of
@@ -25,9 +27,13 @@ SETPOINT_TRACKER = "tvlqr"
 
 
 def add_arguments(parser):
-    parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
+    parser.add_argument("--world", help="world YAML file (default: hummingbird); with --mission "
+                        "the truth the mission is judged on (default: the mission's own world)")
+    parser.add_argument("--mission", type=Path, metavar="FILE",
+                        help="fly the mission file plan --mission wrote, as it was planned and judged")
     parser.add_argument("--plan", type=Path, help="setpoint CSV t,y_r,yd_r,ydd_r,y_e_pred (default: plan now)")
-    parser.add_argument("--loes", help="K,wn,zeta of the LOES (default: fly the chirp and identify)")
+    parser.add_argument("--loes", help="the LOES: K,wn,zeta or the JSON file identify --json wrote "
+                        "(default: fly the chirp and identify)")
     parser.add_argument("--z", type=float, help="cruise altitude in m (default: from the window; for a "
                         "given plan, quad top and load bottom centred in the gap at its final y_e)")
     parser.add_argument("--tracker", choices=TRACKERS, help="stage-II tracker (default: the world's; "
@@ -66,7 +72,50 @@ def _setpoint_tracker(asked, tracker, say):
     return SETPOINT_TRACKER
 
 
+def _outcome(outcome, mission_plan, tracker, loes):
+    """The outcome with the verdict and the mission's choices, as ``fly`` writes it."""
+    if not mission_plan.refused:
+        outcome["verdict"] = mission_plan.verdict.summary()
+    outcome.update({"tracker": tracker, "z_cruise": mission_plan.z_cruise,
+                    "dive_m": mission_plan.dive_m, "slack": mission_plan.slack,
+                    "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})  # (NaN: null)
+    return outcome
+
+
+def _finish(args, outcome):
+    write_text_atomically(args.json, json_text(outcome))
+    print(outcome_line(outcome))
+    if outcome["refused"]:
+        return EXIT_REFUSED
+    return EXIT_OK if outcome["passed"] else EXIT_FAILED
+
+
+def fly_mission_file(args):
+    """``fly --mission FILE``: the mission's plan, altitude, dive and stop flown as judged (no
+    search, no new choice), with its tracker or ``--tracker``, on the truth ``--world``."""
+    from quadload_drake.mission_file import read_mission
+    for option in ("plan", "loes", "z", "dive"):
+        if getattr(args, option) is not None:
+            raise InputError(f"--{option} does not combine with --mission (the mission file "
+                             "holds its plan, LOES, altitude and dive)")
+    check_file(args.json, "--json")
+    check_apart({"--json": args.json}, {"the mission file": args.mission,
+                                        "the world file": args.world})
+    mission = read_mission(args.mission)
+    truth = mission.lab if args.world is None else load_scenario(args.world).truth
+    tracker = args.tracker or mission.tracker
+    mission_plan = mission.mission_plan
+    if not mission.refused:
+        stage_printer(args.quiet)(
+            f"window flight of {args.mission}, tracker '{tracker}', cruise z = "
+            f"{mission_plan.z_cruise:.3f} m, {stage_three_text(mission_plan.rehearsal)} ...")
+    _, outcome = fly_pass(Scenario(truth, mission.lab), mission.loes, mission_plan, tracker)
+    return _finish(args, _outcome(outcome, mission_plan, tracker, mission.loes))
+
+
 def run(args):
+    if args.mission is not None:
+        return fly_mission_file(args)
     scenario = load_scenario(args.world)
     lab = scenario.lab
     check_file(args.json, "--json")
@@ -82,29 +131,24 @@ def run(args):
     if plan is not None and plan.tf > TF_MAX_S:
         raise InputError(f"{args.plan}: t_F = {plan.tf:g} s is beyond the longest swing-up flown, {TF_MAX_S:g} s")
     if args.loes:
-        loes = Loes.parse(args.loes)
+        loes, evidence = read_loes(args.loes)
     else:
         say("identification flight ...")
-        loes = identify(fly_identification(scenario).flight_log(), f_max=lab.chirp.f_max).loes
+        log = fly_identification(scenario).flight_log()
+        estimate = identify(log, f_max=lab.chirp.f_max)
+        loes, evidence = estimate.loes, evidence_of(estimate, log, lab)
         print(f"  K = {loes.K:.4f}, wn = {loes.wn:.4f} rad/s, zeta = {loes.zeta:.4f}")
     tracker = args.tracker or lab.mission.tracker
     if plan is None:
         say("planning the swing-up and rehearsing the pass ...")
-        mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker, dive=args.dive)
+        mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker, dive=args.dive,
+                                    evidence=evidence)
     else:
         tracker = _setpoint_tracker(args.tracker, tracker, say)
-        mission_plan = judge_plan(lab, loes, plan, args.z, tracker, dive=args.dive or 0.0)
-    z, dive = mission_plan.z_cruise, mission_plan.dive_m
+        mission_plan = judge_plan(lab, loes, plan, args.z, tracker, dive=args.dive or 0.0,
+                                  evidence=evidence)
     if not mission_plan.refused:
-        say(f"window flight, tracker '{tracker}', cruise z = {z:.3f} m, "
+        say(f"window flight, tracker '{tracker}', cruise z = {mission_plan.z_cruise:.3f} m, "
             f"{stage_three_text(mission_plan.rehearsal)} ...")   # (a go was rehearsed)
     _, outcome = fly_pass(scenario, loes, mission_plan, tracker)
-    if not mission_plan.refused:
-        outcome["verdict"] = mission_plan.verdict.summary()
-    outcome.update({"tracker": tracker, "z_cruise": z, "dive_m": dive, "slack": mission_plan.slack,
-                    "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})  # (NaN: null)
-    write_text_atomically(args.json, json_text(outcome))
-    print(outcome_line(outcome))
-    if outcome["refused"]:
-        return EXIT_REFUSED
-    return EXIT_OK if outcome["passed"] else EXIT_FAILED
+    return _finish(args, _outcome(outcome, mission_plan, tracker, loes))

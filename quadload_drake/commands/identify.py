@@ -7,6 +7,7 @@ then repaired and checked by one pipeline (``logs.py``).
 import math
 import sys
 
+from quadload_drake.beliefs import evidence_of
 from quadload_drake.errors import InputError
 from quadload_drake.identification.estimator import METHODS, NUMERATORS, identify
 from quadload_drake.identification import mocap, rosbag
@@ -55,9 +56,10 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
+    from quadload_drake.world import load_scenario
+    lab = load_scenario(args.world).lab
     if args.f_max is None:
-        from quadload_drake.world import load_scenario
-        args.f_max = load_scenario(args.world).lab.chirp.f_max
+        args.f_max = lab.chirp.f_max
     if not math.isfinite(args.f_max):
         raise InputError(f"f_max must be a finite number of Hz, got {args.f_max}")
     check_file(args.json, "--json")
@@ -86,7 +88,8 @@ def run(args) -> int:
     if figure is not None:
         files[args.plot] = figure
     if args.json:
-        summary = dict(e.summary(), log=str(args.log), source=log.source)
+        summary = dict(e.summary(), **evidence_of(e, log, lab).summary(), log=str(args.log),
+                       source=log.source)
         files[args.json] = json_text(summary)
     write_all(files)
     return 0

@@ -46,7 +46,8 @@ AT_REST_SWING = 0.05    # ... or below 5 % of the whole swing's RMS
 
 @dataclasses.dataclass(frozen=True)
 class SpectralFit:
-    """Solution of Eq 17 on one band: parameters, condition numbers, relative residual."""
+    """Solution of Eq 17 on one band: parameters, condition numbers, relative residual, and the
+    standard error of ω_n (rad/s) from the least squares' covariance."""
     K: float
     wn: float
     zeta: float
@@ -55,6 +56,7 @@ class SpectralFit:
     condition_number: float
     condition_number_scaled: float
     residual: float
+    wn_std: float = float("nan")
 
 
 def regression(Ye, U, omega, rate_hz, numerator="k", method="transient"):
@@ -71,7 +73,8 @@ def fit_spectra(Ye, U, omega, rate_hz, numerator="k", method="transient") -> Spe
     """Eq 16–17: θ̂ = Re(X̃ᴴX̃)⁻¹ Re(X̃ᴴỸ), solved as the stacked real least squares it is.
 
     θ = (−2ζω_n, −ω_n², [b1], K, [c₀, c₁]). ω_n is NaN when the estimate of ω_n² is not positive.
-    The condition numbers are of Re(X̃ᴴX̃) as is and with unit-norm columns (the warnings use it).
+    The condition numbers are of Re(X̃ᴴX̃) as is and with unit-norm columns (the warnings use it);
+    ω_n's standard error is σ(θ₂)/(2ω_n), σ² the residual's variance per degree of freedom.
     """
     Y, X = regression(Ye, U, omega, rate_hz, numerator, method)
     A = np.vstack([X.real, X.imag])
@@ -86,11 +89,19 @@ def fit_spectra(Ye, U, omega, rate_hz, numerator="k", method="transient") -> Spe
 
     def condition(s):
         return float((s[0] / s[-1]) ** 2) if s[-1] > 0.0 else float("inf")
+    residuals = b - A @ theta
+    dof = A.shape[0] - A.shape[1]
+    scaled = A / scale
+    wn_std = float("nan")
+    if dof > 0 and singular[-1] > 0.0 and np.isfinite(wn):
+        variance = (residuals @ residuals / dof) * np.linalg.inv(scaled.T @ scaled)[1, 1]
+        wn_std = float(np.sqrt(variance) / scale[1] / (2.0 * wn))
     return SpectralFit(
         K=float(theta[3 if zero else 2]), wn=wn, zeta=float(-theta[0] / (2.0 * wn)),
         b1=float(theta[2]) if zero else 0.0, theta=theta,
         condition_number=condition(singular_full), condition_number_scaled=condition(singular),
-        residual=float(np.linalg.norm(b - A @ theta) / max(np.linalg.norm(b), np.finfo(float).tiny)))
+        residual=float(np.linalg.norm(residuals) / max(np.linalg.norm(b), np.finfo(float).tiny)),
+        wn_std=wn_std)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,7 +112,7 @@ class LoesEstimate:
     DFT length and n_samples the log's; Fs (Hz); the condition numbers of Re(X̃ᴴX̃); fit_percent =
     100·(1 − ‖y−ŷ‖/‖y−ȳ‖) of the LOES simulated on the measured ÿ_Q against y_e; residual =
     ‖Ỹ − X̃θ̂‖/‖Ỹ‖; warnings (why not to trust it; empty when fine); the samples used (t, ÿ_Q,
-    y_e) and the simulated ŷ_e.
+    y_e) and the simulated ŷ_e; wn_std, ω_n's standard error (rad/s, ``fit_spectra``).
     """
     K: float
     wn: float
@@ -122,6 +133,7 @@ class LoesEstimate:
     u: np.ndarray = dataclasses.field(repr=False, compare=False)
     y_e: np.ndarray = dataclasses.field(repr=False, compare=False)
     y_e_model: np.ndarray = dataclasses.field(repr=False, compare=False)
+    wn_std: float = float("nan")
 
     @property
     def loes(self) -> Loes:
@@ -132,7 +144,8 @@ class LoesEstimate:
         """JSON-ready numbers (NaN becomes None)."""
         def number(v):
             return None if not np.isfinite(v) else float(v)
-        return {"K": number(self.K), "wn": number(self.wn), "zeta": number(self.zeta),
+        return {"K": number(self.K), "wn": number(self.wn), "wn_std": number(self.wn_std),
+                "zeta": number(self.zeta),
                 "b1": number(self.b1), "fit_percent": number(self.fit_percent),
                 "band_hz": [float(f) for f in self.band_hz], "n_samples": self.n_samples,
                 "n_dft": self.N, "rate_hz": self.rate_hz, "method": self.method,
@@ -247,4 +260,4 @@ def identify(log: FlightLog, f_max: float = DEFAULT_F_MAX, numerator: str = "k",
         condition_number=fit.condition_number, condition_number_scaled=fit.condition_number_scaled,
         fit_percent=fit_percent, residual=fit.residual,
         warnings=log.repairs + diagnose(fit, band_hz, y, fs, f_max, method, M, fit_percent),
-        t=log.t[M:log.n - M], u=u, y_e=y, y_e_model=model)
+        t=log.t[M:log.n - M], u=u, y_e=y, y_e_model=model, wn_std=fit.wn_std)

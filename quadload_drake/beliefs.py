@@ -1,0 +1,133 @@
+"""The lab's beliefs checked against its own identification before take-off.
+
+The identification flight measures two beliefs in a different way from a tape and a scale:
+
+    cable  the identified pendulum. The pendulum matched to the LOES (Eq 7,
+           ``planning/pendulum.py``) is the plant's exactly when K = −1 and ω_n² = g/L, L the
+           cable from the quad's centre to the load, a point mass (``systems/plant.py``). The
+           chirp's finite swing θ₀ lowers both fitted coefficients: |K| by about θ₀²/4 (cos θ,
+           ``world.Chirp``) and ω_n² by θ₀²/8 (the describing function of sin θ). So the swing's
+           own measure of its amplitude, 1 − |K|, corrects the length:
+           L_id = g·(1 + |K|)/(2ω_n²), with standard error σ_L = 2·L_id·σ(ω_n)/ω_n from the fit.
+    mass   the hover's sag. The outer PD (Eq 19–20) has no integral action and thrusts
+           m_lab·(g + z̈_des), so a vehicle that lifts m hovers g·(m/m_lab − 1)/k_p,z below its
+           reference. The identification flight holds z_r = hover.z throughout (its chirp is
+           horizontal), so the mean z_Q of its log after HOVER_SETTLE_S gives the lifted mass
+           m_id = m_lab·(1 + k_p,z·sag/g), m_lab the weighed quad and load.
+
+A disagreement beyond the tolerance refuses the flight (``verdict.preflight``) and names both
+numbers and what to re-measure: CABLE_TOLERANCE of the identified length plus three standard
+errors, MASS_TOLERANCE of the weighed total. A LOES given as numbers has no standard error and
+no hover: its cable is checked with the tolerance alone, and the mass is not checked.
+"""
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from quadload_drake.errors import InputError
+from quadload_drake.loes import Loes
+
+__all__ = ["Evidence", "evidence_of", "read_loes", "identified_length", "belief_checks",
+           "CABLE_TOLERANCE", "MASS_TOLERANCE", "HOVER_SETTLE_S"]
+
+CABLE_TOLERANCE = 0.04  # of the identified length: the sweep's lab (±1 cm of 0.95–1.05 m) and
+                        # the correction's own error (under 0.6 % on 0.5–1.2 m cables) are inside
+MASS_TOLERANCE = 0.04   # of the weighed quad and load: the sweep's ±3 g each (±1 %) is inside
+HOVER_SETTLE_S = 1.0    # s: the start of a log left out of its hover level (the sag's transient)
+
+
+@dataclasses.dataclass(frozen=True)
+class Evidence:
+    """What the identification says beyond its LOES: ω_n's standard error (rad/s), and the log's
+    hover, its mean z_Q after HOVER_SETTLE_S (m) and the altitude reference it flew (m). NaN: not
+    known (a LOES given as numbers)."""
+    wn_std: float = math.nan
+    hover_z_m: float = math.nan
+    hover_reference_z_m: float = math.nan
+
+    def summary(self) -> dict:
+        return {name: None if math.isnan(value) else value
+                for name, value in dataclasses.asdict(self).items()}
+
+
+def evidence_of(estimate, log, world) -> Evidence:
+    """The evidence of an identification ``estimate`` of ``log``, flown at ``world``'s hover."""
+    t = log.t - log.t[0]
+    hover = log.z_Q[t >= HOVER_SETTLE_S]
+    return Evidence(estimate.wn_std, float(np.mean(hover)) if hover.size else math.nan,
+                    world.hover.z)
+
+
+def _number(data, key, where):
+    value = data.get(key)
+    if value is None:
+        return math.nan
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{where}: '{key}' must be a number, got {value!r}")
+    return float(value)
+
+
+def read_loes(text, where="--loes"):
+    """(LOES, evidence) of ``text``: "K,wn,zeta", or the path of the JSON file ``identify
+    --json`` wrote (its K, wn, zeta, b1, wn_std and hover). Bad input is an :class:`InputError`
+    naming ``where``."""
+    path = Path(str(text))
+    if "," in str(text) and not path.is_file():
+        return Loes.parse(text, where), Evidence()
+    if not path.is_file():
+        raise InputError(f"{where} wants K,wn,zeta or the JSON file identify --json wrote; "
+                         f"{text!r} is neither (no such file)")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise InputError(f"{where} {path}: cannot read it as JSON ({e})") from None
+    if not isinstance(data, dict) or not all(key in data for key in ("K", "wn", "zeta")):
+        raise InputError(f"{where} {path}: not an identification (identify --json writes K, wn "
+                         "and zeta)")
+    where = f"{where} {path}"
+    values = [_number(data, key, where) for key in ("K", "wn", "zeta")]
+    loes = Loes(*values, b1=0.0 if data.get("b1") is None else _number(data, "b1", where))
+    evidence = Evidence(*(_number(data, key, where)
+                          for key in ("wn_std", "hover_z_m", "hover_reference_z_m")))
+    return loes.validated(where), evidence
+
+
+def identified_length(loes, gravity):
+    """The cable length (m) of the identified pendulum, g·(1 + |K|)/(2ω_n²) (module docstring)."""
+    return gravity * (1.0 + abs(loes.K)) / (2.0 * loes.wn ** 2)
+
+
+def belief_checks(lab, loes, evidence=None) -> dict:
+    """The lab's beliefs against the identification: {check: (value, limit, ok, reason)}, the
+    value the disagreement and the limit its tolerance (m for ``cable``, kg for ``mass``); a
+    check the evidence cannot make is left out."""
+    evidence = evidence or Evidence()
+    g = lab.gravity
+    checks = {}
+    length = identified_length(loes, g)
+    sigma = 2.0 * length * evidence.wn_std / loes.wn
+    sigma = 0.0 if math.isnan(sigma) else sigma
+    off, tolerance = abs(lab.cable.length - length), CABLE_TOLERANCE * length + 3.0 * sigma
+    spread = f" ± {sigma * 100:.1f} cm" if sigma else " (its uncertainty unknown)"
+    checks["cable"] = (off, tolerance, off <= tolerance, (
+        f"the lab's cable is {lab.cable.length:.3f} m but the identified pendulum is "
+        f"{length:.3f} m{spread} (g(1 + |K|)/(2 wn^2), wn = {loes.wn:.3f} rad/s, K = "
+        f"{loes.K:.3f}): {off * 100:.1f} cm apart, beyond the {tolerance * 100:.1f} cm "
+        "tolerance; re-measure the cable (quad centre to load centre), or identify again"))
+    sag = evidence.hover_reference_z_m - evidence.hover_z_m
+    if not math.isnan(sag):
+        weighed = lab.total_mass
+        lifted = weighed * (1.0 + lab.gains.kp_z * sag / g)
+        off, tolerance = abs(lifted - weighed), MASS_TOLERANCE * weighed
+        where = "below" if sag >= 0 else "above"
+        checks["mass"] = (off, tolerance, off <= tolerance, (
+            f"the identification flight hovered {abs(sag) * 100:.1f} cm {where} its "
+            f"{evidence.hover_reference_z_m:g} m reference, so the vehicle lifts {lifted:.3f} kg "
+            f"(the outer PD has no integral action: sag = g(m/m_lab - 1)/kp_z), but the lab's "
+            f"weighed quad and load are {weighed:.3f} kg: {off * 1e3:.0f} g apart, beyond the "
+            f"{tolerance * 1e3:.0f} g tolerance; re-weigh the load and the quad"))
+    return checks
