@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from quadload_drake import __version__
+from quadload_drake.beliefs import Evidence, belief_checks
 from quadload_drake.errors import InputError
 from quadload_drake.loes import Loes
 from quadload_drake.outputs import json_text, jsonable, write_all
@@ -82,25 +83,31 @@ def _plan_data(plan):
     return data
 
 
-def _binding(lab, mission_plan):
-    """The check that refused the mission: its name, value and limit (None where it has none)."""
+def _binding(lab, mission_plan, beliefs):
+    """The check that refused the mission (the verdict's first failed one; before planning a
+    belief or the fit): its name, value and limit (None where it has none)."""
     verdict = mission_plan.verdict
-    if verdict is not None:
-        failed = [name for name, (_, _, ok) in verdict.checks.items() if not ok]
-        if failed:
-            value, limit, _ = verdict.checks[failed[0]]
-            return {"check": failed[0], "value": value, "limit": limit}
-    value, limit, fits, _ = fit_check(lab)
-    if not fits:
-        return {"check": "fit", "value": value, "limit": limit}
-    return {"check": "search", "value": None, "limit": None}
+    checks = {} if verdict is None else verdict.checks
+    if verdict is None:
+        checks = {**{name: check[:3] for name, check in beliefs.items()},
+                  "fit": tuple(fit_check(lab)[:3])}
+    failed = [name for name, (_, _, ok) in checks.items() if not ok]
+    if not failed:
+        return {"check": "search", "value": None, "limit": None}
+    value, limit, _ = checks[failed[0]]
+    return {"check": failed[0], "value": value, "limit": limit}
 
 
-def mission_data(lab, loes, mission_plan, tracker=None, identification=None) -> dict:
+def mission_data(lab, loes, mission_plan, tracker=None, evidence=None, source=None) -> dict:
     """The mission file's content (with its digest) for ``mission_plan`` planned on ``loes`` and
-    the lab's world ``lab`` for ``tracker`` (default the lab's); ``identification``: what the
-    belief checks read of the identification (a JSON-ready dict), if anything."""
+    the lab's world ``lab`` for ``tracker`` (default the lab's); ``evidence`` is what the
+    identification said beyond the LOES (``beliefs.Evidence``), ``source`` where the LOES came
+    from (text)."""
     tracker = tracker or lab.mission.tracker
+    beliefs = belief_checks(lab, loes, evidence)
+    identification = {**(evidence or Evidence()).summary(), "source": source,
+                      "checks": {name: {"value": value, "limit": limit, "ok": ok}
+                                 for name, (value, limit, ok, _) in beliefs.items()}}
     plan, verdict = mission_plan.plan, mission_plan.verdict
     passage = None if verdict is None else verdict.passage
     m = lab.mission
@@ -123,20 +130,21 @@ def mission_data(lab, loes, mission_plan, tracker=None, identification=None) -> 
         "predicted_body": None if passage is None else passage.body,
         "verdict": None if verdict is None else verdict.summary(),
         "refused": mission_plan.refused, "refusal": mission_plan.refusal,
-        "binding": _binding(lab, mission_plan) if mission_plan.refused else None,
+        "binding": _binding(lab, mission_plan, beliefs) if mission_plan.refused else None,
     }
     data = jsonable(data)
     data["digest"] = digest(data)
     return data
 
 
-def mission_files(folder, lab, loes, mission_plan, tracker=None, identification=None) -> dict:
+def mission_files(folder, lab, loes, mission_plan, tracker=None, evidence=None, source=None
+                  ) -> dict:
     """``{path: content}`` of a mission folder: ``mission.json``, and unless refused the plan's
     50 Hz ``setpoints.csv`` (``plan --csv``'s columns and ``z_r``, the cruise altitude) and its
     figure ``plan.png``."""
     folder = Path(folder)
     files = {folder / MISSION_NAME: json_text(mission_data(lab, loes, mission_plan, tracker,
-                                                           identification))}
+                                                           evidence, source))}
     if not mission_plan.refused:
         from quadload_drake.figures import figure_png, swing_figure
         plan = mission_plan.plan
@@ -145,14 +153,14 @@ def mission_files(folder, lab, loes, mission_plan, tracker=None, identification=
     return files
 
 
-def write_mission(dir_or_path, lab, loes, mission_plan, tracker=None, identification=None):
+def write_mission(dir_or_path, lab, loes, mission_plan, tracker=None, evidence=None, source=None):
     """Write the mission: into the folder ``dir_or_path`` (``mission_files``), or only its
     mission file when ``dir_or_path`` names a ``.json`` file. All or nothing; the paths."""
     target = Path(dir_or_path)
     if target.suffix == ".json":
         return write_all({target: json_text(mission_data(lab, loes, mission_plan, tracker,
-                                                         identification))})
-    return write_all(mission_files(target, lab, loes, mission_plan, tracker, identification))
+                                                         evidence, source))})
+    return write_all(mission_files(target, lab, loes, mission_plan, tracker, evidence, source))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,7 +169,8 @@ class MissionFile:
     :class:`~quadload_drake.mission.MissionPlan` whose plan is rebuilt from its knots and whose
     numbers are the recorded ones), the ``tracker`` it was judged with, ``refused`` and the
     ``refusal``, the stop's target ``stop_target_y`` (m; reached by the stop planned in flight),
-    the stage-III ``slack_phase_s`` (the lab's), ``identification`` and the raw ``data``."""
+    the stage-III ``slack_phase_s`` (the lab's), the identification's ``evidence`` (what the
+    belief checks read, ``beliefs.Evidence``) and the raw ``data``."""
     path: Path
     lab: object
     loes: Loes
@@ -171,7 +180,7 @@ class MissionFile:
     refusal: str
     stop_target_y: float
     slack_phase_s: float
-    identification: dict
+    evidence: Evidence
     data: dict = dataclasses.field(repr=False)
 
     @property
@@ -218,6 +227,11 @@ def _verdict(data, lab, loes):
     return Verdict(summary["go"], summary["reason"], checks, passage, rehearsal)
 
 
+def _evidence(data):
+    return Evidence(*(_number(data[name]) for name in ("wn_std", "hover_z_m",
+                                                       "hover_reference_z_m")))
+
+
 def _read_json(path):
     try:
         return json.loads(Path(path).read_text())
@@ -259,6 +273,6 @@ def read_mission(path) -> MissionFile:
                                    dive=data["dive_m"])
         return MissionFile(path, lab, loes, mission_plan, tracker, bool(data["refused"]),
                            data["refusal"], data["stop"]["target_y"], data["slack"]["phase_s"],
-                           data["identification"], data)
+                           _evidence(data["identification"]), data)
     except (KeyError, TypeError, ValueError) as e:
         raise InputError(f"mission file {path}: malformed ({type(e).__name__}: {e})") from None

@@ -77,3 +77,105 @@ def test_the_mission_read_back_flies_as_the_mission_planned(planned):
     assert np.array_equal(flown.t, again.t) and np.array_equal(flown.state, again.state)
     assert np.array_equal(flown.stage, again.stage)
     assert outcome["passed"] and outcome_again["passed"]
+
+
+# --- the verbs: plan --mission DIR and fly --mission FILE ---------------------------------------
+
+def _one_line_error(capsys):
+    err = capsys.readouterr().err
+    return err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("extra", [["--csv", "p.csv"], ["--json", "p.json"], ["--tf", "4"],
+                                   ["--model", "loes"], ["--solver", "osqp"], ["--y0", "0.5"]])
+def test_plan_mission_takes_no_problem_of_its_own(extra, tmp_path, capsys, monkeypatch):
+    from quadload_drake.cli import main
+    monkeypatch.chdir(tmp_path)
+    assert main(["plan", "--loes", "-0.976,3.11,0.0056", "--mission", "m", *extra]) == 2
+    assert _one_line_error(capsys) and list(tmp_path.iterdir()) == []
+
+
+def test_plan_mission_needs_a_loes_and_a_spec_gives_only_its_loes(tmp_path, capsys):
+    from quadload_drake.cli import main
+    folder = tmp_path / "m"
+    assert main(["plan", "--mission", str(folder)]) == 2
+    assert _one_line_error(capsys)
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("loes: {K: -0.976, wn: 3.11, zeta: 0.0056}\nswing: {tf_min: 4, tf_max: 4}\n")
+    assert main(["plan", "--spec", str(spec), "--mission", str(folder)]) == 2
+    assert _one_line_error(capsys) and not folder.exists()
+
+
+def test_plan_mission_never_writes_into_a_folder_that_holds_something(tmp_path, capsys):
+    from quadload_drake.cli import main
+    (tmp_path / "notes.txt").write_text("mine")
+    assert main(["plan", "--loes", "-0.976,3.11,0.0056", "--mission", str(tmp_path)]) == 2
+    assert _one_line_error(capsys) and [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+
+
+@pytest.mark.parametrize("extra", [["--plan", "p.csv"], ["--loes", "-1,3.13,0.01"], ["--z", "1.5"],
+                                   ["--dive", "0.25"]])
+def test_fly_mission_takes_no_choice_of_its_own(extra, planned, tmp_path, capsys):
+    from quadload_drake.cli import main
+    _, _, folder = planned
+    out = tmp_path / "o.json"
+    assert main(["fly", "--mission", str(folder / "mission.json"), *extra, "--json", str(out)]) == 2
+    assert _one_line_error(capsys) and not out.exists()
+
+
+def test_fly_mission_refuses_an_edited_file_or_another_schema(planned, tmp_path, capsys):
+    from quadload_drake.cli import main
+    _, _, folder = planned
+    data = json.loads((folder / "mission.json").read_text())
+    for name, content in (("edited", dict(data, dive_m=0.5)),
+                          ("other", dict(data, schema=2, digest=digest(dict(data, schema=2))))):
+        path, out = tmp_path / f"{name}.json", tmp_path / f"{name}-out.json"
+        path.write_text(json.dumps(content))
+        assert main(["fly", "--mission", str(path), "--json", str(out)]) == 2
+        assert _one_line_error(capsys) and not out.exists()
+
+
+def test_a_refused_mission_is_written_alone_and_not_flown(tmp_path, capsys):
+    """A 0.1 m gap: plan --mission exits 3 with the reason on stderr and writes mission.json
+    alone, refused, with the binding check and its numbers; fly --mission exits 3, not flown."""
+    from quadload_drake.cli import main
+    world, folder = tmp_path / "w.yaml", tmp_path / "m"
+    world.write_text("window: {gap_bottom: 1.4, gap_height: 0.1}\n")
+    assert main(["plan", "--loes", "-0.976,3.11,0.0056", "--world", str(world),
+                 "--mission", str(folder)]) == 3
+    assert "gap is 10.0 cm high" in capsys.readouterr().err
+    assert [p.name for p in folder.iterdir()] == ["mission.json"]
+    data = json.loads((folder / "mission.json").read_text())
+    assert data["refused"] and data["plan"] is None and "gap" in data["refusal"]
+    assert data["binding"] == {"check": "fit", "value": 0.1, "limit": pytest.approx(0.2)}
+    out = tmp_path / "o.json"
+    assert main(["fly", "--mission", str(folder / "mission.json"), "--json", str(out)]) == 3
+    outcome = json.loads(out.read_text())
+    assert outcome["refused"] and outcome["contacts"] == [] and outcome["min_clearance_m"] is None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("world_file", [False, True])
+def test_the_lab_chain_runs_from_a_chirp_log_to_a_passing_flight(world_file, tmp_path, capsys,
+                                                                 monkeypatch):
+    """The README's lab chain, four commands (and the same with --world a file of the default
+    world, as `world` prints it): idflight, identify, plan --mission, fly --mission passes."""
+    from quadload_drake.cli import main
+    monkeypatch.chdir(tmp_path)
+    world = []
+    if world_file:
+        assert main(["world"]) == 0
+        (tmp_path / "lab.yaml").write_text(capsys.readouterr().out)
+        world = ["--world", "lab.yaml"]
+    assert main(["idflight", *world, "--csv", "f.csv"]) == 0
+    assert main(["identify", "f.csv", *world, "--json", "loes.json"]) == 0
+    assert main(["plan", "--loes", "loes.json", *world, "--mission", "m"]) == 0
+    assert sorted(p.name for p in (tmp_path / "m").iterdir()) == [
+        "mission.json", "plan.png", "setpoints.csv"]
+    data = json.loads((tmp_path / "m" / "mission.json").read_text())
+    assert set(data["verdict"]["checks"]) >= {"cable", "mass", "clearance"}
+    assert data["identification"]["wn_std"] > 0 and data["tracker"]["name"] == "replan"
+    assert main(["fly", "--mission", "m/mission.json", "--json", "o.json"]) == 0
+    outcome = json.loads((tmp_path / "o.json").read_text())
+    assert outcome["passed"] and outcome["tracker"] == "replan"
+    assert outcome["z_cruise"] == data["z_cruise"] and outcome["dive_m"] == data["dive_m"]

@@ -159,13 +159,11 @@ def run_mission_plan(args) -> int:
     say = stage_printer(args.quiet)
     lab = load_scenario(args.world).lab
     loes, evidence, source = _mission_loes(args)
-    check_apart({"--mission": folder / MISSION_NAME}, {"the world file": args.world,
-                                                         "the LOES file": source})
     say(f"planning the mission on K = {loes.K:.4g}, wn = {loes.wn:.4g} rad/s, "
         f"zeta = {loes.zeta:.4g}: x_F from the window, the verdict with its rehearsal ...")
     mission_plan = plan_mission(lab, loes, evidence=evidence)
-    identification = dict(evidence.summary() if evidence else {}, source=str(source))
-    write_all(mission_files(folder, lab, loes, mission_plan, identification=identification))
+    write_all(mission_files(folder, lab, loes, mission_plan, evidence=evidence,
+                            source=str(source)))
     if mission_plan.refused:
         print(f"REFUSED before take-off: {mission_plan.refusal}", file=sys.stderr)
         print(f"wrote {folder / MISSION_NAME} (refused)")

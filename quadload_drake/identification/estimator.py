@@ -81,7 +81,7 @@ def fit_spectra(Ye, U, omega, rate_hz, numerator="k", method="transient") -> Spe
     b = np.concatenate([Y.real, Y.imag])
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0.0] = 1.0
-    solution, _, _, singular = np.linalg.lstsq(A / scale, b, rcond=None)
+    solution, _, rank, singular = np.linalg.lstsq(A / scale, b, rcond=None)
     theta = solution / scale
     wn = float(np.sqrt(-theta[1])) if theta[1] < 0.0 else float("nan")
     zero = numerator == "zero"
@@ -93,7 +93,7 @@ def fit_spectra(Ye, U, omega, rate_hz, numerator="k", method="transient") -> Spe
     dof = A.shape[0] - A.shape[1]
     scaled = A / scale
     wn_std = float("nan")
-    if dof > 0 and singular[-1] > 0.0 and np.isfinite(wn):
+    if dof > 0 and rank == A.shape[1] and np.isfinite(wn):
         variance = (residuals @ residuals / dof) * np.linalg.inv(scaled.T @ scaled)[1, 1]
         wn_std = float(np.sqrt(variance) / scale[1] / (2.0 * wn))
     return SpectralFit(
