@@ -9,7 +9,7 @@ from quadload_drake.errors import InputError
 from quadload_drake.loes import Loes
 from quadload_drake.mission import fly_pass, plan_mission
 from quadload_drake.mission_file import digest, read_mission, write_mission
-from quadload_drake.world import World, as_scenario
+from quadload_drake.world import TRACKERS, World, as_scenario
 
 LOES = Loes(-0.976, 3.11, 0.0056)   # the default world's identification (README)
 
@@ -69,14 +69,37 @@ def test_the_digest_covers_every_field(planned, tmp_path):
 
 
 @pytest.mark.slow
-def test_the_mission_read_back_flies_as_the_mission_planned(planned):
+@pytest.mark.parametrize("tracker", [None, *TRACKERS])
+def test_the_mission_read_back_flies_as_the_mission_planned(tracker, planned):
+    """The same FlightRecord, bit for bit, with the mission's tracker (None) and with each
+    tracker asked for: the gains, the re-solve and the stop rebuilt from the recorded numbers."""
     lab, mission_plan, folder = planned
     mission = read_mission(folder / "mission.json")
-    flown, outcome = fly_pass(as_scenario(lab), LOES, mission_plan)
-    again, outcome_again = fly_pass(as_scenario(mission.lab), mission.loes, mission.mission_plan)
+    flown, outcome = fly_pass(as_scenario(lab), LOES, mission_plan, tracker)
+    again, outcome_again = fly_pass(as_scenario(mission.lab), mission.loes, mission.mission_plan,
+                                    tracker)
     assert np.array_equal(flown.t, again.t) and np.array_equal(flown.state, again.state)
     assert np.array_equal(flown.stage, again.stage)
-    assert outcome["passed"] and outcome_again["passed"]
+    assert outcome == outcome_again | {"wall_time_s": outcome["wall_time_s"],
+                                       "real_time_factor": outcome["real_time_factor"]}
+    if tracker in (None, "replan"):
+        assert outcome["passed"]
+
+
+@pytest.mark.slow
+def test_fly_mission_is_judged_on_the_truth_it_is_given(planned, tmp_path):
+    """The same mission on a truth whose gap is 30 cm higher than the lab measured: flown as it
+    was planned (no new verdict, no new altitude), and it fails there (exit 1)."""
+    from quadload_drake.cli import main
+    _, mission_plan, folder = planned
+    truth, out = tmp_path / "truth.yaml", tmp_path / "o.json"
+    truth.write_text("window: {gap_bottom: 1.2}\nlab: {window: {gap_bottom: 0.9}}\n")
+    assert main(["fly", "--mission", str(folder / "mission.json"), "--world", str(truth),
+                 "--json", str(out)]) == 1
+    outcome = json.loads(out.read_text())
+    assert not outcome["passed"] and not outcome["refused"]
+    assert outcome["z_cruise"] == mission_plan.z_cruise
+    assert outcome["contacts"] or outcome["aborted"]
 
 
 # --- the verbs: plan --mission DIR and fly --mission FILE ---------------------------------------
