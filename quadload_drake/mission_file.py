@@ -1,4 +1,4 @@
-"""The mission file (``mission.json``): the mission a lab takes out of the tool, as planned and judged.
+"""The mission file (``mission.json``): the mission a lab takes out of the tool, as judged.
 
 ``plan --mission DIR`` writes it; ``fly --mission FILE`` and the desktop controller read it. It
 holds the lab's world (YAML text) and every choice the mission made on it — the LOES, the swing
@@ -86,11 +86,9 @@ def _plan_data(plan):
 def _binding(lab, mission_plan, beliefs):
     """The check that refused the mission (the verdict's first failed one; before planning a
     belief or the fit): its name, value and limit (None where it has none)."""
-    verdict = mission_plan.verdict
-    checks = {} if verdict is None else verdict.checks
-    if verdict is None:
-        checks = {**{name: check[:3] for name, check in beliefs.items()},
-                  "fit": tuple(fit_check(lab)[:3])}
+    checks = (mission_plan.verdict.checks if mission_plan.verdict is not None else
+              {**{name: check[:3] for name, check in beliefs.items()},
+               "fit": tuple(fit_check(lab)[:3])})
     failed = [name for name, (_, _, ok) in checks.items() if not ok]
     if not failed:
         return {"check": "search", "value": None, "limit": None}
@@ -217,9 +215,9 @@ def _verdict(data, lab, loes):
     checks = {name: (_number(c["value"]), _number(c["limit"]), c["ok"])
               for name, c in summary["checks"].items()}
     rehearsal = summary["rehearsal"]
-    if rehearsal is not None:
-        rehearsal = Rehearsal(**{**rehearsal, "by_edge_m": {k: math.inf if v is None else v
-                                                            for k, v in rehearsal["by_edge_m"].items()}})
+    if rehearsal is not None:   # (an edge no body came near: inf, null in JSON)
+        by_edge = {k: math.inf if v is None else v for k, v in rehearsal["by_edge_m"].items()}
+        rehearsal = Rehearsal(**{**rehearsal, "by_edge_m": by_edge})
     entry = data["stop"]["entry"]
     entry = None if entry is None else tuple(entry)
     passage = Passage(_number(summary["predicted_clearance_m"]), data["predicted_body"], entry,

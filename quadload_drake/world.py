@@ -27,8 +27,9 @@ __all__ = [
     "Quadrotor", "Load", "Cable", "AttitudeLoop", "MotionCapture", "CommandLink", "Hover",
     "Chirp", "PositionGains", "Gust", "Window", "Mission", "Simulation", "World", "Scenario",
     "as_scenario", "load_scenario", "scenario_from_yaml", "load_world", "world_to_yaml",
-    "scenario_to_yaml", "lab_differences", "check_keys", "get_field", "replace_field", "whole_multiple", "GRAVITY",
-    "TF_MAX_S", "TRACKERS", "PLANNING_MODELS", "TERMINALS", "INTEGRATORS",
+    "scenario_to_yaml", "lab_differences", "check_keys", "get_field", "replace_field",
+    "whole_multiple", "GRAVITY", "TF_MAX_S", "TRACKERS", "PLANNING_MODELS", "TERMINALS",
+    "INTEGRATORS",
 ]
 
 GRAVITY = 9.81  # m/s², standard gravity rounded as in the paper's Eq 20 use.

@@ -33,7 +33,7 @@ def test_a_mis_measured_cable_is_refused_naming_both_lengths(believed):
     truth = World()
     lab = replace_field(truth, "cable.length", believed)
     loes, evidence = identified(Scenario(truth, lab))
-    value, limit, ok, reason = belief_checks(lab, loes, evidence)["cable"]
+    value, limit, ok, _ = belief_checks(lab, loes, evidence)["cable"]
     assert not ok and value == pytest.approx(1.0 - believed, abs=0.01) and limit < 0.05
     mission_plan = plan_mission(lab, loes, evidence=evidence)
     assert mission_plan.refused and mission_plan.plan is None
@@ -50,7 +50,7 @@ def test_a_mis_weighed_load_is_refused_by_the_hover_sag():
     loes, evidence = identified(Scenario(truth, lab))
     sag = evidence.hover_reference_z_m - evidence.hover_z_m
     assert sag == pytest.approx(9.81 * (0.64 / 0.57 - 1) / 16.0, abs=0.005)
-    value, _, ok, reason = belief_checks(lab, loes, evidence)["mass"]
+    value, _, ok, _ = belief_checks(lab, loes, evidence)["mass"]
     assert not ok and value == pytest.approx(0.07, abs=0.005)
     mission_plan = plan_mission(lab, loes, evidence=evidence)
     assert mission_plan.refused and "lifts 0.64" in mission_plan.refusal

@@ -30,7 +30,8 @@ def add_arguments(parser):
     parser.add_argument("--world", help="world YAML file (default: hummingbird); with --mission "
                         "the truth the mission is judged on (default: the mission's own world)")
     parser.add_argument("--mission", type=Path, metavar="FILE",
-                        help="fly the mission file plan --mission wrote, as it was planned and judged")
+                        help="fly the mission file plan --mission wrote, as it was planned and "
+                             "judged")
     parser.add_argument("--plan", type=Path, help="setpoint CSV t,y_r,yd_r,ydd_r,y_e_pred (default: plan now)")
     parser.add_argument("--loes", help="the LOES: K,wn,zeta or the JSON file identify --json wrote "
                         "(default: fly the chirp and identify)")
@@ -141,8 +142,8 @@ def run(args):
     tracker = args.tracker or lab.mission.tracker
     if plan is None:
         say("planning the swing-up and rehearsing the pass ...")
-        mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker, dive=args.dive,
-                                    evidence=evidence)
+        mission_plan = plan_mission(lab, loes, z_cruise=args.z, tracker=args.tracker,
+                                    dive=args.dive, evidence=evidence)
     else:
         tracker = _setpoint_tracker(args.tracker, tracker, say)
         mission_plan = judge_plan(lab, loes, plan, args.z, tracker, dive=args.dive or 0.0,
