@@ -128,3 +128,30 @@ def test_plan_mission_refuses_a_mis_measured_cable_from_the_lab_chain(tmp_path, 
     data = json.loads((tmp_path / "m" / "mission.json").read_text())
     assert data["refused"] and data["binding"]["check"] == "cable"
     assert data["binding"]["value"] == pytest.approx(0.1, abs=0.01)
+
+
+def test_fly_loes_reads_the_identification_file_and_checks_the_beliefs(tmp_path, capsys):
+    """fly --loes FILE takes identify's JSON with its evidence: a lab that weighed its load at
+    half its mass, against a log that hovered 7.5 cm low, is refused before take-off (exit 3)."""
+    from quadload_drake.cli import main
+    loes, world, out = tmp_path / "loes.json", tmp_path / "w.yaml", tmp_path / "o.json"
+    loes.write_text(json.dumps({"K": -0.976, "wn": 3.11, "zeta": 0.0056, "wn_std": 0.002,
+                                "hover_z_m": 1.425, "hover_reference_z_m": 1.5}))
+    world.write_text("load: {mass: 0.14}\nlab: {load: {mass: 0.07}}\n")
+    assert main(["fly", "--loes", str(loes), "--world", str(world), "--json", str(out)]) == 3
+    outcome = json.loads(out.read_text())
+    assert outcome["refused"] and "re-weigh the load" in outcome["reason"]
+    assert "REFUSED" in capsys.readouterr().out
+
+
+def test_plan_mission_takes_the_loes_of_a_spec_file(tmp_path, capsys):
+    """--spec FILE with a loes: section alone gives the mission its LOES (recorded as given)."""
+    from quadload_drake.cli import main
+    spec, world, folder = tmp_path / "spec.yaml", tmp_path / "w.yaml", tmp_path / "m"
+    spec.write_text("loes: {K: -0.976, wn: 3.11, zeta: 0.0056}\n")
+    world.write_text("cable: {length: 0.8}\n")   # (refused by its cable: no planning needed)
+    assert main(["plan", "--spec", str(spec), "--world", str(world), "--mission", str(folder)]) == 3
+    data = json.loads((folder / "mission.json").read_text())
+    assert data["loes"] == {"K": -0.976, "wn": 3.11, "zeta": 0.0056, "b1": 0.0}
+    assert data["binding"]["check"] == "cable" and data["identification"]["source"] == str(spec)
+    assert "cable is 0.800 m" in capsys.readouterr().err
