@@ -24,15 +24,16 @@ from pydrake.systems.primitives import (ConstantVectorSource, DiscreteTimeDelay,
 
 from quadload_drake.identification.logs import FlightLog
 from quadload_drake.systems.attitude_loop import HummingbirdAttitudeLoop
-from quadload_drake.systems.motion_capture import (add_delay, add_motion_capture, hold_delay,
-                                                   start_capturing)
+from quadload_drake.systems.motion_capture import (add_delay, add_estimator, add_markers,
+                                                   hold_delay, start_estimate, start_markers)
 from quadload_drake.systems.plant import PlanarQuadrotorLoad, PlantState, hover_state
 from quadload_drake.systems.position_pd import PositionPD
 from quadload_drake.world import World, as_scenario
 
-__all__ = ["VehicleHandles", "FlightRecord", "add_vehicle", "vehicle_parts", "log_port",
-           "connect_reference", "initialize", "simulate", "start_simulation", "configure",
-           "end_time", "record_of"]
+__all__ = ["VehicleHandles", "VehicleHalf", "FlightRecord", "add_vehicle", "add_vehicle_half",
+           "add_outer_loop", "vehicle_handles", "vehicle_parts", "add_log", "log_port",
+           "connect_reference", "initialize", "start_vehicle", "simulate", "start_simulation", "configure", "end_time",
+           "frames_of", "vehicle_record", "logged", "record_of"]
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -111,50 +112,91 @@ class FlightRecord:
         return int(np.count_nonzero(~self.taut))
 
 
-def _log(builder, port, period, name):
+def add_log(builder, port, period, name):
+    """A logger of ``port`` every ``period`` s, named ``name``."""
     logger = LogVectorOutput(port, builder, period)
     logger.set_name(name)
     return logger
 
 
-def add_vehicle(builder, scenario, cable_feedforward=False):
-    """Add plant, attitude loop, link, controller, motion capture and loggers.
+@dataclasses.dataclass(kw_only=True)
+class VehicleHalf:
+    """The vehicle's half of a flight (all the truth's): plant, onboard loop, link and cameras,
+    with their loggers; ``command`` is the input port the desktop's (F_des, φ_des) go to and
+    ``frame`` the port of the captured frames (y_Q, z_Q, y_P, z_P) as they reach the desktop."""
+    world: World
+    plant: PlanarQuadrotorLoad
+    attitude_loop: HummingbirdAttitudeLoop
+    mocap: ZeroOrderHold
+    mocap_latency: Optional[DiscreteTimeDelay]
+    link_delay: Optional[DiscreteTimeDelay]
+    command: object
+    frame: object
+    markers_log: VectorLogSink
+    state_log: VectorLogSink
+    tension_log: VectorLogSink
+    mode_log: VectorLogSink
 
-    The truth builds the plant, the onboard loop, the link and the markers; the lab the
-    controller and the state estimator. The controller's ``reference`` (and optional
-    ``feedback``) input is left to the caller.
-    """
-    scenario = as_scenario(scenario)
-    world, lab = scenario.truth, scenario.lab
+
+def add_vehicle_half(builder, world):
+    """Add the truth ``world``'s plant, onboard attitude loop, command link and motion capture
+    (noise, sampling, latency: ``add_markers``) with their loggers; :class:`VehicleHalf`.
+    Nothing that draws from the random generator comes before the markers' noise source."""
     plant = builder.AddNamedSystem("plant", PlanarQuadrotorLoad(world))
     attitude = builder.AddNamedSystem("attitude_loop", HummingbirdAttitudeLoop(world))
-    controller = builder.AddNamedSystem("position_pd", PositionPD(lab, cable_feedforward))
     builder.Connect(attitude.get_output_port(), plant.GetInputPort("thrust_torque"))
     builder.Connect(plant.GetOutputPort("attitude"), attitude.GetInputPort("attitude"))
     link = add_delay(builder, world.command_link.delay_s, 2, "command_link")
-    if link is None:
-        builder.Connect(controller.GetOutputPort("command"), attitude.GetInputPort("command"))
-    else:
-        builder.Connect(controller.GetOutputPort("command"), link.get_input_port())
-        builder.Connect(link.get_output_port(), attitude.GetInputPort("command"))
-    _, mocap, latency, estimator = add_motion_capture(
-        builder, plant.GetOutputPort("positions"), world, lab)
-    builder.Connect(estimator.get_output_port(0), controller.GetInputPort("estimate"))
+    command = attitude.GetInputPort("command")
+    if link is not None:
+        builder.Connect(link.get_output_port(), command)
+        command = link.get_input_port()
+    _, mocap, latency, frame = add_markers(builder, plant.GetOutputPort("positions"), world)
     period = 1.0 / world.motion_capture.rate_hz
-    return VehicleHandles(
-        world=world, lab=lab, plant=plant, attitude_loop=attitude, controller=controller, mocap=mocap,
-        mocap_latency=latency, link_delay=link, estimator=estimator,
+    return VehicleHalf(
+        world=world, plant=plant, attitude_loop=attitude, mocap=mocap, mocap_latency=latency,
+        link_delay=link, command=command, frame=frame,
         # The captured frames as held: a log publishes before the same instant's updates, so
         # the entry at t_(k+1) is the frame captured at t_k (simulate() shifts it back).
-        markers_log=_log(builder, mocap.get_output_port(0), period, "markers_log"),
-        state_log=_log(builder, plant.GetOutputPort("state"), period, "state_log"),
-        tension_log=_log(builder, plant.GetOutputPort("tension"), period, "tension_log"),
-        mode_log=_log(builder, plant.GetOutputPort("cable_mode"), period, "mode_log"))
+        markers_log=add_log(builder, mocap.get_output_port(0), period, "markers_log"),
+        state_log=add_log(builder, plant.GetOutputPort("state"), period, "state_log"),
+        tension_log=add_log(builder, plant.GetOutputPort("tension"), period, "tension_log"),
+        mode_log=add_log(builder, plant.GetOutputPort("cable_mode"), period, "mode_log"))
+
+
+def add_outer_loop(builder, lab, frame_port, cable_feedforward=False):
+    """Add the desktop's state estimator (after ``frame_port``) and outer PD on the ``lab``'s
+    beliefs; ``(estimator, controller)``. The controller's ``reference`` (and optional
+    ``feedback``) input is left to the caller, its ``command`` output to the link."""
+    estimator = add_estimator(builder, frame_port, lab)
+    controller = builder.AddNamedSystem("position_pd", PositionPD(lab, cable_feedforward))
+    builder.Connect(estimator.get_output_port(0), controller.GetInputPort("estimate"))
+    return estimator, controller
+
+
+def vehicle_handles(half, lab, estimator, controller):
+    """The :class:`VehicleHandles` of a vehicle half and the desktop's estimator and PD."""
+    parts = {field.name: getattr(half, field.name) for field in dataclasses.fields(VehicleHalf)
+             if field.name not in ("command", "frame")}
+    return VehicleHandles(**parts, lab=lab, estimator=estimator, controller=controller)
+
+
+def add_vehicle(builder, scenario, cable_feedforward=False):
+    """Add the vehicle half (``add_vehicle_half``: the truth's plant, attitude loop, link and
+    markers) and the desktop's outer loop (``add_outer_loop``: the lab's estimator and
+    controller), the controller's command sent over the link. The controller's ``reference``
+    (and optional ``feedback``) input is left to the caller.
+    """
+    scenario = as_scenario(scenario)
+    half = add_vehicle_half(builder, scenario.truth)
+    estimator, controller = add_outer_loop(builder, scenario.lab, half.frame, cable_feedforward)
+    builder.Connect(controller.GetOutputPort("command"), half.command)
+    return vehicle_handles(half, scenario.lab, estimator, controller)
 
 
 def log_port(builder, handles, port, name):
     """Log ``port`` at the capture rate."""
-    return _log(builder, port, 1.0 / handles.world.motion_capture.rate_hz, name)
+    return add_log(builder, port, 1.0 / handles.world.motion_capture.rate_hz, name)
 
 
 def connect_reference(builder, handles, y_reference_port, z_r):
@@ -169,15 +211,25 @@ def connect_reference(builder, handles, y_reference_port, z_r):
                                                                "reference_log"))
 
 
+def start_vehicle(diagram, context, vehicle, x0, command):
+    """Seed the noise, put the plant of ``vehicle`` (a :class:`VehicleHalf` or
+    :class:`VehicleHandles`) at the hover state ``x0``, start the motion capture as if it had
+    watched the markers there and fill the link with ``command`` (each by its own module's
+    function); returns the first capture."""
+    diagram.SetRandomContext(context, RandomGenerator(vehicle.world.motion_capture.seed))
+    vehicle.plant.GetMyMutableContextFromRoot(context).SetContinuousState(np.asarray(x0, float))
+    markers = start_markers(context, vehicle.mocap, vehicle.mocap_latency)
+    hold_delay(vehicle.link_delay, context, command)
+    return markers
+
+
 def initialize(diagram, context, handles, x0=None):
-    """Seed the noise, then put the plant at the hover state ``x0`` and start the motion capture
-    and the link as if the vehicle had hovered there (each by its own module's function)."""
+    """Start the vehicle from hover at ``x0`` (``start_vehicle``, the link filled with the
+    controller's hover command) and the estimator at rest at its first capture."""
     world = handles.world
-    diagram.SetRandomContext(context, RandomGenerator(world.motion_capture.seed))
-    x0 = hover_state(world, y=handles.lab.hover.y, z=handles.lab.hover.z) if x0 is None else np.asarray(x0, float)
-    handles.plant.GetMyMutableContextFromRoot(context).SetContinuousState(x0)
-    start_capturing(context, handles.mocap, handles.mocap_latency, handles.estimator)
-    hold_delay(handles.link_delay, context, handles.controller.command(0.0, 0.0))
+    x0 = hover_state(world, y=handles.lab.hover.y, z=handles.lab.hover.z) if x0 is None else x0
+    markers = start_vehicle(diagram, context, handles, x0, handles.controller.command(0.0, 0.0))
+    start_estimate(context, handles.estimator, markers)
 
 
 def start_simulation(diagram, handles, x0=None):
@@ -210,19 +262,29 @@ def end_time(world, duration):
     return (frames_of(world, duration) + 1) / world.motion_capture.rate_hz
 
 
+def vehicle_record(vehicle, context, duration):
+    """The logged fields of a :class:`FlightRecord` of a flight of ``duration`` s that
+    ``vehicle`` (its half or its handles) flew into ``context``: t, markers, state, tension,
+    taut."""
+    frames = frames_of(vehicle.world, duration)
+    captured = vehicle.markers_log.FindLog(context)
+    return {"t": captured.sample_times()[:frames + 1].copy(),
+            "markers": captured.data().T[1:frames + 2].copy(),
+            "state": vehicle.state_log.FindLog(context).data().T[:frames + 1],
+            "tension": vehicle.tension_log.FindLog(context).data()[0, :frames + 1],
+            "taut": vehicle.mode_log.FindLog(context).data()[0, :frames + 1] > 0.5}
+
+
+def logged(context, frames):
+    """A reader of a logger's first ``frames`` + 1 rows (rows = time) in ``context``."""
+    return lambda logger: logger.FindLog(context).data().T[:frames + 1]
+
+
 def record_of(handles, context, duration, wall):
     """The :class:`FlightRecord` of a flight of ``duration`` s flown into ``context`` in ``wall`` s."""
-    frames = frames_of(handles.world, duration)
-
-    def data(logger):
-        return logger.FindLog(context).data().T[:frames + 1]
-
-    captured = handles.markers_log.FindLog(context)
+    data = logged(context, frames_of(handles.world, duration))
     reference = data(handles.reference_log) if handles.reference_log is not None else None
-    return FlightRecord(t=captured.sample_times()[:frames + 1].copy(),
-                        markers=captured.data().T[1:frames + 2].copy(),
-                        state=data(handles.state_log), tension=data(handles.tension_log)[:, 0],
-                        taut=data(handles.mode_log)[:, 0] > 0.5, reference=reference,
+    return FlightRecord(**vehicle_record(handles, context, duration), reference=reference,
                         wall_time_s=wall, **handles.record_parts(context, data))
 
 

@@ -8,7 +8,7 @@ import time
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.primitives import LinearSystem, VectorLogSink
 
 from quadload_drake.planning.slack import plan_slack_phase
 from quadload_drake.planning.terminal import plan_stop
@@ -16,18 +16,30 @@ from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.mode_switcher import ModeSwitcher
 from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.systems.plant import hover_state
+from quadload_drake.systems.position_pd import PositionPD
 from quadload_drake.trackers import ReplanTracker, actuation_latency, stop_gains, tracker_gains
-from quadload_drake.vehicle import (VehicleHandles, add_vehicle, configure, end_time, log_port,
-                                    record_of, simulate, start_simulation, vehicle_parts)
-from quadload_drake.world import as_scenario, whole_multiple
+from quadload_drake.vehicle import (VehicleHandles, add_log, add_outer_loop, add_vehicle_half,
+                                    configure, end_time, record_of, simulate, start_simulation,
+                                    vehicle_handles, vehicle_parts)
+from quadload_drake.world import World, as_scenario, whole_multiple
 
-__all__ = ["WindowFlightHandles", "build_window_flight", "fly_window", "fly_window_dives",
+__all__ = ["WindowFlightHandles", "WindowDesktop", "add_window_desktop", "add_window_vehicle",
+           "build_window_flight", "fly_window", "fly_window_dives",
            "flight_duration", "event_periods", "on_event_grid"]
 
 EVENT_GRID_S = 0.001  # s: the events of a default window flight are on whole milliseconds
                       # (periods of 5, 10 and 20 ms, offsets of 0, 1 and 2 ms): half one is
                       # between events (``on_event_grid`` checks a world's)
 PASS_TIME_S = 2.0       # s: flown after t_F for the pass (stage III), before ``mission.settle``
+
+
+def _switcher_parts(switcher, stage_log, context, data):
+    """The record's fields of the mode switcher: its stage log, the abort's reason and stage
+    III's slack window."""
+    switcher_context = switcher.GetMyContextFromRoot(context)
+    return {"stage": data(stage_log)[:, 0],
+            "abort_reason": switcher.abort_reason(switcher_context),
+            "slack_window_s": switcher.slack_window(switcher_context)}
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -39,11 +51,26 @@ class WindowFlightHandles(VehicleHandles):
     clearance: ClearanceMonitor
 
     def record_parts(self, context, data):
-        switcher = self.mode_switcher.GetMyContextFromRoot(context)
-        return {"stage": data(self.stage_log)[:, 0],
-                "clearance": self.clearance.report(self.clearance.GetMyContextFromRoot(context)),
-                "abort_reason": self.mode_switcher.abort_reason(switcher),
-                "slack_window_s": self.mode_switcher.slack_window(switcher)}
+        return {**_switcher_parts(self.mode_switcher, self.stage_log, context, data),
+                "clearance": self.clearance.report(self.clearance.GetMyContextFromRoot(context))}
+
+
+@dataclasses.dataclass(kw_only=True)
+class WindowDesktop:
+    """The window flight's desktop half (all the lab's): the state estimator, the mode switcher
+    with its tracker and its stop, the outer PD, and the logs of the reference and the stage."""
+    lab: World
+    estimator: LinearSystem
+    controller: PositionPD
+    mode_switcher: ModeSwitcher
+    reference_log: VectorLogSink
+    stage_log: VectorLogSink
+
+    def record_parts(self, context, data):
+        """The record's fields the desktop fills: the reference, the stage, the abort's reason
+        and stage III's slack window."""
+        return {"reference": data(self.reference_log),
+                **_switcher_parts(self.mode_switcher, self.stage_log, context, data)}
 
 
 def event_periods(world):
@@ -66,24 +93,16 @@ def flight_duration(world, plan):
     return m.start + plan.tf + PASS_TIME_S + m.settle
 
 
-def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0,
-                        slack=False):
-    """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``;
-    stage III ``dive`` m lower: ``ModeSwitcher``; with ``slack``, and the lab's
-    ``mission.slack_phase_s`` > 0, stage III begins with a planned slack cable,
-    ``planning.slack``).
-
-    The mode switcher and the tracker are the lab's (its window, its mission, its beliefs of
-    the vehicle); the clearance monitor is the referee and watches the true wall.
-    ``replanner``: the ``replan`` tracker's :class:`ReplanTracker` for this lab, plan and LOES,
-    built once and reused by the flights of one plan (its nominal solve is the costly part).
-    Returns ``(diagram, handles)``, :class:`WindowFlightHandles`.
-    """
-    scenario = as_scenario(scenario)
-    lab = scenario.lab
+def add_window_desktop(builder, lab, plan, loes, z_cruise, frame_port, log_period, tracker=None,
+                       replanner=None, dive=0.0, slack=False):
+    """Add the desktop half of the window flight on the ``lab``'s beliefs, after the captured
+    frames' ``frame_port``: the state estimator, the mode switcher flying ``plan`` with
+    ``tracker`` (default the lab's) and its stop, and the outer PD, whose ``command`` output is
+    left to the caller; the reference and the stage are logged every ``log_period`` s.
+    Arguments as for :func:`build_window_flight`; returns :class:`WindowDesktop`."""
     tracker = tracker or lab.mission.tracker
-    builder = DiagramBuilder()
-    vehicle = add_vehicle(builder, scenario, cable_feedforward=tracker != "paper")
+    estimator, controller = add_outer_loop(builder, lab, frame_port,
+                                           cable_feedforward=tracker != "paper")
     y0 = float(plan.loes_state(0.0)[0][0])
     lead = 0.0 if tracker in ("paper", "replan") else actuation_latency(lab)
     if tracker != "replan":
@@ -100,15 +119,52 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
         replanner=replanner, stop_gains=stop_gains(loes),
         stop_planner=lambda entry: plan_stop(lab, loes, entry, in_flight=True), dive=dive,
         slack=slack, slack_planner=slack_planner, slack_lead=latency))
-    builder.Connect(vehicle.estimator.get_output_port(0), switcher.GetInputPort("estimate"))
-    builder.Connect(switcher.GetOutputPort("reference"), vehicle.controller.GetInputPort("reference"))
-    builder.Connect(switcher.GetOutputPort("feedback"), vehicle.controller.GetInputPort("feedback"))
-    reference_log = log_port(builder, vehicle, switcher.GetOutputPort("reference"), "reference_log")
-    stage_log = log_port(builder, vehicle, switcher.GetOutputPort("stage"), "stage_log")
-    clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(scenario.truth))
-    builder.Connect(vehicle.plant.GetOutputPort("state"), clearance.GetInputPort("state"))
-    handles = WindowFlightHandles(**{**vehicle_parts(vehicle), "reference_log": reference_log},
-                                  mode_switcher=switcher, stage_log=stage_log, clearance=clearance)
+    builder.Connect(estimator.get_output_port(0), switcher.GetInputPort("estimate"))
+    builder.Connect(switcher.GetOutputPort("reference"), controller.GetInputPort("reference"))
+    builder.Connect(switcher.GetOutputPort("feedback"), controller.GetInputPort("feedback"))
+    return WindowDesktop(
+        lab=lab, estimator=estimator, controller=controller, mode_switcher=switcher,
+        reference_log=add_log(builder, switcher.GetOutputPort("reference"), log_period,
+                              "reference_log"),
+        stage_log=add_log(builder, switcher.GetOutputPort("stage"), log_period, "stage_log"))
+
+
+def add_window_vehicle(builder, truth):
+    """Add the vehicle half of the window flight, all the ``truth``'s: the plant, the onboard
+    loop, the link and the markers (``add_vehicle_half``) and the referee, the clearance monitor
+    on the true wall; ``(VehicleHalf, clearance)``."""
+    half = add_vehicle_half(builder, truth)
+    clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(truth))
+    builder.Connect(half.plant.GetOutputPort("state"), clearance.GetInputPort("state"))
+    return half, clearance
+
+
+def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0,
+                        slack=False):
+    """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``;
+    stage III ``dive`` m lower: ``ModeSwitcher``; with ``slack``, and the lab's
+    ``mission.slack_phase_s`` > 0, stage III begins with a planned slack cable,
+    ``planning.slack``): the vehicle half (``add_window_vehicle``) and the desktop half
+    (``add_window_desktop``) in one diagram, the desktop's command sent over the link.
+
+    The mode switcher and the tracker are the lab's (its window, its mission, its beliefs of
+    the vehicle); the clearance monitor is the referee and watches the true wall.
+    ``replanner``: the ``replan`` tracker's :class:`ReplanTracker` for this lab, plan and LOES,
+    built once and reused by the flights of one plan (its nominal solve is the costly part).
+    Returns ``(diagram, handles)``, :class:`WindowFlightHandles`.
+    """
+    scenario = as_scenario(scenario)
+    builder = DiagramBuilder()
+    half, clearance = add_window_vehicle(builder, scenario.truth)
+    desktop = add_window_desktop(builder, scenario.lab, plan, loes, z_cruise, half.frame,
+                                 1.0 / scenario.truth.motion_capture.rate_hz, tracker, replanner,
+                                 dive, slack)
+    builder.Connect(desktop.controller.GetOutputPort("command"), half.command)
+    vehicle = vehicle_handles(half, scenario.lab, desktop.estimator, desktop.controller)
+    handles = WindowFlightHandles(**{**vehicle_parts(vehicle),
+                                     "reference_log": desktop.reference_log},
+                                  mode_switcher=desktop.mode_switcher,
+                                  stage_log=desktop.stage_log, clearance=clearance)
     diagram = builder.Build()
     diagram.set_name("window_flight")
     return diagram, handles

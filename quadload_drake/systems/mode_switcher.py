@@ -94,7 +94,8 @@ def terminal_sensitivity(loes, gains, tf, period):
 
 class ModeSwitcher(LeafSystem):
     """Input ``estimate`` (8); outputs ``reference`` (y_r, ẏ_r, ÿ_r, z_r) and ``feedback``
-    (k_y, k_ẏ, k_e, k_ė, y_e_r, ẏ_e_r) for :class:`PositionPD`, and ``stage``.
+    (k_y, k_ẏ, k_e, k_ė, y_e_r, ẏ_e_r) for :class:`PositionPD`, ``stage`` and ``abort`` (the
+    abort's reason, 0 while none).
 
     ``plan`` offers ``reference(τ)``, ``y_e_pred(τ)``, ``tf`` and LOES states (``loes_state``);
     ``gains(τ)`` gives the stage-2 feedback gains (k_y, k_ẏ, k_e, k_ė); ``loes`` predicts;
@@ -146,6 +147,8 @@ class ModeSwitcher(LeafSystem):
         self.DeclareVectorOutputPort("reference", 4, self._calc_reference, deps)
         self.DeclareVectorOutputPort("feedback", 6, self._calc_feedback, deps)
         self.DeclareVectorOutputPort("stage", 1, self._calc_stage, deps)
+        self.DeclareVectorOutputPort("abort", 1, self._calc_abort,
+                                     {self.discrete_state_ticket(self._flags)})
 
     def set_stage_three(self, context, dive, slack=False):
         """Stage 3's dive (m) and slack phase (bool) in ``context`` (this system's)."""
@@ -293,3 +296,6 @@ class ModeSwitcher(LeafSystem):
 
     def _calc_stage(self, context, output):
         output.SetAtIndex(0, float(self.stage(context)))
+
+    def _calc_abort(self, context, output):
+        output.SetAtIndex(0, float(self.abort_reason(context)))

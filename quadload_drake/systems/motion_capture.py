@@ -15,8 +15,9 @@ from pydrake.systems.primitives import (
     Adder, DiscreteTimeDelay, Gain, LinearSystem, RandomSource, ZeroOrderHold,
 )
 
-__all__ = ["MARKERS", "ESTIMATE_NAMES", "Estimate", "tracking_filter", "add_motion_capture", "add_delay", "DELAY_TICK",
-           "estimated_loes_state", "hold_delay", "start_capturing"]
+__all__ = ["MARKERS", "ESTIMATE_NAMES", "Estimate", "tracking_filter", "add_motion_capture",
+           "add_markers", "add_estimator", "add_delay", "DELAY_TICK", "estimated_loes_state",
+           "hold_delay", "start_capturing", "start_markers", "start_estimate"]
 
 MARKERS = ("y_Q", "z_Q", "y_P", "z_P")
 ESTIMATE_NAMES = MARKERS + ("yd_Q", "zd_Q", "yd_P", "zd_P")
@@ -69,28 +70,38 @@ def hold_delay(delay, root_context, value):
     context.SetDiscreteState(np.tile(value, size // len(value)))
 
 
-def start_capturing(root_context, sampler, latency, estimator):
-    """Start the motion capture as if it had watched the markers at rest where they are now: the
-    sampler holds the first capture (noise included), the latency is full of it and the
-    estimator estimates it, at rest. Returns that capture."""
+def start_markers(root_context, sampler, latency):
+    """Start the cameras as if they had watched the markers at rest where they are now: the
+    sampler holds the first capture (noise included) and the latency is full of it. Returns
+    that capture."""
     sampler_context = sampler.GetMyMutableContextFromRoot(root_context)
     markers = sampler.get_input_port(0).Eval(sampler_context)
     sampler_context.SetDiscreteState(markers)
     hold_delay(latency, root_context, markers)
-    estimator.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
-        np.concatenate([markers, np.zeros(len(markers))]))
     return markers
 
 
-def add_motion_capture(builder, positions_port, world, lab=None):
-    """Wire noise → sampling → latency → estimator after ``positions_port``.
+def start_estimate(root_context, estimator, markers):
+    """Start the estimator at rest at the capture ``markers`` (the first frame)."""
+    estimator.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
+        np.concatenate([markers, np.zeros(len(markers))]))
 
-    The cameras (noise, rate, latency) are ``world``'s, the truth; the estimator is tuned to the
-    noise the ``lab`` believes (default: ``world``'s).
 
-    Returns ``(captured, sampler, latency, estimator)``: ``captured`` is the output port of what
-    the cameras see (noise included, before sampling), ``latency`` is None without latency, and
-    the estimator's output is the 8-vector estimate.
+def start_capturing(root_context, sampler, latency, estimator):
+    """Start the motion capture (``start_markers``) and the estimator at rest at its first
+    capture (``start_estimate``). Returns that capture."""
+    markers = start_markers(root_context, sampler, latency)
+    start_estimate(root_context, estimator, markers)
+    return markers
+
+
+def add_markers(builder, positions_port, world):
+    """Wire the cameras after ``positions_port``: noise → sampling → latency, all ``world``'s
+    (the truth).
+
+    Returns ``(captured, sampler, latency, frame)``: ``captured`` is the output port of what the
+    cameras see (noise included, before sampling), ``latency`` is None without latency, and
+    ``frame`` the port of the frames as they reach the desktop.
     """
     mc = world.motion_capture
     period = 1.0 / mc.rate_hz
@@ -107,12 +118,31 @@ def add_motion_capture(builder, positions_port, world, lab=None):
     sampler = builder.AddNamedSystem("mocap", ZeroOrderHold(period, 4))
     builder.Connect(source, sampler.get_input_port(0))
     latency = add_delay(builder, mc.latency_s, 4, "mocap_latency")
-    sample = sampler.get_output_port(0)
+    frame = sampler.get_output_port(0)
     if latency is not None:
-        builder.Connect(sample, latency.get_input_port())
-        sample = latency.get_output_port()
-    believed = (lab or world).motion_capture
+        builder.Connect(frame, latency.get_input_port())
+        frame = latency.get_output_port()
+    return source, sampler, latency, frame
+
+
+def add_estimator(builder, frame_port, lab):
+    """The desktop's state estimator after ``frame_port`` (None: its input is left to the
+    caller), tuned to the capture rate and noise the ``lab`` believes; its output is the
+    8-vector estimate. (A ``LinearSystem`` draws from
+    the random generator: added after the markers' noise, it leaves their realisation alone.)"""
+    believed = lab.motion_capture
     estimator = builder.AddNamedSystem("state_estimate", tracking_filter(1.0 / believed.rate_hz,
                                                                          believed.noise_std))
-    builder.Connect(sample, estimator.get_input_port(0))
-    return source, sampler, latency, estimator
+    if frame_port is not None:
+        builder.Connect(frame_port, estimator.get_input_port(0))
+    return estimator
+
+
+def add_motion_capture(builder, positions_port, world, lab=None):
+    """The cameras (``add_markers``, ``world``'s) and the estimator after them
+    (``add_estimator``, tuned to the ``lab``'s beliefs; default ``world``'s).
+
+    Returns ``(captured, sampler, latency, estimator)`` (as ``add_markers``).
+    """
+    captured, sampler, latency, frame = add_markers(builder, positions_port, world)
+    return captured, sampler, latency, add_estimator(builder, frame, lab or world)
