@@ -1,0 +1,183 @@
+"""The desktop side as a controller: ``step()``'s contract, and the split flight (vehicle and
+controller as two diagrams exchanging frames and commands) against the one-diagram flight."""
+
+import math
+import types
+
+import numpy as np
+import pytest
+
+import quadload_drake.systems.mode_switcher as mode_switcher
+import quadload_drake.systems.position_pd as position_pd
+import quadload_drake.trackers as trackers
+from quadload_drake.desktop import DesktopController, fly_split
+from quadload_drake.errors import Refusal
+from quadload_drake.identification import identify
+from quadload_drake.identification_flight import fly_identification
+from quadload_drake.loes import PAPER_LOES
+from quadload_drake.mission import MissionPlan, fly_pass, plan_mission
+from quadload_drake.planning.collocation import plan_swing
+from quadload_drake.planning.spec import SwingSpec
+from quadload_drake.systems.mode_switcher import HOVER
+from quadload_drake.world import TRACKERS, load_scenario, load_world
+
+UNTIMED = ("wall_time_s", "real_time_factor")   # an outcome's keys that time the simulation
+
+
+@pytest.fixture(scope="module")
+def paper_plan():
+    """The paper's swing-up on the paper's LOES, as a mission plan (not rehearsed)."""
+    lab = load_world("hummingbird")
+    plan = plan_swing(PAPER_LOES, SwingSpec(), verify=False)
+    return lab, MissionPlan(SwingSpec(), plan, lab.hover.z, "paper", math.nan, 0.0)
+
+
+def at_rest(lab, plan, z):
+    """The frame (y_Q, z_Q, y_P, z_P) of the vehicle hanging still at the plan's start."""
+    y0 = float(plan.loes_state(0.0)[0][0])
+    return np.array([y0, z, y0, z - lab.cable.length])
+
+
+def test_the_controllers_diagram_has_the_links_ports(paper_plan):
+    lab, mp = paper_plan
+    diagram = DesktopController(lab, PAPER_LOES, mp, "paper").diagram
+    assert diagram.num_input_ports() == 1 and diagram.GetInputPort("frame").size() == 4
+    assert {diagram.get_output_port(i).get_name(): diagram.get_output_port(i).size()
+            for i in range(diagram.num_output_ports())} == {"command": 2, "stage": 1, "abort": 1}
+
+
+def test_a_vehicle_at_rest_at_the_start_is_told_to_hover(paper_plan):
+    """Eq 20 at the reference: F_des = (m_Q + m_P) g, φ_des = 0, in stage 1."""
+    lab, mp = paper_plan
+    controller = DesktopController(lab, PAPER_LOES, mp, "paper")
+    frame = at_rest(lab, mp.plan, mp.z_cruise)
+    for k in range(10):
+        command = controller.step(k * 0.01, frame)
+        assert command.F_des == pytest.approx(lab.total_mass * lab.gravity, rel=1e-12)
+        assert command.phi_des == pytest.approx(0.0, abs=1e-12)
+        assert (command.stage, command.abort) == (HOVER, 0)
+    assert controller.stage_line() == "t = 0.09 s: stage 1 (hover)"
+    assert controller.outcome() == {"stage": HOVER, "stage_name": "hover", "abort": None}
+
+
+def test_a_frame_below_the_reference_asks_for_more_thrust(paper_plan):
+    """Eq 19–20: z_Q 10 cm low → F_des = m (g + K_p,z·0.1) once the estimate has it."""
+    lab, mp = paper_plan
+    controller = DesktopController(lab, PAPER_LOES, mp, "paper")
+    frame = at_rest(lab, mp.plan, mp.z_cruise) - [0.0, 0.1, 0.0, 0.1]
+    command = controller.step(0.0, frame)
+    expected = lab.total_mass * (lab.gravity + lab.gains.kp_z * 0.1)
+    assert command.F_des == pytest.approx(expected, rel=1e-9)
+    assert command.since == pytest.approx(position_pd.COMMAND_OFFSET_S, abs=1e-12)
+
+
+def test_a_missing_frame_is_the_estimators_prediction(paper_plan):
+    """A None frame updates the estimate to F x̂ (constant velocity over one period), and frames
+    skipped are missing ones."""
+    lab, mp = paper_plan
+    frame = at_rest(lab, mp.plan, mp.z_cruise)
+    moving = frame + [0.003, 0.001, 0.004, 0.0]
+    a = DesktopController(lab, PAPER_LOES, mp, "paper")
+    a.step(0.0, frame)
+    a.step(0.01, moving)
+    estimator = a.desktop.estimator.GetMyContextFromRoot(a.context)
+    x = estimator.get_discrete_state_vector().CopyToVector()
+    a.step(0.02, None)
+    predicted = np.r_[x[:4] + 0.01 * x[4:], x[4:]]
+    np.testing.assert_allclose(estimator.get_discrete_state_vector().CopyToVector(), predicted,
+                               rtol=0, atol=1e-12)   # (rounding of A x̂ + B z at 1.5 m)
+    b = DesktopController(lab, PAPER_LOES, mp, "paper")
+    b.step(0.0, frame)
+    b.step(0.01, moving)
+    skipped = [a.step(0.03, moving), b.step(0.03, moving)]   # b never saw t = 0.02
+    assert skipped[0] == skipped[1]
+
+
+def test_a_frame_goes_to_the_nearest_capture_tick(paper_plan):
+    """Jittered stamps give the commands of the exact ones; a frame on the tick of the one
+    before changes nothing; t going back or a first frame after 0 is a caller's error."""
+    lab, mp = paper_plan
+    frame = at_rest(lab, mp.plan, mp.z_cruise)
+    frames = [frame + [0.002 * k, -0.001 * k, 0.003 * k, 0.0] for k in range(6)]
+    exact = DesktopController(lab, PAPER_LOES, mp, "paper")
+    jittered = DesktopController(lab, PAPER_LOES, mp, "paper")
+    jitter = [0.0, 0.0004, -0.0003, 0.0049, -0.0049, 0.001]
+    for k, f in enumerate(frames):
+        assert exact.step(k * 0.01, f) == jittered.step(k * 0.01 + jitter[k], f)
+    before = jittered.command
+    assert jittered.step(0.0502, frames[0] + 1.0) == before
+    with pytest.raises(ValueError):
+        jittered.step(0.03, frames[0])
+    with pytest.raises(ValueError):
+        DesktopController(lab, PAPER_LOES, mp, "paper").step(0.02, frame)
+
+
+def test_reset_starts_over(paper_plan):
+    lab, mp = paper_plan
+    controller = DesktopController(lab, PAPER_LOES, mp, "paper")
+    frames = [at_rest(lab, mp.plan, mp.z_cruise) + [0.01 * k, 0.0, 0.02 * k, 0.0] for k in range(5)]
+    first = [controller.step(k * 0.01, f) for k, f in enumerate(frames)]
+    controller.reset()
+    assert [controller.step(k * 0.01, f) for k, f in enumerate(frames)] == first
+
+
+def test_a_refused_plan_has_no_controller(paper_plan):
+    lab, mp = paper_plan
+    refused = MissionPlan(None, None, math.nan, "window", math.nan, 0.0, refusal="no gap")
+    with pytest.raises(Refusal, match="no gap"):
+        DesktopController(lab, PAPER_LOES, refused)
+    mission = types.SimpleNamespace(lab=lab, loes=PAPER_LOES, mission_plan=refused,
+                                    tracker="replan", refused=True, refusal="no gap")
+    record, outcome = fly_split(lab, mission)
+    assert record is None and outcome["refused"] and outcome["reason"] == "no gap"
+
+
+@pytest.fixture(scope="module")
+def mission():
+    """The default world's mission as the lab plans it from its identification flight."""
+    scenario = load_scenario("hummingbird")
+    lab = scenario.lab
+    estimate = identify(fly_identification(scenario).flight_log(), f_max=lab.chirp.f_max)
+    mission_plan = plan_mission(lab, estimate.loes)
+    assert not mission_plan.refused
+    return types.SimpleNamespace(scenario=scenario, lab=lab, loes=estimate.loes,
+                                 mission_plan=mission_plan, tracker=lab.mission.tracker,
+                                 refused=False, refusal=None)
+
+
+def assert_same_flight(mission, tracker):
+    """fly_split against fly_pass: positions within 1e-6 m, the stages tick for tick and the
+    outcome; and, as the exchange allows it, every logged array bit for bit."""
+    one, one_outcome = fly_pass(mission.scenario, mission.loes, mission.mission_plan, tracker)
+    split, split_outcome = fly_split(mission.scenario.truth, mission, tracker)
+    assert one.t.size == split.t.size
+    np.testing.assert_allclose(split.state[:, :4], one.state[:, :4], rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(split.stage, one.stage)
+    assert ({k: v for k, v in split_outcome.items() if k not in UNTIMED}
+            == {k: v for k, v in one_outcome.items() if k not in UNTIMED})
+    for field in ("t", "state", "markers", "tension", "taut", "reference", "stage"):
+        np.testing.assert_array_equal(getattr(split, field), getattr(one, field), err_msg=field)
+    assert (split.abort_reason, split.slack_window_s) == (one.abort_reason, one.slack_window_s)
+    assert split.clearance == one.clearance
+    return one_outcome
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tracker", TRACKERS)
+def test_the_split_flight_is_the_one_diagram_flight(mission, tracker):
+    outcome = assert_same_flight(mission, tracker)
+    if tracker == "replan":   # (the default flight passes: the comparison covers all stages)
+        assert outcome["passed"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("offsets", [(0.0, 0.0), (0.005, 0.005), (0.0, 0.005)])
+def test_the_split_flight_follows_the_desktops_own_event_timing(mission, monkeypatch, offsets):
+    """The decision and command instants moved onto the vehicle's 5 ms grid (where the link
+    reads the command at the instant the PD writes it): the split still flies the one-diagram
+    flight, its instants being the desktop simulator's own."""
+    decision, command = offsets
+    monkeypatch.setattr(mode_switcher, "COMPUTE_OFFSET_S", decision)
+    monkeypatch.setattr(trackers, "COMPUTE_OFFSET_S", decision)
+    monkeypatch.setattr(position_pd, "COMMAND_OFFSET_S", command)
+    assert_same_flight(mission, "tvlqr")
