@@ -25,6 +25,8 @@ VERBS = {
     "idflight": ("quadload_drake.commands.idflight", "fly the chirp identification flight and log it"),
     "identify": ("quadload_drake.commands.identify", "identify the LOES from a flight log CSV"),
     "plan": ("quadload_drake.commands.plan", "plan the swing-up trajectory on a LOES"),
+    "replay": ("quadload_drake.commands.replay",
+               "feed a recorded log through a mission's desktop controller (a dry run)"),
     "figures": ("quadload_drake.commands.figures", "draw the paper's figures"),
     "diagrams": ("quadload_drake.commands.diagrams", "export the Drake diagram graphs"),
     "world": ("quadload_drake.commands.world", "print a world (the default or a file) as YAML"),

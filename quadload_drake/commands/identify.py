@@ -14,20 +14,33 @@ from quadload_drake.identification.logs import (COLUMNS, LENGTH_UNITS, MAX_GAP_S
                                                 parse_columns, read_log)
 from quadload_drake.outputs import check_apart, check_file, check_png, json_text, write_all
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["LOG_HELP", "add_arguments", "add_reading_arguments", "read_any", "run"]
 
 SINGULAR = 1.0 / sys.float_info.epsilon  # cond of the scaled regression: beyond it, no digit holds
 
 
+LOG_HELP = (f"a CSV log with a header naming {','.join(COLUMNS)}, a Motive CSV export, or a ROS "
+            "bag (a ROS 1 .bag, a ROS 2 bag folder)")
+
+
 def add_arguments(parser):
-    parser.add_argument("log", metavar="LOG",
-                        help=f"a CSV log with a header naming {','.join(COLUMNS)}, a Motive CSV "
-                             "export, or a ROS bag (a ROS 1 .bag, a ROS 2 bag folder)")
+    parser.add_argument("log", metavar="LOG", help=LOG_HELP)
     parser.add_argument("--f-max", type=float, metavar="HZ",
                         help="top of the identification band, Hz (default: the world's chirp "
                              "band, chirp.f_max; 0.7 Hz for hummingbird)")
     parser.add_argument("--world", default="hummingbird",
                         help="world YAML file whose chirp the log flew (default: hummingbird)")
+    add_reading_arguments(parser)
+    parser.add_argument("--numerator", choices=NUMERATORS, default="k",
+                        help="k: K alone (Eq 8, default); zero: b1·s + K")
+    parser.add_argument("--method", choices=METHODS, default="transient",
+                        help="transient: bias-free with the transient term (default); paper: plain Eq 16–17")
+    parser.add_argument("--json", metavar="OUT", help="write the result as JSON")
+    parser.add_argument("--plot", metavar="FIG.png", help="draw the paper's Fig 3 from the log")
+
+
+def add_reading_arguments(parser):
+    """The options that read a log (``read_any``): columns, units, gaps, topics, bodies, axis."""
     parser.add_argument("--columns", default="", metavar="t=...,y_Q=...",
                         help="map our column names to the file's headers, e.g. y_Q=quad_y,y_P=load_y")
     parser.add_argument("--time-unit", choices=TIME_UNITS, default="s", help="the CSV log's t (default s)")
@@ -46,12 +59,6 @@ def add_arguments(parser):
                         help="ROS bag or Motive export: the horizontal axis of the swing "
                              "(default: the principal direction of the load's motion relative "
                              "to the quad)")
-    parser.add_argument("--numerator", choices=NUMERATORS, default="k",
-                        help="k: K alone (Eq 8, default); zero: b1·s + K")
-    parser.add_argument("--method", choices=METHODS, default="transient",
-                        help="transient: bias-free with the transient term (default); paper: plain Eq 16–17")
-    parser.add_argument("--json", metavar="OUT", help="write the result as JSON")
-    parser.add_argument("--plot", metavar="FIG.png", help="draw the paper's Fig 3 from the log")
 
 
 def run(args) -> int:

@@ -1,0 +1,62 @@
+"""``quadload-drake replay LOG --mission FILE --csv OUT``: a recorded log fed through the desktop
+controller frame by frame, the dry run a lab does before it arms the vehicle.
+
+LOG is read as ``identify`` reads it (a CSV log, a Motive export or a ROS bag, with the same
+options); each frame goes to ``DesktopController.step`` at its time from the first frame. OUT
+has one row per frame: ``t`` (s, from the first frame), ``F_des`` (N), ``phi_des`` (rad),
+``stage`` and ``abort`` (the abort's reason, 0: none; ``systems/mode_switcher.py``). Exit 0
+once written, whatever the stages; a refused mission is exit 3, nothing written.
+"""
+
+import sys
+
+import numpy as np
+
+from quadload_drake.commands.identify import LOG_HELP, add_reading_arguments, read_any
+from quadload_drake.errors import EXIT_OK, EXIT_REFUSED, Refusal
+from quadload_drake.outputs import check_apart, check_file, write_all
+from quadload_drake.tables import table_csv
+from quadload_drake.world import TRACKERS
+
+__all__ = ["add_arguments", "run", "replay"]
+
+
+def add_arguments(parser):
+    parser.add_argument("log", metavar="LOG", help=LOG_HELP)
+    parser.add_argument("--mission", required=True, metavar="FILE",
+                        help="the mission.json that `plan --mission` wrote")
+    parser.add_argument("--tracker", choices=TRACKERS,
+                        help="fly the mission's plan with this tracker (default: the mission's)")
+    parser.add_argument("--csv", required=True, metavar="OUT",
+                        help="the commands, one row per frame: t,F_des,phi_des,stage,abort")
+    add_reading_arguments(parser)
+
+
+def replay(controller, log):
+    """The commands of ``controller`` for each frame of ``log`` (a ``FlightLog``), as columns
+    {t, F_des, phi_des, stage, abort}."""
+    t = log.t - log.t[0]
+    rows = [controller.step(s, frame) for s, frame in zip(t, log.positions.T)]
+    return {"t": t, "F_des": np.array([r.F_des for r in rows]),
+            "phi_des": np.array([r.phi_des for r in rows]),
+            "stage": np.array([r.stage for r in rows]), "abort": np.array([r.abort for r in rows])}
+
+
+def run(args) -> int:
+    from quadload_drake.desktop import DesktopController
+    check_file(args.csv, "--csv")
+    check_apart({"--csv": args.csv}, {"the log": args.log, "the mission": args.mission})
+    log = read_any(args)
+    try:
+        controller = DesktopController.from_mission(args.mission, args.tracker)
+    except Refusal as refusal:
+        print(f"quadload-drake replay: the mission was refused before take-off: {refusal}",
+              file=sys.stderr)
+        return EXIT_REFUSED
+    if log.source:
+        print(log.source)
+    columns = replay(controller, log)
+    write_all({args.csv: table_csv(columns, integers=("stage", "abort"))})
+    print(f"{log.n} frames over {columns['t'][-1]:.2f} s; at the end {controller.stage_line()}")
+    print(f"wrote {args.csv}")
+    return EXIT_OK
