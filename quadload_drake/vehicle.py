@@ -32,8 +32,8 @@ from quadload_drake.world import World, as_scenario
 
 __all__ = ["VehicleHandles", "VehicleHalf", "FlightRecord", "add_vehicle", "add_vehicle_half",
            "add_outer_loop", "vehicle_handles", "vehicle_parts", "add_log", "log_port",
-           "connect_reference", "initialize", "start_vehicle", "simulate", "start_simulation", "configure", "end_time",
-           "frames_of", "vehicle_record", "logged", "record_of"]
+           "connect_reference", "initialize", "start_vehicle", "simulate", "start_simulation",
+           "configure", "end_time", "frames_of", "vehicle_record", "logged", "record_of"]
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -281,7 +281,8 @@ def logged(context, frames):
 
 
 def record_of(handles, context, duration, wall):
-    """The :class:`FlightRecord` of a flight of ``duration`` s flown into ``context`` in ``wall`` s."""
+    """The :class:`FlightRecord` of a flight of ``duration`` s flown into ``context`` in
+    ``wall`` s."""
     data = logged(context, frames_of(handles.world, duration))
     reference = data(handles.reference_log) if handles.reference_log is not None else None
     return FlightRecord(**vehicle_record(handles, context, duration), reference=reference,
