@@ -181,3 +181,97 @@ def test_the_split_flight_follows_the_desktops_own_event_timing(mission, monkeyp
     monkeypatch.setattr(trackers, "COMPUTE_OFFSET_S", decision)
     monkeypatch.setattr(position_pd, "COMMAND_OFFSET_S", command)
     assert_same_flight(mission, "tvlqr")
+
+
+def read_csv(path):
+    """{column: values} of a CSV file with a header row."""
+    header, *rows = path.read_text().splitlines()
+    values = np.array([[float(v) for v in row.split(",")] for row in rows])
+    return dict(zip(header.split(","), values.T))
+
+
+@pytest.fixture(scope="module")
+def mission_path(mission, tmp_path_factory):
+    """The default mission written as a lab takes it out (``mission.json``)."""
+    from quadload_drake.mission_file import write_mission
+    folder = tmp_path_factory.mktemp("mission")
+    write_mission(folder, mission.lab, mission.loes, mission.mission_plan, mission.tracker)
+    return folder / "mission.json"
+
+
+@pytest.mark.slow
+def test_the_mission_file_flies_split_as_the_plan_in_memory(mission, mission_path):
+    """from_mission's controller (the plan rebuilt from the file's knots, the re-solve built
+    again) flies the in-memory mission's flight, bit for bit."""
+    controller = DesktopController.from_mission(mission_path)
+    assert controller.tracker == mission.tracker == "replan"
+    in_memory, outcome = fly_split(mission.scenario.truth, mission)
+    from_file, file_outcome = fly_split(mission.scenario.truth, mission_path)
+    np.testing.assert_array_equal(from_file.state, in_memory.state)
+    np.testing.assert_array_equal(from_file.stage, in_memory.stage)
+    assert file_outcome["passed"] and outcome["passed"]
+
+
+@pytest.mark.slow
+def test_replay_of_a_csv_log_and_of_the_same_flight_as_a_bag_write_the_same_commands(
+        mission_path, tmp_path, capsys):
+    """idflight writes its flight as a CSV and as a ROS 2 bag (stamps from an epoch); replayed
+    through the mission's controller, both give the same commands frame for frame."""
+    pytest.importorskip("rosbags")
+    from quadload_drake.cli import main
+    log, bag = tmp_path / "f.csv", tmp_path / "bag"
+    assert main(["idflight", "--csv", str(log), "--bag", str(bag)]) == 0
+    out = {}
+    for name, source, options in (("csv", log, []),
+                                  ("bag", bag, ["--quad-topic", "/quad/pose",
+                                                "--load-topic", "/load/pose", "--axis", "x"])):
+        out[name] = tmp_path / f"{name}.csv"
+        assert main(["replay", str(source), "--mission", str(mission_path), "--csv",
+                     str(out[name]), *options]) == 0
+    columns = ("t", "F_des", "phi_des", "stage", "abort")
+    csv, bag_commands = (read_csv(out[name]) for name in ("csv", "bag"))
+    assert list(csv) == list(columns)
+    assert csv["t"].size == read_csv(log)["t"].size > 1000
+    np.testing.assert_allclose(bag_commands["t"], csv["t"], rtol=0, atol=1e-9)
+    for column in columns[1:]:
+        np.testing.assert_array_equal(bag_commands[column], csv[column], err_msg=column)
+    hover = csv["stage"] == HOVER   # (the chirp's log starts still at the lab's hover point)
+    assert hover[0] and csv["t"][0] == 0.0
+    assert set(np.unique(csv["stage"])) <= {0, 1, 2, 3, 4}
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_replay_of_a_refused_mission_writes_nothing(tmp_path, paper_plan):
+    from quadload_drake.cli import main
+    from quadload_drake.mission_file import write_mission
+    lab, _ = paper_plan
+    refused = MissionPlan(None, None, math.nan, "window", math.nan, 0.0, refusal="no gap")
+    write_mission(tmp_path, lab, PAPER_LOES, refused, "replan")
+    log = tmp_path / "f.csv"
+    log.write_text("t,y_Q,z_Q,y_P,z_P\n" + "".join(f"{k * 0.01},0,1.5,0,0.5\n" for k in range(5)))
+    out = tmp_path / "out.csv"
+    assert main(["replay", str(log), "--mission", str(tmp_path / "mission.json"),
+                 "--csv", str(out)]) == 3
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_the_docs_loop_runs_and_hovers(mission, mission_path, tmp_path, monkeypatch, capsys):
+    """docs/desktop.md's ```python block, run as a lab would (its mission in m/): at rest at the
+    start point, every command is Eq 20's hover, F_des = (m_Q + m_P) g, φ_des = 0."""
+    import re
+    import shutil
+    from pathlib import Path
+    text = (Path(__file__).resolve().parent.parent / "docs" / "desktop.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert len(blocks) == 1
+    (tmp_path / "m").mkdir()
+    shutil.copy(mission_path, tmp_path / "m" / "mission.json")
+    monkeypatch.chdir(tmp_path)
+    namespace = {}
+    exec(compile(blocks[0], "docs/desktop.md", "exec"), namespace)
+    sent = np.array(namespace["sent"])
+    assert sent.shape == (2 * mission.lab.motion_capture.rate_hz, 2)
+    np.testing.assert_allclose(sent[:, 0], mission.lab.total_mass * mission.lab.gravity, rtol=1e-9)
+    np.testing.assert_allclose(sent[:, 1], 0.0, atol=1e-9)
+    assert capsys.readouterr().out.strip().endswith("t = 1.99 s: stage 1 (hover)")
