@@ -6,8 +6,9 @@ The default world's mission (its identification flight, identified LOES and plan
 plan, as ``demo`` makes it) is flown split (``desktop.fly_split``): the truth's vehicle as one
 diagram, the controller as the other. Every ``step()`` call (one per capture frame: the
 estimator's update, and at command ticks the mode switcher's decision with its re-solve and the
-outer PD) is timed. Prints the median, p99 and max wall time and the stage of the slowest
-tick. Goal: p99 ≤ 5 ms (a quarter of the 20 ms command period).
+outer PD) is timed, in wall time and in the CPU time of its thread (which a loaded machine's
+preemptions leave out). Prints the median, p99 and max of each, per stage too, and the stage of
+the slowest tick. Goal: p99 ≤ 5 ms (a quarter of the 20 ms command period).
 """
 
 import argparse
@@ -21,6 +22,11 @@ from quadload_drake.identification import identify
 from quadload_drake.identification_flight import fly_identification
 from quadload_drake.mission import outcome_line, plan_mission
 from quadload_drake.world import TRACKERS, load_scenario
+
+
+def _spread(seconds):
+    return (f"median {np.median(seconds) * 1e3:.3f} ms, p99 {np.percentile(seconds, 99) * 1e3:.3f} "
+            f"ms, max {seconds.max() * 1e3:.3f} ms")
 
 
 def main():
@@ -38,26 +44,25 @@ def main():
     step = DesktopController.step
 
     def timed(controller, t, frame):
-        start = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.thread_time()
         command = step(controller, t, frame)
-        ticks.append((time.perf_counter() - start, t, command.stage))
+        ticks.append((time.perf_counter() - wall, time.thread_time() - cpu, t, command.stage))
         return command
 
     DesktopController.step = timed
     record, outcome = fly_split(scenario.truth, mission, args.tracker)
-    seconds = np.array([s for s, _, _ in ticks])
-    slowest = int(np.argmax(seconds))
     print(f"{args.world}, tracker {args.tracker}: {outcome_line(outcome)}")
-    print(f"step(): {seconds.size} ticks, median {np.median(seconds) * 1e3:.3f} ms, "
-          f"p99 {np.percentile(seconds, 99) * 1e3:.3f} ms, max {seconds.max() * 1e3:.3f} ms "
-          f"(t = {ticks[slowest][1]:.2f} s, stage {ticks[slowest][2]}: "
-          f"{STAGE_NAMES[ticks[slowest][2]]}); goal p99 <= 5 ms")
-    for stage, name in STAGE_NAMES.items():
-        mine = [s for s, _, st in ticks if st == stage]
-        if mine:
-            print(f"  stage {stage} ({name}): {len(mine)} ticks, median "
-                  f"{np.median(mine) * 1e3:.3f} ms, p99 {np.percentile(mine, 99) * 1e3:.3f} ms, "
-                  f"max {max(mine) * 1e3:.3f} ms")
+    print(f"step(): {len(ticks)} ticks; goal p99 <= 5 ms")
+    stages = np.array([stage for *_, stage in ticks])
+    for clock, column in (("wall", 0), ("cpu", 1)):
+        seconds = np.array([tick[column] for tick in ticks])
+        slowest = int(np.argmax(seconds))
+        print(f"  {clock}: {_spread(seconds)} (the slowest at t = {ticks[slowest][2]:.2f} s, "
+              f"stage {stages[slowest]}: {STAGE_NAMES[stages[slowest]]})")
+        for stage, name in STAGE_NAMES.items():
+            if np.any(stages == stage):
+                print(f"    stage {stage} ({name}), {np.count_nonzero(stages == stage)} ticks: "
+                      f"{_spread(seconds[stages == stage])}")
     print(f"flight: {record.t[-1]:.2f} s simulated in {record.wall_time_s:.2f} s wall")
 
 
