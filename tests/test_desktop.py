@@ -275,3 +275,16 @@ def test_the_docs_loop_runs_and_hovers(mission, mission_path, tmp_path, monkeypa
     np.testing.assert_allclose(sent[:, 0], mission.lab.total_mass * mission.lab.gravity, rtol=1e-9)
     np.testing.assert_allclose(sent[:, 1], 0.0, atol=1e-9)
     assert capsys.readouterr().out.strip().endswith("t = 1.99 s: stage 1 (hover)")
+
+
+def test_replay_checks_its_output_and_its_mission_before_the_work(tmp_path, capsys):
+    from quadload_drake.cli import main
+    log = tmp_path / "f.csv"
+    log.write_text("t,y_Q,z_Q,y_P,z_P\n" + "".join(f"{k * 0.01},0,1.5,0,0.5\n" for k in range(5)))
+    assert main(["replay", str(log), "--mission", str(tmp_path / "none.json"),
+                 "--csv", str(tmp_path / "no" / "out.csv")]) == 2
+    assert main(["replay", str(log), "--mission", str(tmp_path / "none.json"),
+                 "--csv", str(tmp_path / "out.csv")]) == 2
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert len(errors) == 2 and "none.json" in errors[1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.csv"]
