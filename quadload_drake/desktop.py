@@ -12,7 +12,8 @@ noise, sampling and latency, link, and the referee) as one diagram and the contr
 other, exchanging only frames and commands through ``step()``: the vehicle stops wherever the
 controller's simulator stopped (its own periodic events, whatever their periods and offsets),
 a frame is read before the vehicle's updates pending at its instant, and a command acts on the
-vehicle from the instant the controller's outer PD produced it.
+vehicle from the instant the controller's outer PD produced it (``systems.command_hold``: the
+vehicle's updates at that instant still read the command before it).
 """
 
 import collections
@@ -25,6 +26,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from quadload_drake.errors import Refusal
 from quadload_drake.mission import ABORT_CAUSES, evaluate_flight
+from quadload_drake.systems.command_hold import CommandHold
 from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, HOVER, PASSED, SWING
 from quadload_drake.systems.motion_capture import start_estimate
 from quadload_drake.systems.plant import hover_state
@@ -189,7 +191,8 @@ def fly_split(truth, mission, tracker=None):
     duration = flight_duration(mission.lab, plan)
     builder = DiagramBuilder()
     half, clearance = add_window_vehicle(builder, truth)
-    builder.ExportInput(half.command, "command")
+    hold = builder.AddNamedSystem("command_hold", CommandHold(controller.hover_command))
+    builder.Connect(hold.get_output_port(), half.command)
     builder.ExportOutput(half.frame, "frame")
     vehicle = builder.Build()
     vehicle.set_name("vehicle")
@@ -198,8 +201,8 @@ def fly_split(truth, mission, tracker=None):
     context = simulator.get_mutable_context()
     x0 = hover_state(truth, y=float(plan.loes_state(0.0)[0][0]), z=mission.mission_plan.z_cruise)
     start_vehicle(vehicle, context, half, x0, controller.hover_command)
-    command_port, frame_port = vehicle.get_input_port(0), vehicle.get_output_port(0)
-    command_port.FixValue(context, controller.hover_command)
+    frame_port = vehicle.get_output_port(0)
+    hold_context = hold.GetMyMutableContextFromRoot(context)
     simulator.Initialize()
     end = end_time(truth, duration)
     start = time.perf_counter()
@@ -211,9 +214,8 @@ def fly_split(truth, mission, tracker=None):
                 break
             if s > context.get_time():
                 simulator.AdvanceTo(s)
-            if s == command.since:   # (after the vehicle's own updates at that instant)
-                simulator.AdvancePendingEvents()
-                command_port.FixValue(context, command[:2])
+            if s == command.since:
+                hold.send(hold_context, command, s)
         t = controller.context.get_time()   # (the next frame's instant)
         if t < end:
             simulator.AdvanceTo(t)
