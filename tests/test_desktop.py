@@ -1,6 +1,7 @@
 """The desktop side as a controller: ``step()``'s contract, and the split flight (vehicle and
 controller as two diagrams exchanging frames and commands) against the one-diagram flight."""
 
+import dataclasses
 import math
 import types
 
@@ -19,7 +20,7 @@ from quadload_drake.mission import MissionPlan, fly_pass, plan_mission
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.systems.mode_switcher import HOVER
-from quadload_drake.world import TRACKERS, load_scenario, load_world
+from quadload_drake.world import TRACKERS, Scenario, load_scenario, load_world
 
 UNTIMED = ("wall_time_s", "real_time_factor")   # an outcome's keys that time the simulation
 
@@ -145,11 +146,13 @@ def mission():
                                  refused=False, refusal=None)
 
 
-def assert_same_flight(mission, tracker):
-    """fly_split against fly_pass: positions within 1e-6 m, the stages tick for tick and the
-    outcome; and, as the exchange allows it, every logged array bit for bit."""
-    one, one_outcome = fly_pass(mission.scenario, mission.loes, mission.mission_plan, tracker)
-    split, split_outcome = fly_split(mission.scenario.truth, mission, tracker)
+def assert_same_flight(mission, tracker, scenario=None):
+    """fly_split against fly_pass (on ``scenario``, default the mission's): positions within
+    1e-6 m, the stages tick for tick and the outcome; and, as the exchange allows it, every
+    logged array bit for bit."""
+    scenario = scenario or mission.scenario
+    one, one_outcome = fly_pass(scenario, mission.loes, mission.mission_plan, tracker)
+    split, split_outcome = fly_split(scenario.truth, mission, tracker)
     assert one.t.size == split.t.size
     np.testing.assert_allclose(split.state[:, :4], one.state[:, :4], rtol=0, atol=1e-6)
     np.testing.assert_array_equal(split.stage, one.stage)
@@ -168,6 +171,19 @@ def test_the_split_flight_is_the_one_diagram_flight(mission, tracker):
     outcome = assert_same_flight(mission, tracker)
     if tracker == "replan":   # (the default flight passes: the comparison covers all stages)
         assert outcome["passed"]
+
+
+@pytest.mark.slow
+def test_the_split_flight_flies_the_truth_and_decides_on_the_lab(mission):
+    """A truth the lab does not know (the link 10 ms slower, the cable 1 cm longer, another
+    noise seed): the vehicle's diagram is the truth's and the controller the lab's, as in one
+    diagram."""
+    lab = mission.lab
+    truth = dataclasses.replace(
+        lab, command_link=dataclasses.replace(lab.command_link, delay_s=0.03),
+        cable=dataclasses.replace(lab.cable, length=lab.cable.length + 0.01),
+        motion_capture=dataclasses.replace(lab.motion_capture, seed=7))
+    assert_same_flight(mission, "replan", Scenario(truth, lab))
 
 
 @pytest.mark.slow
