@@ -60,6 +60,9 @@ class DesktopController:
 
     ``diagram`` (input ``frame``; outputs ``command``, ``stage``, ``abort``) and ``simulator``,
     its :class:`~pydrake.systems.analysis.Simulator`; ``step`` feeds it, ``reset`` starts over.
+    After a step, ``command`` is the :class:`Command` it returned and ``instants`` the times
+    (s) at which the step handled the diagram's updates (the frame's tick first), where a vehicle
+    simulated with it stops (``fly_split``).
     """
 
     def __init__(self, lab, loes, mission_plan, tracker=None):
