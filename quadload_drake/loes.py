@@ -19,7 +19,7 @@ from pydrake.systems.primitives import LinearSystem
 from quadload_drake.errors import InputError
 from quadload_drake.world import GRAVITY
 
-__all__ = ["Loes", "PAPER_LOES"]
+__all__ = ["Loes", "PAPER_LOES", "positive_gain"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,12 +41,14 @@ class Loes:
         return cls(K, wn, zeta).validated(where)
 
     def validated(self, where="LOES"):
-        """This LOES if it is one (finite K ≠ 0, ω_n > 0, ζ ≥ 0, b1), else an
-        :class:`InputError` naming ``where``."""
+        """This LOES if it is one of a suspended load (finite K < 0, ω_n > 0, ζ ≥ 0, b1), else
+        an :class:`InputError` naming ``where``."""
         values = (self.K, self.wn, self.zeta, self.b1)
         if not (all(map(math.isfinite, values)) and self.K != 0 and self.wn > 0 and self.zeta >= 0):
             raise InputError(f"{where}: need finite K != 0, wn > 0 and zeta >= 0, got "
                              f"K = {self.K:g}, wn = {self.wn:g}, zeta = {self.zeta:g}, b1 = {self.b1:g}")
+        if self.K > 0:
+            raise InputError(f"{where}: {positive_gain(self.K, self.wn)}")
         return self
 
     @property
@@ -73,6 +75,14 @@ class Loes:
     def pendulum_length(self) -> float:
         """Equivalent cable length g/ω_n² (paper Eq 7 linearised) in m."""
         return GRAVITY / self.wn ** 2
+
+
+def positive_gain(K, wn):
+    """Why K > 0 is no suspended load (paper Eq 8): the load lags the quad's acceleration, so
+    K < 0 (about −1) in the sign convention of ``systems/plant.py``, ω_n near √(g/L)."""
+    return (f"K = {K:+.3g} > 0 (with ω_n = {wn:.3g} rad/s, a pendulum of {GRAVITY / wn ** 2:.3g} m) "
+            "is no load hanging under the quad, which has K < 0: the quad and the load are likely "
+            "swapped (the log's y_Q/y_P columns, --quad-body/--load-body, --quad-topic/--load-topic)")
 
 
 PAPER_LOES = Loes(K=-1.3477, wn=4.1268, zeta=0.0634)  # paper Eq 24

@@ -10,6 +10,7 @@ import sys
 from quadload_drake.errors import InputError
 from quadload_drake.identification.estimator import METHODS, NUMERATORS, identify
 from quadload_drake.identification import mocap, rosbag
+from quadload_drake.loes import positive_gain
 from quadload_drake.identification.logs import (COLUMNS, LENGTH_UNITS, MAX_GAP_S, TIME_UNITS,
                                                 parse_columns, read_log)
 from quadload_drake.outputs import check_apart, check_file, check_png, json_text, write_all
@@ -95,7 +96,8 @@ def run(args) -> int:
 def _determined(estimate, log):
     """Bad input if the log does not determine the LOES: a singular regression (no excitation)
     or numbers that are not finite (no swing). A determined but doubtful estimate (a tiny swing,
-    ζ < 0, a poor fit) is answered, with its warnings."""
+    ζ < 0, a poor fit) is answered, with its warnings. K > 0 is no load hanging under the quad
+    (swapped bodies): bad input."""
     low, high = estimate.band_hz
     nothing = (f"{log}: no damped pendulum in the band {low:.3g}–{high:.3g} Hz (does the quad "
                "move, and the load swing?)")
@@ -105,6 +107,8 @@ def _determined(estimate, log):
     if not all(math.isfinite(v) for v in (estimate.K, estimate.wn, estimate.zeta)):
         raise InputError(f"{nothing}: K = {estimate.K:.3g}, ω_n = {estimate.wn:.3g} rad/s, "
                          f"ζ = {estimate.zeta:.3g}")
+    if estimate.K > 0:
+        raise InputError(f"{log}: {positive_gain(estimate.K, estimate.wn)}")
 
 
 def read_any(args):
