@@ -14,6 +14,7 @@ import traceback
 
 from quadload_drake.errors import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_STATUS,
                                    InputError)
+from quadload_drake.outputs import json_to_stdout
 
 __all__ = ["main"]
 
@@ -97,7 +98,8 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     args = _parser(argv[0] if argv else None).parse_args(argv)
     try:
-        return args.run(args)
+        with json_to_stdout(getattr(args, "json", None)):
+            return args.run(args)
     except InputError as e:
         print(f"quadload-drake {args.verb}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -4,12 +4,16 @@ A file is written to a temporary file beside the target, then renamed over it (t
 symbolic link: the file it points to). A verb names its outputs first (``check_file``,
 ``check_folder``: an unwritable one is an :class:`InputError`, exit 2, before any work; so is an
 output that is one of the run's inputs or another of its outputs, ``check_apart``) and writes
-several together with ``write_all`` (every one or none).
+several together with ``write_all`` (every one or none). ``-`` as a path is stdout: while a verb
+runs with ``--json -`` (``json_to_stdout``) that JSON alone goes to stdout, after the files are
+written, and the verb's human lines go to stderr.
 """
 
+import contextlib
 import json
 import math
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -18,7 +22,30 @@ import numpy as np
 from quadload_drake.errors import InputError
 
 __all__ = ["write_text_atomically", "write_bytes_atomically", "write_all", "check_file",
-           "check_png", "check_folder", "check_apart", "reserve_folder", "jsonable", "json_text"]
+           "check_png", "check_folder", "check_apart", "reserve_folder", "jsonable", "json_text",
+           "STDOUT", "json_to_stdout"]
+
+STDOUT = "-"  # an output path meaning stdout
+_stdout = [None]  # the stream that a "-" output goes to while json_to_stdout runs
+
+
+def _is_stdout(path):
+    return path is not None and str(path) == STDOUT
+
+
+@contextlib.contextmanager
+def json_to_stdout(json_path):
+    """Run a verb whose ``--json`` is ``json_path``: with ``-`` its human lines (``print``) go
+    to stderr meanwhile, so that stdout carries the JSON alone."""
+    if not _is_stdout(json_path):
+        yield
+        return
+    _stdout[0] = sys.stdout
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        _stdout[0] = None
 
 
 def _encoded(data):
@@ -41,18 +68,23 @@ def _temporary(path, data):
 
 def write_bytes_atomically(path, data: bytes) -> Path:
     """Write ``data`` to ``path`` so that a reader never sees a half-written file."""
-    return write_all({path: data})[0]
+    write_all({path: data})
+    return Path(path)
 
 
 def write_text_atomically(path, text: str) -> Path:
     """Text version of :func:`write_bytes_atomically` (UTF-8)."""
-    return write_all({path: text})[0]
+    write_all({path: text})
+    return Path(path)
 
 
 def write_all(files) -> list:
     """Write ``{path: text or bytes}`` all or none: every file to a temporary beside it first,
-    then each renamed over its target. Returns the paths."""
+    then each renamed over its target; a ``-`` entry then goes to stdout. Returns the files'
+    paths."""
     done = []
+    to_stdout = [_encoded(data) for path, data in files.items() if _is_stdout(path)]
+    files = {path: data for path, data in files.items() if not _is_stdout(path)}
     try:
         for path, data in files.items():
             target = Path(path).resolve()  # a link stays a link: its file is written
@@ -66,6 +98,10 @@ def write_all(files) -> list:
         for _, _, tmp in done:
             if tmp is not None:
                 Path(tmp).unlink(missing_ok=True)
+    stream = _stdout[0] or sys.stdout
+    for data in to_stdout:
+        stream.write(data.decode("utf-8"))
+        stream.flush()
     return [path for path, _, _ in done]
 
 
@@ -87,8 +123,8 @@ def _probe(folder, what):
 
 def check_file(path, option):
     """Check now that ``path`` can be written (not a folder; its folder writable): the path."""
-    if path is None:
-        return None
+    if path is None or _is_stdout(path):
+        return path
     path = Path(path)
     what = f"{option} {path}"
     if path.is_dir():
@@ -117,7 +153,7 @@ def check_apart(outputs, inputs=None):
     taken = {_identity(path): what for what, path in (inputs or {}).items()
              if path is not None and Path(path).is_file()}  # (a world by name is no file)
     for option, path in outputs.items():
-        if path is None:
+        if path is None or _is_stdout(path):
             continue
         key = _identity(path)
         if key in taken:

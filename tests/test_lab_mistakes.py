@@ -1,9 +1,13 @@
 """The mistakes a newcomer to the lab made on the way (issue 25): each named for what it is,
 refused before any work where it is bad input, and nothing written then."""
 
+import contextlib
+import json
+
 import pytest
 
-from quadload_drake import cli
+import sweep_doubles
+from quadload_drake import cli, executors, sweep as sweep_module
 from quadload_drake.identification.logs import write_log
 
 SWAPPED = "y_Q=y_P,z_Q=z_P,y_P=y_Q,z_P=z_Q"  # the quad's columns read as the load's
@@ -29,3 +33,28 @@ def test_a_positive_gain_given_to_plan_or_fly_is_refused_naming_the_swap(verb, t
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
     assert "swapped" in err and err.count("\n") == 1 and list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture
+def cheap_sweep(monkeypatch):
+    """The sweep verb in this process, on cheap stand-in trials run inline."""
+    monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.0)
+    monkeypatch.setattr(sweep_module, "run_trial", sweep_doubles.cheap_trial)
+    monkeypatch.setattr(executors, "trial_executor",
+                        lambda jobs, dask=None: contextlib.nullcontext(sweep_doubles.InlineExecutor()))
+
+
+@pytest.mark.parametrize("argv, key", [
+    (["identify", "{log}"], "K"),
+    (["plan", "--loes", "-0.976,3.11,0.006", "--csv", "plan.csv"], "tf"),
+    (["fly", "--loes", "-0.976,3.11,0.006"], "passed"),
+    (["idflight", "--csv", "id.csv"], "flight"),
+    (["sweep", "--trials", "2", "--trackers", "paper"], "trials"),
+])
+def test_json_dash_is_the_json_alone_on_stdout_and_the_human_lines_on_stderr(
+        argv, key, flight_csv, cheap_sweep, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main([a.format(log=flight_csv) for a in argv] + ["--json", "-"]) in (0, 1)
+    out, err = capsys.readouterr()
+    assert key in json.loads(out) and err.strip()  # (the verb's own lines, apart)
+    assert not (tmp_path / "-").exists()

@@ -67,11 +67,10 @@ def _problem(args):
 
 
 def run(args) -> int:
-    if args.json != "-":
-        check_file(args.json, "--json")
+    check_file(args.json, "--json")
     check_file(args.csv, "--csv")
     check_png(args.plot, "--plot")
-    check_apart({"--json": None if args.json == "-" else args.json, "--csv": args.csv,
+    check_apart({"--json": args.json, "--csv": args.csv,
                  "--plot": args.plot}, {"the spec file": args.spec, "the world file": args.world})
     loes, spec = _problem(args)
     plan = plan_swing(loes, spec, model=args.model, solver=args.solver)
@@ -82,7 +81,7 @@ def run(args) -> int:
         from quadload_drake.figures import figure_png, swing_figure
         png = figure_png(swing_figure([(plan, {"color": "tab:green"})]))
     files = {}
-    if args.json and args.json != "-":
+    if args.json:
         files[args.json] = text
     if args.csv:
         files[args.csv] = plan.setpoints_csv()
@@ -91,12 +90,9 @@ def run(args) -> int:
     write_all(files)
     if not plan.converged:
         print(f"warning: the plan did not converge: {plan.status}", file=sys.stderr)
-    if args.json == "-":
-        sys.stdout.write(text)
-    else:
-        print(f"plan: {plan.model} y0={spec.x0[0]:g} m tF={plan.tf:.3f} s cost={plan.cost:.6g} "
-              f"m²/s³ solver={plan.solver} {plan.method} ({plan.status}) "
-              f"solve={plan.solve_time_s * 1e3:.2f} ms "
-              f"terminal_error={summary['terminal_error']:.2e} "
-              f"max_bound_violation={plan.max_bound_violation:.2e}")
+    print(f"plan: {plan.model} y0={spec.x0[0]:g} m tF={plan.tf:.3f} s cost={plan.cost:.6g} "
+          f"m²/s³ solver={plan.solver} {plan.method} ({plan.status}) "
+          f"solve={plan.solve_time_s * 1e3:.2f} ms "
+          f"terminal_error={summary['terminal_error']:.2e} "
+          f"max_bound_violation={plan.max_bound_violation:.2e}")
     return 0
