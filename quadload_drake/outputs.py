@@ -106,17 +106,17 @@ def write_all(files) -> list:
 
 
 def _probe(folder, what):
-    """Raise InputError unless a file can be made in ``folder`` or the nearest folder above it
-    that exists (the folders between are made when written)."""
-    existing = Path(folder).absolute()
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir():
-        raise InputError(f"{what}: {existing} is a file, not a folder")
+    """Raise InputError unless ``folder`` is an existing folder a file can be made in (a
+    missing one is not made: a mistyped path creates nothing)."""
+    folder = Path(folder).absolute()
+    if not folder.exists():
+        raise InputError(f"{what}: the folder {folder} does not exist (make it first)")
+    if not folder.is_dir():
+        raise InputError(f"{what}: {folder} is a file, not a folder")
     try:
-        fd, tmp = tempfile.mkstemp(dir=existing, prefix=".quadload-drake-probe.")
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".quadload-drake-probe.")
     except OSError as e:
-        raise InputError(f"{what}: cannot write in {existing} ({e.strerror or e})") from None
+        raise InputError(f"{what}: cannot write in {folder} ({e.strerror or e})") from None
     os.close(fd)
     os.unlink(tmp)
 
@@ -170,21 +170,23 @@ def check_png(path, option):
 
 
 def check_folder(path, option, empty=True):
-    """Check now that the folder ``path`` can be written (and, if ``empty``, that it holds
-    nothing yet: outputs are never overwritten): the path."""
+    """Check now that the folder output ``path`` can be written: an existing folder (holding
+    nothing yet if ``empty``: outputs are never overwritten), or a new one whose parent exists
+    (it is made itself when written, never its missing parents). The path."""
     path = Path(path)
     what = f"{option} {path}"
     if path.exists() and not path.is_dir():
         raise InputError(f"{what}: is a file, not a folder")
     if empty and path.is_dir() and any(path.iterdir()):
         raise InputError(f"{what}: the folder exists and is not empty (outputs are never overwritten)")
-    _probe(path, what)
+    _probe(path if path.is_dir() else path.absolute().parent, what)
     return path
 
 
 def reserve_folder(stem, option):
     """Make a new empty folder ``stem``, or ``stem-2``, ``stem-3``, … if it is taken (two runs
-    started in the same second get two folders): the path."""
+    started in the same second get two folders), and its parent if that is missing (a verb's
+    own default place, as ``demo``'s ``out/``): the path."""
     stem = Path(stem)
     check_folder(stem.parent, option, empty=False)
     for n in range(1, 1000):

@@ -9,6 +9,7 @@ import pytest
 import sweep_doubles
 from quadload_drake import cli, executors, sweep as sweep_module
 from quadload_drake.identification.logs import write_log
+from quadload_drake.outputs import reserve_folder
 
 SWAPPED = "y_Q=y_P,z_Q=z_P,y_P=y_Q,z_P=z_Q"  # the quad's columns read as the load's
 
@@ -58,3 +59,42 @@ def test_json_dash_is_the_json_alone_on_stdout_and_the_human_lines_on_stderr(
     out, err = capsys.readouterr()
     assert key in json.loads(out) and err.strip()  # (the verb's own lines, apart)
     assert not (tmp_path / "-").exists()
+
+
+def test_two_outputs_on_one_path_are_refused_before_the_flight(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["idflight", "--csv", "same", "--bag", "same"]) == 2
+    captured = capsys.readouterr()
+    assert "--bag same: is also --csv" in captured.err and captured.out == ""  # (not flown)
+    assert list(tmp_path.iterdir()) == []
+
+
+MISSING = "{tmp}/no/such"  # a folder that does not exist
+
+
+@pytest.mark.parametrize("argv", [
+    ["identify", "{log}", "--json", MISSING + "/loes.json"],
+    ["identify", "{log}", "--plot", MISSING + "/fig3.png"],
+    ["plan", "--csv", MISSING + "/plan.csv"],
+    ["fly", "--loes", "-0.976,3.11,0.006", "--json", MISSING + "/fly.json"],
+    ["idflight", "--csv", MISSING + "/id.csv"],
+    ["idflight", "--csv", "{tmp}/id.csv", "--bag", MISSING + "/bag"],
+    ["sweep", "--trials", "1", "--json", MISSING + "/sweep.json"],
+    ["sweep", "--trials", "1", "--out", MISSING + "/sweep"],
+    ["demo", "--out", MISSING + "/demo"],
+    ["diagrams", "--out", MISSING + "/diagrams"],
+    ["figures", "--fig7", "--out", MISSING + "/figures"],
+])
+def test_an_output_in_a_missing_folder_is_refused_and_nothing_is_made(
+        argv, flight_csv, cheap_sweep, tmp_path, capsys):
+    argv = [a.format(tmp=tmp_path, log=flight_csv) for a in argv]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{tmp_path}/no/such does not exist" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_output_is_made_itself_and_a_default_place_with_its_parent(tmp_path):
+    assert cli.main(["diagrams", "--out", str(tmp_path / "graphs")]) == 0
+    assert (tmp_path / "graphs" / "window_flight.dot").is_file()
+    assert reserve_folder(tmp_path / "out" / "20261220-120000", "out").is_dir()  # (demo's out/)

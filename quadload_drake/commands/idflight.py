@@ -25,7 +25,8 @@ def run(args):
     scenario = load_scenario(args.world)
     check_file(args.csv, "--csv")
     check_file(args.json, "--json")
-    check_apart({"--csv": args.csv, "--json": args.json}, {"the world file": args.world})
+    check_apart({"--csv": args.csv, "--json": args.json, "--bag": args.bag},
+                {"the world file": args.world})
     if args.bag is not None:
         from quadload_drake.identification import rosbag
         rosbag.require_rosbags()
