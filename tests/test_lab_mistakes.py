@@ -8,6 +8,7 @@ import pytest
 
 import sweep_doubles
 from quadload_drake import cli, executors, sweep as sweep_module
+from quadload_drake.commands.figures import FIGURES
 from quadload_drake.identification.logs import write_log
 from quadload_drake.outputs import reserve_folder
 
@@ -98,3 +99,9 @@ def test_a_folder_output_is_made_itself_and_a_default_place_with_its_parent(tmp_
     assert cli.main(["diagrams", "--out", str(tmp_path / "graphs")]) == 0
     assert (tmp_path / "graphs" / "window_flight.dot").is_file()
     assert reserve_folder(tmp_path / "out" / "20261220-120000", "out").is_dir()  # (demo's out/)
+
+
+def test_figures_with_no_flag_draws_every_figure(tmp_path, capsys):
+    assert cli.main(["figures", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{name}.png" for name in FIGURES]
+    assert all((tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG" for name in FIGURES)

@@ -1,4 +1,5 @@
-"""``quadload-drake figures``: the paper's figures, one flag each (``FIGURES``; add more there)."""
+"""``quadload-drake figures``: the paper's figures, one flag each (``FIGURES``; add more there);
+with no flag, all of them."""
 
 from quadload_drake.errors import InputError
 from quadload_drake.figures import fig7_figure, fig8_figure, figure_png
@@ -28,15 +29,13 @@ FIGURES = {"fig7": ("Fig 7: nine planned swing-ups, load path, y_Q, ẏ_Q, ÿ_Q"
 def add_arguments(parser):
     parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
     for name, (help_text, _) in FIGURES.items():
-        parser.add_argument(f"--{name}", action="store_true", help=help_text)
+        parser.add_argument(f"--{name}", action="store_true", help=f"{help_text} (no flag: all)")
     parser.add_argument("--out", default="figures", metavar="DIR",
                         help="directory for the PNG files (default: figures)")
 
 
 def run(args) -> int:
-    chosen = [name for name in FIGURES if getattr(args, name)]
-    if not chosen:
-        raise InputError("choose a figure: " + ", ".join(f"--{n}" for n in FIGURES))
+    chosen = [name for name in FIGURES if getattr(args, name)] or list(FIGURES)
     from quadload_drake.world import load_scenario
     scenario = load_scenario(args.world)
     out = check_folder(args.out, "--out", empty=False)
