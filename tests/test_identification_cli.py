@@ -137,7 +137,7 @@ def warnings_of(log, tmp_path, *options):
 def test_resonance_outside_the_band_warns(flight_csv, tmp_path):
     out = tmp_path / "id.json"
     assert identify(flight_csv, "--f-max", "0.5", "--json", out) == 0
-    assert "outside the band" in " ".join(json.loads(out.read_text())["warnings"])
+    assert "ends below the pendulum resonance" in " ".join(json.loads(out.read_text())["warnings"])
 
 
 def test_a_tiny_swing_warns(tmp_path):

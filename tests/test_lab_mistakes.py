@@ -105,3 +105,12 @@ def test_figures_with_no_flag_draws_every_figure(tmp_path, capsys):
     assert cli.main(["figures", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{name}.png" for name in FIGURES]
     assert all((tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG" for name in FIGURES)
+
+
+@pytest.mark.parametrize("f_max, what", [(0.45, "ends below the pendulum resonance 0.49"),
+                                         (0.58, "ends too close to the pendulum resonance 0.49")])
+def test_the_band_warning_says_what_is_wrong_and_what_to_raise(f_max, what, flight_csv, capsys):
+    assert cli.main(["identify", str(flight_csv), "--f-max", str(f_max)]) == 0
+    warning = [line for line in capsys.readouterr().out.splitlines() if line.startswith("warning: the band")]
+    assert len(warning) == 1 and what in warning[0] and "outside" not in warning[0]
+    assert "raise f_max (identify's and the chirp's) to 0.59" in warning[0]

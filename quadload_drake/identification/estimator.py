@@ -173,10 +173,16 @@ def diagnose(fit, band_hz, y, rate_hz, f_max, method, half_width, fit_percent):
                         "damped pendulum in the band")
     else:
         f_n = fit.wn / (2.0 * np.pi)
-        if not band_hz[0] <= f_n <= band_hz[1] / RESONANCE_MARGIN:
-            warnings.append(f"the pendulum resonance {f_n:.3g} Hz is outside the band with margin: "
-                            f"the band {band_hz[0]:.3g}–{band_hz[1]:.3g} Hz must reach "
-                            f"{RESONANCE_MARGIN:g}·f_n = {RESONANCE_MARGIN * f_n:.3g} Hz (raise f_max)")
+        band = f"the band {band_hz[0]:.3g}–{band_hz[1]:.3g} Hz"
+        if f_n < band_hz[0]:
+            warnings.append(f"the pendulum resonance {f_n:.3g} Hz is below {band}: the log is "
+                            f"too short to resolve it (the band starts at 1/duration; log longer)")
+        elif f_n > band_hz[1] / RESONANCE_MARGIN:
+            where = "below" if f_n > band_hz[1] else "too close to"
+            top = RESONANCE_MARGIN * f_n
+            warnings.append(f"{band} ends {where} the pendulum resonance {f_n:.3g} Hz; the fit "
+                            f"needs a band reaching {RESONANCE_MARGIN:g}·f_n = {top:.3g} Hz: raise "
+                            f"f_max (identify's and the chirp's) to {top:.3g} Hz or more")
     sigma = noise_std(y)
     swing = float(np.std(y))
     if swing < SWING_TO_NOISE * sigma:
