@@ -3,13 +3,16 @@ refused before any work where it is bad input, and nothing written then."""
 
 import contextlib
 import json
+import types
 
 import pytest
 
 import sweep_doubles
-from quadload_drake import cli, executors, sweep as sweep_module
+from quadload_drake import cli, executors, report, sweep as sweep_module
+from quadload_drake.commands import demo
 from quadload_drake.commands.figures import FIGURES
 from quadload_drake.identification.logs import write_log
+from quadload_drake.mission import outcome_line
 from quadload_drake.outputs import reserve_folder
 
 SWAPPED = "y_Q=y_P,z_Q=z_P,y_P=y_Q,z_P=z_Q"  # the quad's columns read as the load's
@@ -114,3 +117,23 @@ def test_the_band_warning_says_what_is_wrong_and_what_to_raise(f_max, what, flig
     warning = [line for line in capsys.readouterr().out.splitlines() if line.startswith("warning: the band")]
     assert len(warning) == 1 and what in warning[0] and "outside" not in warning[0]
     assert "raise f_max (identify's and the chirp's) to 0.59" in warning[0]
+
+
+def test_demo_off_a_terminal_prints_one_line_per_flight(tmp_path, monkeypatch, capsys):
+    """The flights' outcomes, not only the default tracker's (the paper's PD touching the wall
+    was visible in report.md alone)."""
+    def outcome(passed, cause=None):
+        return {"refused": False, "passed": passed, "min_clearance_m": None, "cause": cause}
+
+    outcomes = {"paper": outcome(False, "quad touched the wall"), "replan": outcome(True),
+                "feedforward": outcome(False, "aborted: swing beyond the cable's bound")}
+    result = types.SimpleNamespace(outcomes=outcomes, default=outcomes["replan"],
+                                   mission_plan=types.SimpleNamespace(refused=False),
+                                   timings={"total_s": 1.0})
+    monkeypatch.setattr(demo, "run_mission", lambda scenario, **_: result)
+    monkeypatch.setattr(report, "write_mission_outputs", lambda result, out: [])
+    assert cli.main(["demo", "--out", str(tmp_path / "demo")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    for name, o in outcomes.items():
+        assert f"  {name}: {outcome_line(o)}" in lines
+    assert "quad touched the wall" in lines[1]

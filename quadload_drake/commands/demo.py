@@ -3,7 +3,8 @@
 Identification flight → identify → plan (from the identified LOES) → the three-stage window
 flight with every tracker, and the paper's own experiment → report. Exit status 0 when the
 default tracker passed, 1 when it flew and failed, 2 for bad input, 3 when the pass was refused
-before take-off (the verdict, ``quadload_drake.verdict``).
+before take-off (the verdict, ``quadload_drake.verdict``). stdout has one line per flight,
+terminal or not.
 """
 
 import time
@@ -38,6 +39,9 @@ def run(args):
             out.rmdir()  # the folder it reserved, and nothing was written: leave none behind
         raise
     print(f"wrote {len(written)} files into {out}/")
+    if not result.mission_plan.refused:
+        for name, flown in result.outcomes.items():
+            print(f"  {name}: {outcome_line(flown)}")
     outcome = result.default
     print(f"tracker '{scenario.lab.mission.tracker}': {outcome_line(outcome)} "
           f"({result.timings['total_s']:.1f} s)")
