@@ -34,6 +34,11 @@ def read_table(path, wanted, blank=(), optional=(), hint=None) -> dict:
     if not rows:
         raise InputError(f"{path} is empty: expected a header row {','.join(wanted.values())}")
     header = [h.strip() for h in rows[0]]
+    separator = next((name for sep, name in ((";", "semicolons"), ("\t", "tabs"))
+                      if len(header) == 1 and sep in header[0]), None)
+    if separator:
+        raise InputError(f"{path}: the header {rows[0][0]!r} is separated by {separator}, not "
+                         "commas: save the table as comma-separated CSV")
     index = {}
     for name, head in wanted.items():
         if name in optional and head not in header:

@@ -11,6 +11,7 @@ import sweep_doubles
 from quadload_drake import cli, executors, report, sweep as sweep_module
 from quadload_drake.commands import demo
 from quadload_drake.commands.figures import FIGURES
+from quadload_drake.identification import rosbag
 from quadload_drake.identification.logs import write_log
 from quadload_drake.mission import outcome_line
 from quadload_drake.outputs import reserve_folder
@@ -137,3 +138,37 @@ def test_demo_off_a_terminal_prints_one_line_per_flight(tmp_path, monkeypatch, c
     for name, o in outcomes.items():
         assert f"  {name}: {outcome_line(o)}" in lines
     assert "quad touched the wall" in lines[1]
+
+
+@pytest.fixture(scope="module")
+def flight_bag(tmp_path_factory, hummingbird_flight):
+    """The flight as a ROS 2 bag: the swing along x, z up (``rosbag.write_bag``)."""
+    return rosbag.write_bag(tmp_path_factory.mktemp("bag") / "flight",
+                            hummingbird_flight.flight_log())
+
+
+@pytest.mark.parametrize("options, named", [
+    (["--quad-topic", "/quad/pose", "--load-topic", "/load/pose", "--axis", "y"],
+     "the load swings along x, not y"),
+    (["--quad-topic", "/quad/pose", "--load-topic", "/quad/pose"],
+     "--quad-topic and --load-topic are both '/quad/pose'"),
+])
+def test_a_bag_read_along_the_wrong_axis_or_one_topic_twice_is_named(
+        options, named, flight_bag, capsys):
+    assert cli.main(["identify", str(flight_bag), *options]) == 2
+    err = capsys.readouterr().err
+    assert named in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("separator, named", [(";", "semicolons"), ("\t", "tabs")])
+def test_a_log_not_separated_by_commas_is_named(separator, named, flight_csv, tmp_path, capsys):
+    log = tmp_path / "log.csv"
+    log.write_text(flight_csv.read_text().replace(",", separator))
+    assert cli.main(["identify", str(log)]) == 2
+    err = capsys.readouterr().err
+    assert f"separated by {named}, not commas" in err and err.count("\n") == 1
+
+
+def test_one_column_for_two_bodies_is_named(flight_csv, capsys):
+    assert cli.main(["identify", str(flight_csv), "--columns", "y_P=y_Q"]) == 2
+    assert "y_Q and y_P would both be read from the column 'y_Q'" in capsys.readouterr().err

@@ -277,6 +277,11 @@ def read_log(path, columns=None, **options) -> FlightLog:
     path = Path(path)
     columns = dict(columns or {})
     wanted = {name: columns.get(name, name) for name in COLUMNS + OPTIONAL_COLUMNS}
+    for header in set(wanted.values()):
+        names = [name for name in wanted if wanted[name] == header]
+        if len(names) > 1:
+            raise InputError(f"--columns: {' and '.join(names)} would both be read from the "
+                             f"column {header!r}: each needs a column of its own")
     values = read_table(path, wanted, blank=POSITIONS + OPTIONAL_COLUMNS,  # empty: an occlusion
                         optional=[name for name in OPTIONAL_COLUMNS if name not in columns],
                         hint=lambda name: "" if name in columns else f" (map it with --columns {name}=HEADER)")

@@ -34,6 +34,7 @@ __all__ = ["swing_plane", "is_motive", "read_motive"]
 
 AXES = "xyz"
 MOTIVE_UNITS = {"meters": "m", "millimeters": "mm"}
+AXIS_SHARE = 0.1  # an --axis holding less of the relative motion than this is the wrong one
 
 
 def swing_plane(quad, load, up, axis=None):
@@ -44,15 +45,16 @@ def swing_plane(quad, load, up, axis=None):
     """
     horizontal = [i for i in range(3) if i != up]
     names = "/".join(AXES[i] for i in horizontal)
+    relative = (load - quad)[:, horizontal]
+    relative = relative[np.all(np.isfinite(relative), axis=1)]
+    relative -= relative.mean(axis=0)
     if axis is not None:
         if AXES.index(axis) == up:
             raise InputError(f"--axis {axis} is the vertical here ({AXES[up]} up): use one of {names}")
+        _check_axis(axis, horizontal, np.sum(relative ** 2, axis=0))
         direction = np.array([float(i == AXES.index(axis)) for i in horizontal])
         said = f"swing plane along +{axis} (--axis)"
     else:
-        relative = (load - quad)[:, horizontal]
-        relative = relative[np.all(np.isfinite(relative), axis=1)]
-        relative -= relative.mean(axis=0)
         share, vectors = np.linalg.eigh(relative.T @ relative)
         direction = vectors[:, -1] * np.sign(vectors[np.argmax(np.abs(vectors[:, -1])), -1])
         said = (f"swing plane along ({', '.join(f'{v:+.3f}' for v in direction)}) in {names}: the "
@@ -60,6 +62,17 @@ def swing_plane(quad, load, up, axis=None):
                 f"({share[-1] / max(share.sum(), 1e-300):.1%} of it; --axis to choose)")
     return (quad[:, horizontal] @ direction, quad[:, up], load[:, horizontal] @ direction,
             load[:, up], said)
+
+
+def _check_axis(axis, horizontal, power):
+    """Refuse ``--axis`` along which the load hardly swings relative to the quad (less than
+    AXIS_SHARE of its motion along the other horizontal axis): the swing is along that one."""
+    along, across = power[[AXES[i] == axis for i in horizontal]][0], power.max()
+    if along < AXIS_SHARE * across:
+        other = AXES[horizontal[int(np.argmax(power))]]
+        raise InputError(f"--axis {axis}: the load swings along {other}, not {axis} (its motion "
+                         f"relative to the quad along {axis} is {along / across:.1%} of that "
+                         f"along {other}): give --axis {other}, or leave --axis out")
 
 
 def _rows(path):
@@ -124,6 +137,9 @@ def read_motive(path, quad_body, load_body, axis=None, length_unit=None, **optio
         raise InputError(f"{path}: no rigid body or marker {body!r} with X, Y, Z positions "
                          f"(the export has {', '.join(known) or 'none'})")
 
+    if quad_body == load_body:
+        raise InputError(f"--quad-body and --load-body are both {quad_body!r}: give each body "
+                         "its own rigid body (or marker)")
     quad, load = position(quad_body), position(load_body)
     y_Q, z_Q, y_P, z_P, plane = swing_plane(quad, load, up=1, axis=axis)
     t = cells(1, "Time (Seconds)")

@@ -86,6 +86,9 @@ def read_bag(path, quad_topic, load_topic, axis=None, **options) -> FlightLog:
             if not quad_topic or not load_topic:
                 raise InputError(f"{path} is a ROS bag: name its pose topics with --quad-topic "
                                  f"and --load-topic (it has {kinds or 'no topics'})")
+            if quad_topic == load_topic:
+                raise InputError(f"--quad-topic and --load-topic are both {quad_topic!r}: give "
+                                 f"each body its own pose topic (the bag has {kinds})")
             t_Q, quad = _stream(reader, reader.connections, quad_topic, kinds)
             t_P, load_xyz = _stream(reader, reader.connections, load_topic, kinds)
     except (AnyReaderError, FileNotFoundError, OSError) as e:
