@@ -84,6 +84,7 @@ MISSING = "{tmp}/no/such"  # a folder that does not exist
     ["fly", "--loes", "-0.976,3.11,0.006", "--json", MISSING + "/fly.json"],
     ["idflight", "--csv", MISSING + "/id.csv"],
     ["idflight", "--csv", "{tmp}/id.csv", "--bag", MISSING + "/bag"],
+    ["idflight", "--csv", "{tmp}/id.csv", "--motive", MISSING + "/take.csv"],
     ["sweep", "--trials", "1", "--json", MISSING + "/sweep.json"],
     ["sweep", "--trials", "1", "--out", MISSING + "/sweep"],
     ["demo", "--out", MISSING + "/demo"],
@@ -172,3 +173,38 @@ def test_a_log_not_separated_by_commas_is_named(separator, named, flight_csv, tm
 def test_one_column_for_two_bodies_is_named(flight_csv, capsys):
     assert cli.main(["identify", str(flight_csv), "--columns", "y_P=y_Q"]) == 2
     assert "y_Q and y_P would both be read from the column 'y_Q'" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def take(tmp_path_factory):
+    """idflight's simulated flight as its CSV log and as a full-length Motive take."""
+    folder = tmp_path_factory.mktemp("take")
+    argv = ["idflight", "--csv", str(folder / "f.csv"), "--motive", str(folder / "take.csv")]
+    assert cli.main(argv) == 0
+    return folder / "f.csv", folder / "take.csv"
+
+
+def identified(*argv):
+    out = argv[0].parent / f"{argv[0].name}.json"
+    assert cli.main(["identify", *map(str, argv), "--json", str(out)]) == 0
+    return json.loads(out.read_text())
+
+
+def test_idflight_writes_a_motive_take_that_identifies_as_its_csv(take):
+    log, motive = take
+    assert motive.read_text().startswith("Format Version,1.23,")
+    reference, result = identified(log), identified(motive, "--quad-body", "quad",
+                                                    "--load-body", "load")
+    for key in ("K", "wn", "zeta"):
+        assert result[key] == pytest.approx(reference[key], rel=1e-9, abs=0)
+    assert "2501 frames in mm, Y up; swing plane along (+1.000, +0.000) in x/z" in result["source"]
+
+
+@pytest.mark.parametrize("options, named", [
+    (["--quad-body", "quad", "--load-body", "load", "--axis", "z"], "the load swings along x, not z"),
+    (["--quad-body", "quad", "--load-body", "quad"], "--quad-body and --load-body are both 'quad'"),
+])
+def test_a_take_read_along_the_wrong_axis_or_one_body_twice_is_named(options, named, take, capsys):
+    assert cli.main(["identify", str(take[1]), *options]) == 2
+    err = capsys.readouterr().err
+    assert named in err and err.count("\n") == 1

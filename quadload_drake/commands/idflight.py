@@ -17,6 +17,9 @@ def add_arguments(parser):
     parser.add_argument("--bag", type=Path, metavar="DIR",
                         help="also write the log as a ROS 2 bag folder (PoseStamped on /quad/pose "
                              "and /load/pose; needs the [ros] extra)")
+    parser.add_argument("--motive", type=Path, metavar="FILE",
+                        help="also write the log as a Motive CSV export (rigid bodies quad and "
+                             "load, mm, Y up, the swing along X)")
     parser.add_argument("--identify", action="store_true", help="identify the LOES from the log too")
     parser.add_argument("--json", type=Path, help="write the flight (and identification) report here")
 
@@ -25,7 +28,8 @@ def run(args):
     scenario = load_scenario(args.world)
     check_file(args.csv, "--csv")
     check_file(args.json, "--json")
-    check_apart({"--csv": args.csv, "--json": args.json, "--bag": args.bag},
+    check_file(args.motive, "--motive")
+    check_apart({"--csv": args.csv, "--json": args.json, "--bag": args.bag, "--motive": args.motive},
                 {"the world file": args.world})
     if args.bag is not None:
         from quadload_drake.identification import rosbag
@@ -53,6 +57,9 @@ def run(args):
     files = {args.csv: log_csv(log)}
     if args.json:
         files[args.json] = json_text(report)
+    if args.motive:
+        from quadload_drake.identification.mocap import motive_take
+        files[args.motive] = motive_take(log)
     if args.bag is not None:
         print(f"  wrote {rosbag.write_bag(args.bag, log)}")
     try:

@@ -30,7 +30,7 @@ import numpy as np
 from quadload_drake.errors import InputError
 from quadload_drake.identification.logs import FlightLog
 
-__all__ = ["swing_plane", "is_motive", "read_motive"]
+__all__ = ["swing_plane", "is_motive", "read_motive", "motive_take"]
 
 AXES = "xyz"
 MOTIVE_UNITS = {"meters": "m", "millimeters": "mm"}
@@ -149,3 +149,28 @@ def read_motive(path, quad_body, load_body, axis=None, length_unit=None, **optio
         return FlightLog.from_arrays(t, y_Q, z_Q, y_P, z_P, length_unit=unit, source=source, **options)
     except InputError as e:
         raise InputError(f"{path}: {e}") from None
+
+
+def motive_take(log: FlightLog, name="flight") -> str:
+    """``log`` as the text of a Motive export (the module doc's layout, CRLF lines as Motive
+    writes them): rigid bodies ``quad`` and ``load``, each a quaternion rotation (level), a
+    position and a mean marker error; in millimetres, Y up, the swing along X."""
+    bodies = ("quad", "load")
+    header = (f"Format Version,1.23,Take Name,{name},Take Notes,,Capture Frame Rate,"
+              f"{log.rate_hz:.6f},Export Frame Rate,{log.rate_hz:.6f},Total Frames in Take,"
+              f"{log.n},Total Exported Frames,{log.n},Rotation Type,Quaternion,Length Units,"
+              "Millimeters,Coordinate Space,Global")
+    kinds = ["Rotation"] * 4 + ["Position"] * 3 + ["Mean Marker Error"]
+    rows = [header, "",
+            ",Type," + ",".join(["Rigid Body"] * 16),
+            ",Name," + ",".join(b for b in bodies for _ in range(8)),
+            ",ID," + ",".join(str(k) for k in (1, 2) for _ in range(8)),
+            ",," + ",".join(kinds * 2),
+            "Frame,Time (Seconds)," + ",".join(["X", "Y", "Z", "W", "X", "Y", "Z", ""] * 2)]
+    for i, (t, y_Q, z_Q, y_P, z_P) in enumerate(zip(log.t - log.t[0], log.y_Q, log.z_Q,
+                                                     log.y_P, log.z_P)):
+        cells = [f"{i}", f"{t:.6f}"]
+        for y, z in ((y_Q, z_Q), (y_P, z_P)):
+            cells += ["0", "0", "0", "1", f"{1e3 * y:.17g}", f"{1e3 * z:.17g}", "0", "0.0002"]
+        rows.append(",".join(cells))
+    return "\r\n".join(rows) + "\r\n"
