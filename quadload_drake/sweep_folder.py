@@ -4,23 +4,27 @@
 written before any trial. ``records.jsonl`` gets one JSON line per trial in completion order,
 flushed and fsynced before the next record is taken: a sweep killed by SIGINT or SIGKILL loses
 only the trials in flight. A resumed sweep reads all three back; a truncated last line (the
-record being written when the sweep was killed) is cut off, so that trial runs again. The
-report (``quadload_drake.sweep_report``) is written last.
+record being written when the sweep was killed) is cut off, so that trial runs again.
+``parts.json`` lists each run of the sweep (the first, each resume): its executor, jobs, trials
+run and wall time, rewritten as each record lands (a killed part counts until its last record).
+The report (``quadload_drake.sweep_report``) is written last.
 """
 
 import dataclasses
 import fcntl
 import json
 import os
+import time
 from pathlib import Path
 
 from quadload_drake.errors import InputError
 from quadload_drake.outputs import json_text, jsonable, write_all
 from quadload_drake.world import load_scenario, world_to_yaml
 
-__all__ = ["SweepParameters", "start", "read", "RecordStream", "PARAMETERS", "WORLD", "RECORDS"]
+__all__ = ["SweepParameters", "start", "read", "read_parts", "RecordStream", "PARAMETERS", "WORLD",
+           "RECORDS", "PARTS"]
 
-PARAMETERS, WORLD, RECORDS = "sweep.json", "world.yaml", "records.jsonl"
+PARAMETERS, WORLD, RECORDS, PARTS = "sweep.json", "world.yaml", "records.jsonl", "parts.json"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,11 +105,29 @@ def read(folder):
     return parameters, world, records, length
 
 
+def read_parts(folder):
+    """The parts of the sweep in ``folder`` so far (``parts.json``; none before any record)."""
+    path = Path(folder) / PARTS
+    if not path.exists():
+        return []
+    try:
+        parts = json.loads(path.read_text())
+        valid = isinstance(parts, list) and all(isinstance(p["wall_time_s"], (int, float))
+                                                for p in parts)
+    except (OSError, UnicodeDecodeError, ValueError, TypeError, KeyError):
+        valid = False
+    if not valid:
+        raise InputError(f"--resume {folder}: {PARTS} is not a list of the sweep's parts")
+    return parts
+
+
 class RecordStream:
     """``records.jsonl`` of a sweep folder, open for appending from ``length`` bytes (a cut-short
-    last line dropped) and locked: a second sweep writing the same folder is an InputError."""
+    last line dropped) and locked: a second sweep writing the same folder is an InputError.
+    ``part`` ({executor, jobs}) is this run of the sweep: its trials and wall time go into
+    ``parts.json`` after the folder's earlier parts as each record lands."""
 
-    def __init__(self, folder, length=0):
+    def __init__(self, folder, length=0, part=None):
         self.path = Path(folder) / RECORDS
         self._file = open(self.path, "ab")
         try:
@@ -115,6 +137,14 @@ class RecordStream:
             raise InputError(f"{folder}: another sweep is writing {RECORDS} there") from None
         self._file.truncate(length)
         self.written = 0
+        self._earlier = read_parts(folder)
+        self._part, self._start = dict(part or {}), time.perf_counter()
+
+    @property
+    def parts(self):
+        """The sweep's parts: the folder's earlier ones, then this one so far."""
+        return [*self._earlier, {**self._part, "trials_run": self.written,
+                                 "wall_time_s": time.perf_counter() - self._start}]
 
     def write(self, record):
         """Append ``record`` as one line, flushed and fsynced before this returns."""
@@ -122,6 +152,14 @@ class RecordStream:
         self._file.flush()
         os.fsync(self._file.fileno())
         self.written += 1
+        write_all({self.path.with_name(PARTS): json_text(self.parts)})
+
+    def finish(self, wall_time_s):
+        """This part ended after ``wall_time_s``: the parts, as written into ``parts.json``."""
+        parts = self.parts
+        parts[-1]["wall_time_s"] = wall_time_s
+        write_all({self.path.with_name(PARTS): json_text(parts)})
+        return parts
 
     def close(self):
         self._file.close()

@@ -8,7 +8,7 @@ import types
 import pytest
 
 import sweep_doubles
-from quadload_drake import cli, executors, report, sweep as sweep_module
+from quadload_drake import cli, executors, progress, report, sweep as sweep_module
 from quadload_drake.commands import demo
 from quadload_drake.commands.figures import FIGURES
 from quadload_drake.identification import rosbag
@@ -208,3 +208,38 @@ def test_a_take_read_along_the_wrong_axis_or_one_body_twice_is_named(options, na
     assert cli.main(["identify", str(take[1]), *options]) == 2
     err = capsys.readouterr().err
     assert named in err and err.count("\n") == 1
+
+
+SWEEP = ["sweep", "--trackers", "paper,replan", "--seed", "4"]
+
+
+def test_resuming_a_finished_sweep_leaves_it_alone(cheap_sweep, tmp_path, capsys):
+    folder = tmp_path / "sweep"
+    assert cli.main([*SWEEP, "--trials", "4", "--out", str(folder)]) == 0
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    capsys.readouterr()
+    assert cli.main(["sweep", "--resume", str(folder)]) == 0
+    assert f"{folder} is finished (4 of 4 trials" in capsys.readouterr().out
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+
+
+def test_a_resumed_sweeps_wall_time_is_the_sum_of_its_parts(cheap_sweep, tmp_path, monkeypatch):
+    folder = tmp_path / "sweep"
+    update = progress.TrialBar.update
+
+    def interrupted_after_the_fourth(bar, record):  # (Ctrl-C once four records are written)
+        update(bar, record)
+        if bar._count == 4:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(progress.TrialBar, "update", interrupted_after_the_fourth)
+    assert cli.main([*SWEEP, "--trials", "10", "--out", str(folder)]) == 130
+    monkeypatch.setattr(progress.TrialBar, "update", update)
+    monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.05)  # (each part takes a measurable time)
+    assert cli.main(["sweep", "--resume", str(folder), "--jobs", "2"]) == 0
+    summary = json.loads((folder / "summary.json").read_text())
+    parts = summary["parts"]
+    assert [(p["trials_run"], p["jobs"]) for p in parts] == [(4, 1), (6, 2)]
+    assert parts[1]["wall_time_s"] >= 6 * 0.05
+    assert summary["wall_time_s"] == pytest.approx(sum(p["wall_time_s"] for p in parts), rel=1e-12)
+    assert "2 parts (4 trials on" in (folder / "sweep.md").read_text()

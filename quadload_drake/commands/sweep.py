@@ -3,10 +3,11 @@
 Trials run on a pool of processes (``--jobs``) or on Dask (``--dask local`` or a scheduler's
 address; the ``[cluster]`` extra). With ``--out DIR`` each record is written to
 ``DIR/records.jsonl`` as it lands, and the report at the end; ``--resume DIR`` runs only the
-trials that folder lacks. Exit status 0 once every trial has run (its failures are the sweep's
+trials that folder lacks (a finished folder is left as it is). Exit status 0 once every trial has run (its failures are the sweep's
 findings), 2 bad input (nothing written), 130 interrupted (the records so far kept).
 """
 
+import json
 import sys
 from pathlib import Path
 
@@ -74,6 +75,19 @@ def _new_sweep(args):
     return SweepParameters(args.trials, seed, trackers, dict(PERTURBATIONS)), scenario.truth
 
 
+def _finished(folder, parameters, records, json_path):
+    """A sweep folder with every record and its report is left as it is (exit 0); ``--json``
+    gets its summary and records."""
+    print(f"sweep: {folder} is finished ({len(records)} of {parameters.trials} trials, "
+          f"its report written): nothing to run, left as it is")
+    if json_path is not None:
+        from quadload_drake.sweep_report import SUMMARY
+        summary = json.loads((folder / SUMMARY).read_text())
+        write_text_atomically(json_path, json_text({**summary, "records": records}))
+        print(f"  report: {json_path}")
+    return 0
+
+
 def run(args):
     if args.jobs < 1:
         raise InputError(f"--jobs must be at least 1, got {args.jobs}")
@@ -97,16 +111,19 @@ def run(args):
     from quadload_drake.progress import TrialBar
     from quadload_drake.sweep import missing_seeds, sweep, trial_seeds
     from quadload_drake.sweep_folder import RecordStream, start
-    from quadload_drake.sweep_report import summary_table, write_sweep_report
+    from quadload_drake.sweep_report import SUMMARY, summary_table, write_sweep_report
     ran_on = executor_name(args.jobs, args.dask)
     try:
         todo = len(missing_seeds(trial_seeds(parameters.seed, parameters.trials), done))
     except ValueError as e:  # (a records.jsonl beside another sweep's sweep.json)
         raise InputError(f"--resume {folder}: {e}") from None
+    if args.resume is not None and not todo and (folder / SUMMARY).is_file():
+        return _finished(folder, parameters, done, args.json)
     with trial_executor(args.jobs, args.dask) as executor:  # (an unreachable scheduler: exit 2, nothing written)
         if args.out is not None:
             start(args.out, parameters, world)
-        stream = RecordStream(folder, length) if folder is not None else None
+        part = {"executor": ran_on, "jobs": args.jobs}
+        stream = RecordStream(folder, length, part) if folder is not None else None
         print(f"sweep: {todo} of {parameters.trials} trials to run, seed {parameters.seed}, on {ran_on}, "
               f"trackers {', '.join(parameters.trackers)}" + (f", records to {stream.path}" if stream else ""),
               flush=True)
@@ -132,6 +149,9 @@ def run(args):
             if stream is not None:
                 stream.close()
     result["executor"] = ran_on
+    result["parts"] = (stream.finish(result["wall_time_s"]) if stream is not None else
+                       [{**part, "trials_run": todo, "wall_time_s": result["wall_time_s"]}])
+    result["wall_time_s"] = sum(p["wall_time_s"] for p in result["parts"])
     for line in summary_table(result):
         print(line)
     if folder is not None:
