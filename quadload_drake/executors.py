@@ -8,10 +8,14 @@ with one thread each; any other address is a running scheduler (``tcp://host:878
 
 import concurrent.futures
 import contextlib
+import ctypes
 import logging
 import multiprocessing
+import os
 import signal
+import sys
 import threading
+import time
 
 from quadload_drake.errors import InputError
 
@@ -19,17 +23,40 @@ __all__ = ["trial_executor", "executor_name", "CLUSTER_EXTRA"]
 
 CLUSTER_EXTRA = 'pip install ".[cluster]"'
 CONNECT_TIMEOUT_S = 10
+DRIVER_POLL_S = 0.5   # how often a pool worker checks that its driver is alive
+PR_SET_PDEATHSIG = 1  # prctl(2) option (linux/prctl.h)
+ORPHANED = 1          # a worker's exit status when its driver is gone
 
 
-def _ignore_interrupts():
-    """A pool worker leaves Ctrl-C to the sweep, which stops it (no traceback from each worker)."""
+def _die_with(driver):
+    """End this process when the process ``driver`` (its parent) ends, even by SIGKILL: on
+    Linux the kernel sends SIGKILL then (``PR_SET_PDEATHSIG``; when the thread that started the
+    worker ends, in fact: the sweep's pool is made and fed by one thread); everywhere a daemon
+    thread sees the parent change (reparented) within DRIVER_POLL_S and exits."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+
+    def watch():
+        while os.getppid() == driver:  # (checked after prctl: a driver gone before is seen)
+            time.sleep(DRIVER_POLL_S)
+        os._exit(ORPHANED)
+
+    threading.Thread(target=watch, name="driver-watch", daemon=True).start()
+
+
+def _worker_start(driver):
+    """A pool worker leaves Ctrl-C to the sweep, which stops it (no traceback from each
+    worker), and never outlives the sweep's process ``driver``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with(driver)
 
 
 @contextlib.contextmanager
 def _process_pool(jobs):
     pool = concurrent.futures.ProcessPoolExecutor(
-        max_workers=jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupts)
+        max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+        initializer=_worker_start, initargs=(os.getpid(),))
     try:
         yield pool
     except BaseException:

@@ -3,7 +3,11 @@ refused before any work where it is bad input, and nothing written then."""
 
 import contextlib
 import json
+import os
+import signal
+import time
 import types
+from pathlib import Path
 
 import pytest
 
@@ -15,6 +19,7 @@ from quadload_drake.identification import rosbag
 from quadload_drake.identification.logs import write_log
 from quadload_drake.mission import outcome_line
 from quadload_drake.outputs import reserve_folder
+from test_sweep_stream import child, wait_for_lines
 
 SWAPPED = "y_Q=y_P,z_Q=z_P,y_P=y_Q,z_P=z_Q"  # the quad's columns read as the load's
 
@@ -243,3 +248,39 @@ def test_a_resumed_sweeps_wall_time_is_the_sum_of_its_parts(cheap_sweep, tmp_pat
     assert parts[1]["wall_time_s"] >= 6 * 0.05
     assert summary["wall_time_s"] == pytest.approx(sum(p["wall_time_s"] for p in parts), rel=1e-12)
     assert "2 parts (4 trials on" in (folder / "sweep.md").read_text()
+
+
+def children(pid):
+    """The pids of the live processes whose parent is ``pid`` (Linux /proc; a zombie is dead)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError):
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[1]) == pid and fields[0] != "Z":
+                found.append(int(stat.parent.name))
+    return found
+
+
+def alive(pid):
+    with contextlib.suppress(OSError):
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the processes in /proc")
+def test_no_worker_outlives_a_sweep_killed_by_sigkill(tmp_path):
+    """As the resume test and an OOM killer do: the driver alone is killed, not its group."""
+    out = tmp_path / "sweep"
+    process = child([*SWEEP, "--trials", "40", "--jobs", "2", "--out", str(out)], tmp_path)
+    wait_for_lines(out / "records.jsonl", 2, process)
+    workers = children(process.pid)
+    assert len(workers) >= 2  # (the two workers; multiprocessing's resource tracker besides)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and any(map(alive, workers)):
+        time.sleep(0.1)
+    left = [pid for pid in workers if alive(pid)]
+    for pid in left:  # (not to leave them to the next test)
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"processes {left} of the killed sweep still run"
