@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from quadload_drake.outputs import json_text, write_all
 
@@ -65,8 +66,9 @@ def _bin_label(low, high):
 
 def pass_rate_by_delay_figure(result):
     """Per tracker, the pass rate in each total-delay bin of the summary, with its 95 % Wilson
-    interval; a bin without trials is left out."""
-    fig = Figure(figsize=(6.4, 4.0))
+    interval and the bin's trial count n; a bin without trials is left out. The legend sits
+    beside the axes, clear of the error bars."""
+    fig = Figure(figsize=(7.6, 4.0))
     ax = fig.add_subplot()
     trackers = result["trackers"]
     width = 0.6 / max(len(trackers), 1)
@@ -78,12 +80,14 @@ def pass_rate_by_delay_figure(result):
         ax.errorbar(x, rate * 100, yerr=[(rate - low) * 100, (high - rate) * 100], fmt="o", capsize=3,
                     label=name)
     first = next(iter(trackers.values()))["by_total_delay"]
-    ax.set_xticks(range(len(first)), [_bin_label(*b["delay_s"]) for b in first])
-    ax.set_xlabel("total delay (link + capture latency)")
+    ax.set_xticks(range(len(first)), [f"{_bin_label(*b['delay_s'])}\nn = {b['trials']}"
+                                      for b in first])
+    ax.set_xlabel("total delay (link + capture latency); n trials per bin")
     ax.set_ylabel("pass rate (%)")
     ax.set_ylim(-5, 105)
-    ax.set_title(f"pass rate by total delay, {result['trials']} trials (95 % Wilson intervals)")
-    ax.legend(loc="lower left")
+    ax.set_title(f"pass rate by total delay, {result['trials']} trials (95 % Wilson intervals)",
+                 fontsize=10)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
@@ -94,18 +98,27 @@ def _least_clearances(records, tracker):
                      if "error" not in r and r["trackers"][tracker]["least_clearance_m"] is not None])
 
 
+def _nothing_to_draw(fig, text):
+    """A figure without axes that says why (no empty axes)."""
+    fig.text(0.5, 0.5, text, ha="center", va="center")
+    return fig
+
+
 def least_clearance_histogram(result):
     """The least clearance (cm) of each tracker's flights that reached the wall, one histogram
-    each on common bins, with the pass margin marked."""
+    each on common bins, with the pass margin marked; whole flights on the count axis."""
     fig = Figure(figsize=(6.4, 4.0))
-    ax = fig.add_subplot()
     least = {name: _least_clearances(result["records"], name) * 100 for name in result["trackers"]}
     values = np.concatenate([*least.values(), np.zeros(0)])
-    edges = np.histogram_bin_edges(values, bins=min(30, max(5, values.size // 4))) if values.size else 10
+    if not values.size:
+        return _nothing_to_draw(fig, f"no flight reached the wall in {result['trials']} trials")
+    ax = fig.add_subplot()
+    edges = np.histogram_bin_edges(values, bins=min(30, max(5, values.size // 4)))
     for name, v in least.items():
         ax.hist(v, bins=edges, histtype="step", linewidth=1.5, label=f"{name} ({v.size} crossed)")
     ax.axvline(result["pass_clearance_m"] * 100, color="k", linestyle="--", linewidth=1,
                label=f"pass margin {result['pass_clearance_m'] * 100:g} cm")
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("least clearance (cm)")
     ax.set_ylabel("flights")
     ax.set_title(f"least clearance per tracker, {result['trials']} trials")
@@ -115,17 +128,20 @@ def least_clearance_histogram(result):
 
 
 def clearance_vs_draw_figure(result):
-    """One panel per tracker: its least clearance against the draw of largest |Spearman rho|
-    (named in the panel's title), over the flights that reached the wall."""
-    trackers = list(result["trackers"])
-    fig = Figure(figsize=(4.0 * len(trackers), 3.8))
-    axes = fig.subplots(1, len(trackers), squeeze=False)[0]
-    for ax, name in zip(axes, trackers):
-        rho = rank_correlations(result["records"], name)
-        if not rho:
-            ax.set_title(f"{name}: fewer than 3 crossings")
-            ax.set_axis_off()
-            continue
+    """One panel per tracker with three crossings or more: its least clearance against the draw
+    of largest |Spearman rho| (named in the panel's title), over the flights that reached the
+    wall; the trackers with fewer are named in the figure's title, not given an empty panel."""
+    rhos = {name: rank_correlations(result["records"], name) for name in result["trackers"]}
+    drawn = [name for name, rho in rhos.items() if rho]
+    fewer = [name for name, rho in rhos.items() if not rho]
+    left_out = (f"{', '.join(fewer)}: fewer than 3 crossings (or nothing varied), not drawn"
+                if fewer else "")
+    fig = Figure(figsize=(4.0 * max(len(drawn), 1), 3.8 + 0.3 * bool(fewer and drawn)))
+    if not drawn:
+        return _nothing_to_draw(fig, left_out)
+    axes = fig.subplots(1, len(drawn), squeeze=False)[0]
+    for ax, name in zip(axes, drawn):
+        rho = rhos[name]
         key = max(rho, key=lambda k: abs(rho[k]))
         crossed = [r for r in result["records"]
                    if "error" not in r and r["trackers"][name]["least_clearance_m"] is not None]
@@ -136,6 +152,8 @@ def clearance_vs_draw_figure(result):
         ax.set_ylabel("least clearance (cm)")
         ax.set_title(f"{name}: follows {DRAW_LABELS.get(key, key)} most (rho = {rho[key]:+.2f})",
                      fontsize=10)
+    if left_out:
+        fig.suptitle(left_out, fontsize=10)
     fig.tight_layout()
     return fig
 

@@ -284,3 +284,72 @@ def test_no_worker_outlives_a_sweep_killed_by_sigkill(tmp_path):
     for pid in left:  # (not to leave them to the next test)
         os.kill(pid, signal.SIGKILL)
     assert not left, f"processes {left} of the killed sweep still run"
+
+
+def sweep_result():
+    """40 stand-in trials over 5-44 ms of link delay: replan and tvlqr cross every time,
+    paper twice only (it aborts otherwise), feedforward never (it always aborts)."""
+    def flight(least, aborted=False):
+        passed = least is not None and least >= 0.02
+        return {"passed": passed, "refused": False, "aborted": aborted, "contacts": 0,
+                "cause": None if passed else "aborted" if aborted else "cleared by only 1 cm",
+                "least_clearance_m": least}
+
+    records = []
+    for s in range(40):
+        delay = 0.005 + 0.001 * s
+        records.append({"seed": s, "draws": {"command_link.delay_s": delay,
+                                             "cable.length": 1.0 + 0.0005 * ((7 * s) % 11)},
+                        "trackers": {"paper": flight(0.03 if s in (3, 20) else None, s not in (3, 20)),
+                                     "feedforward": flight(None, aborted=True),
+                                     "tvlqr": flight(0.09 - 2.0 * delay),
+                                     "replan": flight(0.08 - 0.5 * delay)}})
+    trackers = ("paper", "feedforward", "tvlqr", "replan")
+    return {"trials": 40, "seed": 0, "records": records, "pass_clearance_m": 0.02,
+            "trackers": sweep_module.summarise(records, trackers)}
+
+
+def drawn(fig):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    FigureCanvasAgg(fig).draw()
+    return fig.canvas.get_renderer()
+
+
+def has_data(ax):
+    return (any(len(line.get_xdata()) for line in ax.lines)
+            or any(len(c.get_offsets()) for c in ax.collections) or bool(ax.patches))
+
+
+def test_the_sweep_figures_keep_the_legend_off_the_bars_show_n_count_whole_flights_and_fill_every_axes():
+    from quadload_drake.sweep_report import (clearance_vs_draw_figure, least_clearance_histogram,
+                                             pass_rate_by_delay_figure)
+    result = sweep_result()
+    fig = pass_rate_by_delay_figure(result)
+    renderer = drawn(fig)
+    (ax,) = fig.axes
+    legend = ax.get_legend().get_window_extent(renderer)
+    for container in ax.containers:  # each tracker's markers, bars and caps, in pixels
+        data_line, caps, bars = container.lines
+        points = [ax.transData.transform(xy) for xy in data_line.get_xydata()]
+        points += [p for c in caps for p in ax.transData.transform(c.get_xydata())]
+        points += [p for b in bars for seg in b.get_segments() for p in ax.transData.transform(seg)]
+        assert not any(legend.contains(*p) for p in points), container.get_label()
+        for b in bars:
+            for seg in b.get_segments():
+                (x0, y0), (x1, y1) = ax.transData.transform(seg)
+                assert not (legend.x0 <= x0 <= legend.x1 and min(y0, y1) <= legend.y1
+                            and max(y0, y1) >= legend.y0), container.get_label()
+    labels = [t.get_text() for t in ax.get_xticklabels()]
+    counts = [b["trials"] for b in result["trackers"]["paper"]["by_total_delay"]]
+    assert [int(label.split("\nn = ")[1]) for label in labels] == counts and sum(counts) == 40
+    hist = least_clearance_histogram(result)
+    drawn(hist)
+    (hax,) = hist.axes
+    low, high = hax.get_ylim()
+    ticks = [v for v in hax.get_yticks() if low <= v <= high]
+    assert len(ticks) >= 2 and all(float(v).is_integer() for v in ticks)
+    scatter = clearance_vs_draw_figure(result)
+    drawn(scatter)
+    assert len(scatter.axes) == 2 and "paper, feedforward: fewer than 3" in scatter._suptitle.get_text()
+    for figure in (fig, hist, scatter):
+        assert figure.axes and all(has_data(a) for a in figure.axes)
