@@ -12,7 +12,8 @@ import sys
 from pathlib import Path
 
 from quadload_drake.errors import InputError
-from quadload_drake.outputs import check_apart, check_file, check_folder, json_text, write_text_atomically
+from quadload_drake.outputs import (STDOUT, check_apart, check_file, check_folder, json_text,
+                                    write_text_atomically)
 
 __all__ = ["add_arguments", "run"]
 
@@ -103,7 +104,7 @@ def run(args):
     check_file(args.json, "--json")
     check_apart({"--json": args.json}, {"the world file": args.world})
     folder = args.out or args.resume
-    if args.json is not None and folder is not None and \
+    if args.json is not None and str(args.json) != STDOUT and folder is not None and \
             folder.resolve() in args.json.resolve().parents:
         raise InputError(f"--json {args.json}: is inside the sweep's folder {folder}, which holds "
                          "the sweep's own files; give a path outside it")
