@@ -26,6 +26,7 @@ INFEASIBLE = {
 @pytest.mark.parametrize("name", list(INFEASIBLE))
 def test_infeasible_spec_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, name):
     out = tmp_path / "out"
+    out.mkdir()
     args = INFEASIBLE[name](tmp_path)
     code = main(["plan", *args, "--json", str(out / "p.json"), "--csv", str(out / "p.csv"),
                  "--plot", str(out / "p.png")])
@@ -33,7 +34,7 @@ def test_infeasible_spec_is_one_line_exit_2_and_nothing_written(tmp_path, capsys
     assert code == 2
     assert len(err.strip().splitlines()) == 1
     assert "infeasible" in err and "reports" in err
-    assert not out.exists()
+    assert list(out.iterdir()) == []
 
 
 def test_unknown_solver_lists_the_available_ones(capsys):
