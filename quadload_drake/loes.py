@@ -80,9 +80,10 @@ class Loes:
 def positive_gain(K, wn):
     """Why K > 0 is no suspended load (paper Eq 8): the load lags the quad's acceleration, so
     K < 0 (about −1) in the sign convention of ``systems/plant.py``, ω_n near √(g/L)."""
-    return (f"K = {K:+.3g} > 0 (with ω_n = {wn:.3g} rad/s, a pendulum of {GRAVITY / wn ** 2:.3g} m) "
-            "is no load hanging under the quad, which has K < 0: the quad and the load are likely "
-            "swapped (the log's y_Q/y_P columns, --quad-body/--load-body, --quad-topic/--load-topic)")
+    return (f"K = {K:+.3g} > 0 (with ω_n = {wn:.3g} rad/s, a pendulum of "
+            f"{GRAVITY / wn ** 2:.3g} m) is no load hanging under the quad, which has K < 0: the "
+            "quad and the load are likely swapped (the log's y_Q/y_P columns, "
+            "--quad-body/--load-body, --quad-topic/--load-topic)")
 
 
 PAPER_LOES = Loes(K=-1.3477, wn=4.1268, zeta=0.0634)  # paper Eq 24

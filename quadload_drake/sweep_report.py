@@ -38,7 +38,8 @@ def summary_table(result):
     parts = result.get("parts", [])
     if len(parts) > 1:
         ran_on = f"{len(parts)} parts (" + "; ".join(
-            f"{p['trials_run']} trials on {p['executor']}, {p['wall_time_s']:.0f} s" for p in parts) + ")"
+            f"{p['trials_run']} trials on {p['executor']}, {p['wall_time_s']:.0f} s"
+            for p in parts) + ")"
     lines = [f"{result['trials']} trials, seed {result['seed']}, {ran_on}, "
              f"{result['wall_time_s']:.0f} s wall; pass = no contact, not aborted, every clearance "
              f">= {result['pass_clearance_m'] * 100:g} cm, at rest in the room beyond, swing settled",

@@ -51,8 +51,9 @@ def cheap_sweep(monkeypatch):
     """The sweep verb in this process, on cheap stand-in trials run inline."""
     monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.0)
     monkeypatch.setattr(sweep_module, "run_trial", sweep_doubles.cheap_trial)
+    inline = sweep_doubles.InlineExecutor()
     monkeypatch.setattr(executors, "trial_executor",
-                        lambda jobs, dask=None: contextlib.nullcontext(sweep_doubles.InlineExecutor()))
+                        lambda jobs, dask=None: contextlib.nullcontext(inline))
 
 
 @pytest.mark.parametrize("argv, key", [
@@ -121,7 +122,8 @@ def test_figures_with_no_flag_draws_every_figure(tmp_path, capsys):
                                          (0.58, "ends too close to the pendulum resonance 0.49")])
 def test_the_band_warning_says_what_is_wrong_and_what_to_raise(f_max, what, flight_csv, capsys):
     assert cli.main(["identify", str(flight_csv), "--f-max", str(f_max)]) == 0
-    warning = [line for line in capsys.readouterr().out.splitlines() if line.startswith("warning: the band")]
+    warning = [line for line in capsys.readouterr().out.splitlines()
+               if line.startswith("warning: the band")]
     assert len(warning) == 1 and what in warning[0] and "outside" not in warning[0]
     assert "raise f_max (identify's and the chirp's) to 0.59" in warning[0]
 
@@ -149,6 +151,7 @@ def test_demo_off_a_terminal_prints_one_line_per_flight(tmp_path, monkeypatch, c
 @pytest.fixture(scope="module")
 def flight_bag(tmp_path_factory, hummingbird_flight):
     """The flight as a ROS 2 bag: the swing along x, z up (``rosbag.write_bag``)."""
+    pytest.importorskip("rosbags", reason="the [ros] extra is not installed")
     return rosbag.write_bag(tmp_path_factory.mktemp("bag") / "flight",
                             hummingbird_flight.flight_log())
 
@@ -206,7 +209,8 @@ def test_idflight_writes_a_motive_take_that_identifies_as_its_csv(take):
 
 
 @pytest.mark.parametrize("options, named", [
-    (["--quad-body", "quad", "--load-body", "load", "--axis", "z"], "the load swings along x, not z"),
+    (["--quad-body", "quad", "--load-body", "load", "--axis", "z"],
+     "the load swings along x, not z"),
     (["--quad-body", "quad", "--load-body", "quad"], "--quad-body and --load-body are both 'quad'"),
 ])
 def test_a_take_read_along_the_wrong_axis_or_one_body_twice_is_named(options, named, take, capsys):
@@ -300,7 +304,8 @@ def sweep_result():
         delay = 0.005 + 0.001 * s
         records.append({"seed": s, "draws": {"command_link.delay_s": delay,
                                              "cable.length": 1.0 + 0.0005 * ((7 * s) % 11)},
-                        "trackers": {"paper": flight(0.03 if s in (3, 20) else None, s not in (3, 20)),
+                        "trackers": {"paper": flight(0.03 if s in (3, 20) else None,
+                                                     aborted=s not in (3, 20)),
                                      "feedforward": flight(None, aborted=True),
                                      "tvlqr": flight(0.09 - 2.0 * delay),
                                      "replan": flight(0.08 - 0.5 * delay)}})
@@ -320,7 +325,7 @@ def has_data(ax):
             or any(len(c.get_offsets()) for c in ax.collections) or bool(ax.patches))
 
 
-def test_the_sweep_figures_keep_the_legend_off_the_bars_show_n_count_whole_flights_and_fill_every_axes():
+def test_the_sweep_figures_keep_the_legend_off_the_bars_count_n_and_whole_flights_no_empty_axes():
     from quadload_drake.sweep_report import (clearance_vs_draw_figure, least_clearance_histogram,
                                              pass_rate_by_delay_figure)
     result = sweep_result()
@@ -350,6 +355,7 @@ def test_the_sweep_figures_keep_the_legend_off_the_bars_show_n_count_whole_fligh
     assert len(ticks) >= 2 and all(float(v).is_integer() for v in ticks)
     scatter = clearance_vs_draw_figure(result)
     drawn(scatter)
-    assert len(scatter.axes) == 2 and "paper, feedforward: fewer than 3" in scatter._suptitle.get_text()
+    assert len(scatter.axes) == 2
+    assert "paper, feedforward: fewer than 3" in scatter._suptitle.get_text()
     for figure in (fig, hist, scatter):
         assert figure.axes and all(has_data(a) for a in figure.axes)

@@ -84,7 +84,8 @@ def test_the_folder_holds_parameters_records_summary_report_and_figures(inline, 
     out = tmp_path / "A"
     assert cli.main(sweep_args("--out", str(out), "--json", str(tmp_path / "s.json"))) == 0
     names = {p.name for p in out.iterdir()}
-    assert names == {"sweep.json", "world.yaml", RECORDS, PARTS, "summary.json", "sweep.md", *FIGURES}
+    assert names == {"sweep.json", "world.yaml", RECORDS, PARTS, "summary.json", "sweep.md",
+                     *FIGURES}
     summary = json.loads((out / "summary.json").read_text())
     assert summary["trackers"] == json.loads(json_text(sweep_module.summarise(records_of(out), ("paper", "replan"))))
     every = json.loads((tmp_path / "s.json").read_text())  # --json: the summary and the records

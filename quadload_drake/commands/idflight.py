@@ -29,8 +29,8 @@ def run(args):
     check_file(args.csv, "--csv")
     check_file(args.json, "--json")
     check_file(args.motive, "--motive")
-    check_apart({"--csv": args.csv, "--json": args.json, "--bag": args.bag, "--motive": args.motive},
-                {"the world file": args.world})
+    check_apart({"--csv": args.csv, "--json": args.json, "--bag": args.bag,
+                 "--motive": args.motive}, {"the world file": args.world})
     if args.bag is not None:
         from quadload_drake.identification import rosbag
         rosbag.require_rosbags()

@@ -3,8 +3,9 @@
 Trials run on a pool of processes (``--jobs``) or on Dask (``--dask local`` or a scheduler's
 address; the ``[cluster]`` extra). With ``--out DIR`` each record is written to
 ``DIR/records.jsonl`` as it lands, and the report at the end; ``--resume DIR`` runs only the
-trials that folder lacks (a finished folder is left as it is). Exit status 0 once every trial has run (its failures are the sweep's
-findings), 2 bad input (nothing written), 130 interrupted (the records so far kept).
+trials that folder lacks (a finished folder is left as it is). Exit status 0 once every trial
+has run (its failures are the sweep's findings), 2 bad input (nothing written), 130 interrupted
+(the records so far kept).
 """
 
 import json
