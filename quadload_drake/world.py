@@ -4,6 +4,7 @@ Every number of the default world (``World()``, named ``hummingbird``) is docume
 defined, with its source or reasoning. A world file is YAML that overrides any part of it; an
 unknown key, a wrong type or an unphysical value is an :class:`InputError` naming the field.
 Units are SI throughout (m, kg, s, N, rad). Sign convention: see ``systems/plant.py``.
+Worlds are frozen: a changed world is a new one (``replace_field``, ``dataclasses.replace``).
 
 A world file describes the **truth**: what is simulated. Its optional ``lab:`` mapping, with the
 same keys as a world (any subset), holds what the lab **believes** where that differs (a
@@ -12,8 +13,8 @@ are. A :class:`Scenario` carries the two: the plant, the sensors and the link re
 everything on the desktop side (planner, trackers, estimator, verdict) reads ``lab`` only.
 """
 
-import copy
 import dataclasses
+import functools
 import math
 import re
 from pathlib import Path
@@ -41,7 +42,7 @@ TERMINALS = ("paper", "window")                          # x_F: Eq 26, or from t
 INTEGRATORS = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implicit_euler")
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Quadrotor:
     """AscTec Hummingbird class vehicle, planar (roll) model."""
     mass: float = 0.5               # kg: Hummingbird take-off mass with a small battery (the project's vehicle).
@@ -53,7 +54,7 @@ class Quadrotor:
     linear_drag: float = 0.05       # N/(m/s): small translational drag of the frame and rotors.
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Load:
     """Point-mass payload (paper assumption 2) with quadratic air drag."""
     mass: float = 0.07              # kg: ≪ the quad (paper assumption 3); the loads flown, 0.05–0.09 kg.
@@ -63,7 +64,7 @@ class Load:
     air_density: float = 1.2        # kg/m³: indoor air at ~20 °C.
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Cable:
     """Inextensible massless cable attached at the quad's centre (paper assumption 2)."""
     length: float = 1.0             # m: consistent with the paper's y_e(t_F) = 0.6 m and a system
@@ -71,7 +72,7 @@ class Cable:
     restitution: float = 0.0        # -: radial bounce when the cable jerks taut (0 = inelastic).
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class AttitudeLoop:
     """The Hummingbird's onboard roll loop (PD at its own rate) and rotor lag."""
     rate_hz: float = 200.0          # Hz: onboard attitude controller rate (the Hummingbird's runs at
@@ -82,7 +83,7 @@ class AttitudeLoop:
     motor_time_constant: float = 0.02  # s: rotor spin-up lag of small brushless motors.
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class MotionCapture:
     """Vicon-like position measurement of quad and load (paper §IV: 100 Hz)."""
     rate_hz: float = 100.0          # Hz: the paper's VICON rate.
@@ -91,21 +92,21 @@ class MotionCapture:
     seed: int = 1                   # the noise generator's seed (explicit, so flights repeat).
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class CommandLink:
     """Desktop-to-vehicle radio (paper §IV: Zigbee, a command every 0.02 s)."""
     rate_hz: float = 50.0           # Hz: the paper's 0.02 s command period.
     delay_s: float = 0.02           # s: transport delay of the link (paper §IV-C mentions it).
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Hover:
     """Where the vehicle hovers before a manoeuvre."""
     y: float = 0.0                  # m: start point y_0 (paper Eq 25 uses −1, 0, 1 m).
     z: float = 1.5                  # m: cruise altitude; the load hangs 0.5 m above the ground.
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Chirp:
     """The identification excitation, paper Eq 23."""
     amplitude: float = -0.04        # m: deviation from the paper's A = −0.2 m, which at the pendulum
@@ -118,7 +119,7 @@ class Chirp:
     settle: float = 3.0             # s: hover after the chirp (the load is still swinging).
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class PositionGains:
     """Outer-loop PD gains of Eq 18–19 (per axis: K_p in 1/s², K_d in 1/s)."""
     kp_y: float = 9.0               # ω = 3 rad/s, ζ = 0.7: well inside the delayed inner loop.
@@ -127,7 +128,7 @@ class PositionGains:
     kd_z: float = 8.0
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Gust:
     """A horizontal 1−cos wind gust acting on quad and load; zero peak means still air."""
     start: float = 0.0              # s
@@ -135,7 +136,7 @@ class Gust:
     peak_speed: float = 0.0         # m/s along +y
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Window:
     """A wall at y = wall_y, its face of thickness ``thickness``, with a gap (paper Fig 6)."""
     wall_y: float = 2.0             # m: the paper's window position.
@@ -144,7 +145,7 @@ class Window:
     gap_height: float = 1.0         # m: the paper's gap height.
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Mission:
     """The window pass (paper §IV-B/C): schedule, tracker, terminal-state choice and safety."""
     start: float = 3.0              # s: stage I hover before the swing-up (the paper waited 25 s).
@@ -181,7 +182,7 @@ class Mission:
                                     # swept gaps: docs/results/2026-12-16-narrow-windows.md).
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Simulation:
     """Integrator settings (Drake's SimulatorConfig)."""
     integrator: str = "runge_kutta2"  # fixed 5 ms explicit midpoint: within 0.1 mm of a 1e-8-accurate
@@ -191,7 +192,7 @@ class Simulation:
     max_step: float = 0.005         # s: the onboard loop period; steps never span two updates.
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class World:
     """Everything the simulator needs; ``World()`` is the ``hummingbird`` world."""
     gravity: float = GRAVITY
@@ -388,13 +389,34 @@ def validate(world: World) -> World:
     return world
 
 
+@functools.cache
+def _loadable(schema):
+    """A mutable twin of the frozen dataclass ``schema`` (its nested ones too: same names, fields
+    and types), for Drake's YAML reader, which sets a loaded world's fields one by one."""
+    return dataclasses.make_dataclass(schema.__name__, [
+        (f.name, _loadable(f.type) if dataclasses.is_dataclass(f.type) else f.type)
+        for f in dataclasses.fields(schema)])
+
+
+def _as(schema, value):
+    """The dataclass ``value`` as an instance of ``schema``, a dataclass of the same fields
+    (nested ones too); any other value as it is."""
+    if not dataclasses.is_dataclass(value):
+        return value
+    return schema(**{f.name: _as(f.type, getattr(value, f.name))
+                     for f in dataclasses.fields(schema)})
+
+
 def _typed(data, defaults, path, where):
-    """``data`` (a checked mapping) over ``defaults`` as a World."""
+    """``data`` (a checked mapping) over ``defaults`` as a World (read by Drake into the
+    world's mutable twin, then frozen)."""
+    schema = _loadable(World)
     try:
-        return yaml_load_typed(schema=World, data=yaml.safe_dump(data), defaults=copy.deepcopy(defaults),
-                               allow_schema_with_no_yaml=True)
+        loaded = yaml_load_typed(schema=schema, data=yaml.safe_dump(data),
+                                 defaults=_as(schema, defaults), allow_schema_with_no_yaml=True)
     except (RuntimeError, ValueError, TypeError) as e:
         raise InputError(f"world file {path}{where}: {str(e).splitlines()[0]}") from None
+    return _as(World, loaded)
 
 
 # What a lab can believe differently from the truth: its vehicle, the cables and bodies, the

@@ -11,7 +11,7 @@ from quadload_drake.identification_flight import build_identification_flight
 from quadload_drake.loes import Loes
 from quadload_drake.mission import plan_mission, run_mission
 from quadload_drake.systems.motion_capture import tracking_filter
-from quadload_drake.world import (CommandLink, Load, Scenario, World, lab_differences,
+from quadload_drake.world import (CommandLink, Load, MotionCapture, Scenario, World, lab_differences,
                                   load_scenario)
 
 WRONG_LAB = """\
@@ -60,8 +60,8 @@ def test_a_bad_lab_mapping_is_an_input_error_naming_the_field(text, field, tmp_p
 def test_the_desktop_systems_read_the_lab_and_the_vehicle_the_truth():
     """The PD lifts the mass the lab weighed and the estimator is tuned to the noise the lab
     believes; the plant carries the true load and the cameras add the true noise."""
-    truth = World(load=Load(mass=0.09), command_link=CommandLink(delay_s=0.035))
-    truth.motion_capture.noise_std = 0.003
+    truth = World(load=Load(mass=0.09), command_link=CommandLink(delay_s=0.035),
+                  motion_capture=MotionCapture(noise_std=0.003))
     lab = World()
     _, handles = build_identification_flight(Scenario(truth, lab))
     assert handles.controller.command(0.0, 0.0)[0] == pytest.approx(lab.total_mass * lab.gravity)

@@ -26,7 +26,7 @@ from quadload_drake.trackers import tracker_gains
 from quadload_drake.verdict import preflight
 from quadload_drake.window_flight import fly_window
 from quadload_drake.world import TRACKERS
-from quadload_drake.world import Load, Scenario, World
+from quadload_drake.world import CommandLink, Load, MotionCapture, Mission, Scenario, World
 
 NOMINAL_LOES = Loes(K=-1.0, wn=3.13, zeta=0.01)
 
@@ -195,8 +195,7 @@ PLAN = SetpointPlan(np.array([0.0, 1.0]), np.zeros(2), np.zeros(2), np.zeros(2),
 def test_the_pass_ends_in_a_stop(stop_at, swing_deg, decay_s, cause):
     """A pass needs the vehicle at rest within 1.5 m of the wall's far face and the swing under
     10° within 5 s of the pass; the stopping distance, the peak speed and the swing are reported."""
-    world = World()
-    world.mission.start = 0.0
+    world = World(mission=Mission(start=0.0))
     outcome = evaluate_flight(world, settled_record(world, stop_at, swing_deg, decay_s), PLAN)
     after = outcome["after_pass"]
     assert after["stopping_distance_m"] == pytest.approx(stop_at, abs=1e-6)
@@ -272,8 +271,7 @@ def test_an_aborted_flight_reports_no_clearance():
 def test_the_replanning_tracker_holds_under_a_delay_the_lab_does_not_know():
     """60 ms of link delay and capture latency where the lab believes 30 ms: the replanning
     tracker (the default) still passes with margin, at rest in the room beyond the wall."""
-    truth = World()
-    truth.command_link.delay_s, truth.motion_capture.latency_s = 0.04, 0.02
+    truth = World(command_link=CommandLink(delay_s=0.04), motion_capture=MotionCapture(latency_s=0.02))
     result = run_mission(Scenario(truth, World()), trackers=("replan",))
     outcome = result.outcomes["replan"]
     assert World().mission.tracker == "replan"
@@ -295,8 +293,7 @@ def test_the_replanning_trackers_pipeline_timing_is_the_diagrams():
     from quadload_drake.systems.motion_capture import add_delay, add_motion_capture
     from quadload_drake.systems.position_pd import COMMAND_OFFSET_S
     from quadload_drake.trackers import pipeline_timing
-    world = World()
-    world.motion_capture.noise_std = 0.0
+    world = World(motion_capture=MotionCapture(noise_std=0.0))
     age, lead = pipeline_timing(world)
     builder = DiagramBuilder()
     ramp = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(

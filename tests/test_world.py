@@ -1,10 +1,12 @@
 """World files: strict typed loading, and one-line errors with exit status 2 for bad ones."""
 
+import dataclasses
+
 import pytest
 
 from quadload_drake.cli import main
 from quadload_drake.errors import InputError
-from quadload_drake.world import World, load_world, world_to_yaml
+from quadload_drake.world import World, load_scenario, load_world, replace_field, world_to_yaml
 
 
 def test_default_world_is_hummingbird_and_round_trips(tmp_path):
@@ -19,6 +21,27 @@ def test_partial_file_overrides_only_what_it_names(tmp_path):
     world = load_world(path)
     assert world.cable.length == 0.8 and world.load.mass == 0.05
     assert world.quadrotor == World().quadrotor
+
+
+def test_a_loaded_world_is_frozen_and_a_change_is_a_new_world(tmp_path):
+    """The truth and the lab's belief of a file are Worlds of frozen sections (the world's own
+    classes): a change is a copy (``replace_field``), the world it came from stays as it was."""
+    path = tmp_path / "w.yaml"
+    path.write_text("cable: {length: 0.8}\nlab: {load: {mass: 0.05}}\n")
+    scenario = load_scenario(path)
+    for world in (scenario.truth, scenario.lab, World()):
+        assert type(world) is World
+        for field in dataclasses.fields(World):
+            section = getattr(world, field.name)
+            if dataclasses.is_dataclass(field.type):
+                assert type(section) is field.type
+                with pytest.raises(dataclasses.FrozenInstanceError):
+                    setattr(section, dataclasses.fields(section)[0].name, 1.0)
+            with pytest.raises(dataclasses.FrozenInstanceError):
+                setattr(world, field.name, section)
+    longer = replace_field(scenario.truth, "cable.length", 1.0)
+    assert longer.cable.length == 1.0 and scenario.truth.cable.length == 0.8
+    assert longer.load == scenario.truth.load and scenario.lab.load.mass == 0.05
 
 
 BAD = {
