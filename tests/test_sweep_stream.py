@@ -105,14 +105,23 @@ def test_the_draw_figure_names_the_draw_the_clearance_follows(monkeypatch):
     assert "link" in ax.get_title() and "-1.00" in ax.get_title()
 
 
-def test_the_delay_figure_draws_bins_that_all_passed(monkeypatch):
-    """Six of six in a bin: its interval ends at 100 %, never an error bar below zero length."""
+def test_the_delay_figure_draws_bins_that_all_passed():
+    """Six of six in a bin: its point at 100 %, its interval from Wilson's n / (n + z²) for n of
+    n (61.0 %) to 100 % exactly, never an error bar below zero length."""
+    from scipy.stats import norm
     from quadload_drake.sweep_report import pass_rate_by_delay_figure
     records = [{"seed": s, "draws": {"command_link.delay_s": 0.01}, "trackers": {"paper": {
         "passed": True, "refused": False, "aborted": False, "contacts": 0, "cause": None,
         "least_clearance_m": 0.05}}} for s in range(6)]
     summary = sweep_module.summarise(records, ("paper",))
-    pass_rate_by_delay_figure({"trials": 6, "trackers": summary})
+    (ax,) = pass_rate_by_delay_figure({"trials": 6, "trackers": summary}).axes
+    (bars,) = ax.containers
+    point, _, (arms,) = bars.lines
+    (full,) = [i for i, b in enumerate(summary["paper"]["by_total_delay"]) if b["trials"]]
+    assert point.get_xydata().tolist() == [[full, 100.0]]
+    ((x_low, low), (x_high, high)) = arms.get_segments()[0].tolist()
+    assert x_low == x_high == full and len(arms.get_segments()) == 1
+    assert high == 100.0 and low == pytest.approx(100 * 6 / (6 + norm.ppf(0.975) ** 2), rel=1e-9)
 
 
 def test_a_killed_sweep_resumed_has_the_records_of_one_that_ran_through(inline, tmp_path):
