@@ -238,14 +238,24 @@ def test_the_swing_up_starts_on_a_command_tick(tmp_path, capsys):
     assert "whole number of command periods" in capsys.readouterr().err
 
 
-def test_a_negative_number_list_after_an_option_is_its_value():
-    assert cli._values_attached(["plan", "--loes", "-1.35,4.1,0.06", "--y0", "-1", "--json", "-"]) == [
-        "plan", "--loes=-1.35,4.1,0.06", "--y0=-1", "--json", "-"]
+def test_a_negative_number_list_after_an_option_is_its_value(capsys):
+    """``--loes -1.35,4.1,0.06`` (a LOES with K < 0) plans as ``--loes=-1.35,4.1,0.06`` does;
+    argparse alone would read the list as an unknown option."""
+    plans = []
+    for argv in (["--loes", "-1.35,4.1,0.06", "--y0", "-1"], ["--loes=-1.35,4.1,0.06", "--y0=-1"]):
+        assert cli.main(["plan", *argv, "--json", "-"]) == 0
+        plan = json.loads(capsys.readouterr().out)
+        plans.append({k: v for k, v in plan.items() if not k.endswith("_time_s")})
+    assert plans[0] == plans[1] and plans[0]["y0"] == -1.0
 
 
-def test_a_word_after_an_option_that_is_not_a_negative_number_stays_a_word():
+def test_a_word_after_an_option_that_is_not_a_negative_number_stays_a_word(capsys):
+    """``--plot -x.png`` is not joined: argparse reads ``-x.png`` as an option, and says so."""
     argv = ["identify", "log.csv", "--columns", "t=time", "--plot", "-x.png"]
-    assert cli._values_attached(argv) == argv
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(argv)
+    assert exit_.value.code == 2
+    assert "argument --plot: expected one argument" in capsys.readouterr().err
 
 
 def test_the_verbs_and_the_report_choose_no_matplotlib_backend():
