@@ -102,13 +102,18 @@ def test_the_convex_iterations_linearise_drakes_own_collocation_constraint():
     model = transcription.make_model(PAPER_LOES, "pendulum", 1.0)
     rng = np.random.default_rng(7)
     h, X, U = 0.07, rng.normal(scale=0.6, size=(4, 2)), rng.normal(scale=3.0, size=2)
-    d, D = transcription._hermite_simpson(model, np.array([h]), X, U, jacobian=True)
+    z = np.r_[X[:, 0], X[:, 1], U]  # (x_k, x_k+1, u_k, u_k+1): the transcription's knot values
+    trans = transcription.Transcription(model, 2, "scp")
+    trans.set_mesh(h)
+    trans.linearise(z)
+    (rows,) = trans.prog.linear_equality_constraints()  # the collocation rows D z' = D z − d(z)
+    D, rhs = rows.evaluator().GetDenseA(), rows.evaluator().lower_bound()
     dc = DirectCollocation(model.system, model.system.CreateDefaultContext(), 2, h, h)
-    y = dc.prog().generic_constraints()[0].evaluator().Eval(
-        InitializeAutoDiff(np.r_[h, X[:, 0], X[:, 1], U]))  # (h, x_k, x_k+1, u_k, u_k+1)
-    np.testing.assert_allclose(d[:, 0], ExtractValue(y).ravel(), rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(D[0], ExtractGradient(y)[:, [1, 2, 3, 4, 9, 5, 6, 7, 8, 10]],
-                               rtol=1e-12, atol=1e-12)
+    y = dc.prog().generic_constraints()[0].evaluator().Eval(InitializeAutoDiff(np.r_[h, z]))
+    d = ExtractValue(y).ravel()
+    np.testing.assert_allclose(trans.defects(z)[:, 0], d, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(D, ExtractGradient(y)[:, 1:], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(D @ z - rhs, d, rtol=1e-12, atol=1e-12)
 
 
 needs_snopt = pytest.mark.skipif("snopt" not in available_solvers(),
