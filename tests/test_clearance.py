@@ -10,11 +10,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from quadload_drake.systems.clearance import (
-    ClearanceMonitor, _Scene, _box_to_rectangle, _rectangle, body_geometry, clearances,
-    wall_rectangles,
+    ClearanceMonitor, body_geometry, clearance_rates, clearances, wall_rectangles,
 )
 from quadload_drake.systems.plant import hover_state
-from quadload_drake.world import World
+from quadload_drake.world import World, replace_field
 
 WORLD = World()
 WIN, QUAD, R = WORLD.window, WORLD.quadrotor, WORLD.load.radius
@@ -142,7 +141,7 @@ def test_clearance_rate_is_its_time_derivative_along_the_velocities(x):
     behind[:5] -= h * x[5:]
     forward = (clearances(WORLD, ahead) - now) / h
     backward = (now - clearances(WORLD, behind)) / h
-    rates = np.array([body[1] for body in _Scene(WORLD).evaluate(x)])
+    rates = clearance_rates(WORLD, x)
     near_slack = L - x[4] < 1e-3 and (x[4] < L or x[9] < 0.0)   # (going slack, or slack)
     checked = [i for i in range(3) if not (i == 0 and now[0] <= 0.0 and x[7] != 0.0)
                and not (i == 1 and near_slack)]
@@ -150,17 +149,16 @@ def test_clearance_rate_is_its_time_derivative_along_the_velocities(x):
 
 
 def _polyline_to_wall(points):
-    """Exact signed distance of a polyline (n×2) to the wall: the least over its segments (the
-    scene's segment distance, as for a taut cable)."""
-    rects = [_rectangle(*r) for r in wall_rectangles(WIN).values()]
+    """Exact signed distance of a polyline (n×2) to the wall: the least over its segments, each
+    the clearance of a taut cable of its length from its first end to its second."""
     best = math.inf
     for a, b in zip(points[:-1], points[1:]):
-        half = np.linalg.norm(b - a) / 2
-        if half < 1e-12:
+        length = float(np.linalg.norm(b - a))
+        if length < 1e-12:
             continue
-        (cy, cz), (uy, uz) = (a + b) / 2, (b - a) / (2 * half)
-        best = min([best] + [_box_to_rectangle(cy, cz, uy, uz, half, 0.0, rect, math.inf)[0]
-                             for rect in rects])
+        taut = replace_field(WORLD, "cable.length", length)
+        theta = math.atan2(b[0] - a[0], a[1] - b[1])   # the load at a + r (sin θ, −cos θ)
+        best = min(best, clearances(taut, state(*a, theta=theta, r=length))[1])
     return best
 
 

@@ -37,7 +37,7 @@ from pydrake.systems.framework import (
 from quadload_drake.systems.plant import load_position
 
 __all__ = ["BODIES", "EDGES", "wall_faces", "wall_rectangles", "body_geometry", "clearances",
-           "clearance_table", "balancing_shift", "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
+           "clearance_rates", "clearance_table", "balancing_shift", "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
 
 BODIES = ("quad", "cable", "load")
 EDGES = ("lower", "upper")
@@ -284,6 +284,13 @@ class _Scene:
 def clearances(world, x):
     """Signed distances (quad, cable, load) in m of plant state ``x`` to the wall."""
     return np.array([body[0] for body in _Scene(world).evaluate(np.asarray(x, dtype=float))])
+
+
+def clearance_rates(world, x):
+    """Time rates (quad, cable, load) in m/s of the clearances at plant state ``x``, along its
+    velocities (one side's where the clearance has a kink): what the closest-approach witness
+    functions of :class:`ClearanceMonitor` read."""
+    return np.array([body[1] for body in _Scene(world).evaluate(np.asarray(x, dtype=float))])
 
 
 def clearance_table(world, states):
