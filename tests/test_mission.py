@@ -3,6 +3,7 @@ paper's own experiment beside it."""
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred_altitude, plan_stop,
                                              stop_spec)
 from quadload_drake.vehicle import FlightRecord
+from quadload_drake.systems.clearance import BODIES, EDGES, clearance_table
 from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, PASSED, ModeSwitcher
 from quadload_drake.systems.motion_capture import ESTIMATE_NAMES, Estimate
 from quadload_drake.trackers import tracker_gains
@@ -101,16 +103,34 @@ def test_the_cable_never_pushes(demo):
 
 
 def test_paper_experiment_is_flown_whatever_its_verdict(demo):
-    """The paper had no verdict before stage II: its experiment is flown as it was, and
-    reported with the verdict it would have had."""
+    """The paper had no verdict before stage II: its experiment is flown as it was, whole and
+    never aborted, though in the default world the verdict refuses it; it is reported with that
+    verdict, whose rehearsal foresaw the flight's first contact and least clearance."""
     record, outcome = demo.flights[PAPER_BASELINE], demo.outcomes[PAPER_BASELINE]
-    assert record.t[-1] > demo.world.mission.start + 5.0 and not outcome["refused"]
-    assert isinstance(outcome["verdict"]["go"], bool)
+    verdict, rehearsal = outcome["verdict"], outcome["verdict"]["rehearsal"]
+    assert not verdict["go"] and not outcome["refused"] and not outcome["aborted"]
+    assert record.t[-1] == demo.flights[demo.world.mission.tracker].t[-1]  # flown whole
+    assert ABORT not in record.stage and FOLLOW in record.stage
+    first = outcome["contacts"][0]
+    assert (rehearsal["body"], min(rehearsal["by_edge_m"], key=rehearsal["by_edge_m"].get)) == (
+        first["body"], first["edge"])
+    assert rehearsal["least_clearance_m"] == pytest.approx(
+        min(outcome["min_clearance_m"].values()), abs=0.005)  # the lab knows the default world
 
 
 def test_a_baseline_that_fails_names_its_cause(demo):
-    baseline = demo.outcomes[PAPER_BASELINE]
-    assert baseline["passed"] == (baseline["cause"] is None)
+    """The paper's experiment fails in the default world, and its cause names the body, the
+    edge and the time of the flight's first contact, as the recorded states show it: the first
+    sample of that body inside the wall, at that edge, is the first capture frame after it."""
+    record, outcome = demo.flights[PAPER_BASELINE], demo.outcomes[PAPER_BASELINE]
+    assert not outcome["passed"]
+    body, edge, t = re.fullmatch(r"(\w+) hit the (\w+) edge at t = ([0-9.]+) s",
+                                 outcome["cause"]).groups()
+    distance, nearest = clearance_table(demo.world, record.state)
+    i, b = np.argwhere(distance < 0.0)[0]   # the first sample with a body inside the wall
+    assert (BODIES[b], EDGES[nearest[i, b]]) == (body, edge)
+    frame = 1.0 / demo.world.motion_capture.rate_hz
+    assert float(t) - 0.005 <= record.t[i] <= float(t) + frame + 0.005   # (t to 2 decimals)
 
 
 def test_plan_comes_from_the_identified_loes_not_the_truth():
