@@ -342,11 +342,13 @@ def test_an_unavailable_solver_is_not_an_infeasible_window():
     """choose_terminal skips the terminal states no swing reaches (Infeasible), not other errors:
     a planner that cannot run says so instead of "no terminal state is feasible"."""
     from quadload_drake.errors import InputError, Refusal
-    from quadload_drake.mission import _spec
+    from quadload_drake.planning.spec import SwingSpec
     from quadload_drake.planning.terminal import choose_terminal
     world = World()
+    spec = dataclasses.replace(SwingSpec(), x0=[world.hover.y, 0.0, 0.0, 0.0],
+                               cable_length=world.cable.length)  # the paper's, from the hover
     with pytest.raises(InputError, match="solver") as raised:
-        choose_terminal(world, NOMINAL_LOES, _spec(world, PAPER_XF, "window"),
+        choose_terminal(world, NOMINAL_LOES, spec,
                         lambda spec: plan_swing(NOMINAL_LOES, spec, solver="no-such-solver"))
     assert not isinstance(raised.value, Refusal)
 
