@@ -11,8 +11,8 @@ from quadload_drake.identification_flight import build_identification_flight
 from quadload_drake.loes import Loes
 from quadload_drake.mission import plan_mission, run_mission
 from quadload_drake.systems.motion_capture import tracking_filter
-from quadload_drake.world import (CommandLink, Load, MotionCapture, Scenario, World, lab_differences,
-                                  load_scenario)
+from quadload_drake.world import (CommandLink, Load, MotionCapture, Scenario, World,
+                                  lab_differences, load_scenario)
 
 WRONG_LAB = """\
 load: {mass: 0.09}

@@ -291,7 +291,8 @@ def test_an_aborted_flight_reports_no_clearance():
 def test_the_replanning_tracker_holds_under_a_delay_the_lab_does_not_know():
     """60 ms of link delay and capture latency where the lab believes 30 ms: the replanning
     tracker (the default) still passes with margin, at rest in the room beyond the wall."""
-    truth = World(command_link=CommandLink(delay_s=0.04), motion_capture=MotionCapture(latency_s=0.02))
+    truth = World(command_link=CommandLink(delay_s=0.04),
+                  motion_capture=MotionCapture(latency_s=0.02))
     result = run_mission(Scenario(truth, World()), trackers=("replan",))
     outcome = result.outcomes["replan"]
     assert World().mission.tracker == "replan"

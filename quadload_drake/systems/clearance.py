@@ -37,7 +37,8 @@ from pydrake.systems.framework import (
 from quadload_drake.systems.plant import load_position
 
 __all__ = ["BODIES", "EDGES", "wall_faces", "wall_rectangles", "body_geometry", "clearances",
-           "clearance_rates", "clearance_table", "balancing_shift", "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
+           "clearance_rates", "clearance_table", "balancing_shift", "slack_cable_clearance",
+           "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
 
 BODIES = ("quad", "cable", "load")
 EDGES = ("lower", "upper")
