@@ -143,7 +143,8 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
     else:
         try:
             ranked = choose_terminal(world, loes, _spec(world, PAPER_XF, terminal),
-                                     lambda s: plan_swing(loes, s, verify=False),
+                                     lambda s: plan_swing(loes, s, verify=False,
+                                                          closed_form=True),
                                      count=REHEARSED_CANDIDATES)
         except Refusal as refusal:
             return MissionPlan(None, None, math.nan, terminal, math.nan,

@@ -75,6 +75,7 @@ def test_the_desktop_systems_read_the_lab_and_the_vehicle_the_truth():
     assert context.get_discrete_state_vector().size() == 2 * (7 + 1)
 
 
+@pytest.mark.slow
 def test_a_truth_the_lab_does_not_know_reaches_the_plan_only_through_identification():
     """The true load drag ×8, unknown to the lab: the mission's plan is the base lab's plan on
     the LOES identified from that truth, exactly; and the LOES does move a plan."""

@@ -49,6 +49,7 @@ def level_traverse(y0, y1, duration, rate=50.0):
 
 @pytest.mark.skipif("snopt" not in available_solvers(),
                     reason="SNOPT is not available in this Drake build")
+@pytest.mark.slow
 def test_the_missions_own_plan_is_snopts_optimum_without_snopt(demo):
     mp = demo.mission_plan
     snopt = plan_swing(demo.estimate.loes, mp.spec, model="pendulum", solver="snopt",
@@ -57,6 +58,7 @@ def test_the_missions_own_plan_is_snopts_optimum_without_snopt(demo):
     assert mp.plan.cost == pytest.approx(snopt.cost, rel=1e-4)
 
 
+@pytest.mark.slow
 def test_level_flight_without_swing_hits_the_lower_edge(demo):
     """Negative control: at the mission's cruise altitude, flown level with the load hanging
     (the system, 1.08 m tall, is taller than the 1.0 m gap), the load hits the lower edge."""
@@ -68,6 +70,7 @@ def test_level_flight_without_swing_hits_the_lower_edge(demo):
     assert report["contacts"][0]["edge"] == "lower"
 
 
+@pytest.mark.slow
 def test_default_mission_passes_with_margin(demo):
     outcome = demo.default
     assert outcome["passed"], outcome["cause"]
@@ -75,6 +78,7 @@ def test_default_mission_passes_with_margin(demo):
     assert not outcome["contacts"] and not outcome["aborted"]
 
 
+@pytest.mark.slow
 def test_system_hovers_past_the_wall_afterwards(demo):
     hover = demo.default["hover_after"]
     world = demo.world
@@ -82,6 +86,7 @@ def test_system_hovers_past_the_wall_afterwards(demo):
     assert hover["y"] == pytest.approx(world.window.wall_y + world.mission.hover_beyond_m, abs=0.1)
 
 
+@pytest.mark.slow
 def test_cable_events_alternate_from_the_taut_hover(demo):
     """The cable hangs taut at the start: its events go slack, taut, slack, … in time order."""
     events = demo.default["cable_events"]
@@ -89,6 +94,7 @@ def test_cable_events_alternate_from_the_taut_hover(demo):
     assert all(a["t"] < b["t"] for a, b in zip(events, events[1:]))
 
 
+@pytest.mark.slow
 def test_each_cable_event_is_where_the_logged_mode_changes(demo):
     record = demo.flights[demo.world.mission.tracker]
     for event in demo.default["cable_events"]:
@@ -96,10 +102,12 @@ def test_each_cable_event_is_where_the_logged_mode_changes(demo):
         assert bool(record.taut[i]) == (event["to"] == "taut") != bool(record.taut[i - 1])
 
 
+@pytest.mark.slow
 def test_the_cable_never_pushes(demo):
     assert demo.flights[demo.world.mission.tracker].min_tension_n >= 0.0
 
 
+@pytest.mark.slow
 def test_paper_experiment_is_flown_whatever_its_verdict(demo):
     """The paper had no verdict before stage II: its experiment is flown as it was, and
     reported with the verdict it would have had."""
@@ -108,11 +116,13 @@ def test_paper_experiment_is_flown_whatever_its_verdict(demo):
     assert isinstance(outcome["verdict"]["go"], bool)
 
 
+@pytest.mark.slow
 def test_a_baseline_that_fails_names_its_cause(demo):
     baseline = demo.outcomes[PAPER_BASELINE]
     assert baseline["passed"] == (baseline["cause"] is None)
 
 
+@pytest.mark.slow
 def test_plan_comes_from_the_identified_loes_not_the_truth():
     """Change only the truth's dynamics (the load's drag, which no planner input reads): the
     identification sees it, and the plan changes through the identified LOES alone."""
@@ -125,6 +135,7 @@ def test_plan_comes_from_the_identified_loes_not_the_truth():
     assert replanned.cost == pytest.approx(plans[1].cost, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_plan_too_fast_for_the_vehicle_is_refused_before_stage_two(tmp_path):
     """t_F = 2 s needs ~10 m/s² (a 44° tilt); the vehicle tilts 40° at most: the verdict refuses
     it, naming the tilt with its numbers, and ``fly`` exits 3 without flying into the wall."""
@@ -269,6 +280,7 @@ def test_an_aborted_flight_reports_no_clearance():
     assert outcome["aborted"] and outcome["min_clearance_m"] is None and not outcome["passed"]
 
 
+@pytest.mark.slow
 def test_the_replanning_tracker_holds_under_a_delay_the_lab_does_not_know():
     """60 ms of link delay and capture latency where the lab believes 30 ms: the replanning
     tracker (the default) still passes with margin, at rest in the room beyond the wall."""

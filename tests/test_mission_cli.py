@@ -37,6 +37,7 @@ def test_fly_rejects_a_bad_plan(text, tmp_path, capsys):
     assert one_line_error(capsys) and not out.exists()
 
 
+@pytest.mark.slow
 def test_the_readmes_setpoint_file_is_judged_with_tvlqr_where_the_world_flies_replan(tmp_path, capsys):
     """Quick start steps 3 and 4: the world's tracker, replan, re-solves on its own plan's spec,
     which a setpoint file does not carry, so the file is judged (and refused: the paper's x_F
@@ -96,6 +97,7 @@ def test_fly_rejects_an_altitude_that_puts_the_load_below_the_ground(tmp_path, c
 
 
 
+@pytest.mark.slow
 def test_a_demo_that_is_refused_exits_3_and_reports_why(tmp_path):
     """The 0.1 m gap: the demo identifies and plans, refuses before stage II, flies nothing (no
     Fig 8, no replay), and its report says refused with the reason and no clearance."""

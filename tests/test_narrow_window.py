@@ -37,6 +37,7 @@ def narrow():
     return world, chosen, evaluate_flight(world, flight, chosen.plan)
 
 
+@pytest.mark.slow
 def test_a_gap_narrower_than_the_cable_is_planned_and_passed(narrow):
     world, chosen, outcome = narrow
     required = PASS_CLEARANCE_M + world.mission.clearance_allowance_m
@@ -46,6 +47,7 @@ def test_a_gap_narrower_than_the_cable_is_planned_and_passed(narrow):
     assert not outcome["contacts"]
 
 
+@pytest.mark.slow
 def test_the_rehearsal_predicts_the_flight_to_the_noise(narrow):
     """The lab's model is the truth here: the flown least clearance is the rehearsal's within
     a centimetre (the markers' 1 mm noise through the estimator and the tracker)."""
@@ -54,6 +56,7 @@ def test_the_rehearsal_predicts_the_flight_to_the_noise(narrow):
     assert flown == pytest.approx(chosen.verdict.rehearsal.least_clearance_m, abs=0.01)
 
 
+@pytest.mark.slow
 def test_the_rehearsal_is_translation_invariant_in_altitude(narrow):
     """Raising the whole flight by δ moves every state by δ in z and changes nothing else; the
     clearances then change by at most δ (exactly δ where the nearest wall point is on an edge's
@@ -74,6 +77,7 @@ def test_the_rehearsal_is_translation_invariant_in_altitude(narrow):
     assert lowest[1] - lowest[0] == pytest.approx(delta, abs=1e-4)   # (what the ground check uses)
 
 
+@pytest.mark.slow
 def test_a_dive_the_balancing_climb_lifts_off_the_ground_is_taken():
     """0.7 m: the mission takes the 0.5 m dive. Rehearsed from an altitude where that dive brings
     the load 1 cm under the ground margin, it is still taken: the balancing then climbs by more
@@ -93,6 +97,7 @@ def test_a_dive_the_balancing_climb_lifts_off_the_ground_is_taken():
     assert again.lowest_load_m >= GROUND_CLEARANCE_M and again.least_clearance_m >= required
 
 
+@pytest.mark.slow
 def test_the_rehearsal_is_time_invariant_in_its_hover(narrow):
     """A noise-free hover at rest changes nothing: the rehearsal's short stage I gives the
     clearances of the mission's own 3 s one."""
@@ -117,6 +122,7 @@ def test_the_short_hover_and_the_branching_are_used_only_on_their_event_grids():
     assert not on_event_grid(replace_field(world, "attitude_loop.rate_hz", 400.0))
 
 
+@pytest.mark.slow
 def test_flights_branched_before_stage_three_are_the_flights_flown_whole(narrow):
     """One context flown to just before the earliest stage III, cloned and flown on with each
     dive, with or without a slack phase, gives each one's own flight (to the restarted
@@ -138,6 +144,7 @@ def test_flights_branched_before_stage_three_are_the_flights_flown_whole(narrow)
             assert flight.clearance["min_clearance_by_edge_m"][edge] == pytest.approx(least, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_a_stage_three_dive_lowers_the_quads_crossing(narrow):
     """With the altitude reference dropped in stage III the quad crosses lower than the load
     did: the upper edge's clearance grows with the dive, the lower edge's is the load's at its
@@ -149,6 +156,7 @@ def test_a_stage_three_dive_lowers_the_quads_crossing(narrow):
     assert dived.by_edge_m["lower"] == pytest.approx(level.by_edge_m["lower"], abs=5e-3)
 
 
+@pytest.mark.slow
 def test_a_gap_that_cannot_be_passed_is_refused_before_stage_two(tmp_path):
     """0.5 m: the load at the largest swing the cable allows is still too low at its crossing.
     Refused, with the rehearsal's numbers, and ``fly`` exits 3 without flying."""
@@ -187,6 +195,7 @@ def test_a_gap_no_body_fits_is_refused_before_any_plan_is_searched():
     assert "15.0 cm high" in chosen.refusal and "20.0 cm" in chosen.refusal
 
 
+@pytest.mark.slow
 def test_a_pass_that_brings_the_load_near_the_ground_is_refused(tmp_path):
     """The gap 0.3 m up: the load hanging from a quad in the gap is within 10 cm of the ground."""
     world_file, out = tmp_path / "low.yaml", tmp_path / "out.json"

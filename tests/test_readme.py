@@ -13,6 +13,7 @@ def test_readme_has_examples():
     assert len(EXAMPLES) >= 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("index", range(len(EXAMPLES)))
 def test_readme_example_runs(index, capsys):
     exec(compile(EXAMPLES[index], f"README example {index + 1}", "exec"), {})

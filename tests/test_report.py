@@ -16,6 +16,8 @@ from quadload_drake.report import (
 )
 from quadload_drake.world import World
 
+pytestmark = pytest.mark.slow  # a sweep or a whole mission
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 OUTPUTS = ("report.json", "report.md", "fig3.png", "fig7.png", "fig8.png", "pass.png", "idflight.csv",
            "window_flight.csv", "plan.csv", "replay.html", "diagrams/identification_flight.dot")

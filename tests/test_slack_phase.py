@@ -86,6 +86,7 @@ def slack_flights(narrow_plan):
             for slack in (False, True)}
 
 
+@pytest.mark.slow
 def test_a_planned_slack_phase_is_flown_slack(slack_flights):
     """The cable goes slack (a logged cable event) before the planned window, stays slack through
     it, reaches the planned margin in it, and tautens again after it."""
@@ -102,6 +103,7 @@ def test_a_planned_slack_phase_is_flown_slack(slack_flights):
     assert np.min(PlantState(record.state[window].T).r) <= 1.0 - SLACK_MARGIN_M
 
 
+@pytest.mark.slow
 def test_without_a_slack_phase_the_cable_stays_taut(slack_flights):
     """The same swing-up followed on a taut cable: no slack phase, no cable event."""
     record = slack_flights[False]
@@ -109,6 +111,7 @@ def test_without_a_slack_phase_the_cable_stays_taut(slack_flights):
     assert record.taut.all()
 
 
+@pytest.mark.slow
 def test_the_rehearsal_takes_the_slack_phase_when_it_clears_more(narrow_plan):
     """Asked for more than the taut 0.5 m dive can give, the rehearsal takes it after a slack
     phase: the quad crosses lower, and the balancing climb gives the load's edge half of it."""
@@ -121,6 +124,7 @@ def test_the_rehearsal_takes_the_slack_phase_when_it_clears_more(narrow_plan):
     assert chosen.z_cruise > taut.z_cruise + 0.03   # (the climb that trades the quad's margin)
 
 
+@pytest.mark.slow
 def test_the_balancing_climb_goes_as_far_as_its_cap(narrow_plan):
     """Rehearsed 15 cm below its balance, the pass is flown again at the balance with the
     default 1 m cap, and clears as the balanced rehearsal does; with a 10 cm cap it climbs 10 cm."""

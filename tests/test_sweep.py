@@ -181,6 +181,7 @@ def two_trials():
     return run_trial(BASE, 12345, trackers=("paper",)), run_trial(BASE, 12345, trackers=("paper",))
 
 
+@pytest.mark.slow
 def test_a_trial_is_a_pure_function_of_world_and_seed(two_trials):
     first, again = two_trials
     assert first == again
@@ -191,6 +192,7 @@ def test_a_trial_is_a_pure_function_of_world_and_seed(two_trials):
     assert o["least_clearance_m"] == min(o["min_clearance_m"].values())
 
 
+@pytest.mark.slow
 def test_a_trial_names_the_solver_of_its_plan_and_it_is_convex(two_trials):
     planner = two_trials[0]["planner"]
     assert (planner["model"], planner["solver"], planner["method"]) == ("pendulum", "Clarabel",

@@ -13,6 +13,8 @@ pytest.importorskip("distributed", reason='Dask is the optional cluster extra: p
 from quadload_drake import cli, executors  # noqa: E402  (after the skip)
 from quadload_drake.sweep_folder import RECORDS  # noqa: E402
 
+pytestmark = pytest.mark.slow  # a sweep or a whole mission
+
 
 def assert_close(a, b, where="record"):
     """Equal structure, equal strings and flags, numbers equal within 1e-12 (relative or absolute)."""

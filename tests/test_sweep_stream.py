@@ -69,6 +69,7 @@ def wait_for_lines(path, n, process, timeout=120):
     raise AssertionError(f"{path}: fewer than {n} records after {timeout} s")
 
 
+@pytest.mark.slow
 def test_each_record_is_one_line_fsynced_as_it_lands(inline, tmp_path, monkeypatch):
     """At every fsync the file ends on a line boundary, one line longer than at the one before."""
     sizes, real_fsync = [], os.fsync
@@ -80,6 +81,7 @@ def test_each_record_is_one_line_fsynced_as_it_lands(inline, tmp_path, monkeypat
     assert len(ends) == 6 and [s for s in sizes if s in ends] == ends
 
 
+@pytest.mark.slow
 def test_the_folder_holds_parameters_records_summary_report_and_figures(inline, tmp_path):
     out = tmp_path / "A"
     assert cli.main(sweep_args("--out", str(out), "--json", str(tmp_path / "s.json"))) == 0
@@ -115,6 +117,7 @@ def test_the_delay_figure_draws_bins_that_all_passed(monkeypatch):
     pass_rate_by_delay_figure({"trials": 6, "trackers": summary})
 
 
+@pytest.mark.slow
 def test_a_killed_sweep_resumed_has_the_records_of_one_that_ran_through(inline, tmp_path):
     """SIGKILL mid-sweep (the real pool, two workers), a record cut short as a kill mid-write
     leaves it; --resume reads the parameters back, reruns the missing and the cut trial."""
@@ -135,6 +138,7 @@ def test_a_killed_sweep_resumed_has_the_records_of_one_that_ran_through(inline, 
         json.loads((through / "summary.json").read_text())["trackers"]
 
 
+@pytest.mark.slow
 def test_sigint_exits_130_keeping_the_records_so_far(tmp_path):
     out = tmp_path / "A"
     process = child(sweep_args("--jobs", "2", "--out", str(out), trials=40), tmp_path)
@@ -180,6 +184,7 @@ def test_out_on_a_folder_with_something_in_it_is_refused_not_overwritten(tmp_pat
     assert [p.name for p in folder.iterdir()] == ["records.jsonl"] and (folder / RECORDS).read_text() == "mine\n"
 
 
+@pytest.mark.slow
 def test_resume_on_records_of_another_sweep_is_bad_input(inline, tmp_path, capsys):
     out = tmp_path / "A"
     assert cli.main(sweep_args("--out", str(out), trials=2)) == 0

@@ -93,15 +93,18 @@ def sweep_tf(loes, spec, tfs, solver="clarabel", knots=None):
     return np.array(costs)
 
 
-def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, verify=True
-               ) -> SwingPlan:
+def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, verify=True,
+               closed_form=False) -> SwingPlan:
     """Plan the minimum-∫ÿ_Q² swing-up (Eq 21–22) from x0 to x_F (Eq 25–29) on ``loes``.
 
     model: "loes" (Eq 9) or "pendulum" (Eq 7, started from the LOES plan);
     solver: default "clarabel" (the LOES: one convex QP; the pendulum: sequential convex
     programming); "osqp" the same; "snopt", "ipopt", "nlopt" the NLP of the same transcription;
     knots: default one per 0.3 rad of ω_n t (the LOES's swing phase);
-    verify: simulate the result (terminal error, bound violation).
+    verify: simulate the result (terminal error, bound violation);
+    closed_form: on the LOES, the QP's optimum from its KKT conditions where they settle with no
+    input bound active (the plan's solver is then "closed form"; else ``solver`` solves it):
+    the same optimum to the solver's tolerance, for the many plans of a search.
     A free t_F (spec.tf_min < spec.tf_max) minimises ∫u² + time_cost·t_F by a grid then a
     bounded Brent search over t_F, each a fixed-t_F program. Infeasible: :class:`InputError`.
     """
@@ -110,12 +113,12 @@ def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, ver
     level = drake_log.level                 # reported in the plan or the error instead
     drake_log.setLevel(logging.WARNING)
     try:
-        return _plan(loes, spec, model, solver, knots, verify)
+        return _plan(loes, spec, model, solver, knots, verify, closed_form)
     finally:
         drake_log.setLevel(level)
 
 
-def _plan(loes, spec, model, solver, knots, verify):
+def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
     if model not in MODELS:
         raise InputError(f"unknown model '{model}' (known: {', '.join(MODELS)})")
     solver = (solver or "clarabel").lower()
@@ -150,7 +153,8 @@ def _plan(loes, spec, model, solver, knots, verify):
             source = warm if previous is None else previous
             guess = knot_guess(source.loes_state,
                                lambda t: source.input_trajectory.vector_values(t)[0])
-        result, t_solve, scp_iterations, outcome = trans.solve(solver_obj, options, guess)
+        result, t_solve, scp_iterations, outcome = trans.solve(solver_obj, options, guess,
+                                                               closed_form)
         if scp_iterations is not None:
             iterations += scp_iterations
         solve_time += t_solve

@@ -13,9 +13,12 @@ import time
 from typing import Callable, Optional
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse
+import scipy.sparse.linalg
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.planning import DirectCollocation
+from pydrake.solvers import SolutionResult
 from pydrake.trajectories import PiecewisePolynomial
 
 from quadload_drake.planning.pendulum import from_loes_state, pendulum_for, to_loes_state
@@ -31,6 +34,7 @@ NLP_ROUNDS = 4      # the same on Eq 7 (NLP or SCP): there the interpolant's pea
                     # the verification's simulated violation is what the plan reports
 NEAR_ACTIVE = 1e-3  # m, m/s, m/s²: how close to a bound a local maximum is cut along with it
 MAX_ROUNDS = 30     # solves per t_F (the first one and its refinements)
+HULL_MARGIN = 1e-9  # m, m/s, m/s²: round-off allowed between a cubic's samples and its hull
 KINK_TOLERANCE = 1e-6  # m/s² (m, m/s): an input (a state) this close to its bound is on it
 CACHE_SIZE = 16     # transcriptions kept (one per model, LOES, cable, knot count and program)
 # Sequential convex programming on Eq 7 (the pendulum with a convex solver):
@@ -170,7 +174,7 @@ class Transcription:
         if kind != "nlp":
             for binding in list(prog.generic_constraints()):
                 prog.RemoveConstraint(binding)
-            m, columns = 4 * (knots - 1), np.array([self._columns(k) for k in range(knots - 1)])
+            m, columns = 4 * (knots - 1), self._columns(np.arange(knots - 1))
             rows = np.repeat(np.arange(m).reshape(-1, 4, 1), 10, axis=2).ravel()
             cols = np.repeat(columns[:, None, :], 4, axis=1).ravel()
             pattern = scipy.sparse.csc_matrix((np.arange(1.0, rows.size + 1), (rows, cols)),
@@ -184,6 +188,9 @@ class Transcription:
             self._slack_box = prog.AddBoundingBoxConstraint(0.0, 0.0, self._slack)
             prog.AddLinearCost(np.full(2 * SCP_CUT_SLACK, SCP_PENALTY), 0.0, self._slack)
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
+        self._cuts_pending = []  # linear cuts not yet given to the program, a list a round
+        self._active = []        # the closed form's active cuts: (row, side)
+        self._condensed = None
         self.h = self.spec = None
         self._xu_index = prog.FindDecisionVariableIndices(self._xu)
         if kind == "scp":
@@ -226,7 +233,7 @@ class Transcription:
         if self.h is not None and np.array_equal(h, self.h):  # the numbers are in place
             self.add_cuts(cuts)
             return
-        self.h = h
+        self.h, self._condensed = h, None
         self._h_box.evaluator().set_bounds(h, h)
         self._cost.evaluator().UpdateCoefficients(2 * foh_square_form(h), np.zeros(n))
         if self.kind == "qp":  # exact: the LOES's defects are linear and vanish at zero
@@ -269,6 +276,7 @@ class Transcription:
         A = scipy.sparse.csc_matrix((D.ravel()[order], indices, indptr), shape=shape)
         rhs = A @ z - d.T.ravel()
         self._dynamics.evaluator().UpdateCoefficients(A, rhs)
+        self._dynamics_rows = A
         if self.kind == "scp" and self.cuts:
             self._linearise_cuts(z)
 
@@ -281,21 +289,26 @@ class Transcription:
         return foh_square_integral(self.h, Uk)
 
     def _columns(self, k):
-        """Columns in the (x, u) ordering of (x_k, u_k, x_{k+1}, u_{k+1})."""
+        """Columns in the (x, u) ordering of (x_k, u_k, x_{k+1}, u_{k+1}) (k an int, or an
+        array of them: a row each)."""
         n = 4 * self.knots
-        return np.r_[4 * k:4 * k + 4, n + k, 4 * k + 4:4 * k + 8, n + k + 1]
+        base = np.array([0, 1, 2, 3, n, 4, 5, 6, 7, n + 1])
+        return base + np.multiply.outer(k, [4, 4, 4, 4, 1, 4, 4, 4, 4, 1])
 
-    def interpolant(self, Xk, Uk, s):
-        """The ``COMPONENTS`` of the collocation trajectory at fractions s of each interval.
+    def interpolant(self, Xk, Uk, s, intervals=slice(None)):
+        """The ``COMPONENTS`` of the collocation trajectory at fractions s of each interval (or
+        of the ``intervals``, indices).
 
-        Xk (4 × N) and Uk (N) are knot values; returns (6, N−1, len(s)).
+        Xk (4 × N) and Uk (N) are knot values; returns (6, N−1 or len(intervals), len(s)).
         """
         F = self.model.derivatives(Xk, Uk)
-        P = np.stack([Xk[:, :-1], self.h * F[:, :-1], Xk[:, 1:], self.h * F[:, 1:]], axis=-1)
+        start, end = np.arange(self.knots - 1)[intervals], np.arange(1, self.knots)[intervals]
+        h = self.h[intervals]
+        P = np.stack([Xk[:, start], h * F[:, start], Xk[:, end], h * F[:, end]], axis=-1)
         states = P @ _hermite_basis(s).T
         states = self.model.to_loes(states.reshape(4, -1)).reshape(states.shape)
-        u = Uk[:-1, None] * (1 - s) + Uk[1:, None] * s
-        return np.einsum("ci,i...->c...", COMPONENTS, np.concatenate([states, u[None]]))
+        u = Uk[start, None] * (1 - s) + Uk[end, None] * s
+        return np.tensordot(COMPONENTS, np.concatenate([states, u[None]]), axes=1)
 
     def _cut_value(self, z, k, s, i):
         """Cut (k, s, i) from z = (x_k, u_k, x_{k+1}, u_{k+1}), float or AutoDiffXd."""
@@ -317,7 +330,7 @@ class Transcription:
         return np.where((i == INPUT)[:, None], foh, state)
 
     def _cut_matrix(self, rows, cuts):
-        cols = np.array([self._columns(k) for k, _, _ in cuts])
+        cols = self._columns(np.array([k for k, _, _ in cuts]))
         return scipy.sparse.csc_matrix(
             (rows.ravel(), (np.repeat(np.arange(len(cuts)), 10), cols.ravel())),
             shape=(len(cuts), len(self._xu)))
@@ -353,6 +366,7 @@ class Transcription:
         for binding in self._cut_bindings + ([self._cut_linear] if self._cut_linear else []):
             self.prog.RemoveConstraint(binding)
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
+        self._cuts_pending, self._active = [], []
         if self.kind == "scp":
             self._slack_box.evaluator().set_bounds(np.zeros(2 * SCP_CUT_SLACK),
                                                    np.zeros(2 * SCP_CUT_SLACK))
@@ -363,11 +377,8 @@ class Transcription:
         if not cuts:
             return
         self.cuts += cuts
-        if self.model.AB is not None:
-            i_s = [i for _, _, i in cuts]
-            self._cut_bindings.append(self.prog.AddLinearConstraint(
-                self._cut_matrix(self._cut_rows(cuts), cuts), self.lo[i_s], self.hi[i_s],
-                self._xu))
+        if self.model.AB is not None:  # (given to the program when it is next solved by Drake)
+            self._cuts_pending.append(cuts)
             return
         if self.kind == "scp":
             if self._cut_linear is not None:  # the number of rows changes: a new constraint
@@ -385,12 +396,18 @@ class Transcription:
         if no bound is broken by more than CUT_TOLERANCE, else every local maximum of the excess
         over a bound that comes within NEAR_ACTIVE of it (so that one round usually settles a
         bound arc), less the cuts the program has already (the same row twice makes the QP
-        degenerate: Clarabel then stops short, "AlmostSolved", its input off the bound it is on)."""
-        m = max(1, math.ceil(np.max(self.h) / GRID_STEP))
-        values = self.interpolant(Xk, Uk, np.arange(m + 1) / m)[..., :-1]  # (6, N−1, m)
+        degenerate: Clarabel then stops short, "AlmostSolved", its input off the bound it is on).
+        Only the intervals that can come within NEAR_ACTIVE of a bound are sampled, and their
+        neighbours (``_near_bounds``): elsewhere no sample is a peak or beyond a bound."""
+        m, n = max(1, math.ceil(np.max(self.h) / GRID_STEP)), self.knots - 1
+        near = self._near_bounds(Xk, Uk)
+        values = self.interpolant(Xk, Uk, np.arange(m + 1) / m, near)[..., :-1]
+        excess = np.full((len(COMPONENTS), n, m), -np.inf)
+        excess[:, near] = np.maximum(values - self.hi[:, None, None],
+                                     self.lo[:, None, None] - values)
         last = COMPONENTS @ np.r_[self.model.to_loes(Xk[:, -1]), Uk[-1]]
-        values = np.concatenate([values.reshape(len(COMPONENTS), -1), last[:, None]], 1)
-        excess = np.maximum(values - self.hi[:, None], self.lo[:, None] - values)
+        excess = np.concatenate([excess.reshape(len(COMPONENTS), -1),
+                                 np.maximum(last - self.hi, self.lo - last)[:, None]], 1)
         if excess.max() <= CUT_TOLERANCE:
             return []
         padded = np.pad(excess, ((0, 0), (1, 1)), constant_values=-np.inf)
@@ -401,6 +418,28 @@ class Transcription:
         have = set(self.cuts)  # a cut the solver already holds to its tolerance is not a new one
         cuts = [(int(k), float(j / m - k), int(i)) for i, j, k in zip(i_s, j_s, k_s)]
         return [cut for cut in cuts if cut not in have]
+
+    def _near_bounds(self, Xk, Uk):
+        """The intervals (indices) whose trajectory may come within NEAR_ACTIVE of a bound, and
+        their neighbours; every interval for a nonlinear model. A cubic lies in the hull of its
+        Bézier points x_k, x_k + h ẋ_k/3, x_{k+1} − h ẋ_{k+1}/3, x_{k+1} (the input in its two
+        knots'), so an interval whose hull stays NEAR_ACTIVE (and HULL_MARGIN for round-off)
+        inside the bounds has no sample nearer."""
+        n = self.knots - 1
+        if self.model.AB is None:
+            return np.arange(n)
+        F, h = self.model.derivatives(Xk, Uk), self.h
+        points = np.stack([Xk[:, :-1], Xk[:, :-1] + h * F[:, :-1] / 3,
+                           Xk[:, 1:] - h * F[:, 1:] / 3, Xk[:, 1:]], axis=-1)  # (4, N−1, 4)
+        u = np.stack([Uk[:-1], Uk[:-1], Uk[1:], Uk[1:]], axis=-1)
+        hull = np.tensordot(COMPONENTS, np.concatenate([points, u[None]]), axes=1)
+        excess = np.maximum(hull.max(axis=2) - self.hi[:, None],
+                            self.lo[:, None] - hull.min(axis=2)).max(axis=0)
+        hot = excess > -NEAR_ACTIVE - HULL_MARGIN
+        near = hot.copy()
+        near[1:] |= hot[:-1]
+        near[:-1] |= hot[1:]
+        return np.flatnonzero(near)
 
     def corners(self, z):
         """Where the optimal input has a kink the first-order hold can only turn at a knot:
@@ -422,22 +461,38 @@ class Transcription:
 
     def _solve_once(self, solver, options, guess):
         start = time.perf_counter()
+        for cuts in self._cuts_pending:  # the linear cuts added since the last solve
+            i_s = [i for _, _, i in cuts]
+            self._cut_bindings.append(self.prog.AddLinearConstraint(
+                self._cut_matrix(self._cut_rows(cuts), cuts), self.lo[i_s], self.hi[i_s],
+                self._xu))
+        self._cuts_pending = []
         for option in options:
             result = solver.Solve(self.prog, guess, option)
             if result.is_success():
                 break
         return result, time.perf_counter() - start
 
-    def solve(self, solver, options, guess=None):
+    def solve(self, solver, options, guess=None, closed_form=False):
         """Solve, add cuts where bounds break, solve again until none do.
 
         Returns (result, solve time, SCP iterations or None, outcome: see ``_scp``). ``options``: solver
         options to try in turn while a round fails; ``guess``: all decision variables (the SCP
-        starts from its knot values).
+        starts from its knot values). The QP's rounds are found first by its closed form
+        (``closed_form_rounds``), then solved by ``solver`` on the cuts found (one solve where
+        the closed form's rounds hold: the same program as round after round); with
+        ``closed_form`` the closed form's optimum is the result where it settles
+        (:class:`ClosedFormResult`).
         """
         if self.kind == "scp":
             return self._scp(solver, options, guess)
         solve_time = 0.0
+        if self.kind == "qp":
+            start = time.perf_counter()
+            z = self.closed_form_rounds(inputs_on_bounds=closed_form)
+            solve_time = time.perf_counter() - start
+            if closed_form and z is not None:
+                return ClosedFormResult(z, self), solve_time, None, "converged"
         for _ in range(MAX_ROUNDS if self.kind == "qp" else NLP_ROUNDS):
             result, t = self._solve_once(solver, options, guess)
             solve_time += t
@@ -449,6 +504,59 @@ class Transcription:
             self.add_cuts(cuts)
             guess = result.GetSolution()
         return result, solve_time, None, "converged"
+
+    def _condense(self):
+        """(Z0, Zu): the knot values z = Z0 x_0 + Zu u on this mesh, every collocation row
+        solved for x_1 … x_{N−1} (the LOES's are linear, block bidiagonal in the states)."""
+        if self._condensed is None:
+            n, A = self.knots, self._dynamics_rows
+            lu = scipy.sparse.linalg.splu(A[:, 4:4 * n].tocsc())
+            rest = -lu.solve(np.hstack([A[:, :4].toarray(), A[:, 4 * n:].toarray()]))
+            Z0 = np.vstack([np.eye(4), rest[:, :4], np.zeros((n, 4))])
+            Zu = np.vstack([np.zeros((4, n)), rest[:, 4:], np.eye(n)])
+            h = self.h  # 2 × the FOH cost's tridiagonal form, banded (upper)
+            Q = 2 * np.vstack([np.r_[0.0, h / 6], (np.r_[h, 0.0] + np.r_[0.0, h]) / 3])
+            self._condensed = Z0, Zu, Q
+        return self._condensed
+
+    def closed_form(self, inputs_on_bounds=False):
+        """The QP's optimum z on the current cuts, from its KKT conditions on an active set of
+        them (``active_set_qp``); None where that does not settle (a degenerate or infeasible
+        program) or, unless ``inputs_on_bounds``, where an input bound is active (there the
+        input is flat on its bound, its samples tie to round-off and where they peak, so which
+        cuts the next round adds, is the solver's noise: the solver decides)."""
+        Z0, Zu, Q = self._condense()
+        n = self.knots
+        x0 = np.asarray(self._x0_box.evaluator().lower_bound())
+        xf = np.asarray(self._xf_box.evaluator().lower_bound())
+        end = slice(4 * (n - 1), 4 * n)
+        C, lo, hi = np.zeros((0, n)), np.zeros(0), np.zeros(0)
+        if self.cuts:  # each cut's row over its interval's (x_k, u_k, x_{k+1}, u_{k+1})
+            rows = self._cut_rows(self.cuts)
+            cols = self._columns(np.array([k for k, _, _ in self.cuts]))
+            C = np.einsum("cj,cjn->cn", rows, Zu[cols])
+            shift = np.einsum("cj,cj->c", rows, (Z0 @ x0)[cols])
+            i_s = [i for _, _, i in self.cuts]
+            lo, hi = self.lo[i_s] - shift, self.hi[i_s] - shift
+        u, active = active_set_qp(Q, Zu[end], xf - Z0[end] @ x0, C, lo, hi, self._active)
+        if u is None or not inputs_on_bounds and any(self.cuts[row][2] == INPUT
+                                                     for row, _ in active):
+            return None
+        self._active = active
+        return Z0 @ x0 + Zu @ u
+
+    def closed_form_rounds(self, inputs_on_bounds=False):
+        """``closed_form`` and the cuts its optimum calls for, round after round until none
+        does (the knot values), or None where a round does not settle (its cuts are kept)."""
+        for _ in range(MAX_ROUNDS):
+            z = self.closed_form(inputs_on_bounds)
+            if z is None:
+                return None
+            cuts = self.new_cuts(*self.split(z))
+            if not cuts:
+                return z
+            self.add_cuts(cuts)
+        return None
 
     def _merit(self, z):
         """∫u² + μ (‖defects‖₁ + the cuts' excess over their bounds)."""
@@ -516,6 +624,83 @@ class Transcription:
             if kept or self.cuts and self._cut_linear is None:
                 self.linearise(z)
         return accepted or result, solve_time, iteration, "iterations"
+
+
+ACTIVE_SET_ITERATIONS = 60  # changes of the active set before the closed form gives up
+FEASIBILITY = 1e-9          # m, m/s, m/s²: a row this far beyond its bound is broken
+DUAL_TOLERANCE = 1e-12      # a multiplier of the wrong sign beyond this leaves the active set
+
+
+def active_set_qp(Q, E, e, C, lo, hi, start=()):
+    """min ½ uᵀQu s.t. E u = e, lo ≤ C u ≤ hi, Q positive definite and tridiagonal (a banded
+    (2, n) array, upper form): the KKT conditions on an active set of the rows, u = −Q⁻¹Aᵀλ with
+    A Q⁻¹ Aᵀ λ = −b (A, b: E, e and the active rows at their bounds), the set grown by the most
+    broken row and shrunk by a multiplier of the wrong sign until the optimum is feasible and
+    every multiplier has its sign (then it is the global optimum), from the active rows
+    ``start`` ((row, side) pairs, side +1 upper, −1 lower: a neighbouring problem's). Returns
+    (u, the active (row, side) pairs), or (None, None) if that does not happen in
+    ACTIVE_SET_ITERATIONS changes, or an active set is singular."""
+    m = E.shape[0]
+    A = np.vstack([E, C])
+    Y = scipy.linalg.solveh_banded(Q, A.T)  # Q⁻¹ [Eᵀ Cᵀ]
+    active, sides = [row for row, _ in start], [side for _, side in start]
+    for _ in range(ACTIVE_SET_ITERATIONS):
+        rows = list(range(m)) + [m + row for row in active]
+        b = np.array(list(e) + [hi[row] if side > 0 else lo[row]
+                                for row, side in zip(active, sides)])
+        try:
+            lam = np.linalg.solve(A[rows] @ Y[:, rows], -b)
+        except np.linalg.LinAlgError:
+            return None, None
+        u = -Y[:, rows] @ lam
+        multipliers = lam[m:] * np.array(sides)
+        if multipliers.size and multipliers.min() < -DUAL_TOLERANCE:
+            drop = int(np.argmin(multipliers))
+            del active[drop], sides[drop]
+            continue
+        v = C @ u
+        excess = np.maximum(v - hi, lo - v)
+        excess[active] = -np.inf
+        if not excess.size or excess.max() <= FEASIBILITY:
+            return u, list(zip(active, sides))
+        worst = int(np.argmax(excess))
+        active.append(worst)
+        sides.append(1.0 if v[worst] > hi[worst] else -1.0)
+    return None, None
+
+
+class ClosedFormResult:
+    """A QP's optimum from its closed form (``Transcription.closed_form``), read as Drake's
+    MathematicalProgramResult is read here."""
+
+    class _Id:
+        def name(self):
+            return "closed form"
+
+    def __init__(self, z, trans):
+        self._x = trans.guess(z)
+        self._cost = trans.cost(trans.split(z)[1])
+
+    def is_success(self):
+        return True
+
+    def get_x_val(self):
+        return self._x
+
+    def GetSolution(self):
+        return self._x
+
+    def get_optimal_cost(self):
+        return self._cost
+
+    def get_solver_id(self):
+        return self._Id()
+
+    def get_solution_result(self):
+        return SolutionResult.kSolutionFound
+
+    def get_solver_details(self):
+        return None
 
 
 _TRANSCRIPTIONS = {}

@@ -5,6 +5,7 @@ linear function of (x_k, u_k, u_{k+1}), from the matrix exponential of the augme
 d/dt (x, u, u̇) = (A x + B u, u̇, 0).
 """
 
+import functools
 import math
 
 import numpy as np
@@ -39,9 +40,11 @@ def _exponential(M, tau):
     return DiscreteTimeApproximation(system, tau).A()
 
 
-def _substep_maps(M, n, h, m):
+@functools.lru_cache(maxsize=64)
+def _substep_maps(loes, h, m):
     """Maps of x(t_k + τ) from (x_k, u_k, u_{k+1}) at τ = h/m, 2h/m, …, h:
-    e^{M jτ} = (e^{Mτ})^j, one exponential."""
+    e^{M jτ} = (e^{Mτ})^j, one exponential (kept for the next plan on the same mesh)."""
+    M, n = _augmented(loes.A, loes.B), loes.A.shape[0]
     step = _exponential(M, h / m)
     powers = [step]
     for _ in range(m - 1):
@@ -59,9 +62,10 @@ def simulate_loes(loes, knot_times, u_knots, x0, max_step=GRID_STEP):
     u = np.asarray(u_knots, dtype=float).ravel()
     steps = np.diff(knot_times)
     m = max(1, math.ceil(steps.max() / max_step - 1e-9))
-    M, n = _augmented(loes.A, loes.B), loes.A.shape[0]
+    n = loes.A.shape[0]
     keys = np.round(steps / steps.max(), 9)  # equal steps, up to the knot times' round-off
-    maps = {key: _substep_maps(M, n, steps[np.argmax(keys == key)], m) for key in set(keys)}
+    maps = {key: _substep_maps(loes, float(steps[np.argmax(keys == key)]), m)
+            for key in set(keys)}
     pairs = np.stack([u[:-1], u[1:]])  # (2, N−1): (u_k, u_{k+1})
     drive = {key: E[-1][:, n:] @ pairs for key, E in maps.items()}
     x, knots = np.asarray(x0, dtype=float), []
@@ -72,7 +76,7 @@ def simulate_loes(loes, knot_times, u_knots, x0, max_step=GRID_STEP):
     sub = np.empty((len(keys), m, n))
     for key, E in maps.items():
         rows = keys == key
-        sub[rows] = np.einsum("mij,kj->kmi", E, Z[rows])
+        sub[rows] = (Z[rows] @ E.reshape(m * n, -1).T).reshape(-1, m, n)
     t = knot_times[:-1, None] + steps[:, None] * (np.arange(1, m + 1) / m)
     return (np.r_[knot_times[0], t.ravel()],
             np.column_stack([np.asarray(x0, float), sub.reshape(-1, n).T]))
