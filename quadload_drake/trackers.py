@@ -15,6 +15,7 @@ Every tracker's numbers are the lab's: its gains, its delays, its identified LOE
 """
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -48,14 +49,22 @@ def tracker_gains(world, loes, tf, tracker):
     if tracker != "tvlqr":
         constant = (k.kp_y, k.kd_y, 0.0, 0.0)
         return lambda tau: constant
+    K = _tvlqr_gains(loes, tf)
+    return lambda tau: K.value(min(max(tau, 0.0), tf))[0]
+
+
+@functools.lru_cache(maxsize=8)
+def _tvlqr_gains(loes, tf):
+    """K(t) of the finite-horizon LQR on the LOES over [0, t_F] (Drake's
+    ``FiniteHorizonLinearQuadraticRegulator``), computed once per LOES and t_F: the rehearsal's
+    replanning tracker and the tvlqr flights of a mission share it."""
     system = loes.linear_system()
     context = system.CreateDefaultContext()
     system.get_input_port().FixValue(context, [0.0])
     options = FiniteHorizonLinearQuadraticRegulatorOptions()
     options.Qf = LQR_QF
-    result = FiniteHorizonLinearQuadraticRegulator(system, context, 0.0, tf, LQR_Q, LQR_R, options)
-    K = result.K
-    return lambda tau: K.value(min(max(tau, 0.0), tf))[0]
+    return FiniteHorizonLinearQuadraticRegulator(system, context, 0.0, tf, LQR_Q, LQR_R,
+                                                 options).K
 
 
 STOP_R = np.array([[4.0]])  # the stop's input weight: four times the tracker's, so that its loop

@@ -397,11 +397,27 @@ class Transcription:
         over a bound that comes within NEAR_ACTIVE of it (so that one round usually settles a
         bound arc), less the cuts the program has already (the same row twice makes the QP
         degenerate: Clarabel then stops short, "AlmostSolved", its input off the bound it is on).
-        Only the intervals that can come within NEAR_ACTIVE of a bound are sampled, and their
-        neighbours (``_near_bounds``): elsewhere no sample is a peak or beyond a bound."""
+        Only the intervals that can break a bound are sampled to see whether any does, then
+        those that can come within NEAR_ACTIVE of one and their neighbours (``_hull_excess``):
+        elsewhere no sample is beyond a bound or a peak."""
         m, n = max(1, math.ceil(np.max(self.h) / GRID_STEP)), self.knots - 1
-        near = self._near_bounds(Xk, Uk)
-        values = self.interpolant(Xk, Uk, np.arange(m + 1) / m, near)[..., :-1]
+        s = np.arange(m + 1) / m
+        bound = self._hull_excess(Xk, Uk)
+        if bound is not None:
+            hot = np.flatnonzero(bound > CUT_TOLERANCE - HULL_MARGIN)
+            values = self.interpolant(Xk, Uk, s, hot)
+            if np.max(np.maximum(values - self.hi[:, None, None],
+                                 self.lo[:, None, None] - values), initial=-np.inf) \
+                    <= CUT_TOLERANCE:
+                return []
+            hot = bound > -NEAR_ACTIVE - HULL_MARGIN
+            near = hot.copy()
+            near[1:] |= hot[:-1]
+            near[:-1] |= hot[1:]
+            near = np.flatnonzero(near)
+        else:
+            near = np.arange(n)
+        values = self.interpolant(Xk, Uk, s, near)[..., :-1]
         excess = np.full((len(COMPONENTS), n, m), -np.inf)
         excess[:, near] = np.maximum(values - self.hi[:, None, None],
                                      self.lo[:, None, None] - values)
@@ -419,27 +435,20 @@ class Transcription:
         cuts = [(int(k), float(j / m - k), int(i)) for i, j, k in zip(i_s, j_s, k_s)]
         return [cut for cut in cuts if cut not in have]
 
-    def _near_bounds(self, Xk, Uk):
-        """The intervals (indices) whose trajectory may come within NEAR_ACTIVE of a bound, and
-        their neighbours; every interval for a nonlinear model. A cubic lies in the hull of its
-        Bézier points x_k, x_k + h ẋ_k/3, x_{k+1} − h ẋ_{k+1}/3, x_{k+1} (the input in its two
-        knots'), so an interval whose hull stays NEAR_ACTIVE (and HULL_MARGIN for round-off)
-        inside the bounds has no sample nearer."""
-        n = self.knots - 1
+    def _hull_excess(self, Xk, Uk):
+        """A bound on each interval's excess over the bounds (N−1; None for a nonlinear model):
+        a cubic lies in the hull of its Bézier points x_k, x_k + h ẋ_k/3, x_{k+1} − h ẋ_{k+1}/3,
+        x_{k+1} (the input in its two knots'), so no sample of it is nearer a bound than its hull
+        (to round-off, HULL_MARGIN)."""
         if self.model.AB is None:
-            return np.arange(n)
+            return None
         F, h = self.model.derivatives(Xk, Uk), self.h
         points = np.stack([Xk[:, :-1], Xk[:, :-1] + h * F[:, :-1] / 3,
                            Xk[:, 1:] - h * F[:, 1:] / 3, Xk[:, 1:]], axis=-1)  # (4, N−1, 4)
         u = np.stack([Uk[:-1], Uk[:-1], Uk[1:], Uk[1:]], axis=-1)
         hull = np.tensordot(COMPONENTS, np.concatenate([points, u[None]]), axes=1)
-        excess = np.maximum(hull.max(axis=2) - self.hi[:, None],
-                            self.lo[:, None] - hull.min(axis=2)).max(axis=0)
-        hot = excess > -NEAR_ACTIVE - HULL_MARGIN
-        near = hot.copy()
-        near[1:] |= hot[:-1]
-        near[:-1] |= hot[1:]
-        return np.flatnonzero(near)
+        return np.maximum(hull.max(axis=2) - self.hi[:, None],
+                          self.lo[:, None] - hull.min(axis=2)).max(axis=0)
 
     def corners(self, z):
         """Where the optimal input has a kink the first-order hold can only turn at a knot:
