@@ -188,7 +188,7 @@ class Transcription:
             self._slack_box = prog.AddBoundingBoxConstraint(0.0, 0.0, self._slack)
             prog.AddLinearCost(np.full(2 * SCP_CUT_SLACK, SCP_PENALTY), 0.0, self._slack)
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
-        self._cuts_pending = []  # linear cuts not yet given to the program, a list a round
+        self._cuts_pending = []  # linear cuts not yet given to the program
         self._active = []        # the closed form's active cuts: (row, side)
         self._condensed = None
         self.h = self.spec = None
@@ -378,7 +378,7 @@ class Transcription:
             return
         self.cuts += cuts
         if self.model.AB is not None:  # (given to the program when it is next solved by Drake)
-            self._cuts_pending.append(cuts)
+            self._cuts_pending += cuts
             return
         if self.kind == "scp":
             if self._cut_linear is not None:  # the number of rows changes: a new constraint
@@ -470,12 +470,13 @@ class Transcription:
 
     def _solve_once(self, solver, options, guess):
         start = time.perf_counter()
-        for cuts in self._cuts_pending:  # the linear cuts added since the last solve
+        if self._cuts_pending:  # the linear cuts added since the last solve, in one binding
+            cuts = self._cuts_pending
             i_s = [i for _, _, i in cuts]
             self._cut_bindings.append(self.prog.AddLinearConstraint(
                 self._cut_matrix(self._cut_rows(cuts), cuts), self.lo[i_s], self.hi[i_s],
                 self._xu))
-        self._cuts_pending = []
+            self._cuts_pending = []
         for option in options:
             result = solver.Solve(self.prog, guess, option)
             if result.is_success():

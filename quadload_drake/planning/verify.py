@@ -67,11 +67,12 @@ def simulate_loes(loes, knot_times, u_knots, x0, max_step=GRID_STEP):
     maps = {key: _substep_maps(loes, float(steps[np.argmax(keys == key)]), m)
             for key in set(keys)}
     pairs = np.stack([u[:-1], u[1:]])  # (2, N−1): (u_k, u_{k+1})
-    drive = {key: E[-1][:, n:] @ pairs for key, E in maps.items()}
+    drive = {key: list((E[-1][:, n:] @ pairs).T) for key, E in maps.items()}
+    flow = {key: E[-1][:, :n].copy() for key, E in maps.items()}
     x, knots = np.asarray(x0, dtype=float), []
-    for k, key in enumerate(keys):  # knot to knot, then every substep at once
+    for k, key in enumerate(keys.tolist()):  # knot to knot, then every substep at once
         knots.append(x)
-        x = maps[key][-1][:, :n] @ x + drive[key][:, k]
+        x = flow[key] @ x + drive[key][k]
     Z = np.column_stack([knots, pairs.T])  # (N−1, 6): (x_k, u_k, u_{k+1})
     sub = np.empty((len(keys), m, n))
     for key, E in maps.items():
@@ -89,7 +90,8 @@ def bound_violation(X, U, spec) -> float:
     x_max = np.asarray(spec.x_max)[:, None]
     U = np.asarray(U)
     load_min, load_max = spec.load_range
-    excess = [np.max(X - x_max), np.max(x_min - X),
+    excess = [np.max(X.max(axis=1, keepdims=True) - x_max),
+              np.max(x_min - X.min(axis=1, keepdims=True)),
               np.max(U - spec.u_max), np.max(spec.u_min - U),
               np.max(X[0] + X[2] - load_max), np.max(load_min - X[0] - X[2])]
     return float(max(0.0, *excess))
