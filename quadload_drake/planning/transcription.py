@@ -15,7 +15,6 @@ from typing import Callable, Optional
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-import scipy.sparse.linalg
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.planning import DirectCollocation
 from pydrake.solvers import SolutionResult
@@ -276,7 +275,7 @@ class Transcription:
         A = scipy.sparse.csc_matrix((D.ravel()[order], indices, indptr), shape=shape)
         rhs = A @ z - d.T.ravel()
         self._dynamics.evaluator().UpdateCoefficients(A, rhs)
-        self._dynamics_rows = A
+        self._dynamics_blocks = D
         if self.kind == "scp" and self.cuts:
             self._linearise_cuts(z)
 
@@ -516,14 +515,19 @@ class Transcription:
         return result, solve_time, None, "converged"
 
     def _condense(self):
-        """(Z0, Zu): the knot values z = Z0 x_0 + Zu u on this mesh, every collocation row
-        solved for x_1 … x_{N−1} (the LOES's are linear, block bidiagonal in the states)."""
+        """(Z0, Zu, Q): the knot values z = Z0 x_0 + Zu u on this mesh, each interval's
+        collocation rows D_x x_k + D_u u_k + D_x' x_{k+1} + D_u' u_{k+1} = 0 (the LOES's, linear)
+        solved for x_{k+1} in turn, and the cost's form Q (banded)."""
         if self._condensed is None:
-            n, A = self.knots, self._dynamics_rows
-            lu = scipy.sparse.linalg.splu(A[:, 4:4 * n].tocsc())
-            rest = -lu.solve(np.hstack([A[:, :4].toarray(), A[:, 4 * n:].toarray()]))
-            Z0 = np.vstack([np.eye(4), rest[:, :4], np.zeros((n, 4))])
-            Zu = np.vstack([np.zeros((4, n)), rest[:, 4:], np.eye(n)])
+            n, D = self.knots, self._dynamics_blocks
+            Z0, Zu = np.zeros((5 * n, 4)), np.zeros((5 * n, n))
+            Z0[:4], Zu[4 * n:] = np.eye(4), np.eye(n)
+            for k in range(n - 1):
+                step = -np.linalg.solve(D[k, :, 5:9], np.column_stack([D[k, :, :5], D[k, :, 9]]))
+                Z0[4 * k + 4:4 * k + 8] = step[:, :4] @ Z0[4 * k:4 * k + 4]
+                Zu[4 * k + 4:4 * k + 8] = step[:, :4] @ Zu[4 * k:4 * k + 4]
+                Zu[4 * k + 4:4 * k + 8, k] += step[:, 4]
+                Zu[4 * k + 4:4 * k + 8, k + 1] += step[:, 5]
             h = self.h  # 2 × the FOH cost's tridiagonal form, banded (upper)
             Q = 2 * np.vstack([np.r_[0.0, h / 6], (np.r_[h, 0.0] + np.r_[0.0, h]) / 3])
             self._condensed = Z0, Zu, Q
