@@ -17,7 +17,7 @@ import numpy as np
 from quadload_drake.errors import InputError, Refusal
 from quadload_drake.identification_flight import fly_identification
 from quadload_drake.identification import identify
-from quadload_drake.planning.collocation import plan_swing
+from quadload_drake.planning.collocation import cost_bound, plan_swing
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
 from quadload_drake.systems.clearance import wall_faces
@@ -145,6 +145,7 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
             ranked = choose_terminal(world, loes, _spec(world, PAPER_XF, terminal),
                                      lambda s: plan_swing(loes, s, verify=False,
                                                           closed_form=True),
+                                     cost_bound=lambda s: cost_bound(loes, s),
                                      count=REHEARSED_CANDIDATES)
         except Refusal as refusal:
             return MissionPlan(None, None, math.nan, terminal, math.nan,

@@ -43,13 +43,14 @@ from quadload_drake.planning.transcription import foh_square_form, foh_square_in
 from quadload_drake.planning.verify import bound_violation, simulate_loes
 from quadload_drake.world import PLANNING_MODELS
 
-__all__ = ["plan_swing", "sweep_tf", "SwingPlan", "SOLVERS", "available_solvers", "MODELS",
+__all__ = ["plan_swing", "sweep_tf", "cost_bound", "SwingPlan", "SOLVERS", "available_solvers", "MODELS",
            "foh_square_integral", "foh_square_form"]
 
 MODELS = PLANNING_MODELS
 PHASE_STEP = 0.3    # rad: ω_n·h per knot interval; Hermite–Simpson then lands within ~2e-4 of x_F
 FREE_TF_GRID = 5    # t_F values tried before the bounded Brent search of a free t_F
 MESH_SPLIT = 4      # a saturated input's mesh: the intervals about its corners split in four
+BOUND_MARGIN = 1e-2  # ``cost_bound``'s allowance for a refined mesh's optimum below the uniform one's
 
 
 def _refined_steps(tf, knots, corners):
@@ -91,6 +92,19 @@ def sweep_tf(loes, spec, tfs, solver="clarabel", knots=None):
         result = trans.solve(solver_obj, options)[0]
         costs.append(result.get_optimal_cost() if result.is_success() else math.inf)
     return np.array(costs)
+
+
+def cost_bound(loes, spec: SwingSpec):
+    """A lower bound on the ∫u² of ``plan_swing(loes, spec)`` at a fixed t_F on the LOES: the
+    optimum with no bound active on the plan's mesh (the QP's closed form with no cuts, the
+    plan's own first round: equal to its cost where no bound binds), less BOUND_MARGIN of it (a
+    saturated input's refined mesh may cost a little less). −inf where it has no closed form."""
+    knots = _knots(loes, spec.tf_max)
+    trans = transcription(loes, "loes", None, knots, "clarabel")
+    trans.set_problem(spec)
+    trans.set_mesh(spec.tf_max / (knots - 1))
+    z = trans.closed_form()
+    return -math.inf if z is None else trans.cost(trans.split(z)[1]) * (1.0 - BOUND_MARGIN)
 
 
 def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, verify=True,

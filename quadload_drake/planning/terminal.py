@@ -26,6 +26,7 @@ the paper vehicle's |y_e| ≤ 0.7 m of Eq 27.
 """
 
 import dataclasses
+import heapq
 import math
 
 import numpy as np
@@ -61,7 +62,8 @@ STOP_LOAD_GIVES = (0.01, 0.02, 0.04, 0.08, 0.16)    # m: an in-flight stop's eas
 
 @dataclasses.dataclass(frozen=True)
 class TerminalChoice:
-    """The chosen x_F (LOES state), cruise altitude z (m) and predicted least clearance (m)."""
+    """The chosen x_F (LOES state), cruise altitude z (m) and predicted least clearance (m), and
+    how many candidate plans the search made."""
     xf: tuple
     z_cruise: float
     predicted_clearance_m: float
@@ -255,19 +257,73 @@ def predict_passage(world, loes, plan, z):
     return Passage(least, BODIES[body], entry, plan_stop(world, loes, entry))
 
 
-def choose_terminal(world, loes, spec, plan_fn, count=1):
+class _NotABound(Exception):
+    """A plan came out cheaper than its ``cost_bound``."""
+
+
+class _Candidates:
+    """The search's terminal states ``(xf, spec, z_mid)``, each planned at most once
+    (``plan_fn``; None: infeasible)."""
+
+    def __init__(self, candidates, plan_fn):
+        self.candidates, self.plan_fn, self.plans = candidates, plan_fn, {}
+
+    def plan(self, index):
+        if index not in self.plans:
+            try:
+                self.plans[index] = self.plan_fn(self.candidates[index][1])
+            except Infeasible:
+                self.plans[index] = None
+        return self.plans[index]
+
+    @property
+    def planned(self):
+        """The feasible plans made so far."""
+        return sum(plan is not None for plan in self.plans.values())
+
+    def by_cost(self, cost_bound=None):
+        """``(plan, xf, spec, z_mid)`` of the feasible candidates in the order of a stable sort
+        by ∫ÿ² (the gentlest first). With ``cost_bound(spec)`` ≤ the plan's cost, lazily: a
+        best-first search plans a candidate only when its bound comes first, and yields a plan
+        when its cost does (none left can be cheaper); :class:`_NotABound` if a plan is cheaper
+        than its bound."""
+        if cost_bound is None:
+            ranked = sorted((plan.cost, index) for index in range(len(self.candidates))
+                            if (plan := self.plan(index)) is not None)
+            heap = [(cost, index, True) for cost, index in ranked]
+        else:
+            heap = [(cost_bound(spec), index, False)
+                    for index, (_, spec, _) in enumerate(self.candidates)]
+            heapq.heapify(heap)
+        while heap:
+            key, index, exact = heapq.heappop(heap)
+            plan = self.plan(index)
+            if plan is None:
+                continue
+            if exact:
+                yield (plan, *self.candidates[index])
+            elif plan.cost < key:
+                raise _NotABound
+            else:
+                heapq.heappush(heap, (plan.cost, index, True))
+
+
+def choose_terminal(world, loes, spec, plan_fn, count=1, cost_bound=None):
     """Search x_F and the cruise altitude: rank the candidates whose stop fits, the gentlest of
     those predicted to clear by CLEARANCE_ENOUGH first, then by predicted clearance.
 
     ``plan_fn(spec) -> plan`` plans (on the LOES: cheap) a candidate; infeasible ones raise
     :class:`Infeasible` and are skipped (any other error, an unavailable solver say, is
-    raised). Returns a list of up to ``count`` ``(choice, spec, plan)``, best first; raises :class:`Refusal` when no candidate gets through and stops in
-    the room. The passages are predicted in order of ∫ÿ² and the search stops at the
-    ``count``-th that clears by CLEARANCE_ENOUGH and stops: the ranking's head, found without
-    predicting the rest.
+    raised). Returns a list of up to ``count`` ``(choice, spec, plan)``, best first; raises
+    :class:`Refusal` when no candidate gets through and stops in the room. The passages are
+    predicted in order of ∫ÿ² and the search stops at the ``count``-th that clears by
+    CLEARANCE_ENOUGH and stops: the ranking's head, found without predicting the rest.
+    ``cost_bound(spec)``, a lower bound on a candidate plan's ∫ÿ² (the optimum with no bound
+    active, say), spares the plans of candidates too costly to come before that head (the same
+    order: were a plan cheaper than its bound, every candidate is planned and sorted).
     """
     w, L = world.window, world.cable.length
-    planned = []
+    terminals = []
     for fraction in SWING_FRACTIONS:
         y_ef = fraction * L
         if y_ef > swing_bound(L) + 1e-9:
@@ -276,24 +332,29 @@ def choose_terminal(world, loes, spec, plan_fn, count=1):
         for offset in APEX_OFFSETS:
             for speed in SPEEDS:
                 xf = (w.wall_y + offset - y_ef, speed, y_ef, 0.0)
-                candidate = dataclasses.replace(spec, xf=list(xf))
-                try:
-                    planned.append((plan_fn(candidate), xf, candidate, z_mid))
-                except Infeasible:
-                    continue
-    tried = len(planned)
-    planned.sort(key=lambda item: item[0].cost)   # the gentlest (least ∫ÿ²) first
+                terminals.append((xf, dataclasses.replace(spec, xf=list(xf)), z_mid))
+    candidates = _Candidates(terminals, plan_fn)
+    try:
+        return _ranked(world, loes, candidates, candidates.by_cost(cost_bound), count)
+    except _NotABound:
+        return _ranked(world, loes, candidates, candidates.by_cost(), count)
+
+
+def _ranked(world, loes, candidates, by_cost, count):
+    """``choose_terminal``'s ranking of the candidates ``by_cost``."""
     scored, chosen = [], []
-    for plan, xf, candidate, z_mid in planned:
+    for plan, xf, candidate, z_mid in by_cost:
         predicted, entry = _predicted_states(world, loes, plan, xf)
         if entry is None:
             continue
         z, score = _best_altitude(world, predicted, z_mid)
         scored.append((score, xf, z, candidate, plan, entry))
         if score >= CLEARANCE_ENOUGH and plan_stop(world, loes, entry) is not None:
-            chosen.append((TerminalChoice(xf, float(z), float(score), tried), candidate, plan))
+            chosen.append((TerminalChoice(xf, float(z), float(score), candidates.planned),
+                           candidate, plan))
             if len(chosen) == count:
                 return chosen
+    tried = candidates.planned   # (every candidate planned by now)
     # fewer than ``count`` clear by CLEARANCE_ENOUGH: those, then the largest predicted clearance
     scored.sort(key=lambda item: (-min(item[0], CLEARANCE_ENOUGH), item[4].cost))
     chosen = []
