@@ -11,7 +11,7 @@ mission ≤ 2 s (a demo ≤ 60 s); the planning step ≤ 0.3 s.
 
 ``--planning``: the planning step alone (``plan_mission`` on the default world's identified
 LOES, identified once), in process CPU time, and where it goes: the x_F search's candidate
-plans, the stage-III predictions, the altitude balancing (clearance tables), the stop plans,
+plans and their cost bounds, the stage-III predictions, the altitude balancing (clearance tables), the stop plans,
 the final plans, the replan tracker's build, the rehearsal's simulations (Drake's
 ``Simulator.AdvanceTo``) and the rest; the planning step outside the simulator is the total less
 the simulations. Goal: ≤ 1.0 CPU s outside the simulator.
@@ -67,6 +67,8 @@ def planning_split(repeat):
         finally:
             searching.pop()
     mission.choose_terminal = choose_terminal
+    if hasattr(mission, "cost_bound"):   # (the code under test may predate the bound)
+        _timed(mission, "cost_bound", clock, "search: cost bounds")
     _timed(terminal, "_stage_three", clock, "stage-III predictions")
     _timed(terminal, "_best_altitude", clock, "search: altitude balancing")
     _timed(terminal, "plan_stop", clock, "stop plans")
