@@ -11,9 +11,9 @@ mission ≤ 2 s (a demo ≤ 60 s); the planning step ≤ 0.3 s.
 
 ``--planning``: the planning step alone (``plan_mission`` on the default world's identified
 LOES, identified once), in process CPU time, and where it goes: the x_F search's candidate
-plans and their cost bounds, the stage-III predictions, the altitude balancing (clearance tables), the stop plans,
-the final plans, the replan tracker's build, the rehearsal's simulations (Drake's
-``Simulator.AdvanceTo``) and the rest; the planning step outside the simulator is the total less
+plans and their cost bounds, the stage-III predictions, the altitude balancing (clearance
+tables), the stop plans, the final plans, the replan tracker's build, the rehearsal's
+simulations (Drake's ``Simulator.AdvanceTo``) and the rest; the planning step outside the simulator is the total less
 the simulations. Goal: ≤ 1.0 CPU s outside the simulator.
 """
 

@@ -43,14 +43,14 @@ from quadload_drake.planning.transcription import foh_square_form, foh_square_in
 from quadload_drake.planning.verify import bound_violation, simulate_loes
 from quadload_drake.world import PLANNING_MODELS
 
-__all__ = ["plan_swing", "sweep_tf", "cost_bound", "SwingPlan", "SOLVERS", "available_solvers", "MODELS",
-           "foh_square_integral", "foh_square_form"]
+__all__ = ["plan_swing", "sweep_tf", "cost_bound", "SwingPlan", "SOLVERS", "available_solvers",
+           "MODELS", "foh_square_integral", "foh_square_form"]
 
 MODELS = PLANNING_MODELS
 PHASE_STEP = 0.3    # rad: ω_n·h per knot interval; Hermite–Simpson then lands within ~2e-4 of x_F
 FREE_TF_GRID = 5    # t_F values tried before the bounded Brent search of a free t_F
 MESH_SPLIT = 4      # a saturated input's mesh: the intervals about its corners split in four
-BOUND_MARGIN = 1e-2  # ``cost_bound``'s allowance for a refined mesh's optimum below the uniform one's
+BOUND_MARGIN = 1e-2  # ``cost_bound``'s allowance for a refined mesh's optimum below a uniform one
 
 
 def _refined_steps(tf, knots, corners):
