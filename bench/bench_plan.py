@@ -1,6 +1,6 @@
 """Speed of the swing-up planner (medians of repeated runs).
 
-    python bench/bench_plan.py [--repeat N]
+    python bench/bench_plan.py [--repeat N] [--cpu]
 
 LOES (Eq 9): the wall time from spec to verified plan (the build, the convex QP and its cuts,
 the trajectories, the exact simulation of the plan), the transcription built once per knot
@@ -9,6 +9,7 @@ printed apart); the nine Fig 7 cases, the Fig 7 set in all, a free t_F. Pendulum
 plan at fixed t_F by sequential convex programming (the default), and by SNOPT and IPOPT on the
 same transcription, on the nine cases.
 Goals: a LOES plan ≤ 2 ms median over the nine cases; a pendulum plan ≤ 20 ms median.
+``--cpu``: process CPU time instead of wall time (what a loaded machine distorts least).
 """
 
 import argparse
@@ -21,13 +22,16 @@ from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec, paper_cases
 
 
+CLOCK = [time.perf_counter]  # (time.process_time with --cpu)
+
+
 def timed(repeat, **kwargs):
     """(median wall s, median solve s, the last plan) of ``repeat`` plans on the paper's LOES."""
     walls, solves = [], []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = CLOCK[0]()
         plan = plan_swing(PAPER_LOES, **kwargs)
-        walls.append(time.perf_counter() - start)
+        walls.append(CLOCK[0]() - start)
         solves.append(plan.solve_time_s)
     return statistics.median(walls), statistics.median(solves), plan
 
@@ -35,17 +39,22 @@ def timed(repeat, **kwargs):
 def cold_build(spec):
     """Wall time of the first plan of a knot count (the transcription built), s."""
     transcription._TRANSCRIPTIONS.clear()
-    start = time.perf_counter()
+    start = CLOCK[0]()
     plan_swing(PAPER_LOES, spec)
-    return time.perf_counter() - start
+    return CLOCK[0]() - start
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=21)
-    n = parser.parse_args().repeat
+    parser.add_argument("--cpu", action="store_true", help="process CPU time, not wall time")
+    args = parser.parse_args()
+    n = args.repeat
+    if args.cpu:
+        CLOCK[0] = time.process_time
     print("LOES, spec to verified plan (Clarabel):")
-    print(f"{'case':>14} {'knots':>5} {'cuts':>4} {'wall ms':>8} {'solve ms':>9} {'cold ms':>8} "
+    clock = "cpu ms" if args.cpu else "wall ms"
+    print(f"{'case':>14} {'knots':>5} {'cuts':>4} {clock:>8} {'solve ms':>9} {'cold ms':>8} "
           f"{'cost':>10}")
     walls, total = [], 0.0
     for (y0, tf), spec in paper_cases():
