@@ -6,6 +6,8 @@ import math
 import re
 from pathlib import Path
 
+import pytest
+
 from quadload_drake.world import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -38,6 +40,7 @@ def test_the_readme_keeps_one_or_two_examples_and_scripting_one():
     assert len(SCRIPTING_EXAMPLES) == 1
 
 
+@pytest.mark.slow
 def test_the_readme_pipeline_identifies_the_pendulum_and_passes_the_window(capsys):
     printed, promised = run(README_EXAMPLES[0], "README example 1", capsys)
     assert printed == promised and promised
