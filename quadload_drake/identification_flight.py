@@ -7,6 +7,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from quadload_drake.identification.online import OnlineLoesIdentifier
 from quadload_drake.systems.chirp import ChirpSource
+from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.vehicle import (VehicleHandles, add_vehicle, connect_reference, simulate,
                                     vehicle_parts)
 
@@ -44,7 +45,8 @@ def build_identification_flight(scenario):
     period = 1.0 / lab.motion_capture.rate_hz
     samples = int(round(identification_flight_duration(lab) / period)) + 1
     identifier = builder.AddNamedSystem("online_identifier", OnlineLoesIdentifier(
-        lab.motion_capture.rate_hz, samples, f_max=lab.chirp.f_max, offset=period / 2))
+        lab.motion_capture.rate_hz, samples, f_max=lab.chirp.f_max, offset=period / 2,
+        grid=DELAY_TICK))
     builder.Connect(vehicle.mocap.get_output_port(0), identifier.GetInputPort("positions"))
     diagram = builder.Build()
     diagram.set_name("identification_flight")

@@ -5,14 +5,16 @@ of stage II (``trackers.py``), the mode switcher and the clearance monitor as it
 import dataclasses
 import math
 import time
+from typing import Optional
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
+from quadload_drake.flown import FlownTrajectory, add_step_log
 from quadload_drake.planning.slack import plan_slack_phase
 from quadload_drake.planning.terminal import plan_stop
-from quadload_drake.systems.clearance import ClearanceMonitor
+from quadload_drake.systems.clearance import ClearanceMonitor, flown_clearance
 from quadload_drake.systems.mode_switcher import ModeSwitcher
 from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.systems.plant import hover_state
@@ -33,15 +35,23 @@ PASS_TIME_S = 2.0       # s: flown after t_F for the pass (stage III), before ``
 @dataclasses.dataclass(kw_only=True)
 class WindowFlightHandles(VehicleHandles):
     """The vehicle's handles and the window flight's mode switcher, its stage log and the
-    clearance monitor (the referee)."""
+    referee's: the plant's per-step logs (``flown.add_step_log``), judged after the flight, or
+    the clearance monitor in the loop (``monitor``, when built with one)."""
     mode_switcher: ModeSwitcher
     stage_log: VectorLogSink
-    clearance: ClearanceMonitor
+    step_logs: tuple
+    monitor: Optional[ClearanceMonitor] = None
+
+    def clearance_report(self, context):
+        """The referee's clearance report of the flight flown into ``context``."""
+        if self.monitor is not None:
+            return self.monitor.report(self.monitor.GetMyContextFromRoot(context))
+        return flown_clearance(self.world, FlownTrajectory(self.plant, self.step_logs, context))
 
     def record_parts(self, context, data):
         switcher = self.mode_switcher.GetMyContextFromRoot(context)
         return {"stage": data(self.stage_log)[:, 0],
-                "clearance": self.clearance.report(self.clearance.GetMyContextFromRoot(context)),
+                "clearance": self.clearance_report(context),
                 "abort_reason": self.mode_switcher.abort_reason(switcher),
                 "slack_window_s": self.mode_switcher.slack_window(switcher)}
 
@@ -67,14 +77,17 @@ def flight_duration(world, plan):
 
 
 def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0,
-                        slack=False):
+                        slack=False, monitor=False):
     """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``;
     stage III ``dive`` m lower: ``ModeSwitcher``; with ``slack``, and the lab's
     ``mission.slack_phase_s`` > 0, stage III begins with a planned slack cable,
     ``planning.slack``).
 
     The mode switcher and the tracker are the lab's (its window, its mission, its beliefs of
-    the vehicle); the clearance monitor is the referee and watches the true wall.
+    the vehicle); the referee judges the true wall after the flight, from the plant's
+    trajectory between steps (``systems.clearance.flown_clearance``; nothing in the flight
+    reads it), or with ``monitor`` by the witness functions of a ``ClearanceMonitor`` in the
+    loop (the same report; what the after-flight referee is tested against).
     ``replanner``: the ``replan`` tracker's :class:`ReplanTracker` for this lab, plan and LOES,
     built once and reused by the flights of one plan (its nominal solve is the costly part).
     Returns ``(diagram, handles)``, :class:`WindowFlightHandles`.
@@ -105,22 +118,25 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
     builder.Connect(switcher.GetOutputPort("feedback"), vehicle.controller.GetInputPort("feedback"))
     reference_log = log_port(builder, vehicle, switcher.GetOutputPort("reference"), "reference_log")
     stage_log = log_port(builder, vehicle, switcher.GetOutputPort("stage"), "stage_log")
-    clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(scenario.truth))
-    builder.Connect(vehicle.plant.GetOutputPort("state"), clearance.GetInputPort("state"))
+    step_logs = add_step_log(builder, vehicle.plant, vehicle.attitude_loop.get_output_port())
+    if monitor:
+        monitor = builder.AddNamedSystem("clearance", ClearanceMonitor(scenario.truth))
+        builder.Connect(vehicle.plant.GetOutputPort("state"), monitor.GetInputPort("state"))
     handles = WindowFlightHandles(**{**vehicle_parts(vehicle), "reference_log": reference_log},
-                                  mode_switcher=switcher, stage_log=stage_log, clearance=clearance)
+                                  mode_switcher=switcher, stage_log=stage_log,
+                                  step_logs=step_logs, monitor=monitor or None)
     diagram = builder.Build()
     diagram.set_name("window_flight")
     return diagram, handles
 
 
 def fly_window(scenario, plan, loes, z_cruise, tracker=None, duration=None, replanner=None,
-               dive=0.0, slack=False):
+               dive=0.0, slack=False, monitor=False):
     """Build and fly the window pass (for ``duration`` s, default ``flight_duration``); return
-    its :class:`FlightRecord`. ``replanner``, ``dive`` and ``slack`` as for
+    its :class:`FlightRecord`. ``replanner``, ``dive``, ``slack`` and ``monitor`` as for
     :func:`build_window_flight`."""
     diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner, dive,
-                                           slack)
+                                           slack, monitor)
     y0 = float(plan.loes_state(0.0)[0][0])
     return simulate(diagram, handles, duration or flight_duration(handles.lab, plan),
                     x0=hover_state(handles.world, y=y0, z=z_cruise))

@@ -309,3 +309,62 @@ def test_monitor_output_is_the_clearance_of_its_input():
     x = state(1.9, 1.4, phi=0.2, theta=0.3, r=0.9)
     monitor.get_input_port().FixValue(context, x)
     np.testing.assert_array_equal(monitor.get_output_port().Eval(context), clearances(WORLD, x))
+
+
+@pytest.fixture(scope="module")
+def mission_plan():
+    """The default world's mission plan (on its identified LOES): its flight passes the gap."""
+    from quadload_drake.loes import Loes
+    from quadload_drake.mission import plan_mission
+    loes = Loes(K=-0.976, wn=3.11, zeta=0.006)
+    return loes, plan_mission(WORLD, loes)
+
+
+@pytest.mark.parametrize("drop", [0.0, 0.25])   # passes; 25 cm lower, the load hits the wall
+def test_the_referee_after_the_flight_is_the_witness_monitors(mission_plan, drop):
+    """The clearances judged after the flight from its per-step log (between steps on the
+    integrator's own step) are the witness-isolated monitor's: minima within 1e-6 m, their
+    times and the contacts' within 1e-4 s (the flights differ by the monitor's step cuts).
+    The monitor isolates only within 0.3 m of the wall (a minimum beyond is its nearest step's
+    end): the times of those are compared to the step."""
+    from quadload_drake.window_flight import fly_window
+    loes, chosen = mission_plan
+    witnessed, flown = (fly_window(WORLD, chosen.plan, loes, chosen.z_cruise - drop, "replan",
+                                   replanner=chosen.replanner, dive=chosen.dive_m,
+                                   monitor=monitor)
+                        for monitor in (True, False))
+    a, b = witnessed.clearance, flown.clearance
+    assert a["collided"] == b["collided"] == (drop > 0.0)
+    for key in ("min_clearance_m", "min_clearance_by_edge_m"):
+        for name, value in a[key].items():
+            assert b[key][name] == pytest.approx(value, abs=1e-6), (key, name)
+    for body, t in a["min_clearance_time_s"].items():
+        near = a["min_clearance_m"][body] < 0.3
+        assert b["min_clearance_time_s"][body] == pytest.approx(t, abs=1e-4 if near else 5e-3)
+    assert [(c["body"], c["edge"]) for c in a["contacts"]] == \
+        [(c["body"], c["edge"]) for c in b["contacts"]]
+    for ca, cb in zip(a["contacts"], b["contacts"]):
+        assert cb["t"] == pytest.approx(ca["t"], abs=1e-4)
+        assert (cb["y"], cb["z"]) == pytest.approx((ca["y"], ca["z"]), abs=1e-6)
+
+
+def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, monkeypatch):
+    """Folding only the steps ``_steps_to_fold`` picks gives the report of folding all (and
+    searching between all): a flight whose load hits the wall."""
+    from quadload_drake.flown import FlownTrajectory
+    from quadload_drake.systems import clearance
+    from quadload_drake.vehicle import end_time, start_simulation
+    from quadload_drake.window_flight import build_window_flight, flight_duration
+    loes, chosen = mission_plan
+    plan, z = chosen.plan, chosen.z_cruise - 0.25
+    diagram, handles = build_window_flight(WORLD, plan, loes, z, "paper")
+    y0 = float(plan.loes_state(0.0)[0][0])
+    simulator = start_simulation(diagram, handles, x0=hover_state(WORLD, y=y0, z=z))
+    simulator.AdvanceTo(end_time(WORLD, flight_duration(WORLD, plan)))
+    trajectory = FlownTrajectory(handles.plant, handles.step_logs, simulator.get_context())
+    screened = clearance.flown_clearance(WORLD, trajectory)
+    n = len(trajectory.times)
+    monkeypatch.setattr(clearance, "_steps_to_fold",
+                        lambda scene, states: (list(range(n)), set(range(1, n))))
+    assert clearance.flown_clearance(WORLD, trajectory) == screened
+    assert screened["collided"]

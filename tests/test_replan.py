@@ -214,3 +214,26 @@ def test_a_prediction_that_carries_the_load_past_the_cable_is_no_state_to_solve_
     assert beyond.dtype == float and np.isnan(beyond[2])
     with pytest.raises(InputError):
         replanner.solve(0, beyond)
+
+
+def test_the_closed_form_re_solve_is_the_convex_solvers_where_no_bound_is_active(
+        pendulum_plan, monkeypatch):
+    """Without an active bound the re-solve is the equality-constrained QP, solved in closed
+    form on the terminal rows' 4×4 system: the same commands as Clarabel's to 1e-9, and the
+    solver is used again as soon as a bound breaks."""
+    free = make(pendulum_plan, x_min=None, x_max=None, u_max=np.inf)
+    rng = np.random.default_rng(3)
+    cases = [(k, free.nominal_state(k) + rng.normal(0, 1, 5) * [2e-3, 5e-3, 2e-3, 5e-3, 5e-2])
+             for k in range(0, free.num_ticks - 100, 17)]   # (re-solved until 2 s before t_F,
+    # as the replan tracker does: nearer t_F the commands are O(100) m/s² and Clarabel's own
+    # tolerance shows, relative 4e-9)
+    closed = [free.solve(k, xi) for k, xi in cases]
+    monkeypatch.setattr(free, "_closed_form", lambda k, target: None)
+    solver = [free.solve(k, xi) for k, xi in cases]
+    for a, b in zip(closed, solver):
+        assert a.success and b.success and "closed form" in a.status and "closed" not in b.status
+        np.testing.assert_allclose(a.commands, b.commands, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
+    bounded = make(pendulum_plan)   # the spec's bounds bind on this plan: Clarabel's rounds
+    result = bounded.solve(0, bounded.nominal_state(0))
+    assert result.success and "closed" not in result.status and result.cuts > 0

@@ -36,10 +36,14 @@ class OnlineLoesIdentifier(LeafSystem):
     f_max, numerator, method : as :func:`~quadload_drake.identification.estimator.identify`.
     refresh_period : seconds between running estimates (the last sample always gets one).
     offset : time of the first sample (s).
+    grid : (s, optional) the period of the flight's other events, when the sampling instants
+        are on it (``offset`` and the period whole multiples of it): the samples are then taken
+        at its instants k·grid, not at offset + n/rate_hz, which rounding puts a hair apart from
+        them (each such pair cuts an integrator step shorter than a microsecond).
     """
 
     def __init__(self, rate_hz, n_samples, f_max=DEFAULT_F_MAX, numerator="k", method="transient",
-                 refresh_period=0.5, offset=0.0):
+                 refresh_period=0.5, offset=0.0, grid=None):
         super().__init__()
         self.rate_hz = float(rate_hz)
         self.half_width = differentiate.half_width(self.rate_hz, f_max)
@@ -62,11 +66,23 @@ class OnlineLoesIdentifier(LeafSystem):
         self._width, self._m = width, m
         self._state = self.DeclareDiscreteState(initial)
         self._positions = self.DeclareVectorInputPort("positions", 4)
-        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / self.rate_hz, offset, self._update)
+        period = 1.0 / self.rate_hz
+        ticks = (None if grid is None else (round(period / grid), round(offset / grid)))
+        if ticks is None or not np.allclose(np.array(ticks) * grid, (period, offset),
+                                            rtol=0.0, atol=1e-12):
+            self._grid = None
+            self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._update)
+        else:   # every ticks[0]-th instant of the grid, from the ticks[1]-th
+            self._grid, self._every, self._first = grid, *ticks
+            self.DeclarePeriodicDiscreteUpdateEvent(grid, 0.0, self._update)
         self.DeclareVectorOutputPort("estimate", 3, self._calc_estimate, {self.xd_ticket()})
         self.DeclareVectorOutputPort("samples", 1, self._calc_samples, {self.xd_ticket()})
 
     def _update(self, context, discrete_state):
+        if self._grid is not None:
+            tick = round(context.get_time() / self._grid) - self._first
+            if tick < 0 or tick % self._every:
+                return EventStatus.DidNothing()
         x = np.array(context.get_discrete_state_vector().get_value())
         received = int(x[-1])
         if received >= self.N + 2 * self.half_width:

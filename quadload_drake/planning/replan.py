@@ -125,6 +125,9 @@ def _vector(value, n, name, finite=True):
         v = np.array(value, dtype=float).ravel()
     except (TypeError, ValueError):
         raise InputError(f"replanner '{name}' must be {n} numbers, got {value!r}") from None
+    total = float(v.sum())   # (one reduction tells the common case: finite numbers)
+    if v.size == n and (math.isfinite(total) or not (finite or math.isnan(total))):
+        return v
     if v.size != n or np.any(np.isnan(v)) or (finite and not np.all(np.isfinite(v))):
         raise InputError(f"replanner '{name}' must be {n} {'finite ' if finite else ''}numbers, "
                          f"got {np.array2string(v, separator=', ')}")
@@ -266,7 +269,8 @@ class SwingReplanner:
         n = self.num_ticks
         prog = self.prog = MathematicalProgram()
         self._c = prog.NewContinuousVariables(n, "c")
-        weight = self.durations / self.period  # Σ Δ_i c_i² scaled by 1/h (the same minimiser)
+        weight = self._weight = self.durations / self.period  # Σ Δ_i c_i² scaled by 1/h
+        self._kkt = None                                          # (the same minimiser)
         prog.AddQuadraticCost(np.diag(2 * weight), np.zeros(n), self._c, is_convex=True)
         self._terminal = prog.AddLinearEqualityConstraint(np.zeros((4, n)), np.zeros(4), self._c)
         self._box = prog.AddBoundingBoxConstraint(np.full(n, -np.inf), np.full(n, np.inf),
@@ -455,7 +459,7 @@ class SwingReplanner:
     # ----------------------------------------------------------------------------- the QP
     def _affine(self, k, xi):
         """Free response f_j = Ψ(j,k) ξ_k + f(j,k) for j = k … N (rows), and G(j, k:)."""
-        free = np.einsum("jab,b->ja", self._Psi[k:, k], xi) + self._Fd[k:, k]
+        free = (self._Psi[k:, k].reshape(-1, 5) @ xi).reshape(-1, 5) + self._Fd[k:, k]
         return free, self._G[k:, :, k:]
 
     def _set_cuts(self, k, free, G):
@@ -486,6 +490,35 @@ class SwingReplanner:
         return [cut for cut in zip((k + 1 + rows).tolist(), components.tolist())
                 if cut not in have]
 
+    def _response(self, k, commands):
+        """Σ_{k≤i<j} G(j,i) c_i for j = k … N (rows): one matrix-vector product, G(j, a, i)
+        read as the matrix of rows (j, a)."""
+        n = self.num_ticks
+        return (self._G.reshape(-1, n)[5 * k:, k:] @ commands).reshape(-1, 5)
+
+    def _set_terminal(self):
+        """The terminal rows of this call (``solve``) in the program, once it goes to the solver."""
+        k, rows, target = self._terminal_rows
+        A = np.zeros((4, self.num_ticks))
+        A[:, k:] = rows
+        self._terminal.evaluator().UpdateCoefficients(A, target)
+
+    def _closed_form(self, k, target):
+        """min Σ_{i≥k} w_i c_i² subject to the terminal rows A_k c = ``target`` alone (no bound
+        active): c = W⁻¹A_kᵀ λ with (A_k W⁻¹ A_kᵀ) λ = target, the 4×4 matrices of every k
+        summed once per linearisation (backwards over the columns a_i of G(N, ·)); None where
+        that matrix is singular."""
+        if self._kkt is None or self._kkt[0] is not self._G:
+            columns = self._G[-1, :4].T                              # a_i, rows i = 0 … N−1
+            scaled = columns / self._weight[:, None]
+            outer = np.einsum("ia,ib->iab", scaled, columns)
+            self._kkt = (self._G, scaled, np.cumsum(outer[::-1], axis=0)[::-1])
+        _, scaled, gram = self._kkt
+        try:
+            return scaled[k:] @ np.linalg.solve(gram[k], target)
+        except np.linalg.LinAlgError:   # fewer than four independent rows: the solver's word
+            return None
+
     def _set_box(self):
         """|c_i| ≤ u_max on the commands in the box's active set, ±inf (not passed) elsewhere."""
         if self._box_set is not None and np.array_equal(self._box_set, self._limited):
@@ -513,30 +546,35 @@ class SwingReplanner:
         xi = _vector(xi, 5, "xi")
         n = self.num_ticks
         free, G = self._affine(k, xi)
-        A = np.zeros((4, n))
-        A[:, k:] = G[-1, :4]
-        self._terminal.evaluator().UpdateCoefficients(A, self.xf - free[-1, :4])
+        self._terminal_rows = (k, G[-1, :4], self.xf - free[-1, :4])   # set when Clarabel runs
         self._cuts = [cut for cut in self._cuts if cut[0] > k]
         self._limited[:k] = False
-        drake_log = logging.getLogger("drake")
-        level = drake_log.level
-        drake_log.setLevel(logging.WARNING)
+        drake_log, level = logging.getLogger("drake"), None   # (quietened once a solver runs)
         status, success, rounds = "not solved", False, 0
         commands, states = np.full(n - k, np.nan), np.full((n - k + 1, 5), np.nan)
         try:
             for rounds in range(1, MAX_ROUNDS + 1):
-                self._set_cuts(k, free, G)
-                self._set_box()
-                result = self._result
-                for options in self._options:
-                    self._solver.Solve(self.prog, None, options, result)
-                    if result.is_success():
+                closed = (self._closed_form(k, self.xf - free[-1, :4]) if rounds == 1
+                          and not self._cuts and not self._limited[k:].any() else None)
+                if closed is not None:
+                    commands, status = closed, "Solved (closed form)"
+                else:
+                    if level is None:
+                        level = drake_log.level
+                        drake_log.setLevel(logging.WARNING)
+                    self._set_terminal()
+                    self._set_cuts(k, free, G)
+                    self._set_box()
+                    result = self._result
+                    for options in self._options:
+                        self._solver.Solve(self.prog, None, options, result)
+                        if result.is_success():
+                            break
+                    status = _status(result)
+                    if not result.is_success():
                         break
-                status = _status(result)
-                if not result.is_success():
-                    break
-                commands = result.GetSolution(self._c)[k:]
-                states = free + G @ commands
+                    commands = result.GetSolution(self._c)[k:]
+                states = free + self._response(k, commands)
                 new = self._new_cuts(k, states)
                 over = np.abs(commands) > self.u_max + BOUND_TOLERANCE
                 if not new and not np.any(over):
@@ -558,7 +596,8 @@ class SwingReplanner:
             status = f"solver error: {str(e).splitlines()[0] if str(e) else type(e).__name__}"
             success = False
         finally:
-            drake_log.setLevel(level)
+            if level is not None:
+                drake_log.setLevel(level)
         cost = float(np.sum(self.durations[k:] * commands ** 2))
         return ReplanResult(success=success, commands=commands, states=states,
                             times=self.grid[k:].copy(), cost=cost,

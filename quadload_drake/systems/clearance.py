@@ -37,7 +37,8 @@ from pydrake.systems.framework import (
 from quadload_drake.systems.plant import load_position
 
 __all__ = ["BODIES", "EDGES", "wall_faces", "wall_rectangles", "body_geometry", "clearances",
-           "clearance_table", "balancing_shift", "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor"]
+           "clearance_table", "balancing_shift", "slack_cable_clearance", "beyond_the_wall", "past_the_wall", "ClearanceMonitor",
+           "flown_clearance"]
 
 BODIES = ("quad", "cable", "load")
 EDGES = ("lower", "upper")
@@ -400,52 +401,197 @@ class ClearanceMonitor(LeafSystem):
         near = min(body[0] for body in self._evaluation.Eval(context)) < _WATCH
         return self._witnesses if near else []
 
-    def _folded(self, record, t, evaluation):
-        """``record`` with the clearances at time t folded in (itself if nothing changed: the
-        common case, told before anything is built)."""
-        if not any(d < least[0] or d < edges[edge] or (d <= 0.0) != touching
-                   for (d, _, edge, _, _), least, edges, touching in
-                   zip(evaluation, record.least, record.by_edge, record.touching)):
-            return record
-        least, touching, contacts = list(record.least), list(record.touching), record.contacts
-        by_edge = [list(edges) for edges in record.by_edge]
-        for i, (d, _, edge, y, z) in enumerate(evaluation):
-            if d < least[i][0]:
-                least[i] = (d, t, y, z)
-            if d < by_edge[i][edge]:
-                by_edge[i][edge] = d
-            if (d <= 0.0) != touching[i]:
-                if not touching[i]:
-                    contacts += ((t, i, edge, y, z),)
-                touching[i] = d <= 0.0
-        return _Record(tuple(least), tuple(touching), contacts, tuple(map(tuple, by_edge)))
-
     def _fold(self, context, state):
         value = state.get_mutable_abstract_state(self._record)
         record = value.get_value()
-        new = self._folded(record, context.get_time(), self._evaluation.Eval(context))
+        new = _folded(record, context.get_time(), self._evaluation.Eval(context))
         if new is record:
             return EventStatus.DidNothing()
         value.set_value(new)
         return EventStatus.Succeeded()
 
     def report(self, context):
-        """The monitor's findings up to the context's time (``context`` is this system's).
+        """The monitor's findings up to the context's time (``context`` is this system's), as
+        :func:`_report` gives them."""
+        return _report(_folded(context.get_abstract_state(self._record).get_value(),
+                               context.get_time(), self._evaluation.Eval(context)))
 
-        ``{"min_clearance_m": {body: m}, "min_clearance_time_s": {body: s},
-        "min_clearance_point_m": {body: [y, z]}, "min_clearance_by_edge_m": {edge: m},
-        "contacts": [{"t", "body", "edge", "y", "z"}], "collided": bool}``; the point is the
-        wall's point nearest the body (deepest in it when penetrating); by edge, the least over
-        the bodies while that edge was their nearest (inf: never).
-        """
-        record = self._folded(context.get_abstract_state(self._record).get_value(),
-                              context.get_time(), self._evaluation.Eval(context))
-        contacts = [{"t": t, "body": BODIES[i], "edge": EDGES[edge], "y": y, "z": z}
-                    for t, i, edge, y, z in record.contacts]
-        return {"min_clearance_m": {b: least[0] for b, least in zip(BODIES, record.least)},
-                "min_clearance_time_s": {b: least[1] for b, least in zip(BODIES, record.least)},
-                "min_clearance_point_m": {b: [least[2], least[3]]
-                                          for b, least in zip(BODIES, record.least)},
-                "min_clearance_by_edge_m": {edge: min(body[j] for body in record.by_edge)
-                                            for j, edge in enumerate(EDGES)},
-                "contacts": contacts, "collided": bool(contacts)}
+
+def _folded(record, t, evaluation):
+    """``record`` with the clearances at time t folded in (itself if nothing changed: the
+    common case, told before anything is built)."""
+    if not any(d < least[0] or d < edges[edge] or (d <= 0.0) != touching
+               for (d, _, edge, _, _), least, edges, touching in
+               zip(evaluation, record.least, record.by_edge, record.touching)):
+        return record
+    least, touching, contacts = list(record.least), list(record.touching), record.contacts
+    by_edge = [list(edges) for edges in record.by_edge]
+    for i, (d, _, edge, y, z) in enumerate(evaluation):
+        if d < least[i][0]:
+            least[i] = (d, t, y, z)
+        if d < by_edge[i][edge]:
+            by_edge[i][edge] = d
+        if (d <= 0.0) != touching[i]:
+            if not touching[i]:
+                contacts += ((t, i, edge, y, z),)
+            touching[i] = d <= 0.0
+    return _Record(tuple(least), tuple(touching), contacts, tuple(map(tuple, by_edge)))
+
+
+def _report(record):
+    """``{"min_clearance_m": {body: m}, "min_clearance_time_s": {body: s},
+    "min_clearance_point_m": {body: [y, z]}, "min_clearance_by_edge_m": {edge: m},
+    "contacts": [{"t", "body", "edge", "y", "z"}], "collided": bool}``; the point is the
+    wall's point nearest the body (deepest in it when penetrating); by edge, the least over
+    the bodies while that edge was their nearest (inf: never)."""
+    contacts = [{"t": t, "body": BODIES[i], "edge": EDGES[edge], "y": y, "z": z}
+                for t, i, edge, y, z in record.contacts]
+    return {"min_clearance_m": {b: least[0] for b, least in zip(BODIES, record.least)},
+            "min_clearance_time_s": {b: least[1] for b, least in zip(BODIES, record.least)},
+            "min_clearance_point_m": {b: [least[2], least[3]]
+                                      for b, least in zip(BODIES, record.least)},
+            "min_clearance_by_edge_m": {edge: min(body[j] for body in record.by_edge)
+                                        for j, edge in enumerate(EDGES)},
+            "contacts": contacts, "collided": bool(contacts)}
+
+
+_TIME_TOLERANCE = 1e-10  # s: the contacts' and closest approaches' times between steps
+_STEP_DIP = 0.01         # m: below its least at the steps' ends, a clearance cannot dip between
+                         # two (its curvature times a step² is under 1e-4 m here)
+
+
+def flown_clearance(world, trajectory):
+    """The clearance report (``ClearanceMonitor.report``'s fields) of a flown trajectory, judged
+    after the flight (``flown.FlownTrajectory``): the clearances at the steps' ends, and between
+    two ends each body's contact (its clearance crossing zero, Brent's root) and its closest
+    approach (its rate turning non-negative: the clearance minimised over the step), on the
+    integrator's own step from the step's start: exact between steps as the monitor's witnesses
+    are, without a function in the loop.
+
+    The same report as folding every step's end: the ends folded are those that can change it
+    (``_steps_to_fold``: the least per body and per edge, the contacts and the closest approaches
+    near a least), told by the clearances of every end at once (``_separated``)."""
+    scene, times = _Scene(world), trajectory.times
+    fold, search = _steps_to_fold(scene, trajectory.states)
+    record, ends = _Record(), {}
+
+    def evaluated(j):
+        if j not in ends:
+            ends[j] = scene.evaluate(trajectory.states[j])
+        return ends[j]
+
+    for j in fold:
+        if j in search:
+            start = trajectory.start(j)
+            begin = scene.evaluate(start) if trajectory.jumped(j - 1) else evaluated(j - 1)
+            events = _events(scene, trajectory, j, start, begin, evaluated(j), times[j - 1],
+                             times[j]) if times[j] > times[j - 1] else []
+            for t in sorted(events):
+                record = _folded(record, t, scene.evaluate(trajectory.at(j, t, start)))
+        record = _folded(record, times[j], evaluated(j))
+    return _report(record)
+
+
+def _steps_to_fold(scene, states):
+    """(the step ends to fold, in order; the steps j to search between ends j−1 and j): the
+    first least of each body and of each body and edge, every end where the clearances are not
+    told at once (``_separated``: nan) or a body is within _STEP_DIP of the wall, and both
+    steps about each end that is a body's local least within _STEP_DIP of its least so far
+    (where a closer approach between steps could change the report), with their neighbours."""
+    d = _separated(scene, states)                       # (n, bodies, edges), nan: not told
+    n = len(states)
+    unknown = np.isnan(d).any(axis=(1, 2))
+    nearest = np.where(unknown[:, None], np.inf, np.min(d, axis=2))   # (n, bodies)
+    edge = np.where(d[:, :, 1] < d[:, :, 0], 1, 0)
+    fold = {0, n - 1} | set(np.flatnonzero(unknown).tolist())
+    near = np.flatnonzero((nearest <= _STEP_DIP).any(axis=1) | unknown)
+    fold |= set(near.tolist())
+    search = set(near.tolist()) | set((near + 1).tolist())
+    for b in range(d.shape[1]):
+        column = nearest[:, b]
+        fold.add(int(np.argmin(column)))
+        for e in range(d.shape[2]):
+            mine = np.where(edge[:, b] == e, column, np.inf)
+            if np.isfinite(mine).any():
+                fold.add(int(np.argmin(mine)))
+        best = np.minimum.accumulate(column)
+        dips = np.flatnonzero((column[1:-1] <= column[:-2]) & (column[1:-1] <= column[2:])
+                              & (column[1:-1] <= best[:-2] + _STEP_DIP)) + 1
+        fold |= set(dips.tolist()) | set((dips - 1).tolist()) | set((dips + 1).tolist())
+        search |= set(dips.tolist()) | set((dips + 1).tolist())
+    fold = sorted(j for j in fold | {j - 1 for j in search} if 0 <= j < n)
+    return fold, {j for j in search if 1 <= j < n}
+
+
+def _separated(scene, states):
+    """Each body's clearance to each rectangle at every state (n × bodies × edges, m), where it
+    is the distance between separated convex shapes (the nearest pair has a corner: corners to
+    the rectangle, the rectangle's corners to the box or segment; the load's centre to the
+    rectangle less its radius); nan where a body may penetrate or the cable is slack (the
+    scalar evaluation tells those)."""
+    y, z, phi, th, r = (states[:, i] for i in range(5))
+    c, s, st, ct = np.cos(phi), np.sin(phi), np.sin(th), np.cos(th)
+    ly, lz = y + r * st, z - r * ct
+    shapes = ((y, z, c, s, scene.arm, scene.half_height),
+              (0.5 * (y + ly), 0.5 * (z + lz), st, -ct, 0.5 * r, 0.0))
+    out = np.empty((len(states), len(BODIES), len(scene.rects)))
+    for k, rect in enumerate(scene.rects):
+        for i, shape in enumerate(shapes):
+            out[:, i, k] = _box_gap(*shape, rect)
+        y0, y1, z0, z1 = rect[:4]
+        e = np.hypot(ly - np.clip(ly, y0, y1), lz - np.clip(lz, z0, z1))
+        out[:, 2, k] = np.where(e > 0.0, e - scene.radius, np.nan)
+    out[:, 1][r < scene.length - _SLACK] = np.nan
+    return out
+
+
+def _box_gap(cy, cz, uy, uz, a, b, rect):
+    """The distance of boxes (arrays: centre c, axis u, half-extents a along and b across) to a
+    rectangle where they are separated from it, else nan (``_box_to_rectangle`` for those)."""
+    y0, y1, z0, z1, my, mz, hy, hz = rect
+    vy, vz = -uz, uy
+    au, av = np.abs(uy), np.abs(uz)
+    dy, dz = cy - my, cz - mz
+    overlap = ((a * au + b * av + hy - np.abs(dy) > 0.0) & (a * av + b * au + hz - np.abs(dz) > 0.0)
+               & (a + hy * au + hz * av - np.abs(dy * uy + dz * uz) > 0.0)
+               & (b + hy * av + hz * au - np.abs(dy * vy + dz * vz) > 0.0))
+    best = np.full(np.shape(cy), np.inf)
+    signs = ((1, 1), (-1, 1), (-1, -1), (1, -1)) if b > 0.0 else ((1, 0), (-1, 0))
+    for su, sv in signs:
+        py, pz = cy + su * a * uy + sv * b * vy, cz + su * a * uz + sv * b * vz
+        best = np.minimum(best, (py - np.clip(py, y0, y1)) ** 2 + (pz - np.clip(pz, z0, z1)) ** 2)
+    for qy, qz in ((y0, z0), (y0, z1), (y1, z0), (y1, z1)):
+        ey, ez = qy - cy, qz - cz
+        sa, ta = ey * uy + ez * uz, ey * vy + ez * vz
+        best = np.minimum(best, (sa - np.clip(sa, -a, a)) ** 2 + (ta - np.clip(ta, -b, b)) ** 2)
+    d = np.sqrt(best)
+    return np.where(overlap | (d <= 0.0), np.nan, d)
+
+
+def _events(scene, trajectory, j, start, begin, end, t0, t1):
+    """The times inside step j (t0, t1) where a body touches the wall or comes closest."""
+    def clearance(i):
+        return lambda t: scene.evaluate(trajectory.at(j, t, start))[i][0]
+
+    times = []
+    for i, ((d0, rate0, *_), (d1, rate1, *_)) in enumerate(zip(begin, end)):
+        if d0 > 0.0 and d1 <= 0.0:
+            times.append(_touch(clearance(i), t0, t1))
+        elif rate0 < 0.0 <= rate1:
+            closest = scipy.optimize.minimize_scalar(
+                clearance(i), bounds=(t0, t1), method="bounded",
+                options={"xatol": _TIME_TOLERANCE}).x
+            times.append(closest)
+            if d0 > 0.0 and clearance(i)(closest) <= 0.0:   # a graze: it touched before
+                times.append(_touch(clearance(i), t0, closest))
+    return times
+
+
+def _touch(clearance, t0, t1):
+    """The first time in (t0, t1] where ``clearance`` (positive at t0, not at t1) is not
+    positive: Brent's root, then the bracket's right side (as a witness's isolation ends)."""
+    t = scipy.optimize.brentq(clearance, t0, t1, xtol=_TIME_TOLERANCE)
+    step = _TIME_TOLERANCE
+    while t < t1 and clearance(t) > 0.0:
+        t, step = min(t + step, t1), 2.0 * step
+    return t

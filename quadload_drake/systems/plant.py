@@ -28,9 +28,8 @@ import math
 
 import numpy as np
 import pydrake.math
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (
-    BasicVector_, ContinuousStateIndex, LeafSystem_, UnrestrictedUpdateEvent_, ValueProducer,
+    BasicVector_, ContinuousStateIndex, LeafSystem_, UnrestrictedUpdateEvent_,
     WitnessFunctionDirection,
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -119,11 +118,6 @@ def PlanarQuadrotorLoad_(T):
                     self._length_witness, UnrestrictedUpdateEvent_[T](self._go_taut))
             x_ticket = {self.all_state_ticket()}
             xu_ticket = {self.all_state_ticket(), self.all_input_ports_ticket(), self.time_ticket()}
-            # Derivatives and the tension witness share one evaluation per context.
-            self._dynamics = self.DeclareCacheEntry(
-                "accelerations and tension",
-                ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_dynamics),
-                xu_ticket)
             # The state and the mode are copied out by Drake itself (no Python call per read).
             self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
             self.DeclareVectorOutputPort("positions", 4, self._calc_positions, x_ticket)
@@ -145,7 +139,7 @@ def PlanarQuadrotorLoad_(T):
             """1.0 (taut) or 0.0 (slack)."""
             if self.taut_only:
                 return TAUT
-            return context.get_discrete_state(self._mode).GetAtIndex(0)
+            return context.get_discrete_state_vector().GetAtIndex(0)   # (the only group)
 
         def _accelerations(self, context, x, taut):
             """(ÿ_Q, z̈_Q, φ̈, θ̈, r̈) and the tension T for state x."""
@@ -173,17 +167,19 @@ def PlanarQuadrotorLoad_(T):
             thdd = (a0t - 2.0 * rd * thd) / r
             return (ydd, zdd, tau / self._J, thdd, rdd), T
 
-        def _calc_dynamics(self, context, value):
+        def _dynamics(self, context):
+            """(ẋ as a list, T) at the context. Evaluated afresh by the derivatives and the
+            tension witness: a cache entry shared by them costs more than the evaluation."""
             x = context.get_continuous_state_vector().CopyToVector().tolist()
             acc, T = self._accelerations(context, x, self.mode(context) == TAUT)
-            value.set_value((x[5:] + list(acc), T))
+            return x[5:] + list(acc), T
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            derivatives.SetFromVector(self._dynamics.Eval(context)[0])
+            derivatives.SetFromVector(self._dynamics(context)[0])
 
         def tension(self, context):
             """Cable tension (N); 0 while slack."""
-            return self._dynamics.Eval(context)[1]
+            return self._dynamics(context)[1]
 
         # --- hybrid mode switching (witness functions) ------------------------------------------
         def DoGetWitnessFunctions(self, context):
@@ -192,7 +188,9 @@ def PlanarQuadrotorLoad_(T):
             return [self._slack_witness if self.mode(context) == TAUT else self._taut_witness]
 
         def _tension_witness(self, context):
-            return self.tension(context)
+            # (watched in the taut mode only: DoGetWitnessFunctions)
+            x = context.get_continuous_state_vector().CopyToVector().tolist()
+            return self._accelerations(context, x, True)[1]
 
         def _length_witness(self, context):
             return self._L - context.get_continuous_state_vector().GetAtIndex(4)
@@ -200,9 +198,9 @@ def PlanarQuadrotorLoad_(T):
         def _go_slack(self, context, event, state):
             state.get_mutable_discrete_state(self._mode).SetAtIndex(0, SLACK)
 
-        def _go_taut(self, context, event, state):
-            """Inelastic cable jerk: radial relative speed ṙ → −e·ṙ, momentum conserved."""
-            x = context.get_continuous_state_vector().CopyToVector()
+        def cable_jerk(self, x):
+            """The state just after the cable snaps taut at state ``x`` (a 10-vector, changed in
+            place and returned): inelastic, radial relative speed ṙ → −e·ṙ, momentum conserved."""
             rd, th = x[9], x[3]
             bounce = self.world.cable.restitution * rd
             new_rd = -bounce if bounce > _REST_SPEED else 0.0 * rd
@@ -210,6 +208,12 @@ def PlanarQuadrotorLoad_(T):
             x[5] += impulse * sin(th) / self._M
             x[6] -= impulse * cos(th) / self._M
             x[4], x[9] = self._L, new_rd
+            return x
+
+        def _go_taut(self, context, event, state):
+            """The cable jerk (``cable_jerk``); taut if the cable then pulls."""
+            x = self.cable_jerk(context.get_continuous_state_vector().CopyToVector())
+            new_rd = x[9]
             state.get_mutable_continuous_state().SetFromVector(x)
             if new_rd == 0.0:
                 # Taut only if the cable would pull (otherwise the load keeps moving inwards).
@@ -222,12 +226,12 @@ def PlanarQuadrotorLoad_(T):
             return load_position(x, sin, cos)
 
         def _calc_positions(self, context, output):
-            x = context.get_continuous_state_vector().CopyToVector()
-            output.SetFromVector([x[0], x[1], *self.load_position(x)])
+            y, z, _, th, r = context.get_continuous_state_vector().CopyToVector()[:5].tolist()
+            output.SetFromVector([y, z, y + r * sin(th), z - r * cos(th)])  # (load_position)
 
         def _calc_attitude(self, context, output):
-            x = context.get_continuous_state_vector().CopyToVector()
-            output.SetFromVector(x[[2, 7]])
+            x = context.get_continuous_state_vector()
+            output.SetFromVector([x.GetAtIndex(2), x.GetAtIndex(7)])
 
         def _calc_y_e(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()
