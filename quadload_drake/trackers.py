@@ -138,10 +138,10 @@ class ReplanTracker:
     def _acceleration(self, memory, t):
         """a(t) of the lag model under the commands sent (a = 0 in the hover before)."""
         a, decay = 0.0, math.exp(-self.period / self.lag)
-        for k, c in enumerate(memory.sent):
+        for k, c in enumerate(memory.sent.tolist()):   # (floats: numpy's scalars cost)
             s = self.lead + k * self.period
-            if not np.isfinite(c) or s + self.period > t:
-                c = c if np.isfinite(c) else 0.0
+            if not math.isfinite(c) or s + self.period > t:
+                c = c if math.isfinite(c) else 0.0
                 return c + (a - c) * math.exp(-(t - s) / self.lag) if t > s else a
             a = c + (a - c) * decay
         return a
@@ -187,9 +187,10 @@ class ReplanTracker:
     def reference(self, memory, tau):
         """(y_r, ẏ_r, ÿ_r): the last command sent (hover before the first) and the position and
         velocity it is tracked about (after the commit; the plan's before, where no gain acts)."""
-        sent = memory.sent[:self._tick(tau) + 1]
-        sent = sent[np.isfinite(sent)]
-        command = float(sent[-1]) if sent.size else 0.0
+        k = min(self._tick(tau), memory.sent.size - 1)
+        while k >= 0 and not math.isfinite(memory.sent[k]):   # the last command sent
+            k -= 1
+        command = float(memory.sent[k]) if k >= 0 else 0.0
         if self._committed(memory, tau):
             y_r, yd_r = self._predicted(memory, tau)[:2]
         else:

@@ -141,6 +141,7 @@ class _Dynamics:
         self.wn2, self.damp, self.K = loes.wn ** 2, 2 * loes.zeta * loes.wn, loes.K
         # (a numpy scalar: beyond the cable, on floats as on arrays, the rates are NaN, not complex)
         self.L2, self.lag, self.pendulum = np.float64(length ** 2), lag, model == "pendulum"
+        self._floats = tuple(float(v) for v in (self.wn2, self.damp, self.K, length ** 2, lag))
 
     def rates(self, v_q, y, v, a, c):
         """ξ̇ from ξ's components (floats or arrays alike): (ẏ_Q, ÿ_Q, ẏ_e, ÿ_e, ȧ)."""
@@ -151,6 +152,19 @@ class _Dynamics:
         else:
             ydd = -self.wn2 * y - self.damp * v + self.K * a
         return v_q, a, v, ydd, (c - a) / self.lag
+
+    def float_rates(self, v_q, y, v, a, c):
+        """``rates`` on Python floats (math, not numpy's scalars: the same numbers; NaN beyond
+        the cable, where ``rates`` gives NaN or inf)."""
+        wn2, damp, K, L2, lag = self._floats
+        if self.pendulum:
+            q = 1.0 - y * y / L2
+            if not q > 0.0:
+                return v_q, a, v, math.nan, (c - a) / lag
+            ydd = -wn2 * y * math.sqrt(q) - damp * v + K * a * q - y * v * v / (L2 * q)
+        else:
+            ydd = -wn2 * y - damp * v + K * a
+        return v_q, a, v, ydd, (c - a) / lag
 
     def f(self, x, c):
         return np.stack(self.rates(x[..., 1], x[..., 2], x[..., 3], x[..., 4], c), axis=-1)
@@ -421,7 +435,7 @@ class SwingReplanner:
         state, where numpy's per-call cost would be most of it)."""
         m = self._substeps(duration) if m is None else m
         dt = duration / m
-        rates = self._dyn.rates
+        rates = self._dyn.float_rates
         x, c = [float(v) for v in x], float(c)
 
         def f(s):

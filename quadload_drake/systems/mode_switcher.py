@@ -62,6 +62,7 @@ COMPUTE_OFFSET_S = 0.001  # s: the desktop decides this long after a capture fra
 # stage 3's load has swung back (0/1).
 Flags = namedview("Flags", ["abort_reason", "abort_y", "abort_time", "passed", "pass_time",
                             "slack_tried", "load_returning"])
+_ABORT_REASON, _PASSED = Flags.get_fields().index("abort_reason"), Flags.get_fields().index("passed")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -172,9 +173,9 @@ class ModeSwitcher(LeafSystem):
         return int(self._flags_of(context).abort_reason)
 
     def stage(self, context):
-        flags = self._flags_of(context)
+        flags = context.get_discrete_state(self._flags)   # (by index: read at every output)
         t = context.get_time()
-        if flags.abort_reason:
+        if flags.GetAtIndex(_ABORT_REASON):
             return ABORT
         if t < self._t_start:
             return HOVER
@@ -182,7 +183,7 @@ class ModeSwitcher(LeafSystem):
         slack = self._slack_lead != 0.0 and self._dive_and_slack(context)[1]
         if t < self.follow_start(slack):
             return SWING
-        return PASSED if flags.passed else FOLLOW
+        return PASSED if flags.GetAtIndex(_PASSED) else FOLLOW
 
     def _plan_state(self, tau):
         y_r, yd_r, ydd_r = (float(v[0]) for v in self._plan.reference(tau))
