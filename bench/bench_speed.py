@@ -66,30 +66,44 @@ def _speed_worker():
     return out
 
 
-def _check_worker():
+def _flight_facts(record, outcome):
     import numpy as np
-
-    from quadload_drake.mission import run_mission
-    from quadload_drake.world import World
-
-    result = run_mission(World(), trackers=TRACKERS)
-    plan = result.mission_plan
-    e = result.estimate
-    out = {"loes": [e.K, e.wn, e.zeta],
-           "online": result.identification.online_estimate.tolist(),
-           "id_state": result.identification.state.tolist(),
-           "xf": list(plan.spec.xf), "z_cruise": plan.z_cruise, "dive": plan.dive_m,
-           "slack": plan.slack, "flights": {}}
-    for tracker, record in result.flights.items():
-        o = result.outcomes[tracker]
-        out["flights"][tracker] = {
-            "state": record.state.tolist(), "stage": np.asarray(record.stage).tolist(),
+    return {"t": record.t.tolist(), "state": record.state.tolist(),
+            "stage": np.asarray(record.stage).tolist(),
             "least": record.clearance["min_clearance_m"],
             "least_t": record.clearance["min_clearance_time_s"],
             "by_edge": record.clearance["min_clearance_by_edge_m"],
             "contacts": [[c["t"], c["body"], c["edge"]] for c in record.clearance["contacts"]],
-            "passed": o["passed"], "aborted": o["aborted"], "cause": o["cause"],
-            "cable_events": o["cable_events"]}
+            "passed": outcome["passed"], "aborted": outcome["aborted"], "cause": outcome["cause"],
+            "cable_events": [e["to"] for e in outcome["cable_events"]]}
+
+
+def _check_worker():
+    from quadload_drake.loes import Loes
+    from quadload_drake.mission import evaluate_flight, plan_mission, run_mission
+    from quadload_drake.window_flight import PASS_TIME_S, fly_window
+    from quadload_drake.world import World, as_scenario
+
+    result = run_mission(World(), trackers=TRACKERS)
+    plan = result.mission_plan
+    e = result.estimate
+    out = {"loes": [e.K, e.wn, e.zeta], "online": result.identification.online_estimate.tolist(),
+           "id_state": result.identification.state.tolist(),
+           "choice": {"xf": list(plan.spec.xf), "z_cruise": plan.z_cruise, "dive": plan.dive_m,
+                      "slack": plan.slack},
+           "pass_until": World().mission.start + plan.plan.tf + PASS_TIME_S,
+           "mission": {tracker: _flight_facts(record, result.outcomes[tracker])
+                       for tracker, record in result.flights.items()}}
+    # The flight loop alone: the same plan at the same altitude in both trees.
+    scenario, loes = as_scenario(World()), Loes(*LOES)
+    chosen = plan_mission(scenario.lab, loes)
+    z = round(chosen.z_cruise, 3)
+    out["fixed"] = {}
+    for tracker in TRACKERS:
+        record = fly_window(scenario, chosen.plan, loes, z, tracker, replanner=chosen.replanner,
+                            dive=chosen.dive_m, slack=chosen.slack)
+        out["fixed"][tracker] = _flight_facts(
+            record, evaluate_flight(scenario.truth, record, chosen.plan))
     return out
 
 
@@ -127,36 +141,58 @@ def _speed(base, rounds):
         print(f"{key:>22} {a:9.3f} {b:9.3f} {a / b:6.2f}x")
 
 
+def _compare(name, fa, fb, until):
+    """Print and judge one flight against the other (the Rules of issue 26)."""
+    import numpy as np
+
+    from quadload_drake.systems.clearance import _WATCH
+    from quadload_drake.systems.plant import load_position
+
+    def positions(f):
+        x = np.array(f["state"])
+        return np.column_stack([x[:, :2], np.column_stack(load_position(x))])
+
+    t = np.array(fa["t"])
+    moved = np.abs(positions(fa) - positions(fb)).max(axis=1)
+    least = max(abs(fa["least"][k] - fb["least"][k]) for k in fa["least"])
+    edges = max(abs(fa["by_edge"][k] - fb["by_edge"][k]) for k in fa["by_edge"]
+                if np.isfinite(fa["by_edge"][k]))
+    near = [k for k in fa["least"] if fa["least"][k] < _WATCH]   # (the monitor isolates there)
+    times = max((abs(fa["least_t"][k] - fb["least_t"][k]) for k in near), default=0.0)
+    discrete = all(fa[k] == fb[k] for k in ("stage", "passed", "aborted", "cause",
+                                              "cable_events"))
+    contacts = [c[1:] for c in fa["contacts"]] == [c[1:] for c in fb["contacts"]]
+    bit = fa["state"] == fb["state"]
+    print(f"{name:>22}: positions {moved[t <= until].max():.2e} m to the pass, "
+          f"{moved.max():.2e} m in all; least clearances {least:.2e} m, by edge {edges:.2e} m, "
+          f"their times {times:.2e} s (within {_WATCH} m); stages, cable, pass, abort, cause "
+          f"{'same' if discrete else 'DIFFER'}; contacts {'same' if contacts else 'DIFFER'}; "
+          f"bit-identical {bit}; passed {fb['passed']}")
+    return moved.max() <= 1e-6 and least <= 1e-6 and discrete and contacts
+
+
 def _check(base):
     import numpy as np
 
     a, b = _run(base, "check"), _run(REPO, "check")
-    rel = [abs(x - y) / abs(x) for x, y in zip(a["loes"], b["loes"])]
-    print(f"identified LOES  before {a['loes']}\n                 after  {b['loes']}  "
-          f"largest relative change {max(rel):.2e}")
-    print(f"online estimate  largest relative change "
-          f"{max(abs(x - y) / abs(x) for x, y in zip(a['online'], b['online'])):.2e}")
-    sa, sb = np.array(a["id_state"]), np.array(b["id_state"])
-    print(f"identification flight: states' largest change {np.max(np.abs(sa - sb)):.2e}")
-    same = all(a[k] == b[k] for k in ("xf", "dive", "slack")) and a["z_cruise"] == b["z_cruise"]
-    print(f"x_F, altitude, dive, slack identical: {same} "
-          f"(altitude change {abs(a['z_cruise'] - b['z_cruise']):.2e} m)")
-    ok = same and max(rel) <= 1e-6
-    for tracker in a["flights"]:
-        fa, fb = a["flights"][tracker], b["flights"][tracker]
-        xa, xb = np.array(fa["state"]), np.array(fb["state"])
-        positions = np.max(np.abs(xa[:, :5] - xb[:, :5]))
-        least = max(abs(fa["least"][k] - fb["least"][k]) for k in fa["least"])
-        times = max(abs(fa["least_t"][k] - fb["least_t"][k]) for k in fa["least_t"])
-        discrete = all(fa[k] == fb[k] for k in ("stage", "passed", "aborted", "cause"))
-        contacts = ([c[1:] for c in fa["contacts"]] == [c[1:] for c in fb["contacts"]]
-                    and [e["to"] for e in fa["cable_events"]] == [e["to"] for e in fb["cable_events"]])
-        bit = bool(np.array_equal(xa, xb))
-        print(f"{tracker:>12}: positions {positions:.2e} m, least clearances {least:.2e} m "
-              f"(times {times:.2e} s), stages/pass/abort/cause {discrete}, contacts and cable "
-              f"events {contacts}, bit-identical states {bit}, passed {fb['passed']}")
-        ok &= positions <= 1e-6 and least <= 1e-6 and discrete and contacts
-    print("the same flights" if ok else "FLIGHTS DIFFER")
+    rel = max(abs(x - y) / abs(x) for x, y in zip(a["loes"], b["loes"]))
+    online = max(abs(x - y) / abs(x) for x, y in zip(a["online"], b["online"]))
+    moved = np.max(np.abs(np.array(a["id_state"]) - np.array(b["id_state"])))
+    print(f"identification flight: states {moved:.2e}, online (K, wn, zeta) relative {online:.2e}"
+          f", identified LOES relative {rel:.2e}")
+    ca, cb = a["choice"], b["choice"]
+    same = ca["xf"] == cb["xf"] and ca["dive"] == cb["dive"] and ca["slack"] == cb["slack"]
+    dz = abs(ca["z_cruise"] - cb["z_cruise"])
+    print(f"mission's choice: x_F, dive, slack {'same' if same else 'DIFFER'}; the balanced "
+          f"altitude moved {dz:.2e} m")
+    ok = same and dz <= 1e-6 and rel <= 1e-6 and online <= 1e-6
+    for kind in ("mission", "fixed"):
+        print({"mission": "the mission's flights (identify, plan, fly):",
+               "fixed": "the flight loop alone (one plan, one altitude, in both):"}[kind])
+        for tracker in a[kind]:
+            ok &= _compare(f"{kind} {tracker}", a[kind][tracker], b[kind][tracker],
+                           a["pass_until"])
+    print("the same flights within 1e-6 m" if ok else "NOT within the Rules' 1e-6 m everywhere")
     return ok
 
 

@@ -368,3 +368,17 @@ def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, m
                         lambda scene, states: (list(range(n)), set(range(1, n))))
     assert clearance.flown_clearance(WORLD, trajectory) == screened
     assert screened["collided"]
+
+
+def test_nothing_in_the_flight_reads_the_clearance(mission_plan):
+    """The referee is not in the flown diagram (a vehicle has no such sensor): no clearance
+    monitor, only the plant's per-step logs; the monitor is there when asked for."""
+    from quadload_drake.window_flight import build_window_flight
+    loes, chosen = mission_plan
+    diagram, handles = build_window_flight(WORLD, chosen.plan, loes, chosen.z_cruise, "paper")
+    names = [diagram.GetSystems()[i].get_name() for i in range(len(diagram.GetSystems()))]
+    assert "clearance" not in names and handles.monitor is None
+    assert handles.step_logs and all(log.get_name().startswith("step_") for log in handles.step_logs)
+    _, monitored = build_window_flight(WORLD, chosen.plan, loes, chosen.z_cruise, "paper",
+                                       monitor=True)
+    assert monitored.monitor is not None
