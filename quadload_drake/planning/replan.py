@@ -520,18 +520,36 @@ class SwingReplanner:
     def _closed_form(self, k, target):
         """min Σ_{i≥k} w_i c_i² subject to the terminal rows A_k c = ``target`` alone (no bound
         active): c = W⁻¹A_kᵀ λ with (A_k W⁻¹ A_kᵀ) λ = target, the 4×4 matrices of every k
-        summed once per linearisation (backwards over the columns a_i of G(N, ·)); None where
-        that matrix is singular."""
-        if self._kkt is None or self._kkt[0] is not self._G:
+        summed once per linearisation (backwards over the columns a_i of G(N, ·)). Returns
+        (c, Σ_i G(j,i) c_i for j = k … N) or None where that matrix is singular; the response
+        is H_k λ with H_k = Σ_{i≥k} G(·,i) ⊗ W⁻¹a_i, kept from the last call's k (a flight's
+        ticks come in order: one column less each)."""
+        kkt = self._kkt
+        if kkt is None or kkt["G"] is not self._G:
             columns = self._G[-1, :4].T                              # a_i, rows i = 0 … N−1
             scaled = columns / self._weight[:, None]
             outer = np.einsum("ia,ib->iab", scaled, columns)
-            self._kkt = (self._G, scaled, np.cumsum(outer[::-1], axis=0)[::-1])
-        _, scaled, gram = self._kkt
-        try:
-            return scaled[k:] @ np.linalg.solve(gram[k], target)
-        except np.linalg.LinAlgError:   # fewer than four independent rows: the solver's word
-            return None
+            gram = np.cumsum(outer[::-1], axis=0)[::-1]
+            try:   # (the last few ticks have fewer than four commands left: singular)
+                inverse = np.linalg.inv(gram[:-4])
+            except np.linalg.LinAlgError:
+                inverse = None
+            kkt = self._kkt = {"G": self._G, "scaled": scaled, "k": None, "H": None,
+                               "gram": gram, "inverse": inverse}
+        if kkt["inverse"] is not None and k < len(kkt["inverse"]):
+            multipliers = kkt["inverse"][k] @ target
+        else:
+            try:
+                multipliers = np.linalg.solve(kkt["gram"][k], target)
+            except np.linalg.LinAlgError:   # fewer than four independent rows: the solver's
+                return None                 # word
+        scaled, G = kkt["scaled"], self._G.reshape(-1, self.num_ticks)
+        if kkt["k"] is None or k < kkt["k"]:
+            kkt["H"] = G[:, k:] @ scaled[k:]
+        elif k > kkt["k"]:
+            kkt["H"] -= G[:, kkt["k"]:k] @ scaled[kkt["k"]:k]
+        kkt["k"] = k
+        return scaled[k:] @ multipliers, (kkt["H"][5 * k:] @ multipliers).reshape(-1, 5)
 
     def _set_box(self):
         """|c_i| ≤ u_max on the commands in the box's active set, ±inf (not passed) elsewhere."""
@@ -571,7 +589,7 @@ class SwingReplanner:
                 closed = (self._closed_form(k, self.xf - free[-1, :4]) if rounds == 1
                           and not self._cuts and not self._limited[k:].any() else None)
                 if closed is not None:
-                    commands, status = closed, "Solved (closed form)"
+                    (commands, response), status = closed, "Solved (closed form)"
                 else:
                     if level is None:
                         level = drake_log.level
@@ -588,7 +606,8 @@ class SwingReplanner:
                     if not result.is_success():
                         break
                     commands = result.GetSolution(self._c)[k:]
-                states = free + self._response(k, commands)
+                    response = self._response(k, commands)
+                states = free + response
                 new = self._new_cuts(k, states)
                 over = np.abs(commands) > self.u_max + BOUND_TOLERANCE
                 if not new and not np.any(over):
