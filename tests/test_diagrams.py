@@ -24,5 +24,5 @@ def test_graphs_name_every_system():
     common = ("plant", "attitude_loop", "position_pd", "mocap", "state_estimate", "command_link")
     for name in common + ("chirp", "online_identifier"):
         assert f"name={name}" in GRAPHS["identification_flight"]
-    for name in common + ("mode_switcher", "clearance"):
+    for name in common + ("mode_switcher", "step_state_log", "step_input_log", "step_mode_log"):
         assert f"name={name}" in GRAPHS["window_flight"]
