@@ -133,3 +133,21 @@ def test_the_balancing_climb_goes_as_far_as_its_cap(narrow_plan):
     capped = rehearse(replace_field(world, "mission.balancing_shift_max_m", 0.1), plan,
                       NOMINAL_LOES, start, dives=(0.5,))
     assert capped.z_cruise == pytest.approx(start + 0.1, abs=1e-9)
+
+
+def test_the_referee_judges_a_slack_cable_as_the_witness_monitor(narrow_plan, slack_flights):
+    """Through a slack phase and the cable's jerk as it tautens (the state's only jump, which the
+    after-flight referee replays from its per-step log), the clearances judged after the flight
+    are the witness-isolated monitor's: within 1e-6 m, their times within 1e-4 s."""
+    world, plan = narrow_plan
+    witnessed = fly_window(world, plan, NOMINAL_LOES, 1.544, dive=0.5, slack=True, monitor=True)
+    flown = slack_flights[True]
+    assert not flown.taut.all()
+    a, b = witnessed.clearance, flown.clearance
+    for key in ("min_clearance_m", "min_clearance_by_edge_m"):
+        for name, value in a[key].items():
+            assert b[key][name] == pytest.approx(value, abs=1e-6), (key, name)
+    for body, t in a["min_clearance_time_s"].items():
+        assert b["min_clearance_time_s"][body] == pytest.approx(t, abs=1e-4), body
+    assert [(c["body"], c["edge"]) for c in a["contacts"]] == \
+        [(c["body"], c["edge"]) for c in b["contacts"]]
