@@ -132,13 +132,15 @@ def _speed(base, rounds):
             print(f"round {i + 1}/{rounds} {name}: " + ", ".join(
                 f"{k} {v * (1e3 if 'solve' in k else 1):.3g}" for k, v in runs[name][-1].items()),
                 file=sys.stderr, flush=True)
-    print(f"process CPU, median of {rounds} interleaved rounds (re-solve in ms, flights in s)")
-    print(f"{'':>22} {'before':>9} {'after':>9} {'ratio':>7}")
+    print(f"process CPU, median of {rounds} interleaved rounds (re-solve in ms, flights in s); "
+          "ratio: of the medians, and the median of each round's own ratio")
+    print(f"{'':>22} {'before':>9} {'after':>9} {'ratio':>7} {'rounds':>7}")
     for key in runs["before"][0]:
         scale = 1e3 if "solve" in key else 1.0
         a = statistics.median(r[key] for r in runs["before"]) * scale
         b = statistics.median(r[key] for r in runs["after"]) * scale
-        print(f"{key:>22} {a:9.3f} {b:9.3f} {a / b:6.2f}x")
+        paired = statistics.median(x[key] / y[key] for x, y in zip(runs["before"], runs["after"]))
+        print(f"{key:>22} {a:9.3f} {b:9.3f} {a / b:6.2f}x {paired:6.2f}x")
 
 
 def _compare(name, fa, fb, until):
