@@ -5,7 +5,6 @@ of stage II (``trackers.py``), the mode switcher and the clearance monitor as it
 import dataclasses
 import math
 import time
-from typing import Optional
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -40,7 +39,7 @@ class WindowFlightHandles(VehicleHandles):
     mode_switcher: ModeSwitcher
     stage_log: VectorLogSink
     step_logs: tuple
-    monitor: Optional[ClearanceMonitor] = None
+    monitor: ClearanceMonitor | None = None
 
     def clearance_report(self, context):
         """The referee's clearance report of the flight flown into ``context``."""
