@@ -14,6 +14,7 @@ import traceback
 
 from quadload_drake.errors import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_STATUS,
                                    InputError)
+from quadload_drake.outputs import json_to_stdout
 
 __all__ = ["main"]
 
@@ -25,6 +26,8 @@ VERBS = {
     "idflight": ("quadload_drake.commands.idflight", "fly the chirp identification flight and log it"),
     "identify": ("quadload_drake.commands.identify", "identify the LOES from a flight log CSV"),
     "plan": ("quadload_drake.commands.plan", "plan the swing-up trajectory on a LOES"),
+    "replay": ("quadload_drake.commands.replay",
+               "feed a recorded log through a mission's desktop controller (a dry run)"),
     "figures": ("quadload_drake.commands.figures", "draw the paper's figures"),
     "diagrams": ("quadload_drake.commands.diagrams", "export the Drake diagram graphs"),
     "world": ("quadload_drake.commands.world", "print a world (the default or a file) as YAML"),
@@ -97,7 +100,8 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     args = _parser(argv[0] if argv else None).parse_args(argv)
     try:
-        return args.run(args)
+        with json_to_stdout(getattr(args, "json", None)):
+            return args.run(args)
     except InputError as e:
         print(f"quadload-drake {args.verb}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

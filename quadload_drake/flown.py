@@ -16,10 +16,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import TriggerType
 from pydrake.systems.primitives import LogVectorOutput
 
+from quadload_drake.systems.clearance import flown_clearance
 from quadload_drake.systems.plant import SLACK
 from quadload_drake.vehicle import configure
 
-__all__ = ["add_step_log", "FlownTrajectory"]
+__all__ = ["add_step_log", "FlownTrajectory", "FlownReferee"]
 
 
 def add_step_log(builder, plant, thrust_port):
@@ -75,3 +76,17 @@ class FlownTrajectory:
         self._simulator.Initialize()
         self._simulator.AdvanceTo(t)
         return context.get_continuous_state_vector().CopyToVector()
+
+
+class FlownReferee:
+    """The referee of a flight's clearance after it: the plant's per-step logs in the
+    ``builder``'s diagram (``add_step_log``), judged on the ``world``'s wall by
+    ``systems.clearance.flown_clearance``."""
+
+    def __init__(self, builder, world, plant, thrust_port):
+        self.world, self.plant = world, plant
+        self.logs = add_step_log(builder, plant, thrust_port)
+
+    def report(self, root_context):
+        """The clearance report of the flight flown into ``root_context``."""
+        return flown_clearance(self.world, FlownTrajectory(self.plant, self.logs, root_context))

@@ -10,11 +10,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from quadload_drake.systems.clearance import (
-    ClearanceMonitor, _Scene, _box_to_rectangle, _rectangle, body_geometry, clearances,
-    wall_rectangles,
+    ClearanceMonitor, body_geometry, clearance_rates, clearances, wall_rectangles,
 )
 from quadload_drake.systems.plant import hover_state
-from quadload_drake.world import World
+from quadload_drake.world import World, replace_field
 
 WORLD = World()
 WIN, QUAD, R = WORLD.window, WORLD.quadrotor, WORLD.load.radius
@@ -142,7 +141,7 @@ def test_clearance_rate_is_its_time_derivative_along_the_velocities(x):
     behind[:5] -= h * x[5:]
     forward = (clearances(WORLD, ahead) - now) / h
     backward = (now - clearances(WORLD, behind)) / h
-    rates = np.array([body[1] for body in _Scene(WORLD).evaluate(x)])
+    rates = clearance_rates(WORLD, x)
     near_slack = L - x[4] < 1e-3 and (x[4] < L or x[9] < 0.0)   # (going slack, or slack)
     checked = [i for i in range(3) if not (i == 0 and now[0] <= 0.0 and x[7] != 0.0)
                and not (i == 1 and near_slack)]
@@ -150,17 +149,16 @@ def test_clearance_rate_is_its_time_derivative_along_the_velocities(x):
 
 
 def _polyline_to_wall(points):
-    """Exact signed distance of a polyline (n×2) to the wall: the least over its segments (the
-    scene's segment distance, as for a taut cable)."""
-    rects = [_rectangle(*r) for r in wall_rectangles(WIN).values()]
+    """Exact signed distance of a polyline (n×2) to the wall: the least over its segments, each
+    the clearance of a taut cable of its length from its first end to its second."""
     best = math.inf
     for a, b in zip(points[:-1], points[1:]):
-        half = np.linalg.norm(b - a) / 2
-        if half < 1e-12:
+        length = float(np.linalg.norm(b - a))
+        if length < 1e-12:
             continue
-        (cy, cz), (uy, uz) = (a + b) / 2, (b - a) / (2 * half)
-        best = min([best] + [_box_to_rectangle(cy, cz, uy, uz, half, 0.0, rect, math.inf)[0]
-                             for rect in rects])
+        taut = replace_field(WORLD, "cable.length", length)
+        theta = math.atan2(b[0] - a[0], a[1] - b[1])   # the load at a + r (sin θ, −cos θ)
+        best = min(best, clearances(taut, state(*a, theta=theta, r=length))[1])
     return best
 
 
@@ -361,7 +359,7 @@ def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, m
     y0 = float(plan.loes_state(0.0)[0][0])
     simulator = start_simulation(diagram, handles, x0=hover_state(WORLD, y=y0, z=z))
     simulator.AdvanceTo(end_time(WORLD, flight_duration(WORLD, plan)))
-    trajectory = FlownTrajectory(handles.plant, handles.step_logs, simulator.get_context())
+    trajectory = FlownTrajectory(handles.plant, handles.referee.logs, simulator.get_context())
     screened = clearance.flown_clearance(WORLD, trajectory)
     n = len(trajectory.times)
     monkeypatch.setattr(clearance, "_steps_to_fold",
@@ -376,9 +374,13 @@ def test_nothing_in_the_flight_reads_the_clearance(mission_plan):
     from quadload_drake.window_flight import build_window_flight
     loes, chosen = mission_plan
     diagram, handles = build_window_flight(WORLD, chosen.plan, loes, chosen.z_cruise, "paper")
-    names = [diagram.GetSystems()[i].get_name() for i in range(len(diagram.GetSystems()))]
-    assert "clearance" not in names and handles.monitor is None
-    assert handles.step_logs and all(log.get_name().startswith("step_") for log in handles.step_logs)
-    _, monitored = build_window_flight(WORLD, chosen.plan, loes, chosen.z_cruise, "paper",
-                                       monitor=True)
-    assert monitored.monitor is not None
+    from quadload_drake.flown import FlownReferee
+    from quadload_drake.window_flight import MonitorReferee
+    names = [system.get_name() for system in diagram.GetSystems()]
+    assert "clearance" not in names and isinstance(handles.referee, FlownReferee)
+    assert all(log.get_name() in names and log.get_name().startswith("step_")
+               for log in handles.referee.logs)
+    monitored, handles = build_window_flight(WORLD, chosen.plan, loes, chosen.z_cruise, "paper",
+                                             monitor=True)
+    assert "clearance" in [system.get_name() for system in monitored.GetSystems()]
+    assert isinstance(handles.referee, MonitorReferee)

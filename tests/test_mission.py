@@ -3,6 +3,7 @@ paper's own experiment beside it."""
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -20,13 +21,14 @@ from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred_altitude, plan_stop,
                                              stop_spec)
 from quadload_drake.vehicle import FlightRecord
+from quadload_drake.systems.clearance import BODIES, EDGES, clearance_table
 from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, PASSED, ModeSwitcher
 from quadload_drake.systems.motion_capture import ESTIMATE_NAMES, Estimate
 from quadload_drake.trackers import tracker_gains
 from quadload_drake.verdict import preflight
 from quadload_drake.window_flight import fly_window
 from quadload_drake.world import TRACKERS
-from quadload_drake.world import Load, Scenario, World
+from quadload_drake.world import CommandLink, Load, MotionCapture, Mission, Scenario, World
 
 NOMINAL_LOES = Loes(K=-1.0, wn=3.13, zeta=0.01)
 
@@ -101,16 +103,34 @@ def test_the_cable_never_pushes(demo):
 
 
 def test_paper_experiment_is_flown_whatever_its_verdict(demo):
-    """The paper had no verdict before stage II: its experiment is flown as it was, and
-    reported with the verdict it would have had."""
+    """The paper had no verdict before stage II: its experiment is flown as it was, whole and
+    never aborted, though in the default world the verdict refuses it; it is reported with that
+    verdict, whose rehearsal foresaw the flight's first contact and least clearance."""
     record, outcome = demo.flights[PAPER_BASELINE], demo.outcomes[PAPER_BASELINE]
-    assert record.t[-1] > demo.world.mission.start + 5.0 and not outcome["refused"]
-    assert isinstance(outcome["verdict"]["go"], bool)
+    verdict, rehearsal = outcome["verdict"], outcome["verdict"]["rehearsal"]
+    assert not verdict["go"] and not outcome["refused"] and not outcome["aborted"]
+    assert record.t[-1] == demo.flights[demo.world.mission.tracker].t[-1]  # flown whole
+    assert ABORT not in record.stage and FOLLOW in record.stage
+    first = outcome["contacts"][0]
+    assert (rehearsal["body"], min(rehearsal["by_edge_m"], key=rehearsal["by_edge_m"].get)) == (
+        first["body"], first["edge"])
+    assert rehearsal["least_clearance_m"] == pytest.approx(
+        min(outcome["min_clearance_m"].values()), abs=0.005)  # the lab knows the default world
 
 
 def test_a_baseline_that_fails_names_its_cause(demo):
-    baseline = demo.outcomes[PAPER_BASELINE]
-    assert baseline["passed"] == (baseline["cause"] is None)
+    """The paper's experiment fails in the default world, and its cause names the body, the
+    edge and the time of the flight's first contact, as the recorded states show it: the first
+    sample of that body inside the wall, at that edge, is the first capture frame after it."""
+    record, outcome = demo.flights[PAPER_BASELINE], demo.outcomes[PAPER_BASELINE]
+    assert not outcome["passed"]
+    body, edge, t = re.fullmatch(r"(\w+) hit the (\w+) edge at t = ([0-9.]+) s",
+                                 outcome["cause"]).groups()
+    distance, nearest = clearance_table(demo.world, record.state)
+    i, b = np.argwhere(distance < 0.0)[0]   # the first sample with a body inside the wall
+    assert (BODIES[b], EDGES[nearest[i, b]]) == (body, edge)
+    frame = 1.0 / demo.world.motion_capture.rate_hz
+    assert float(t) - 0.005 <= record.t[i] <= float(t) + frame + 0.005   # (t to 2 decimals)
 
 
 def test_plan_comes_from_the_identified_loes_not_the_truth():
@@ -195,8 +215,7 @@ PLAN = SetpointPlan(np.array([0.0, 1.0]), np.zeros(2), np.zeros(2), np.zeros(2),
 def test_the_pass_ends_in_a_stop(stop_at, swing_deg, decay_s, cause):
     """A pass needs the vehicle at rest within 1.5 m of the wall's far face and the swing under
     10° within 5 s of the pass; the stopping distance, the peak speed and the swing are reported."""
-    world = World()
-    world.mission.start = 0.0
+    world = World(mission=Mission(start=0.0))
     outcome = evaluate_flight(world, settled_record(world, stop_at, swing_deg, decay_s), PLAN)
     after = outcome["after_pass"]
     assert after["stopping_distance_m"] == pytest.approx(stop_at, abs=1e-6)
@@ -272,8 +291,8 @@ def test_an_aborted_flight_reports_no_clearance():
 def test_the_replanning_tracker_holds_under_a_delay_the_lab_does_not_know():
     """60 ms of link delay and capture latency where the lab believes 30 ms: the replanning
     tracker (the default) still passes with margin, at rest in the room beyond the wall."""
-    truth = World()
-    truth.command_link.delay_s, truth.motion_capture.latency_s = 0.04, 0.02
+    truth = World(command_link=CommandLink(delay_s=0.04),
+                  motion_capture=MotionCapture(latency_s=0.02))
     result = run_mission(Scenario(truth, World()), trackers=("replan",))
     outcome = result.outcomes["replan"]
     assert World().mission.tracker == "replan"
@@ -295,8 +314,7 @@ def test_the_replanning_trackers_pipeline_timing_is_the_diagrams():
     from quadload_drake.systems.motion_capture import add_delay, add_motion_capture
     from quadload_drake.systems.position_pd import COMMAND_OFFSET_S
     from quadload_drake.trackers import pipeline_timing
-    world = World()
-    world.motion_capture.noise_std = 0.0
+    world = World(motion_capture=MotionCapture(noise_std=0.0))
     age, lead = pipeline_timing(world)
     builder = DiagramBuilder()
     ramp = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(
@@ -325,11 +343,13 @@ def test_an_unavailable_solver_is_not_an_infeasible_window():
     """choose_terminal skips the terminal states no swing reaches (Infeasible), not other errors:
     a planner that cannot run says so instead of "no terminal state is feasible"."""
     from quadload_drake.errors import InputError, Refusal
-    from quadload_drake.mission import _spec
+    from quadload_drake.planning.spec import SwingSpec
     from quadload_drake.planning.terminal import choose_terminal
     world = World()
+    spec = dataclasses.replace(SwingSpec(), x0=[world.hover.y, 0.0, 0.0, 0.0],
+                               cable_length=world.cable.length)  # the paper's, from the hover
     with pytest.raises(InputError, match="solver") as raised:
-        choose_terminal(world, NOMINAL_LOES, _spec(world, PAPER_XF, "window"),
+        choose_terminal(world, NOMINAL_LOES, spec,
                         lambda spec: plan_swing(NOMINAL_LOES, spec, solver="no-such-solver"))
     assert not isinstance(raised.value, Refusal)
 

@@ -7,27 +7,42 @@ then repaired and checked by one pipeline (``logs.py``).
 import math
 import sys
 
+from quadload_drake.beliefs import evidence_of
 from quadload_drake.errors import InputError
 from quadload_drake.identification.estimator import METHODS, NUMERATORS, identify
 from quadload_drake.identification import mocap, rosbag
+from quadload_drake.loes import positive_gain
 from quadload_drake.identification.logs import (COLUMNS, LENGTH_UNITS, MAX_GAP_S, TIME_UNITS,
                                                 parse_columns, read_log)
 from quadload_drake.outputs import check_apart, check_file, check_png, json_text, write_all
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["LOG_HELP", "add_arguments", "add_reading_arguments", "read_any", "run"]
 
 SINGULAR = 1.0 / sys.float_info.epsilon  # cond of the scaled regression: beyond it, no digit holds
 
 
+LOG_HELP = (f"a CSV log with a header naming {','.join(COLUMNS)}, a Motive CSV export, or a ROS "
+            "bag (a ROS 1 .bag, a ROS 2 bag folder)")
+
+
 def add_arguments(parser):
-    parser.add_argument("log", metavar="LOG",
-                        help=f"a CSV log with a header naming {','.join(COLUMNS)}, a Motive CSV "
-                             "export, or a ROS bag (a ROS 1 .bag, a ROS 2 bag folder)")
+    parser.add_argument("log", metavar="LOG", help=LOG_HELP)
     parser.add_argument("--f-max", type=float, metavar="HZ",
                         help="top of the identification band, Hz (default: the world's chirp "
                              "band, chirp.f_max; 0.7 Hz for hummingbird)")
     parser.add_argument("--world", default="hummingbird",
                         help="world YAML file whose chirp the log flew (default: hummingbird)")
+    add_reading_arguments(parser)
+    parser.add_argument("--numerator", choices=NUMERATORS, default="k",
+                        help="k: K alone (Eq 8, default); zero: b1·s + K")
+    parser.add_argument("--method", choices=METHODS, default="transient",
+                        help="transient: bias-free with the transient term (default); paper: plain Eq 16–17")
+    parser.add_argument("--json", metavar="OUT", help="write the result as JSON")
+    parser.add_argument("--plot", metavar="FIG.png", help="draw the paper's Fig 3 from the log")
+
+
+def add_reading_arguments(parser):
+    """The options that read a log (``read_any``): columns, units, gaps, topics, bodies, axis."""
     parser.add_argument("--columns", default="", metavar="t=...,y_Q=...",
                         help="map our column names to the file's headers, e.g. y_Q=quad_y,y_P=load_y")
     parser.add_argument("--time-unit", choices=TIME_UNITS, default="s", help="the CSV log's t (default s)")
@@ -46,18 +61,13 @@ def add_arguments(parser):
                         help="ROS bag or Motive export: the horizontal axis of the swing "
                              "(default: the principal direction of the load's motion relative "
                              "to the quad)")
-    parser.add_argument("--numerator", choices=NUMERATORS, default="k",
-                        help="k: K alone (Eq 8, default); zero: b1·s + K")
-    parser.add_argument("--method", choices=METHODS, default="transient",
-                        help="transient: bias-free with the transient term (default); paper: plain Eq 16–17")
-    parser.add_argument("--json", metavar="OUT", help="write the result as JSON")
-    parser.add_argument("--plot", metavar="FIG.png", help="draw the paper's Fig 3 from the log")
 
 
 def run(args) -> int:
+    from quadload_drake.world import load_scenario
+    lab = load_scenario(args.world).lab
     if args.f_max is None:
-        from quadload_drake.world import load_scenario
-        args.f_max = load_scenario(args.world).lab.chirp.f_max
+        args.f_max = lab.chirp.f_max
     if not math.isfinite(args.f_max):
         raise InputError(f"f_max must be a finite number of Hz, got {args.f_max}")
     check_file(args.json, "--json")
@@ -86,7 +96,8 @@ def run(args) -> int:
     if figure is not None:
         files[args.plot] = figure
     if args.json:
-        summary = dict(e.summary(), log=str(args.log), source=log.source)
+        summary = dict(e.summary(), **evidence_of(e, log, lab).summary(), log=str(args.log),
+                       source=log.source)
         files[args.json] = json_text(summary)
     write_all(files)
     return 0
@@ -95,7 +106,8 @@ def run(args) -> int:
 def _determined(estimate, log):
     """Bad input if the log does not determine the LOES: a singular regression (no excitation)
     or numbers that are not finite (no swing). A determined but doubtful estimate (a tiny swing,
-    ζ < 0, a poor fit) is answered, with its warnings."""
+    ζ < 0, a poor fit) is answered, with its warnings. K > 0 is no load hanging under the quad
+    (swapped bodies): bad input."""
     low, high = estimate.band_hz
     nothing = (f"{log}: no damped pendulum in the band {low:.3g}–{high:.3g} Hz (does the quad "
                "move, and the load swing?)")
@@ -105,6 +117,8 @@ def _determined(estimate, log):
     if not all(math.isfinite(v) for v in (estimate.K, estimate.wn, estimate.zeta)):
         raise InputError(f"{nothing}: K = {estimate.K:.3g}, ω_n = {estimate.wn:.3g} rad/s, "
                          f"ζ = {estimate.zeta:.3g}")
+    if estimate.K > 0:
+        raise InputError(f"{log}: {positive_gain(estimate.K, estimate.wn)}")
 
 
 def read_any(args):
