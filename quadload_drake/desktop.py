@@ -193,7 +193,7 @@ def fly_split(truth, mission, tracker=None):
     plan = mission.mission_plan.plan
     duration = flight_duration(mission.lab, plan)
     builder = DiagramBuilder()
-    half, clearance = add_window_vehicle(builder, truth)
+    half, referee = add_window_vehicle(builder, truth)
     hold = builder.AddNamedSystem("command_hold", CommandHold(controller.hover_command))
     builder.Connect(hold.get_output_port(), half.command)
     builder.ExportOutput(half.frame, "frame")
@@ -225,6 +225,6 @@ def fly_split(truth, mission, tracker=None):
     simulator.AdvanceTo(end)
     wall = time.perf_counter() - start
     record = FlightRecord(**vehicle_record(half, context, duration), wall_time_s=wall,
-                          clearance=clearance.report(clearance.GetMyContextFromRoot(context)),
+                          clearance=referee.report(context),
                           **controller.record_parts(frames_of(truth, duration)))
     return record, evaluate_flight(truth, record, plan)

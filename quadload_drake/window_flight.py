@@ -1,5 +1,5 @@
 """The window pass (paper §IV-B/C): the three-stage flight on the hybrid plant, with the tracker
-of stage II (``trackers.py``), the mode switcher and the clearance monitor as its referee.
+of stage II (``trackers.py``), the mode switcher and a referee of its clearance.
 """
 
 import dataclasses
@@ -10,6 +10,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LinearSystem, VectorLogSink
 
+from quadload_drake.flown import FlownReferee
 from quadload_drake.planning.slack import plan_slack_phase
 from quadload_drake.planning.terminal import plan_stop
 from quadload_drake.systems.clearance import ClearanceMonitor
@@ -45,14 +46,14 @@ def _switcher_parts(switcher, stage_log, context, data):
 @dataclasses.dataclass(kw_only=True)
 class WindowFlightHandles(VehicleHandles):
     """The vehicle's handles and the window flight's mode switcher, its stage log and the
-    clearance monitor (the referee)."""
+    referee (``add_window_vehicle``)."""
     mode_switcher: ModeSwitcher
     stage_log: VectorLogSink
-    clearance: ClearanceMonitor
+    referee: object
 
     def record_parts(self, context, data):
         return {**_switcher_parts(self.mode_switcher, self.stage_log, context, data),
-                "clearance": self.clearance.report(self.clearance.GetMyContextFromRoot(context))}
+                "clearance": self.referee.report(context)}
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -129,33 +130,48 @@ def add_window_desktop(builder, lab, plan, loes, z_cruise, frame_port, log_perio
         stage_log=add_log(builder, switcher.GetOutputPort("stage"), log_period, "stage_log"))
 
 
-def add_window_vehicle(builder, truth):
+@dataclasses.dataclass(frozen=True)
+class MonitorReferee:
+    """The referee in the loop: a :class:`ClearanceMonitor`'s witness functions (what the
+    after-flight referee, ``flown.FlownReferee``, is tested against)."""
+    monitor: ClearanceMonitor
+
+    def report(self, root_context):
+        return self.monitor.report(self.monitor.GetMyContextFromRoot(root_context))
+
+
+def add_window_vehicle(builder, truth, monitor=False):
     """Add the vehicle half of the window flight, all the ``truth``'s: the plant, the onboard
-    loop, the link and the markers (``add_vehicle_half``) and the referee, the clearance monitor
-    on the true wall; ``(VehicleHalf, clearance)``."""
+    loop, the link and the markers (``add_vehicle_half``) and the referee of the true wall:
+    the plant's per-step logs, judged after the flight (``flown.FlownReferee``; nothing in the
+    flight reads it), or with ``monitor`` a :class:`MonitorReferee` in the loop (the same
+    report). ``(VehicleHalf, referee)``; ``referee.report(root_context)`` is the report."""
     half = add_vehicle_half(builder, truth)
+    if not monitor:
+        return half, FlownReferee(builder, truth, half.plant, half.attitude_loop.get_output_port())
     clearance = builder.AddNamedSystem("clearance", ClearanceMonitor(truth))
     builder.Connect(half.plant.GetOutputPort("state"), clearance.GetInputPort("state"))
-    return half, clearance
+    return half, MonitorReferee(clearance)
 
 
 def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0,
-                        slack=False):
+                        slack=False, monitor=False):
     """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``;
     stage III ``dive`` m lower: ``ModeSwitcher``; with ``slack``, and the lab's
     ``mission.slack_phase_s`` > 0, stage III begins with a planned slack cable,
-    ``planning.slack``): the vehicle half (``add_window_vehicle``) and the desktop half
-    (``add_window_desktop``) in one diagram, the desktop's command sent over the link.
+    ``planning.slack``): the vehicle half (``add_window_vehicle``; ``monitor`` as there) and
+    the desktop half (``add_window_desktop``) in one diagram, the desktop's command sent over
+    the link.
 
     The mode switcher and the tracker are the lab's (its window, its mission, its beliefs of
-    the vehicle); the clearance monitor is the referee and watches the true wall.
+    the vehicle); the referee judges the true wall.
     ``replanner``: the ``replan`` tracker's :class:`ReplanTracker` for this lab, plan and LOES,
     built once and reused by the flights of one plan (its nominal solve is the costly part).
     Returns ``(diagram, handles)``, :class:`WindowFlightHandles`.
     """
     scenario = as_scenario(scenario)
     builder = DiagramBuilder()
-    half, clearance = add_window_vehicle(builder, scenario.truth)
+    half, referee = add_window_vehicle(builder, scenario.truth, monitor)
     desktop = add_window_desktop(builder, scenario.lab, plan, loes, z_cruise, half.frame,
                                  1.0 / scenario.truth.motion_capture.rate_hz, tracker, replanner,
                                  dive, slack)
@@ -164,19 +180,19 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
     handles = WindowFlightHandles(**{**vehicle_parts(vehicle),
                                      "reference_log": desktop.reference_log},
                                   mode_switcher=desktop.mode_switcher,
-                                  stage_log=desktop.stage_log, clearance=clearance)
+                                  stage_log=desktop.stage_log, referee=referee)
     diagram = builder.Build()
     diagram.set_name("window_flight")
     return diagram, handles
 
 
 def fly_window(scenario, plan, loes, z_cruise, tracker=None, duration=None, replanner=None,
-               dive=0.0, slack=False):
+               dive=0.0, slack=False, monitor=False):
     """Build and fly the window pass (for ``duration`` s, default ``flight_duration``); return
-    its :class:`FlightRecord`. ``replanner``, ``dive`` and ``slack`` as for
+    its :class:`FlightRecord`. ``replanner``, ``dive``, ``slack`` and ``monitor`` as for
     :func:`build_window_flight`."""
     diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner, dive,
-                                           slack)
+                                           slack, monitor)
     y0 = float(plan.loes_state(0.0)[0][0])
     return simulate(diagram, handles, duration or flight_duration(handles.lab, plan),
                     x0=hover_state(handles.world, y=y0, z=z_cruise))
