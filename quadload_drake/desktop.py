@@ -27,22 +27,22 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from quadload_drake.errors import Refusal
 from quadload_drake.mission import ABORT_CAUSES, evaluate_flight
 from quadload_drake.systems.command_hold import CommandHold
-from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, HOVER, PASSED, SWING
+from quadload_drake.systems.mode_switcher import Abort, Stage
 from quadload_drake.systems.motion_capture import start_estimate
 from quadload_drake.systems.plant import hover_state
-from quadload_drake.verdict import refused_outcome
+from quadload_drake.verdict import RefusedOutcome
 from quadload_drake.vehicle import (FlightRecord, configure, end_time, frames_of, logged,
                                     start_vehicle, vehicle_record)
 from quadload_drake.window_flight import add_window_desktop, add_window_vehicle, flight_duration
 
 __all__ = ["Command", "DesktopController", "STAGE_NAMES", "fly_split"]
 
-STAGE_NAMES = {ABORT: "abort", HOVER: "hover", SWING: "swing-up", FOLLOW: "follow the load",
-               PASSED: "stop beyond the wall"}
+STAGE_NAMES = {Stage.ABORT: "abort", Stage.HOVER: "hover", Stage.SWING: "swing-up",
+               Stage.FOLLOW: "follow the load", Stage.PASSED: "stop beyond the wall"}
 Command = collections.namedtuple("Command", "F_des phi_des stage abort since")
 Command.__doc__ = """What to send for a frame: thrust F_des (N) and roll φ_des (rad) (the link's
-pair), the stage and the abort's reason (0: none) after the frame's decision, and ``since``, the
-controller's time (s) from which the command acts (its outer PD's instant)."""
+pair), the :class:`Stage` and the :class:`Abort` reason (NONE: none) after the frame's decision,
+and ``since``, the controller's time (s) from which the command acts (its outer PD's instant)."""
 
 
 def _mission_of(mission):
@@ -113,7 +113,7 @@ class DesktopController:
         self._tick = None                       # the last frame's capture tick
         self._stops, self._since = [0.0], 0.0
         self._held = np.array(self.hover_command)  # the command output at the last stop
-        self.command = Command(*self._held, HOVER, 0, 0.0)
+        self.command = Command(*self._held, Stage.HOVER, Abort.NONE, 0.0)
         self.instants = ()                      # where the last step's updates were handled
 
     def _monitor(self, context):
@@ -159,7 +159,8 @@ class DesktopController:
         self._tick = tick
         self.instants = tuple(self._stops[:-1])
         command, stage, abort = (port.Eval(self.context) for port in self._outputs)
-        self.command = Command(command[0], command[1], int(stage[0]), int(abort[0]), self._since)
+        self.command = Command(command[0], command[1], Stage(int(stage[0])), Abort(int(abort[0])),
+                               self._since)
 
     def stage_line(self):
         """The stage in words, with the abort's reason: "t = 4.20 s: stage 2 (swing-up)"."""
@@ -188,7 +189,7 @@ def fly_split(truth, mission, tracker=None):
     ``(FlightRecord, outcome)``; a refused mission is not flown (the record None)."""
     mission = _mission_of(mission)
     if mission.refused:
-        return None, refused_outcome(mission.refusal, mission.mission_plan.verdict)
+        return None, RefusedOutcome(mission.refusal, mission.mission_plan.verdict)
     controller = DesktopController.of_mission(mission, tracker)
     plan = mission.mission_plan.plan
     duration = flight_duration(mission.lab, plan)

@@ -20,7 +20,7 @@ from quadload_drake.loes import PAPER_LOES
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import paper_cases
 from quadload_drake.systems.clearance import BODIES, body_geometry, wall_faces, wall_rectangles
-from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, HOVER, PASSED, SWING
+from quadload_drake.systems.mode_switcher import Stage
 from quadload_drake.systems.plant import PlantState, load_position, swing_offset
 
 __all__ = ["identification_figure", "swing_figure", "fig7_figure", "fig8_figure", "pass_figure",
@@ -31,8 +31,9 @@ FIG3_DPI = 100          # of Fig 3's
 DISPLAY_HALF_WIDTH_S = 0.25  # s: a wider Savitzky–Golay window, only to show ÿ_Q under the noise
 Y0_COLOURS = {1.0: "red", 0.0: "green", -1.0: "blue"}       # Fig 7 caption
 TF_STYLES = {3.0: "dotted", 5.0: "dashed", 7.0: "solid"}     # Fig 7 caption
-STAGE_NAMES = {HOVER: "I hover", SWING: "II swing-up", FOLLOW: "III follow the load",
-               PASSED: "IV stop beyond", ABORT: "abort"}
+STAGE_NAMES = {Stage.HOVER: "I hover", Stage.SWING: "II swing-up",
+               Stage.FOLLOW: "III follow the load", Stage.PASSED: "IV stop beyond",
+               Stage.ABORT: "abort"}
 SNAPSHOTS = 7           # body outlines drawn around the crossing in the pass picture
 NEAR_WALL_M = 0.6       # m: the crossing is while quad or load is this close to the wall (in y)
 
@@ -118,10 +119,10 @@ def fig7_figure(hover_z):
 
 
 def _stage_changes(record):
-    """[(t, stage)] at the flight's start and wherever the stage changes."""
+    """[(t, Stage)] at the flight's start and wherever the stage changes."""
     stage = record.stage.astype(int)
     starts = np.concatenate([[0], np.flatnonzero(np.diff(stage)) + 1])
-    return [(float(record.t[i]), int(stage[i])) for i in starts]
+    return [(float(record.t[i]), Stage(int(stage[i]))) for i in starts]
 
 
 def fig8_figure(result, tracker):
@@ -155,7 +156,7 @@ def fig8_figure(result, tracker):
         for ax in axes:
             ax.axvspan(t0, t1, color="0.5" if k % 2 else "1.0", alpha=0.08, lw=0)
         short = t1 - t0 < 1.5  # a short stage's name goes one row higher, clear of its neighbours
-        axes[0].annotate(STAGE_NAMES.get(stage, str(stage)), (0.5 * (t0 + t1), 1.0),
+        axes[0].annotate(STAGE_NAMES[stage], (0.5 * (t0 + t1), 1.0),
                          xycoords=("data", "axes fraction"), xytext=(0, 3 + 11 * (short and k % 2)),
                          textcoords="offset points", ha="center", va="bottom", fontsize=8, color="0.25")
     axes[0].legend(loc="lower right", fontsize=8)
@@ -255,7 +256,7 @@ def pass_figure(result, tracker):
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=8, color="r")
     ax.set(xlim=(w.wall_y - 1.6, w.wall_y + 1.6), ylim=(0.0, top + 0.8), aspect="equal",
            xlabel="y (m)", ylabel="z (m)")
-    verdict = "passed" if outcome["passed"] else f"failed: {outcome['cause']}"
+    verdict = "passed" if outcome.passed else f"failed: {outcome.cause}"
     ax.set_title(f"The pass, tracker '{tracker}' — {verdict}", fontsize=10)
     handles, _ = ax.get_legend_handles_labels()
     handles += [Patch(fc="sienna", ec="k", alpha=0.7, label="wall"),

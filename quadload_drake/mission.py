@@ -11,30 +11,35 @@ import dataclasses
 import math
 import time
 import traceback
+import typing
 
 import numpy as np
 
-from quadload_drake.beliefs import belief_checks, evidence_of
+from quadload_drake.beliefs import Evidence, belief_checks, evidence_of
 from quadload_drake.errors import InputError, Refusal
 from quadload_drake.identification_flight import fly_identification
-from quadload_drake.identification import identify
+from quadload_drake.identification import LoesEstimate, identify
 from quadload_drake.planning.collocation import plan_swing
+from quadload_drake.planning.setpoints import Plan
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
 from quadload_drake.systems.clearance import wall_faces
-from quadload_drake.systems.mode_switcher import ABORT, ABORT_REPLAN, ABORT_SWING, ABORT_TRACKING
+from quadload_drake.systems.mode_switcher import Abort, Stage
 from quadload_drake.systems.plant import PlantState, swing_offset
 from quadload_drake.rehearsal import DIVES, SLACK_DIVES
-from quadload_drake.verdict import PASS_CLEARANCE_M, fit_check, preflight, refused_outcome
+from quadload_drake.verdict import PASS_CLEARANCE_M, RefusedOutcome, Verdict, fit_check, preflight
 from quadload_drake.window_flight import fly_window
-from quadload_drake.world import TRACKERS, as_scenario
+from quadload_drake.vehicle import FlightRecord
+from quadload_drake.world import TRACKERS, World, as_scenario
 
-__all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "centred_altitude",
-           "plan_mission", "judge_plan", "fly_pass", "evaluate_flight", "outcome_line", "planner",
+__all__ = ["PASS_CLEARANCE_M", "PAPER_BASELINE", "MissionPlan", "MissionResult", "AfterPass",
+           "HoverAfter", "CableEvent", "FlightOutcome", "RefusedOutcome", "Outcome",
+           "TrackerTrial", "TrialRecord", "FailedTrial", "centred_altitude", "plan_mission",
+           "judge_plan", "fly_pass", "evaluate_flight", "outcome_line", "planner",
            "planner_text", "run_mission", "trial"]
 
-ABORT_CAUSES = {ABORT_TRACKING: "tracking error", ABORT_SWING: "swing predicted off the plan",
-                ABORT_REPLAN: "no feasible re-plan to x_F"}
+ABORT_CAUSES = {Abort.TRACKING: "tracking error", Abort.SWING: "swing predicted off the plan",
+                Abort.REPLAN: "no feasible re-plan to x_F"}
 REST_SPEED = 0.1  # m/s: the vehicle has come to rest when its speed is under this at the end
 BEHIND_START_M = 2.0  # m: a window-chosen swing-up may back up this far behind its start point
 SPEED_BOUND = 4.0     # m/s: |ẏ_Q| and |ẏ_e| of a window-chosen swing-up (the paper's Eq 27 bound)
@@ -45,14 +50,14 @@ class MissionPlan:
     """What the planner chose: the spec (Eq 25–29), the plan, the cruise altitude (m), how x_F
     was chosen, the predicted least clearance (m) and the verdict before stage II. A mission
     refused while planning (no terminal state gets through) has ``plan`` None."""
-    spec: SwingSpec
-    plan: object
+    spec: SwingSpec | None
+    plan: Plan | None
     z_cruise: float
     terminal: str
     predicted_clearance_m: float
     planning_time_s: float
-    verdict: object = None
-    refusal: str = None
+    verdict: Verdict | None = None
+    refusal: str | None = None
     dive: float = 0.0  # m: the stage-III dive asked for, reported when it was not rehearsed
 
     @property
@@ -84,15 +89,15 @@ class MissionPlan:
 class MissionResult:
     """The whole mission: identification, plan, and one evaluated flight per tracker.
     ``world`` is the simulated truth, ``lab`` what the desktop believed."""
-    world: object
-    lab: object
-    identification: object        # FlightRecord of the chirp flight
-    estimate: object              # LoesEstimate
-    evidence: object              # beliefs.Evidence: what the identification says beyond it
+    world: World
+    lab: World
+    identification: FlightRecord  # the chirp flight
+    estimate: LoesEstimate
+    evidence: Evidence            # what the identification says beyond the LOES
     mission_plan: MissionPlan
-    flights: dict                 # tracker -> FlightRecord
-    outcomes: dict                # tracker -> evaluate_flight(...) dict
-    timings: dict
+    flights: dict[str, FlightRecord]
+    outcomes: dict[str, "Outcome"]  # tracker -> its judged flight (or refusal)
+    timings: dict[str, float]
 
     @property
     def default(self):
@@ -140,33 +145,37 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
     wrong = [check[3] for check in belief_checks(world, loes, evidence).values() if not check[2]]
     *_, fits, reason = fit_check(world)
     if wrong or not fits:   # (a wrong belief, or geometry alone: no plan can pass, so none is
-        return MissionPlan(None, None, math.nan, terminal, math.nan,  # searched for)
-                           time.perf_counter() - start, refusal=wrong[0] if wrong else reason)
+        return MissionPlan(spec=None, plan=None, z_cruise=math.nan, terminal=terminal,  # searched
+                           predicted_clearance_m=math.nan,                              # for)
+                           planning_time_s=time.perf_counter() - start,
+                           refusal=wrong[0] if wrong else reason)
     if terminal == "paper":
         spec = _spec(world, PAPER_XF, terminal)
         candidates = [(spec, centred_altitude(world, PAPER_XF[2]), math.nan)]
     else:
         try:
-            ranked = choose_terminal(world, loes, _spec(world, PAPER_XF, terminal),
-                                     lambda s: plan_swing(loes, s, verify=False),
+            ranked = choose_terminal(world, loes, spec=_spec(world, PAPER_XF, terminal),
+                                     plan_fn=lambda s: plan_swing(loes, s, verify=False),
                                      count=REHEARSED_CANDIDATES)
         except Refusal as refusal:
-            return MissionPlan(None, None, math.nan, terminal, math.nan,
-                               time.perf_counter() - start, refusal=str(refusal))
+            return MissionPlan(spec=None, plan=None, z_cruise=math.nan, terminal=terminal,
+                               predicted_clearance_m=math.nan,
+                               planning_time_s=time.perf_counter() - start, refusal=str(refusal))
         candidates = [(spec, choice.z_cruise, choice.predicted_clearance_m)
                       for choice, spec, _ in ranked]
     best = None
     for spec, z, predicted in candidates:
         plan = plan_swing(loes, spec, model=model)
         z = z if z_cruise is None else z_cruise
-        verdict = preflight(world, loes, plan, z, tracker, balance=z_cruise is None,
-                            dives=DIVES if dive is None else (dive,),
+        verdict = preflight(world, loes, plan, z_cruise=z, tracker=tracker,
+                            balance=z_cruise is None, dives=DIVES if dive is None else (dive,),
                             slack_dives=SLACK_DIVES if dive is None else (), evidence=evidence)
         z = z if verdict.rehearsal is None else verdict.rehearsal.z_cruise
         if math.isnan(predicted) or z_cruise is not None:
             predicted = verdict.passage.least_clearance_m
-        mission_plan = MissionPlan(spec, plan, z, terminal, predicted, math.nan, verdict,
-                                   None if verdict.go else verdict.reason)
+        mission_plan = MissionPlan(spec=spec, plan=plan, z_cruise=z, terminal=terminal,
+                                   predicted_clearance_m=predicted, planning_time_s=math.nan,
+                                   verdict=verdict, refusal=None if verdict.go else verdict.reason)
         if verdict.go:
             best = mission_plan
             break
@@ -186,10 +195,12 @@ def judge_plan(world, loes, plan, z_cruise=None, tracker=None, dive=0.0, evidenc
     without a spec."""
     start = time.perf_counter()
     z = z_cruise if z_cruise is not None else centred_altitude(world, float(plan.y_e_pred(plan.tf)[0]))
-    verdict = preflight(world, loes, plan, z, tracker, dives=(dive,), evidence=evidence)
-    return MissionPlan(None, plan, z, "given", verdict.passage.least_clearance_m,
-                       time.perf_counter() - start, verdict, None if verdict.go else verdict.reason,
-                       dive=dive)
+    verdict = preflight(world, loes, plan, z_cruise=z, tracker=tracker, dives=(dive,),
+                        evidence=evidence)
+    return MissionPlan(spec=None, plan=plan, z_cruise=z, terminal="given",
+                       predicted_clearance_m=verdict.passage.least_clearance_m,
+                       planning_time_s=time.perf_counter() - start, verdict=verdict,
+                       refusal=None if verdict.go else verdict.reason, dive=dive)
 
 
 def _rehearsed(mission_plan):
@@ -197,34 +208,114 @@ def _rehearsed(mission_plan):
     return -math.inf if mission_plan.rehearsal is None else mission_plan.rehearsal.least_clearance_m
 
 
-def _after_the_pass(world, record):
-    """How the flight ended after the quad's rear passed the wall's far face (the truth): the
-    pass time, the stopping distance beyond the far face (m), the peak speed (m/s), the largest
-    swing (deg), the time the swing last exceeded the settle bound, and the verdicts."""
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class AfterPass:
+    """How a flight ended after the quad's rear passed the wall's far face (on the truth): the
+    pass time (s; None: it never passed, and the figures after it are None), whether it ended
+    beyond the wall, the stopping distance beyond the far face (m), the peak speed (m/s), the
+    largest swing (deg), the time the swing last exceeded the settle bound (None: it settled by
+    the end), whether it came to rest and whether its swing settled in time."""
+    t_pass: float | None
+    beyond_wall: bool
+    stopping_distance_m: float | None = None
+    peak_speed_after_pass: float | None = None
+    largest_swing_deg_after_pass: float | None = None
+    swing_settled_at_s: float | None = None
+    at_rest: bool
+    swing_settled: bool = False
+
+    def to_json(self) -> dict:
+        if self.t_pass is None:
+            return {"t_pass": None, "beyond_wall": self.beyond_wall, "at_rest": self.at_rest}
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class HoverAfter:
+    """Where the flight ended: y_Q (m), the speed (m/s), and whether beyond the wall."""
+    y: float
+    speed: float
+    beyond_wall: bool
+
+
+class CableEvent(typing.NamedTuple):
+    """The cable went ``to`` "taut" or "slack" at ``t`` (s)."""
+    t: float
+    to: str
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class FlightOutcome:
+    """A flown window pass judged on the truth (``evaluate_flight``). Clearances map each body
+    (quad, cable, load) to its least clearance (m) and its time (s), None for an abort that met
+    no wall; ``contacts`` are the clearance monitor's (body, edge, t, y, z); ``verdict`` is set
+    only for a flight judged apart from the mission's plan (the paper's baseline)."""
+    refused: typing.ClassVar[bool] = False
+    reason: typing.ClassVar[None] = None
+    passed: bool
+    cause: str | None
+    min_clearance_m: dict[str, float] | None
+    min_clearance_time_s: dict[str, float] | None
+    contacts: list[dict]
+    aborted: bool
+    abort_time_s: float | None
+    passed_wall_time_s: float | None
+    after_pass: AfterPass
+    hover_after: HoverAfter
+    cable_events: tuple[CableEvent, ...]
+    planned_slack_s: tuple[float, float] | None
+    y_e_at_tf: float
+    y_q_at_tf: float
+    wall_time_s: float
+    real_time_factor: float
+    verdict: Verdict | None = None
+
+    def to_json(self) -> dict:
+        """The outcome as the verbs write it (``fly --json``, report.json)."""
+        return {
+            "passed": self.passed, "refused": False, "cause": self.cause,
+            "min_clearance_m": self.min_clearance_m,
+            "min_clearance_time_s": self.min_clearance_time_s,
+            "contacts": self.contacts, "aborted": self.aborted, "abort_time_s": self.abort_time_s,
+            "passed_wall_time_s": self.passed_wall_time_s, "after_pass": self.after_pass.to_json(),
+            "hover_after": dataclasses.asdict(self.hover_after),
+            "cable_events": [event._asdict() for event in self.cable_events],
+            "planned_slack_s": None if self.planned_slack_s is None else list(self.planned_slack_s),
+            "y_e_at_tf": self.y_e_at_tf, "y_q_at_tf": self.y_q_at_tf,
+            "wall_time_s": self.wall_time_s, "real_time_factor": self.real_time_factor,
+            **({} if self.verdict is None else {"verdict": self.verdict.summary()}),
+        }
+
+
+Outcome = FlightOutcome | RefusedOutcome  # what a mission's flight came to
+
+
+def _after_the_pass(world, record) -> AfterPass:
+    """How the flight ended after the quad's rear passed the wall's far face (the truth)."""
     m, far = world.mission, wall_faces(world.window)[1]
     x = PlantState(record.state.T)
     past = x.y_Q - world.quadrotor.arm_length > far
     speed = np.hypot(x.yd_Q, x.zd_Q)
     if not past.any():
-        return {"t_pass": None, "beyond_wall": False, "at_rest": bool(speed[-1] < REST_SPEED)}
+        return AfterPass(t_pass=None, beyond_wall=False, at_rest=bool(speed[-1] < REST_SPEED))
     i = int(np.argmax(past))
     swing = np.degrees(np.abs(x.theta[i:]))
     over = np.flatnonzero(swing >= m.settle_swing_deg)
     t_swing = float(record.t[i + over[-1]]) if over.size else float(record.t[i])
     t_pass = float(record.t[i])
-    return {
-        "t_pass": t_pass, "beyond_wall": bool(past[-1]),
-        "stopping_distance_m": float(np.max(x.y_Q[i:]) - far),
-        "peak_speed_after_pass": float(np.max(speed[i:])),
-        "largest_swing_deg_after_pass": float(np.max(swing)),
-        "swing_settled_at_s": t_swing if t_swing < record.t[-1] else None,
-        "at_rest": bool(speed[-1] < REST_SPEED),
-        "swing_settled": bool(t_swing - t_pass <= m.settle_time_s
-                              and record.t[-1] - t_pass >= m.settle_time_s),
-    }
+    return AfterPass(
+        t_pass=t_pass, beyond_wall=bool(past[-1]),
+        stopping_distance_m=float(np.max(x.y_Q[i:]) - far),
+        peak_speed_after_pass=float(np.max(speed[i:])),
+        largest_swing_deg_after_pass=float(np.max(swing)),
+        swing_settled_at_s=t_swing if t_swing < record.t[-1] else None,
+        at_rest=bool(speed[-1] < REST_SPEED),
+        swing_settled=bool(t_swing - t_pass <= m.settle_time_s
+                           and record.t[-1] - t_pass >= m.settle_time_s),
+    )
 
 
-def evaluate_flight(world, record, plan):
+def evaluate_flight(world, record, plan) -> FlightOutcome:
     """Did the flight pass? Clearances, contacts, stages, cable events, and the stop after.
     The referee: ``world`` is the truth (where the wall really is).
 
@@ -238,7 +329,7 @@ def evaluate_flight(world, record, plan):
     clearance = record.clearance
     stage = record.stage
     least = clearance["min_clearance_m"]
-    aborted = bool(np.any(stage == ABORT))
+    aborted = bool(np.any(stage == Stage.ABORT))
     slack = np.flatnonzero(np.diff(record.taut.astype(int)) != 0)
     t_f = world.mission.start + plan.tf
     i_f = int(np.argmin(np.abs(record.t - t_f)))
@@ -246,47 +337,48 @@ def evaluate_flight(world, record, plan):
     after = _after_the_pass(world, record)
     room = world.mission.stop_room_m
     reported = not aborted or clearance["collided"]  # an abort's clearance is to no wall it met
-    stopped = (after["beyond_wall"] and after["at_rest"] and after["swing_settled"]
-               and after["stopping_distance_m"] <= room)
+    stopped = (after.beyond_wall and after.at_rest and after.swing_settled
+               and after.stopping_distance_m <= room)
     passed = (not clearance["collided"] and not aborted and stopped
               and min(least.values()) >= PASS_CLEARANCE_M)
     if clearance["collided"]:  # (an aborted flight too: its contacts are never hidden)
         first = clearance["contacts"][0]
         cause = f"{first['body']} hit the {first['edge']} edge at t = {first['t']:.2f} s"
     elif aborted:
-        cause = "aborted before the wall: " + ABORT_CAUSES[record.abort_reason]
+        cause = "aborted before the wall: " + ABORT_CAUSES[Abort(record.abort_reason)]
     elif min(least.values()) < PASS_CLEARANCE_M:
         body = min(least, key=least.get)
         cause = f"{body} cleared by only {least[body] * 100:.1f} cm"
-    elif not after["beyond_wall"]:
+    elif not after.beyond_wall:
         cause = "did not settle: not beyond the wall at the end"
-    elif after["stopping_distance_m"] > room:
-        cause = (f"did not settle: ran {after['stopping_distance_m']:.2f} m past the wall "
+    elif after.stopping_distance_m > room:
+        cause = (f"did not settle: ran {after.stopping_distance_m:.2f} m past the wall "
                  f"(room {room:g} m)")
-    elif not after["at_rest"]:
+    elif not after.at_rest:
         cause = "did not settle: still moving at the end"
-    elif not after["swing_settled"]:
+    elif not after.swing_settled:
         cause = (f"did not settle: swing over {world.mission.settle_swing_deg:g} deg "
                  f"{world.mission.settle_time_s:g} s after the pass")
     else:
         cause = None
-    return {
-        "passed": passed, "refused": False, "cause": cause,
-        "min_clearance_m": {k: float(v) for k, v in least.items()} if reported else None,
-        "min_clearance_time_s": ({k: float(v) for k, v in clearance["min_clearance_time_s"].items()}
-                                 if reported else None),
-        "contacts": clearance["contacts"], "aborted": aborted,
-        "abort_time_s": float(record.t[np.argmax(stage == ABORT)]) if aborted else None,
-        "passed_wall_time_s": after["t_pass"],
-        "after_pass": after,
-        "hover_after": {"y": float(last.y_Q), "speed": float(np.hypot(last.yd_Q, last.zd_Q)),
-                        "beyond_wall": after["beyond_wall"]},
-        "cable_events": [{"t": float(record.t[i + 1]),
-                          "to": "taut" if record.taut[i + 1] else "slack"} for i in slack],
-        "planned_slack_s": None if record.slack_window_s is None else list(record.slack_window_s),
-        "y_e_at_tf": float(swing_offset(x_f)), "y_q_at_tf": float(x_f[0]),
-        "wall_time_s": record.wall_time_s, "real_time_factor": float(record.t[-1] / record.wall_time_s),
-    }
+    times = clearance["min_clearance_time_s"]
+    return FlightOutcome(
+        passed=bool(passed), cause=cause,
+        min_clearance_m={k: float(v) for k, v in least.items()} if reported else None,
+        min_clearance_time_s={k: float(v) for k, v in times.items()} if reported else None,
+        contacts=clearance["contacts"], aborted=aborted,
+        abort_time_s=float(record.t[np.argmax(stage == Stage.ABORT)]) if aborted else None,
+        passed_wall_time_s=after.t_pass,
+        after_pass=after,
+        hover_after=HoverAfter(y=float(last.y_Q), speed=float(np.hypot(last.yd_Q, last.zd_Q)),
+                               beyond_wall=after.beyond_wall),
+        cable_events=tuple(CableEvent(float(record.t[i + 1]),
+                                      "taut" if record.taut[i + 1] else "slack") for i in slack),
+        planned_slack_s=None if record.slack_window_s is None else tuple(record.slack_window_s),
+        y_e_at_tf=float(swing_offset(x_f)), y_q_at_tf=float(x_f[0]),
+        wall_time_s=record.wall_time_s,
+        real_time_factor=float(record.t[-1] / record.wall_time_s),
+    )
 
 
 def fly_pass(scenario, loes, mission_plan, tracker=None):
@@ -295,9 +387,9 @@ def fly_pass(scenario, loes, mission_plan, tracker=None):
     record None when not flown."""
     scenario = as_scenario(scenario)
     if mission_plan.refused:
-        return None, refused_outcome(mission_plan.refusal, mission_plan.verdict)
-    record = fly_window(scenario, mission_plan.plan, loes, mission_plan.z_cruise,
-                        tracker or scenario.lab.mission.tracker,
+        return None, RefusedOutcome(mission_plan.refusal, mission_plan.verdict)
+    record = fly_window(scenario, mission_plan.plan, loes, z_cruise=mission_plan.z_cruise,
+                        tracker=tracker or scenario.lab.mission.tracker,
                         replanner=mission_plan.replanner, dive=mission_plan.dive_m,
                         slack=mission_plan.slack)
     return record, evaluate_flight(scenario.truth, record, mission_plan.plan)
@@ -358,31 +450,33 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
         say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")
         baseline = plan_mission(lab, estimate.loes, terminal="paper", tracker="paper", dive=0.0,
                                 z_cruise=centred_altitude(lab, PAPER_XF[2]), evidence=evidence)
-        flights[PAPER_BASELINE] = fly_window(scenario, baseline.plan, estimate.loes, baseline.z_cruise,
-                                             "paper")
-        o = outcomes[PAPER_BASELINE] = evaluate_flight(world, flights[PAPER_BASELINE], baseline.plan)
-        o["verdict"] = baseline.verdict.summary()
-        say("  " + outcome_line(o))
+        flights[PAPER_BASELINE] = fly_window(scenario, baseline.plan, estimate.loes,
+                                             z_cruise=baseline.z_cruise, tracker="paper")
+        judged = evaluate_flight(world, flights[PAPER_BASELINE], baseline.plan)
+        outcomes[PAPER_BASELINE] = dataclasses.replace(judged, verdict=baseline.verdict)
+        say("  " + outcome_line(outcomes[PAPER_BASELINE]))
     timings["window_flights_s"] = sum(f.wall_time_s for f in flights.values())
     timings["total_s"] = time.perf_counter() - start
-    return MissionResult(world, lab, record, estimate, evidence, mission_plan, flights, outcomes,
-                         timings)
+    return MissionResult(world=world, lab=lab, identification=record, estimate=estimate,
+                         evidence=evidence, mission_plan=mission_plan, flights=flights,
+                         outcomes=outcomes, timings=timings)
 
 
 def outcome_line(outcome):
     """One line of an outcome: the verdict, the clearances (or why there are none) and the stop."""
-    if outcome["refused"]:
-        return f"REFUSED before take-off: {outcome['reason']}"
-    verdict = "PASSED" if outcome["passed"] else "FAILED"
-    least = outcome["min_clearance_m"]
-    text = verdict + (f": clearance quad {least['quad'] * 100:.1f} cm, cable {least['cable'] * 100:.1f} cm, "
-                      f"load {least['load'] * 100:.1f} cm" if least else "")
-    after = outcome.get("after_pass") or {}
-    if after.get("t_pass") is not None:
-        text += (f"; stopped {after['stopping_distance_m']:.2f} m past the wall, peak speed "
-                 f"{after['peak_speed_after_pass']:.2f} m/s, largest swing "
-                 f"{after['largest_swing_deg_after_pass']:.0f} deg")
-    return text + (f" ({outcome['cause']})" if outcome["cause"] else "")
+    if outcome.refused:
+        return f"REFUSED before take-off: {outcome.reason}"
+    verdict = "PASSED" if outcome.passed else "FAILED"
+    least = outcome.min_clearance_m
+    text = verdict + (f": clearance quad {least['quad'] * 100:.1f} cm, cable "
+                      f"{least['cable'] * 100:.1f} cm, load {least['load'] * 100:.1f} cm"
+                      if least else "")
+    after = outcome.after_pass
+    if after.t_pass is not None:
+        text += (f"; stopped {after.stopping_distance_m:.2f} m past the wall, peak speed "
+                 f"{after.peak_speed_after_pass:.2f} m/s, largest swing "
+                 f"{after.largest_swing_deg_after_pass:.0f} deg")
+    return text + (f" ({outcome.cause})" if outcome.cause else "")
 
 
 def planner(plan) -> dict:
@@ -402,28 +496,109 @@ def _first_line(error):
     return f"{type(error).__name__}: {(str(error).splitlines() or [''])[0]}"
 
 
-def trial(scenario, seed, trackers=TRACKERS):
-    """One Monte Carlo trial on ``scenario`` with mocap noise seed ``seed``: a small record.
+def _finite(value):
+    """``value`` as a float, None when not finite (not chosen, not rehearsed)."""
+    return float(value) if math.isfinite(value) else None
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackerTrial:
+    """One tracker's flight in a trial: ``Outcome``'s verdict, its contacts counted, its least
+    clearances (m; None when not flown to the wall), y_e at t_F (m) and the stop after the
+    pass (None when it never passed)."""
+    passed: bool
+    refused: bool
+    cause: str | None
+    aborted: bool
+    contacts: int
+    min_clearance_m: dict[str, float] | None
+    least_clearance_m: float | None
+    y_e_at_tf: float | None
+    stopping_distance_m: float | None
+    peak_speed_after_pass: float | None
+    largest_swing_deg_after_pass: float | None
+
+    @classmethod
+    def of(cls, outcome: "Outcome") -> "TrackerTrial":
+        least, after = outcome.min_clearance_m, outcome.after_pass
+        return cls(passed=outcome.passed, refused=outcome.refused, cause=outcome.cause,
+                   aborted=outcome.aborted, contacts=len(outcome.contacts),
+                   min_clearance_m=least,
+                   least_clearance_m=None if least is None else min(least.values()),
+                   y_e_at_tf=outcome.y_e_at_tf,
+                   stopping_distance_m=None if after is None else after.stopping_distance_m,
+                   peak_speed_after_pass=None if after is None else after.peak_speed_after_pass,
+                   largest_swing_deg_after_pass=(None if after is None
+                                                 else after.largest_swing_deg_after_pass))
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TrialRecord:
+    """A Monte Carlo trial's record: its ``seed`` and ``draws`` (the sweep's perturbation, SI
+    units), the identified LOES (``K``, ``wn`` rad/s, ``zeta``), the cruise altitude (m) and
+    chosen x_F (None: refused while planning), the stage-III dive (m) and slack phase, the
+    search's predicted and the rehearsal's least clearance (m; None when not predicted or not
+    rehearsed), the ``refusal`` (None: go), the ``planner`` of the plan (``planner``; None when
+    refused while planning) and each tracker's flight."""
+    seed: int
+    draws: dict[str, float] = dataclasses.field(default_factory=dict)
+    K: float
+    wn: float
+    zeta: float
+    z_cruise: float | None
+    xf: tuple[float, ...] | None
+    dive_m: float
+    slack: bool
+    predicted_clearance_m: float | None
+    refusal: str | None
+    rehearsed_clearance_m: float | None
+    planner: dict[str, str | int | bool] | None
+    trackers: dict[str, TrackerTrial]
+
+    def to_json(self) -> dict:
+        """The record as the sweep keeps it (records.jsonl, the sweep's JSON and report)."""
+        data = dataclasses.asdict(self)
+        return {**data, "xf": None if self.xf is None else list(self.xf)}
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class FailedTrial:
+    """A trial whose mission raised: ``error`` is its first line, ``traceback`` (a bug's; None
+    for an :class:`InputError`) where it happened."""
+    seed: int
+    draws: dict[str, float] = dataclasses.field(default_factory=dict)
+    error: str
+    traceback: str | None = None
+
+    def to_json(self) -> dict:
+        data = dataclasses.asdict(self)
+        return data if self.traceback is not None else {k: v for k, v in data.items()
+                                                        if k != "traceback"}
+
+
+def trial(scenario, seed, trackers=TRACKERS) -> TrialRecord | FailedTrial:
+    """One Monte Carlo trial on ``scenario`` with mocap noise seed ``seed``: its record.
 
     A mission that raises :class:`InputError` (the trial's world cannot be planned) is a failed
     trial whose ``error`` says why; any other exception is a bug, recorded with its
     ``traceback`` as well."""
     scenario = as_scenario(scenario)
     truth = scenario.truth
-    truth = dataclasses.replace(truth, motion_capture=dataclasses.replace(truth.motion_capture, seed=seed))
+    noise = dataclasses.replace(truth.motion_capture, seed=seed)
+    truth = dataclasses.replace(truth, motion_capture=noise)
     try:
         result = run_mission(dataclasses.replace(scenario, truth=truth), trackers=trackers)
     except InputError as e:  # a world this trial drew that cannot be planned: a failed trial
-        return {"seed": seed, "error": _first_line(e)}
+        return FailedTrial(seed=int(seed), error=_first_line(e))
     except Exception as e:  # a bug: the sweep goes on, and the record keeps where it happened
-        return {"seed": seed, "error": _first_line(e), "traceback": traceback.format_exc()}
+        return FailedTrial(seed=int(seed), error=_first_line(e), traceback=traceback.format_exc())
     est, mp = result.estimate, result.mission_plan
-    keys = ("passed", "refused", "cause", "min_clearance_m", "aborted", "y_e_at_tf", "after_pass")
-    return {"seed": seed, "K": est.K, "wn": est.wn, "zeta": est.zeta,
-            "xf": None if mp.spec is None else list(mp.spec.xf), "z_cruise": mp.z_cruise,
-            "dive_m": mp.dive_m, "slack": mp.slack,
-            "predicted_clearance_m": mp.predicted_clearance_m, "refusal": mp.refusal,
-            "rehearsed_clearance_m": _rehearsed(mp),
-            "planner": None if mp.plan is None else planner(mp.plan),
-            "trackers": {name: {**{k: o.get(k) for k in keys}, "contacts": len(o["contacts"])}
-                         for name, o in result.outcomes.items()}}
+    return TrialRecord(
+        seed=int(seed), K=float(est.K), wn=float(est.wn), zeta=float(est.zeta),
+        z_cruise=_finite(mp.z_cruise),
+        xf=None if mp.spec is None else tuple(float(v) for v in mp.spec.xf),
+        dive_m=float(mp.dive_m), slack=bool(mp.slack),
+        predicted_clearance_m=_finite(mp.predicted_clearance_m), refusal=mp.refusal,
+        rehearsed_clearance_m=_finite(_rehearsed(mp)),
+        planner=None if mp.plan is None else planner(mp.plan),
+        trackers={name: TrackerTrial.of(o) for name, o in result.outcomes.items()})

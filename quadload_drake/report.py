@@ -54,7 +54,7 @@ def report_json(result) -> dict:
     tracker = reported_tracker(result)
     outcome = result.outcomes[tracker]
     mp, plan, est = result.mission_plan, result.mission_plan.plan, result.estimate
-    least = outcome["min_clearance_m"]
+    least = outcome.min_clearance_m
     planned = None if plan is None else {
         "cost": plan.cost, "tf": plan.tf, "x0": list(mp.spec.x0), "xf": list(mp.spec.xf),
         "z_cruise": mp.z_cruise, "dive_m": mp.dive_m, "slack": mp.slack, "terminal": mp.terminal,
@@ -63,15 +63,15 @@ def report_json(result) -> dict:
         "details": plan.summary()}
     return jsonable({
         "tracker": tracker,
-        "passed": outcome["passed"],
-        "refused": outcome["refused"],
-        "reason": outcome.get("reason"),
+        "passed": outcome.passed,
+        "refused": outcome.refused,
+        "reason": outcome.reason,
         "verdict": None if mp.verdict is None else mp.verdict.summary(),
-        "cause": outcome["cause"],
+        "cause": outcome.cause,
         "min_clearance_m": None if least is None else {body: least[body] for body in BODIES},
-        "min_clearance_time_s": outcome["min_clearance_time_s"],
-        "contacts": outcome["contacts"],
-        "after_pass": outcome.get("after_pass"),
+        "min_clearance_time_s": outcome.min_clearance_time_s,
+        "contacts": list(outcome.contacts),
+        "after_pass": None if outcome.after_pass is None else outcome.after_pass.to_json(),
         "identified": {"K": est.K, "wn": est.wn, "zeta": est.zeta, "fit_percent": est.fit_percent,
                        "warnings": list(est.warnings), "details": est.summary()},
         "plan": planned,
@@ -79,7 +79,7 @@ def report_json(result) -> dict:
                           "plan_build": None if plan is None else plan.build_time_s,
                           "planning_total": mp.planning_time_s,
                           "identify": result.timings.get("identify_s")},
-        "trackers": result.outcomes,
+        "trackers": {name: o.to_json() for name, o in result.outcomes.items()},
         "timings": result.timings,
         "world": dataclasses.asdict(result.world.window) | {"cable_length": result.world.cable.length},
         "lab_beliefs": lab_differences(Scenario(result.world, result.lab)),
@@ -96,7 +96,7 @@ def report_markdown(result, figures) -> str:
     tracker, ident, plan = r["tracker"], r["identified"], r["plan"]
     lines = ["# Through the window: mission report", ""]
     verdict = ("REFUSED before take-off" if r["refused"] else "PASSED" if r["passed"] else "FAILED")
-    lines += [f"**Tracker `{tracker}`: {verdict}** — {outcome_line(r['trackers'][tracker])} "
+    lines += [f"**Tracker `{tracker}`: {verdict}** — {outcome_line(result.outcomes[tracker])} "
               f"(a pass needs every body ≥ 2 cm from every edge, no contact, and the vehicle at rest "
               f"within the room beyond the wall with the swing settled)."]
     if tracker != result.lab.mission.tracker:

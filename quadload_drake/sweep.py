@@ -14,6 +14,7 @@ tracker.
 
 import concurrent.futures
 import contextlib
+import dataclasses
 import functools
 import math
 import re
@@ -94,53 +95,18 @@ def perturbed_scenario(world, rng, perturbations=None):
     return Scenario(truth, lab), draws
 
 
-def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None):
+def run_trial(base_world, seed, trackers=TRACKERS, perturbations=None) -> dict:
     """One trial, a pure function of (``base_world``, ``seed``): perturb the truth, measure it
     as a lab would, identify, plan, fly.
 
     ``seed`` seeds both the perturbation (``np.random.default_rng(seed)``) and the mocap noise.
-    The record: ``seed``, ``draws``, the identified LOES (``K``, ``wn`` rad/s, ``zeta``), the
-    chosen ``xf``, ``z_cruise`` (m; None when refused while planning), stage-III ``dive_m`` and
-    ``slack`` (whether stage III began with a planned slack phase), the
-    ``predicted_clearance_m`` (the search's), the ``rehearsed_clearance_m`` (the verdict's
-    rehearsal; None when not rehearsed), the ``refusal`` (None: go), the ``planner`` of the plan
-    (model, solver, method; None when refused while planning), and per tracker ``passed``,
-    ``refused``, ``cause``, ``aborted``, ``contacts``, ``min_clearance_m`` per body and
-    ``least_clearance_m`` (None when not flown to the wall), ``y_e_at_tf`` and the stop's
-    ``stopping_distance_m``, ``peak_speed_after_pass``, ``largest_swing_deg_after_pass``; or
-    ``error`` if the mission failed.
+    The record is the JSON (``to_json``) of the trial's
+    :class:`~quadload_drake.mission.TrialRecord`, or of its
+    :class:`~quadload_drake.mission.FailedTrial` if the mission failed, with the ``draws``.
     """
     scenario, draws = perturbed_scenario(base_world, np.random.default_rng(seed), perturbations)
-    result = trial(scenario, seed, trackers=trackers)
-    record = {"seed": int(seed), "draws": draws}
-    if "error" in result:  # (with its traceback when the error is a bug)
-        return {**record, **{k: result[k] for k in ("error", "traceback") if k in result}}
-    record.update({k: float(result[k]) for k in ("K", "wn", "zeta")})
-    record["z_cruise"] = None if not math.isfinite(result["z_cruise"]) else float(result["z_cruise"])
-    record["xf"] = None if result["xf"] is None else [float(v) for v in result["xf"]]
-    record["dive_m"] = float(result["dive_m"])
-    record["slack"] = bool(result["slack"])
-    predicted = result["predicted_clearance_m"]
-    record["predicted_clearance_m"] = float(predicted) if math.isfinite(predicted) else None
-    record["refusal"] = result["refusal"]
-    rehearsed = result["rehearsed_clearance_m"]
-    record["rehearsed_clearance_m"] = float(rehearsed) if math.isfinite(rehearsed) else None
-    record["planner"] = result["planner"]
-    record["trackers"] = {}
-    for name, o in result["trackers"].items():
-        clearance = (None if o["min_clearance_m"] is None else
-                     {body: float(v) for body, v in o["min_clearance_m"].items()})
-        after = o.get("after_pass") or {}
-        record["trackers"][name] = {
-            "passed": bool(o["passed"]), "refused": bool(o["refused"]), "cause": o["cause"],
-            "aborted": bool(o["aborted"]), "contacts": int(o.get("contacts") or 0),
-            "min_clearance_m": clearance,
-            "least_clearance_m": None if clearance is None else min(clearance.values()),
-            "y_e_at_tf": None if o.get("y_e_at_tf") is None else float(o["y_e_at_tf"]),
-            "stopping_distance_m": after.get("stopping_distance_m"),
-            "peak_speed_after_pass": after.get("peak_speed_after_pass"),
-            "largest_swing_deg_after_pass": after.get("largest_swing_deg_after_pass")}
-    return record
+    record = trial(scenario, int(seed), trackers=trackers)
+    return dataclasses.replace(record, draws=draws).to_json()
 
 
 def trial_seeds(seed, trials):

@@ -23,19 +23,22 @@ LOES, never the simulated truth:
 The belief checks come first: a plan judged on a wrong belief is not judged. The rehearsal is
 flown only when the other checks pass (a plan beyond the vehicle is not
 rehearsed). A refused flight is not flown: the vehicle stays in hover and the outcome says why
-(``refused_outcome``), with exit status 3 from the verbs.
+(``RefusedOutcome``), with exit status 3 from the verbs.
 """
 
 import dataclasses
 import math
+import typing
 
 import numpy as np
 
 from quadload_drake.beliefs import belief_checks
-from quadload_drake.planning.terminal import CLEARANCE_ENOUGH, predict_passage, stop_accel
-from quadload_drake.rehearsal import GROUND_CLEARANCE_M, rehearse
+from quadload_drake.planning.terminal import (CLEARANCE_ENOUGH, Passage, predict_passage,
+                                              stop_accel)
+from quadload_drake.rehearsal import GROUND_CLEARANCE_M, Rehearsal, rehearse
 
-__all__ = ["Verdict", "required_clearance", "fit_check", "preflight", "stage_three_text", "refused_outcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
+__all__ = ["Verdict", "required_clearance", "fit_check", "preflight", "stage_three_text",
+           "RefusedOutcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]
 
 PASS_CLEARANCE_M = 0.02  # m: a pass counts when every body clears every edge by this much.
 THRUST_SHARE = 0.9       # of the rotors' total thrust a plan may ask for (10 % left for attitude)
@@ -52,10 +55,10 @@ class Verdict:
     the room check used), ``rehearsal`` the rehearsed flight the clearance check read (None when
     an earlier check refused)."""
     go: bool
-    reason: str
-    checks: dict
-    passage: object
-    rehearsal: object = None
+    reason: str | None
+    checks: dict[str, tuple[float, float, bool]]
+    passage: Passage
+    rehearsal: Rehearsal | None = None
 
     def summary(self) -> dict:
         return {"go": self.go, "reason": self.reason,
@@ -119,7 +122,8 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
         "room": (1.0 if passage.stop is not None else 0.0, 1.0, passage.stop is not None),
     }
     if all(ok for _, _, ok in checks.values()):
-        rehearsal = rehearse(lab, plan, loes, z_cruise, tracker, balance, dives,
+        rehearsal = rehearse(lab, plan, loes, z_cruise=z_cruise, tracker=tracker, balance=balance,
+                             dives=dives,
                              enough=max(required + REHEARSAL_CUSHION_M, CLEARANCE_ENOUGH),
                              required=required, slack_dives=slack_dives)
         least = rehearsal.least_clearance_m  # (inf: never near the wall)
@@ -146,11 +150,32 @@ def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0
                  f"{lab.mission.stop_room_m:g} m beyond the wall at {stop_accel(lab):.1f} m/s²"),
     }
     failed = [name for name, (_, _, ok) in checks.items() if not ok]
-    return Verdict(not failed, reasons[failed[0]] if failed else None, checks, passage, rehearsal)
+    return Verdict(go=not failed, reason=reasons[failed[0]] if failed else None, checks=checks,
+                   passage=passage, rehearsal=rehearsal)
 
 
-def refused_outcome(reason, verdict=None):
-    """The outcome of a flight refused before stage II: not flown, no clearance to the wall."""
-    return {"passed": False, "refused": True, "reason": reason, "cause": f"refused: {reason}",
-            "aborted": False, "min_clearance_m": None, "min_clearance_time_s": None,
-            "contacts": [], "verdict": None if verdict is None else verdict.summary()}
+@dataclasses.dataclass(frozen=True)
+class RefusedOutcome:
+    """The outcome of a flight refused before stage II: not flown, no clearance to the wall;
+    ``reason`` is the verdict's (or the planner's), ``verdict`` the one that refused (None:
+    refused while planning)."""
+    passed: typing.ClassVar[bool] = False
+    refused: typing.ClassVar[bool] = True
+    aborted: typing.ClassVar[bool] = False
+    min_clearance_m: typing.ClassVar[None] = None
+    min_clearance_time_s: typing.ClassVar[None] = None
+    contacts: typing.ClassVar[tuple] = ()
+    after_pass: typing.ClassVar[None] = None
+    y_e_at_tf: typing.ClassVar[None] = None
+    reason: str
+    verdict: Verdict | None = None
+
+    @property
+    def cause(self) -> str:
+        return f"refused: {self.reason}"
+
+    def to_json(self) -> dict:
+        """The refusal as the verbs write it (``fly --json``, report.json, mission.json)."""
+        return {"passed": False, "refused": True, "reason": self.reason, "cause": self.cause,
+                "aborted": False, "min_clearance_m": None, "min_clearance_time_s": None,
+                "contacts": [], "verdict": None if self.verdict is None else self.verdict.summary()}

@@ -130,7 +130,7 @@ def test_a_refused_plan_has_no_controller(paper_plan):
     mission = types.SimpleNamespace(lab=lab, loes=PAPER_LOES, mission_plan=refused,
                                     tracker="replan", refused=True, refusal="no gap")
     record, outcome = fly_split(lab, mission)
-    assert record is None and outcome["refused"] and outcome["reason"] == "no gap"
+    assert record is None and outcome.refused and outcome.reason == "no gap"
 
 
 @pytest.fixture(scope="module")
@@ -156,8 +156,9 @@ def assert_same_flight(mission, tracker, scenario=None):
     assert one.t.size == split.t.size
     np.testing.assert_allclose(split.state[:, :4], one.state[:, :4], rtol=0, atol=1e-6)
     np.testing.assert_array_equal(split.stage, one.stage)
-    assert ({k: v for k, v in split_outcome.items() if k not in UNTIMED}
-            == {k: v for k, v in one_outcome.items() if k not in UNTIMED})
+    untimed = dict.fromkeys(UNTIMED, 0.0)
+    assert (dataclasses.replace(split_outcome, **untimed)
+            == dataclasses.replace(one_outcome, **untimed))
     for field in ("t", "state", "markers", "tension", "taut", "reference", "stage"):
         np.testing.assert_array_equal(getattr(split, field), getattr(one, field), err_msg=field)
     assert (split.abort_reason, split.slack_window_s) == (one.abort_reason, one.slack_window_s)
@@ -170,7 +171,7 @@ def assert_same_flight(mission, tracker, scenario=None):
 def test_the_split_flight_is_the_one_diagram_flight(mission, tracker):
     outcome = assert_same_flight(mission, tracker)
     if tracker == "replan":   # (the default flight passes: the comparison covers all stages)
-        assert outcome["passed"]
+        assert outcome.passed
 
 
 @pytest.mark.slow
@@ -225,7 +226,7 @@ def test_the_mission_file_flies_split_as_the_plan_in_memory(mission, mission_pat
     from_file, file_outcome = fly_split(mission.scenario.truth, mission_path)
     np.testing.assert_array_equal(from_file.state, in_memory.state)
     np.testing.assert_array_equal(from_file.stage, in_memory.stage)
-    assert file_outcome["passed"] and outcome["passed"]
+    assert file_outcome.passed and outcome.passed
 
 
 @pytest.mark.slow

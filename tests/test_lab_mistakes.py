@@ -17,7 +17,7 @@ from quadload_drake.commands import demo
 from quadload_drake.commands.figures import FIGURES
 from quadload_drake.identification import rosbag
 from quadload_drake.identification.logs import write_log
-from quadload_drake.mission import outcome_line
+from quadload_drake.mission import AfterPass, outcome_line
 from quadload_drake.outputs import reserve_folder
 from test_sweep_stream import child, wait_for_lines
 
@@ -132,7 +132,9 @@ def test_demo_off_a_terminal_prints_one_line_per_flight(tmp_path, monkeypatch, c
     """The flights' outcomes, not only the default tracker's (the paper's PD touching the wall
     was visible in report.md alone)."""
     def outcome(passed, cause=None):
-        return {"refused": False, "passed": passed, "min_clearance_m": None, "cause": cause}
+        never = AfterPass(t_pass=None, beyond_wall=False, at_rest=False)
+        return types.SimpleNamespace(refused=False, passed=passed, min_clearance_m=None,
+                                     cause=cause, after_pass=never)
 
     outcomes = {"paper": outcome(False, "quad touched the wall"), "replan": outcome(True),
                 "feedforward": outcome(False, "aborted: swing beyond the cable's bound")}

@@ -20,7 +20,8 @@ from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred_altitude, plan_stop,
                                              stop_spec)
 from quadload_drake.vehicle import FlightRecord
-from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, PASSED, ModeSwitcher
+from quadload_drake.systems.mode_switcher import (ABORT, ABORT_TRACKING, FOLLOW, PASSED, Abort,
+                                                  ModeSwitcher, Stage)
 from quadload_drake.systems.motion_capture import ESTIMATE_NAMES, Estimate
 from quadload_drake.trackers import tracker_gains
 from quadload_drake.verdict import preflight
@@ -70,30 +71,30 @@ def test_level_flight_without_swing_hits_the_lower_edge(demo):
 
 def test_default_mission_passes_with_margin(demo):
     outcome = demo.default
-    assert outcome["passed"], outcome["cause"]
-    assert all(v >= PASS_CLEARANCE_M for v in outcome["min_clearance_m"].values())
-    assert not outcome["contacts"] and not outcome["aborted"]
+    assert outcome.passed, outcome.cause
+    assert all(v >= PASS_CLEARANCE_M for v in outcome.min_clearance_m.values())
+    assert not outcome.contacts and not outcome.aborted
 
 
 def test_system_hovers_past_the_wall_afterwards(demo):
-    hover = demo.default["hover_after"]
+    hover = demo.default.hover_after
     world = demo.world
-    assert hover["beyond_wall"] and hover["speed"] < REST_SPEED
-    assert hover["y"] == pytest.approx(world.window.wall_y + world.mission.hover_beyond_m, abs=0.1)
+    assert hover.beyond_wall and hover.speed < REST_SPEED
+    assert hover.y == pytest.approx(world.window.wall_y + world.mission.hover_beyond_m, abs=0.1)
 
 
 def test_cable_events_alternate_from_the_taut_hover(demo):
     """The cable hangs taut at the start: its events go slack, taut, slack, … in time order."""
-    events = demo.default["cable_events"]
-    assert [e["to"] for e in events] == ["slack", "taut"] * (len(events) // 2) + ["slack"] * (len(events) % 2)
-    assert all(a["t"] < b["t"] for a, b in zip(events, events[1:]))
+    events = demo.default.cable_events
+    assert [e.to for e in events] == ["slack", "taut"] * (len(events) // 2) + ["slack"] * (len(events) % 2)
+    assert all(a.t < b.t for a, b in zip(events, events[1:]))
 
 
 def test_each_cable_event_is_where_the_logged_mode_changes(demo):
     record = demo.flights[demo.world.mission.tracker]
-    for event in demo.default["cable_events"]:
-        i = int(np.argmin(np.abs(record.t - event["t"])))
-        assert bool(record.taut[i]) == (event["to"] == "taut") != bool(record.taut[i - 1])
+    for event in demo.default.cable_events:
+        i = int(np.argmin(np.abs(record.t - event.t)))
+        assert bool(record.taut[i]) == (event.to == "taut") != bool(record.taut[i - 1])
 
 
 def test_the_cable_never_pushes(demo):
@@ -104,13 +105,13 @@ def test_paper_experiment_is_flown_whatever_its_verdict(demo):
     """The paper had no verdict before stage II: its experiment is flown as it was, and
     reported with the verdict it would have had."""
     record, outcome = demo.flights[PAPER_BASELINE], demo.outcomes[PAPER_BASELINE]
-    assert record.t[-1] > demo.world.mission.start + 5.0 and not outcome["refused"]
-    assert isinstance(outcome["verdict"]["go"], bool)
+    assert record.t[-1] > demo.world.mission.start + 5.0 and not outcome.refused
+    assert isinstance(outcome.verdict.go, bool)
 
 
 def test_a_baseline_that_fails_names_its_cause(demo):
     baseline = demo.outcomes[PAPER_BASELINE]
-    assert baseline["passed"] == (baseline["cause"] is None)
+    assert baseline.passed == (baseline.cause is None)
 
 
 def test_plan_comes_from_the_identified_loes_not_the_truth():
@@ -198,13 +199,13 @@ def test_the_pass_ends_in_a_stop(stop_at, swing_deg, decay_s, cause):
     world = World()
     world.mission.start = 0.0
     outcome = evaluate_flight(world, settled_record(world, stop_at, swing_deg, decay_s), PLAN)
-    after = outcome["after_pass"]
-    assert after["stopping_distance_m"] == pytest.approx(stop_at, abs=1e-6)
-    assert after["peak_speed_after_pass"] == pytest.approx(1.875 * (stop_at - 0.17) / 2.0, rel=0.02)  # quintic
-    assert after["largest_swing_deg_after_pass"] <= swing_deg
-    assert outcome["passed"] == (cause is None)
+    after = outcome.after_pass
+    assert after.stopping_distance_m == pytest.approx(stop_at, abs=1e-6)
+    assert after.peak_speed_after_pass == pytest.approx(1.875 * (stop_at - 0.17) / 2.0, rel=0.02)  # quintic
+    assert after.largest_swing_deg_after_pass <= swing_deg
+    assert outcome.passed == (cause is None)
     if cause:
-        assert outcome["cause"].startswith(cause)
+        assert outcome.cause.startswith(cause)
 
 
 def test_an_in_flight_stop_that_cannot_keep_the_load_off_the_wall_lets_it_come_nearest():
@@ -260,13 +261,36 @@ def test_stage_three_drops_its_damping_once_the_load_swings_back():
     assert fly_on(0.5) == pytest.approx((k.kp_y, 0.0))       # latched for the rest of stage III
 
 
+def test_stage_and_abort_codes_keep_the_values_the_flight_records_log():
+    assert [int(stage) for stage in Stage] == [0, 1, 2, 3, 4]
+    assert (ABORT, FOLLOW, PASSED) == (Stage.ABORT, Stage.FOLLOW, Stage.PASSED)
+    assert [int(reason) for reason in Abort] == [0, 1, 2, 3] and ABORT_TRACKING is Abort.TRACKING
+    assert f"stage {Stage.SWING}" == "stage 2"
+
+
+def test_a_flight_that_never_passed_the_wall_has_no_figures_after_it():
+    """Its after-pass figures are None, and its JSON keeps only the pass time, whether beyond
+    the wall and at rest (the keys fly --json writes)."""
+    world = World()
+    record = settled_record(world, 1.0, 30.0, 1.0)
+    record = dataclasses.replace(record, state=record.state.copy())
+    record.state[:, 0] = world.window.wall_y - 1.0   # (hovering before the wall throughout)
+    outcome = evaluate_flight(world, record, PLAN)
+    assert outcome.after_pass.t_pass is None and outcome.after_pass.stopping_distance_m is None
+    assert outcome.after_pass.to_json() == {"t_pass": None, "beyond_wall": False, "at_rest": True}
+    assert not outcome.passed and outcome.cause == "did not settle: not beyond the wall at the end"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        outcome.passed = True
+
+
 def test_an_aborted_flight_reports_no_clearance():
     world = World()
     record = settled_record(world, 1.0, 30.0, 1.0)
     record.stage[:] = ABORT
-    record.abort_reason = 1
+    record.abort_reason = ABORT_TRACKING
     outcome = evaluate_flight(world, record, PLAN)
-    assert outcome["aborted"] and outcome["min_clearance_m"] is None and not outcome["passed"]
+    assert outcome.aborted and outcome.min_clearance_m is None and not outcome.passed
+    assert outcome.cause == "aborted before the wall: tracking error"
 
 
 def test_the_replanning_tracker_holds_under_a_delay_the_lab_does_not_know():
@@ -277,9 +301,9 @@ def test_the_replanning_tracker_holds_under_a_delay_the_lab_does_not_know():
     result = run_mission(Scenario(truth, World()), trackers=("replan",))
     outcome = result.outcomes["replan"]
     assert World().mission.tracker == "replan"
-    assert outcome["passed"], outcome["cause"]
-    assert min(outcome["min_clearance_m"].values()) >= 2 * PASS_CLEARANCE_M
-    assert outcome["after_pass"]["stopping_distance_m"] <= truth.mission.stop_room_m
+    assert outcome.passed, outcome.cause
+    assert min(outcome.min_clearance_m.values()) >= 2 * PASS_CLEARANCE_M
+    assert outcome.after_pass.stopping_distance_m <= truth.mission.stop_room_m
 
 
 def test_the_replanning_trackers_pipeline_timing_is_the_diagrams():
@@ -341,8 +365,10 @@ def test_a_trial_records_a_bug_with_its_traceback(monkeypatch):
         raise ZeroDivisionError("a bug in the mission")
     monkeypatch.setattr(mission, "run_mission", broken)
     record = mission.trial(World(), seed=7)
-    assert record["error"] == "ZeroDivisionError: a bug in the mission"
-    assert "in broken" in record["traceback"] and "a bug in the mission" in record["traceback"]
+    assert record.error == "ZeroDivisionError: a bug in the mission"
+    assert "in broken" in record.traceback and "a bug in the mission" in record.traceback
+    assert record.to_json() == {"seed": 7, "draws": {}, "error": record.error,
+                                "traceback": record.traceback}
 
 
 def test_a_trial_that_cannot_be_planned_is_a_failed_trial_without_a_traceback(monkeypatch):
@@ -352,4 +378,5 @@ def test_a_trial_that_cannot_be_planned_is_a_failed_trial_without_a_traceback(mo
     def unplannable(*args, **kwargs):
         raise InputError("infeasible: no swing")
     monkeypatch.setattr(mission, "run_mission", unplannable)
-    assert mission.trial(World(), seed=7) == {"seed": 7, "error": "InputError: infeasible: no swing"}
+    record = mission.trial(World(), seed=7)
+    assert record.to_json() == {"seed": 7, "draws": {}, "error": "InputError: infeasible: no swing"}

@@ -1,5 +1,6 @@
 """The mission file: what plan --mission writes is what fly --mission flies, bit for bit."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -80,10 +81,10 @@ def test_the_mission_read_back_flies_as_the_mission_planned(tracker, planned):
                                     tracker)
     assert np.array_equal(flown.t, again.t) and np.array_equal(flown.state, again.state)
     assert np.array_equal(flown.stage, again.stage)
-    assert outcome == outcome_again | {"wall_time_s": outcome["wall_time_s"],
-                                       "real_time_factor": outcome["real_time_factor"]}
+    assert outcome == dataclasses.replace(outcome_again, wall_time_s=outcome.wall_time_s,
+                                          real_time_factor=outcome.real_time_factor)
     if tracker in (None, "replan"):
-        assert outcome["passed"]
+        assert outcome.passed
 
 
 @pytest.mark.slow

@@ -42,15 +42,15 @@ def test_a_gap_narrower_than_the_cable_is_planned_and_passed(narrow):
     required = PASS_CLEARANCE_M + world.mission.clearance_allowance_m
     assert chosen.verdict.go, chosen.refusal
     assert chosen.verdict.rehearsal.least_clearance_m >= required
-    assert outcome["passed"], outcome["cause"]
-    assert not outcome["contacts"]
+    assert outcome.passed, outcome.cause
+    assert not outcome.contacts
 
 
 def test_the_rehearsal_predicts_the_flight_to_the_noise(narrow):
     """The lab's model is the truth here: the flown least clearance is the rehearsal's within
     a centimetre (the markers' 1 mm noise through the estimator and the tracker)."""
     _, chosen, outcome = narrow
-    flown = min(outcome["min_clearance_m"].values())
+    flown = min(outcome.min_clearance_m.values())
     assert flown == pytest.approx(chosen.verdict.rehearsal.least_clearance_m, abs=0.01)
 
 

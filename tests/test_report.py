@@ -35,7 +35,8 @@ def out(result, tmp_path_factory):
 def _with_outcome(result, **changes):
     """``result`` with the reported tracker's outcome changed."""
     tracker = reported_tracker(result)
-    outcomes = dict(result.outcomes, **{tracker: dict(result.outcomes[tracker], **changes)})
+    outcomes = dict(result.outcomes,
+                    **{tracker: dataclasses.replace(result.outcomes[tracker], **changes)})
     return dataclasses.replace(result, outcomes=outcomes)
 
 
@@ -58,9 +59,10 @@ def test_report_json_has_the_keys_a_reader_looks_up(result):
 
 def test_report_json_reports_the_flights_own_verdict_and_clearances(result):
     report, outcome = report_json(result), result.outcomes["tvlqr"]
-    assert report["passed"] is outcome["passed"]
-    assert report["min_clearance_m"] == outcome["min_clearance_m"]
-    assert report["contacts"] == outcome["contacts"]
+    assert report["passed"] is outcome.passed
+    assert report["min_clearance_m"] == outcome.min_clearance_m
+    assert report["contacts"] == outcome.contacts
+    assert report["trackers"]["tvlqr"] == json.loads(json.dumps(outcome.to_json()))
 
 
 def test_report_json_reports_the_identified_loes_and_the_plan(result):

@@ -45,6 +45,6 @@ def run(args):
     outcome = result.default
     print(f"tracker '{scenario.lab.mission.tracker}': {outcome_line(outcome)} "
           f"({result.timings['total_s']:.1f} s)")
-    if outcome["refused"]:
+    if outcome.refused:
         return EXIT_REFUSED
-    return EXIT_OK if outcome["passed"] else EXIT_FAILED
+    return EXIT_OK if outcome.passed else EXIT_FAILED

@@ -73,22 +73,21 @@ def _setpoint_tracker(asked, tracker, say):
     return SETPOINT_TRACKER
 
 
-def _outcome(outcome, mission_plan, tracker, loes):
+def _outcome_json(outcome, mission_plan, tracker, loes):
     """The outcome with the verdict and the mission's choices, as ``fly`` writes it."""
-    if not mission_plan.refused:
-        outcome["verdict"] = mission_plan.verdict.summary()
-    outcome.update({"tracker": tracker, "z_cruise": mission_plan.z_cruise,
-                    "dive_m": mission_plan.dive_m, "slack": mission_plan.slack,
-                    "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}})  # (NaN: null)
-    return outcome
+    verdict = {} if mission_plan.refused else {"verdict": mission_plan.verdict.summary()}
+    return {**outcome.to_json(), **verdict, "tracker": tracker, "z_cruise": mission_plan.z_cruise,
+            "dive_m": mission_plan.dive_m, "slack": mission_plan.slack,
+            "loes": {"K": loes.K, "wn": loes.wn, "zeta": loes.zeta}}  # (NaN: null)
 
 
-def _finish(args, outcome):
-    write_text_atomically(args.json, json_text(outcome))
+def _finish(args, outcome, mission_plan, tracker, loes):
+    data = _outcome_json(outcome, mission_plan=mission_plan, tracker=tracker, loes=loes)
+    write_text_atomically(args.json, json_text(data))
     print(outcome_line(outcome))
-    if outcome["refused"]:
+    if outcome.refused:
         return EXIT_REFUSED
-    return EXIT_OK if outcome["passed"] else EXIT_FAILED
+    return EXIT_OK if outcome.passed else EXIT_FAILED
 
 
 def fly_mission_file(args):
@@ -111,7 +110,7 @@ def fly_mission_file(args):
             f"window flight of {args.mission}, tracker '{tracker}', cruise z = "
             f"{mission_plan.z_cruise:.3f} m, {stage_three_text(mission_plan.rehearsal)} ...")
     _, outcome = fly_pass(Scenario(truth, mission.lab), mission.loes, mission_plan, tracker)
-    return _finish(args, _outcome(outcome, mission_plan, tracker, mission.loes))
+    return _finish(args, outcome, mission_plan=mission_plan, tracker=tracker, loes=mission.loes)
 
 
 def run(args):
@@ -146,10 +145,10 @@ def run(args):
                                     dive=args.dive, evidence=evidence)
     else:
         tracker = _setpoint_tracker(args.tracker, tracker, say)
-        mission_plan = judge_plan(lab, loes, plan, args.z, tracker, dive=args.dive or 0.0,
-                                  evidence=evidence)
+        mission_plan = judge_plan(lab, loes, plan, z_cruise=args.z, tracker=tracker,
+                                  dive=args.dive or 0.0, evidence=evidence)
     if not mission_plan.refused:
         say(f"window flight, tracker '{tracker}', cruise z = {mission_plan.z_cruise:.3f} m, "
             f"{stage_three_text(mission_plan.rehearsal)} ...")   # (a go was rehearsed)
     _, outcome = fly_pass(scenario, loes, mission_plan, tracker)
-    return _finish(args, _outcome(outcome, mission_plan, tracker, loes))
+    return _finish(args, outcome, mission_plan=mission_plan, tracker=tracker, loes=loes)

@@ -34,6 +34,7 @@ the stop plan and a replanning tracker's memory are abstract state.
 """
 
 import dataclasses
+from enum import IntEnum
 
 import numpy as np
 from pydrake.common.containers import namedview
@@ -44,11 +45,30 @@ from scipy.integrate import solve_ivp
 from quadload_drake.systems.clearance import past_the_wall
 from quadload_drake.systems.motion_capture import Estimate, estimated_loes_state
 
-__all__ = ["ModeSwitcher", "terminal_sensitivity", "ABORT", "HOVER", "SWING", "FOLLOW", "PASSED",
-           "ABORT_TRACKING", "ABORT_SWING", "ABORT_REPLAN", "COMPUTE_OFFSET_S"]
+__all__ = ["ModeSwitcher", "terminal_sensitivity", "Stage", "Abort", "ABORT", "HOVER", "SWING",
+           "FOLLOW", "PASSED", "ABORT_TRACKING", "ABORT_SWING", "ABORT_REPLAN", "COMPUTE_OFFSET_S"]
 
-ABORT, HOVER, SWING, FOLLOW, PASSED = 0, 1, 2, 3, 4
-ABORT_TRACKING, ABORT_SWING, ABORT_REPLAN = 1, 2, 3  # why stage 2 aborted
+
+class Stage(IntEnum):
+    """The flight's stage (paper §IV-B), logged as its value."""
+    ABORT = 0
+    HOVER = 1
+    SWING = 2
+    FOLLOW = 3
+    PASSED = 4
+
+
+class Abort(IntEnum):
+    """Why stage II aborted (NONE: it did not), kept as its value."""
+    NONE = 0
+    TRACKING = 1
+    SWING = 2
+    REPLAN = 3
+
+
+ABORT, HOVER, SWING, FOLLOW, PASSED = (Stage.ABORT, Stage.HOVER, Stage.SWING, Stage.FOLLOW,
+                                       Stage.PASSED)
+ABORT_TRACKING, ABORT_SWING, ABORT_REPLAN = Abort.TRACKING, Abort.SWING, Abort.REPLAN
 ADJOINT_RTOL, ADJOINT_ATOL = 1e-8, 1e-10  # the terminal sensitivity's integration (DOP853): rows
                                           # within ~1e-8 of exact, as fast as the fixed-step RK4
                                           # it replaced (whose error was 2e-6 to 5e-5)
