@@ -256,7 +256,7 @@ class FlightOutcome:
     cause: str | None
     min_clearance_m: dict[str, float] | None
     min_clearance_time_s: dict[str, float] | None
-    contacts: list[dict]
+    contacts: list[dict[str, str | float]]
     aborted: bool
     abort_time_s: float | None
     passed_wall_time_s: float | None
