@@ -22,7 +22,8 @@ from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred
                                              stop_spec)
 from quadload_drake.vehicle import FlightRecord
 from quadload_drake.systems.clearance import BODIES, EDGES, clearance_table
-from quadload_drake.systems.mode_switcher import ABORT, FOLLOW, PASSED, ModeSwitcher
+from quadload_drake.systems.mode_switcher import (ABORT, ABORT_TRACKING, FOLLOW, PASSED, Abort,
+                                                  ModeSwitcher, Stage)
 from quadload_drake.systems.motion_capture import ESTIMATE_NAMES, Estimate
 from quadload_drake.trackers import tracker_gains
 from quadload_drake.verdict import preflight
@@ -75,33 +76,33 @@ def test_level_flight_without_swing_hits_the_lower_edge(demo):
 @pytest.mark.slow
 def test_default_mission_passes_with_margin(demo):
     outcome = demo.default
-    assert outcome["passed"], outcome["cause"]
-    assert all(v >= PASS_CLEARANCE_M for v in outcome["min_clearance_m"].values())
-    assert not outcome["contacts"] and not outcome["aborted"]
+    assert outcome.passed, outcome.cause
+    assert all(v >= PASS_CLEARANCE_M for v in outcome.min_clearance_m.values())
+    assert not outcome.contacts and not outcome.aborted
 
 
 @pytest.mark.slow
 def test_system_hovers_past_the_wall_afterwards(demo):
-    hover = demo.default["hover_after"]
+    hover = demo.default.hover_after
     world = demo.world
-    assert hover["beyond_wall"] and hover["speed"] < REST_SPEED
-    assert hover["y"] == pytest.approx(world.window.wall_y + world.mission.hover_beyond_m, abs=0.1)
+    assert hover.beyond_wall and hover.speed < REST_SPEED
+    assert hover.y == pytest.approx(world.window.wall_y + world.mission.hover_beyond_m, abs=0.1)
 
 
 @pytest.mark.slow
 def test_cable_events_alternate_from_the_taut_hover(demo):
     """The cable hangs taut at the start: its events go slack, taut, slack, … in time order."""
-    events = demo.default["cable_events"]
-    assert [e["to"] for e in events] == ["slack", "taut"] * (len(events) // 2) + ["slack"] * (len(events) % 2)
-    assert all(a["t"] < b["t"] for a, b in zip(events, events[1:]))
+    events = demo.default.cable_events
+    assert [e.to for e in events] == ["slack", "taut"] * (len(events) // 2) + ["slack"] * (len(events) % 2)
+    assert all(a.t < b.t for a, b in zip(events, events[1:]))
 
 
 @pytest.mark.slow
 def test_each_cable_event_is_where_the_logged_mode_changes(demo):
     record = demo.flights[demo.world.mission.tracker]
-    for event in demo.default["cable_events"]:
-        i = int(np.argmin(np.abs(record.t - event["t"])))
-        assert bool(record.taut[i]) == (event["to"] == "taut") != bool(record.taut[i - 1])
+    for event in demo.default.cable_events:
+        i = int(np.argmin(np.abs(record.t - event.t)))
+        assert bool(record.taut[i]) == (event.to == "taut") != bool(record.taut[i - 1])
 
 
 @pytest.mark.slow
@@ -115,15 +116,15 @@ def test_paper_experiment_is_flown_whatever_its_verdict(demo):
     never aborted, though in the default world the verdict refuses it; it is reported with that
     verdict, whose rehearsal foresaw the flight's first contact and least clearance."""
     record, outcome = demo.flights[PAPER_BASELINE], demo.outcomes[PAPER_BASELINE]
-    verdict, rehearsal = outcome["verdict"], outcome["verdict"]["rehearsal"]
-    assert not verdict["go"] and not outcome["refused"] and not outcome["aborted"]
+    verdict, rehearsal = outcome.verdict, outcome.verdict.rehearsal
+    assert not verdict.go and not outcome.refused and not outcome.aborted
     assert record.t[-1] == demo.flights[demo.world.mission.tracker].t[-1]  # flown whole
     assert ABORT not in record.stage and FOLLOW in record.stage
-    first = outcome["contacts"][0]
-    assert (rehearsal["body"], min(rehearsal["by_edge_m"], key=rehearsal["by_edge_m"].get)) == (
+    first = outcome.contacts[0]
+    assert (rehearsal.body, min(rehearsal.by_edge_m, key=rehearsal.by_edge_m.get)) == (
         first["body"], first["edge"])
-    assert rehearsal["least_clearance_m"] == pytest.approx(
-        min(outcome["min_clearance_m"].values()), abs=0.005)  # the lab knows the default world
+    assert rehearsal.least_clearance_m == pytest.approx(
+        min(outcome.min_clearance_m.values()), abs=0.005)  # the lab knows the default world
 
 
 @pytest.mark.slow
@@ -132,9 +133,9 @@ def test_a_baseline_that_fails_names_its_cause(demo):
     edge and the time of the flight's first contact, as the recorded states show it: the first
     sample of that body inside the wall, at that edge, is the first capture frame after it."""
     record, outcome = demo.flights[PAPER_BASELINE], demo.outcomes[PAPER_BASELINE]
-    assert not outcome["passed"]
+    assert not outcome.passed
     body, edge, t = re.fullmatch(r"(\w+) hit the (\w+) edge at t = ([0-9.]+) s",
-                                 outcome["cause"]).groups()
+                                 outcome.cause).groups()
     distance, nearest = clearance_table(demo.world, record.state)
     i, b = np.argwhere(distance < 0.0)[0]   # the first sample with a body inside the wall
     assert (BODIES[b], EDGES[nearest[i, b]]) == (body, edge)
@@ -228,13 +229,13 @@ def test_the_pass_ends_in_a_stop(stop_at, swing_deg, decay_s, cause):
     10° within 5 s of the pass; the stopping distance, the peak speed and the swing are reported."""
     world = World(mission=Mission(start=0.0))
     outcome = evaluate_flight(world, settled_record(world, stop_at, swing_deg, decay_s), PLAN)
-    after = outcome["after_pass"]
-    assert after["stopping_distance_m"] == pytest.approx(stop_at, abs=1e-6)
-    assert after["peak_speed_after_pass"] == pytest.approx(1.875 * (stop_at - 0.17) / 2.0, rel=0.02)  # quintic
-    assert after["largest_swing_deg_after_pass"] <= swing_deg
-    assert outcome["passed"] == (cause is None)
+    after = outcome.after_pass
+    assert after.stopping_distance_m == pytest.approx(stop_at, abs=1e-6)
+    assert after.peak_speed_after_pass == pytest.approx(1.875 * (stop_at - 0.17) / 2.0, rel=0.02)  # quintic
+    assert after.largest_swing_deg_after_pass <= swing_deg
+    assert outcome.passed == (cause is None)
     if cause:
-        assert outcome["cause"].startswith(cause)
+        assert outcome.cause.startswith(cause)
 
 
 def test_an_in_flight_stop_that_cannot_keep_the_load_off_the_wall_lets_it_come_nearest():
@@ -290,13 +291,36 @@ def test_stage_three_drops_its_damping_once_the_load_swings_back():
     assert fly_on(0.5) == pytest.approx((k.kp_y, 0.0))       # latched for the rest of stage III
 
 
+def test_stage_and_abort_codes_keep_the_values_the_flight_records_log():
+    assert [int(stage) for stage in Stage] == [0, 1, 2, 3, 4]
+    assert (ABORT, FOLLOW, PASSED) == (Stage.ABORT, Stage.FOLLOW, Stage.PASSED)
+    assert [int(reason) for reason in Abort] == [0, 1, 2, 3] and ABORT_TRACKING is Abort.TRACKING
+    assert f"stage {Stage.SWING}" == "stage 2"
+
+
+def test_a_flight_that_never_passed_the_wall_has_no_figures_after_it():
+    """Its after-pass figures are None, and its JSON keeps only the pass time, whether beyond
+    the wall and at rest (the keys fly --json writes)."""
+    world = World()
+    record = settled_record(world, 1.0, 30.0, 1.0)
+    record = dataclasses.replace(record, state=record.state.copy())
+    record.state[:, 0] = world.window.wall_y - 1.0   # (hovering before the wall throughout)
+    outcome = evaluate_flight(world, record, PLAN)
+    assert outcome.after_pass.t_pass is None and outcome.after_pass.stopping_distance_m is None
+    assert outcome.after_pass.to_json() == {"t_pass": None, "beyond_wall": False, "at_rest": True}
+    assert not outcome.passed and outcome.cause == "did not settle: not beyond the wall at the end"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        outcome.passed = True
+
+
 def test_an_aborted_flight_reports_no_clearance():
     world = World()
     record = settled_record(world, 1.0, 30.0, 1.0)
     record.stage[:] = ABORT
-    record.abort_reason = 1
+    record.abort_reason = ABORT_TRACKING
     outcome = evaluate_flight(world, record, PLAN)
-    assert outcome["aborted"] and outcome["min_clearance_m"] is None and not outcome["passed"]
+    assert outcome.aborted and outcome.min_clearance_m is None and not outcome.passed
+    assert outcome.cause == "aborted before the wall: tracking error"
 
 
 @pytest.mark.slow
@@ -308,9 +332,9 @@ def test_the_replanning_tracker_holds_under_a_delay_the_lab_does_not_know():
     result = run_mission(Scenario(truth, World()), trackers=("replan",))
     outcome = result.outcomes["replan"]
     assert World().mission.tracker == "replan"
-    assert outcome["passed"], outcome["cause"]
-    assert min(outcome["min_clearance_m"].values()) >= 2 * PASS_CLEARANCE_M
-    assert outcome["after_pass"]["stopping_distance_m"] <= truth.mission.stop_room_m
+    assert outcome.passed, outcome.cause
+    assert min(outcome.min_clearance_m.values()) >= 2 * PASS_CLEARANCE_M
+    assert outcome.after_pass.stopping_distance_m <= truth.mission.stop_room_m
 
 
 def test_the_replanning_trackers_pipeline_timing_is_the_diagrams():
@@ -373,8 +397,10 @@ def test_a_trial_records_a_bug_with_its_traceback(monkeypatch):
         raise ZeroDivisionError("a bug in the mission")
     monkeypatch.setattr(mission, "run_mission", broken)
     record = mission.trial(World(), seed=7)
-    assert record["error"] == "ZeroDivisionError: a bug in the mission"
-    assert "in broken" in record["traceback"] and "a bug in the mission" in record["traceback"]
+    assert record.error == "ZeroDivisionError: a bug in the mission"
+    assert "in broken" in record.traceback and "a bug in the mission" in record.traceback
+    assert record.to_json() == {"seed": 7, "draws": {}, "error": record.error,
+                                "traceback": record.traceback}
 
 
 def test_a_trial_that_cannot_be_planned_is_a_failed_trial_without_a_traceback(monkeypatch):
@@ -384,4 +410,5 @@ def test_a_trial_that_cannot_be_planned_is_a_failed_trial_without_a_traceback(mo
     def unplannable(*args, **kwargs):
         raise InputError("infeasible: no swing")
     monkeypatch.setattr(mission, "run_mission", unplannable)
-    assert mission.trial(World(), seed=7) == {"seed": 7, "error": "InputError: infeasible: no swing"}
+    record = mission.trial(World(), seed=7)
+    assert record.to_json() == {"seed": 7, "draws": {}, "error": "InputError: infeasible: no swing"}
