@@ -11,9 +11,14 @@ The identification flight measures two beliefs in a different way from a tape an
            L_id = g·(1 + |K|)/(2ω_n²), with standard error σ_L = 2·L_id·σ(ω_n)/ω_n from the fit.
     mass   the hover's sag. The outer PD (Eq 19–20) has no integral action and thrusts
            m_lab·(g + z̈_des), so a vehicle that lifts m hovers g·(m/m_lab − 1)/k_p,z below its
-           reference. The identification flight holds z_r = hover.z throughout (its chirp is
-           horizontal), so the mean z_Q of its log after HOVER_SETTLE_S gives the lifted mass
-           m_id = m_lab·(1 + k_p,z·sag/g), m_lab the weighed quad and load.
+           reference. The identification flight holds z_r = hover.z from its start to its chirp's
+           end (the chirp is horizontal), so the median z_Q of its log over that span after
+           HOVER_SETTLE_S (the world's ``chirp`` timing: the settle and a landing after it are
+           left out, and the median ignores a short lift-off at the start), against the hover.z
+           of the world the mission is planned on, gives the lifted mass
+           m_id = m_lab·(1 + k_p,z·sag/g), m_lab the weighed quad and load. A sag no plausible mass explains (a lifted mass below the
+           weighed quad's, or MASS_IMPLAUSIBLE beyond the weighed total) is an altitude or frame
+           mismatch, named as such.
 
 A disagreement beyond the tolerance refuses the flight (``verdict.preflight``) and names both
 numbers and what to re-measure: CABLE_TOLERANCE of the identified length plus three standard
@@ -32,19 +37,22 @@ from quadload_drake.errors import InputError
 from quadload_drake.loes import Loes
 
 __all__ = ["Evidence", "evidence_of", "read_loes", "identified_length", "belief_checks",
-           "CABLE_TOLERANCE", "MASS_TOLERANCE", "HOVER_SETTLE_S"]
+           "CABLE_TOLERANCE", "MASS_TOLERANCE", "MASS_IMPLAUSIBLE", "HOVER_SETTLE_S"]
 
 CABLE_TOLERANCE = 0.04  # of the identified length: the sweep's lab (±1 cm of 0.95–1.05 m) and
                         # the correction's own error (under 0.6 % on 0.5–1.2 m cables) are inside
 MASS_TOLERANCE = 0.04   # of the weighed quad and load: the sweep's ±3 g each (±1 %) is inside
+MASS_IMPLAUSIBLE = 0.3  # of the weighed quad and load: a sag implying more is not the mass
+                        # (twice the load forgotten on the default vehicle, 0.07 of 0.57 kg)
 HOVER_SETTLE_S = 1.0    # s: the start of a log left out of its hover level (the sag's transient)
 
 
 @dataclasses.dataclass(frozen=True)
 class Evidence:
     """What the identification says beyond its LOES: ω_n's standard error (rad/s), and the log's
-    hover, its mean z_Q after HOVER_SETTLE_S (m) and the altitude reference it flew (m). NaN: not
-    known (a LOES given as numbers)."""
+    hover, its median z_Q from HOVER_SETTLE_S to the chirp's end (m) and the hover.z of the world
+    ``identify`` was given (m; the check compares with the planned world's). NaN: not known (a
+    LOES given as numbers)."""
     wn_std: float = math.nan
     hover_z_m: float = math.nan
     hover_reference_z_m: float = math.nan
@@ -55,10 +63,11 @@ class Evidence:
 
 
 def evidence_of(estimate, log, world) -> Evidence:
-    """The evidence of an identification ``estimate`` of ``log``, flown at ``world``'s hover."""
+    """The evidence of an identification ``estimate`` of ``log``, flown with ``world``'s chirp:
+    the log's hover from HOVER_SETTLE_S to the chirp's end (module docstring)."""
     t = log.t - log.t[0]
-    hover = log.z_Q[t >= HOVER_SETTLE_S]
-    return Evidence(estimate.wn_std, float(np.mean(hover)) if hover.size else math.nan,
+    hover = log.z_Q[(t >= HOVER_SETTLE_S) & (t < world.chirp.start + world.chirp.duration)]
+    return Evidence(estimate.wn_std, float(np.median(hover)) if hover.size else math.nan,
                     world.hover.z)
 
 
@@ -118,15 +127,27 @@ def belief_checks(lab, loes, evidence=None) -> dict:
         f"{length:.3f} m{spread} (g(1 + |K|)/(2 wn^2), wn = {loes.wn:.3f} rad/s, K = "
         f"{loes.K:.3f}): {off * 100:.1f} cm apart, beyond the {tolerance * 100:.1f} cm "
         "tolerance; re-measure the cable (quad centre to load centre), or identify again"))
-    sag = evidence.hover_reference_z_m - evidence.hover_z_m
+    reference = lab.hover.z
+    sag = reference - evidence.hover_z_m
     if not math.isnan(sag):
         weighed = lab.total_mass
         lifted = weighed * (1.0 + lab.gains.kp_z * sag / g)
         off, tolerance = abs(lifted - weighed), MASS_TOLERANCE * weighed
         where = "below" if sag >= 0 else "above"
+        hovered = (f"the identification flight hovered {abs(sag) * 100:.1f} cm {where} the "
+                   f"planned world's {reference:g} m hover.z")
+        told = evidence.hover_reference_z_m
+        if not (math.isnan(told) or told == reference):
+            hovered += f" (identify was given a world whose hover.z is {told:g} m)"
+        if lifted < lab.quadrotor.mass - tolerance or off > MASS_IMPLAUSIBLE * weighed:
+            checks["mass"] = (off, tolerance, False, (
+                f"{hovered}, which no plausible mass explains (it would lift {lifted:.3f} kg, "
+                f"the lab weighed {weighed:.3f} kg): an altitude or frame mismatch; check the "
+                "hover.z of the world the log flew and the one planned on, and the capture "
+                "frame's origin (z up from the ground)"))
+            return checks
         checks["mass"] = (off, tolerance, off <= tolerance, (
-            f"the identification flight hovered {abs(sag) * 100:.1f} cm {where} its "
-            f"{evidence.hover_reference_z_m:g} m reference, so the vehicle lifts {lifted:.3f} kg "
+            f"{hovered}, so the vehicle lifts {lifted:.3f} kg "
             f"(the outer PD has no integral action: sag = g(m/m_lab - 1)/kp_z), but the lab's "
             f"weighed quad and load are {weighed:.3f} kg: {off * 1e3:.0f} g apart, beyond the "
             f"{tolerance * 1e3:.0f} g tolerance; re-weigh the load and the quad"))

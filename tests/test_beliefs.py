@@ -155,3 +155,56 @@ def test_plan_mission_takes_the_loes_of_a_spec_file(tmp_path, capsys):
     assert data["loes"] == {"K": -0.976, "wn": 3.11, "zeta": 0.0056, "b1": 0.0}
     assert data["binding"]["check"] == "cable" and data["identification"]["source"] == str(spec)
     assert "cable is 0.800 m" in capsys.readouterr().err
+
+
+def test_the_hover_is_read_before_the_chirp_not_over_a_landing(hummingbird_flight):
+    """A log that lifts off over its first 1.5 s and lands over its last 5 s: the hover evidence
+    is read from 1 s to the chirp's end (the world's chirp timing), as on the clean log."""
+    import dataclasses
+    log = hummingbird_flight.flight_log()
+    world = World()
+    clean = evidence_of(identify(log, f_max=0.7), log, world)
+    t = log.t - log.t[0]
+    z = np.where(t < 1.5, 1.5 * t / 1.5, log.z_Q)                # lift-off from the ground
+    z = np.where(t > t[-1] - 5.0, 0.1, z)                        # landed
+    landed = dataclasses.replace(log, z_Q=z)
+    evidence = evidence_of(identify(landed, f_max=0.7), landed, world)
+    assert evidence.hover_z_m == pytest.approx(clean.hover_z_m, abs=1e-3)   # 0.16 % of mass
+    assert abs(evidence.hover_z_m - 1.5) < 0.002
+
+
+def test_the_hover_is_compared_with_the_planned_worlds_altitude():
+    """identify given another world's hover.z (1.5 m) than the one the log flew and the mission
+    plans on (1.2 m): the check compares the log's hover with the planned world's hover.z."""
+    lab = replace_field(World(), "hover.z", 1.2)
+    value, _, ok, reason = belief_checks(lab, Loes(-0.976, 3.11, 0.0056),
+                                         Evidence(0.002, 1.2018, 1.5))["mass"]
+    assert ok and value < 0.005, reason
+
+
+@pytest.mark.parametrize("logged, planned", [(1.5, 1.2), (1.2, 1.5)])
+def test_an_altitude_no_mass_explains_is_named_a_mismatch(logged, planned):
+    """A log hovering 30 cm off the planned hover.z would lift 0.29 or 0.85 kg of a weighed
+    0.57: an altitude or frame mismatch, not a load to re-weigh."""
+    lab = replace_field(World(), "hover.z", planned)
+    _, _, ok, reason = belief_checks(lab, Loes(-0.976, 3.11, 0.0056),
+                                     Evidence(0.002, logged, planned))["mass"]
+    assert not ok and "altitude or frame mismatch" in reason and "re-weigh" not in reason
+    assert f"planned world's {planned:g} m hover.z" in reason
+
+
+def test_plan_mission_on_a_lab_hovering_lower_flies_from_identify_without_its_world(tmp_path,
+                                                                                   capsys):
+    """The README chain on a world with hover.z 1.2 m whose identify step is not given --world:
+    the masses are right, the plan is not refused."""
+    from quadload_drake.cli import main
+    world = tmp_path / "lab12.yaml"
+    world.write_text("hover: {z: 1.2}\n")
+    csv, loes, folder = tmp_path / "f12.csv", tmp_path / "l12.json", tmp_path / "m12"
+    assert main(["idflight", "--world", str(world), "--csv", str(csv)]) == 0
+    assert main(["identify", str(csv), "--json", str(loes)]) == 0
+    capsys.readouterr()
+    code = main(["plan", "--loes", str(loes), "--world", str(world), "--mission", str(folder),
+                 "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    assert not json.loads((folder / "mission.json").read_text()).get("refused")
