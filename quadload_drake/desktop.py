@@ -134,8 +134,12 @@ class DesktopController:
         before changes nothing; frames skipped are missing ones."""
         k = int(round(t / self.period))
         if self._tick is None:
-            if frame is None or k != 0:
-                raise ValueError("the first frame is needed, at t = 0 (t counts from it)")
+            if frame is None:
+                raise ValueError("the first frame must be complete (y_Q, z_Q, y_P, z_P), not "
+                                 "None: it sets the estimate; start t at the first complete one")
+            if k != 0:
+                raise ValueError(f"the first frame must be at t = 0 (t counts from it), got "
+                                 f"t = {t} s")
             start_estimate(self.context, self.desktop.estimator, np.asarray(frame, float))
             self.simulator.Initialize()
         elif k < self._tick:

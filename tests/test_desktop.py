@@ -304,3 +304,70 @@ def test_replay_checks_its_output_and_its_mission_before_the_work(tmp_path, caps
     errors = capsys.readouterr().err.strip().splitlines()
     assert len(errors) == 2 and "none.json" in errors[1]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.csv"]
+
+
+def test_the_first_frame_must_be_complete_and_at_zero(paper_plan):
+    """A first frame None or not at t = 0 is refused, saying so, and the controller still
+    starts at the first complete one."""
+    lab, mp = paper_plan
+    controller = DesktopController(lab, PAPER_LOES, mp, "paper")
+    with pytest.raises(ValueError, match="first frame must be complete"):
+        controller.step(0.0, None)
+    with pytest.raises(ValueError, match="first frame must be at t = 0"):
+        controller.step(0.5, at_rest(lab, mp.plan, mp.z_cruise))
+    assert controller.step(0.0, at_rest(lab, mp.plan, mp.z_cruise)).stage == HOVER
+
+
+def test_the_docs_ros2_node_starts_at_the_first_complete_frame(mission_path, tmp_path,
+                                                               monkeypatch):
+    """docs/desktop.md's ROS 2 node, run on stand-in rclpy modules: a quad pose before any load
+    pose publishes nothing; the clock starts at the first complete frame, and it hovers."""
+    import shutil
+    import sys
+    from pathlib import Path
+    text = (Path(__file__).resolve().parent.parent / "docs" / "desktop.md").read_text()
+    node = next(b.partition("\n")[2] for b in text.split("```")[1::2] if "import rclpy" in b)
+    published = []
+
+    def pose(t, y, z):
+        stamp = types.SimpleNamespace(sec=int(t), nanosec=int(round((t % 1) * 1e9)))
+        return types.SimpleNamespace(header=types.SimpleNamespace(stamp=stamp),
+                                     pose=types.SimpleNamespace(
+                                         position=types.SimpleNamespace(x=y, z=z)))
+
+    def spin(desktop):
+        y0, z, lab = desktop.y0, desktop.z, desktop.controller.lab
+        t0 = 1_700_000_000.0
+        desktop.on_quad(pose(t0, y0, z))                       # no load pose yet
+        for k in range(1, 6):
+            t = t0 + k / lab.motion_capture.rate_hz
+            desktop.on_load(pose(t, y0, z - lab.cable.length))
+            desktop.on_quad(pose(t, y0, z))
+
+    class Node:
+        def __init__(self, name):
+            controller = DesktopController.from_mission("m/mission.json")
+            self.y0 = float(controller.mission_plan.plan.loes_state(0.0)[0][0])
+            self.z = controller.mission_plan.z_cruise
+
+        def create_subscription(self, *args):
+            pass
+
+        def create_publisher(self, *args):
+            return types.SimpleNamespace(publish=published.append)
+
+    modules = {"rclpy": types.SimpleNamespace(init=lambda: None, spin=spin),
+               "rclpy.node": types.SimpleNamespace(Node=Node),
+               "geometry_msgs.msg": types.SimpleNamespace(PoseStamped=object),
+               "std_msgs.msg": types.SimpleNamespace(
+                   Float64MultiArray=lambda data: types.SimpleNamespace(data=data))}
+    for name, module in modules.items():
+        monkeypatch.setitem(sys.modules, name, module)
+    (tmp_path / "m").mkdir()
+    shutil.copy(mission_path, tmp_path / "m" / "mission.json")
+    monkeypatch.chdir(tmp_path)
+    exec(compile(node, "docs/desktop.md", "exec"), {})
+    lab = DesktopController.from_mission(mission_path).lab
+    assert len(published) == 5
+    np.testing.assert_allclose([m.data for m in published],
+                               [[lab.total_mass * lab.gravity, 0.0]] * 5, atol=1e-9)
