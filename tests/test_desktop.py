@@ -371,3 +371,44 @@ def test_the_docs_ros2_node_starts_at_the_first_complete_frame(mission_path, tmp
     assert len(published) == 5
     np.testing.assert_allclose([m.data for m in published],
                                [[lab.total_mass * lab.gravity, 0.0]] * 5, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_replay_feeds_a_lost_frame_to_the_controller_as_none(mission_path, tmp_path):
+    """A log missing 60 rows (0.6 s, longer than identify's --max-gap) and one more, and the
+    same log with those rows' cells empty or NaN: replay sends each lost frame to step() as None,
+    as a live loop would, not a spline through the gap; --max-gap is bad input."""
+    from quadload_drake.cli import main
+    log = tmp_path / "f.csv"
+    assert main(["idflight", "--csv", str(log)]) == 0
+    header, *rows = log.read_text().splitlines()
+    lost, missing = set(range(300, 360)), set(range(300, 360)) | {500}
+    (tmp_path / "dropped.csv").write_text(
+        "\n".join([header] + [r for k, r in enumerate(rows) if k not in missing]) + "\n")
+    cells = [r.split(",") for r in rows]
+    for k in lost:
+        cells[k][3] = ""                                       # the load occluded
+    cells[500][2] = "nan"                                      # one quad cell lost
+    (tmp_path / "nan.csv").write_text(
+        "\n".join([header] + [",".join(c) for c in cells]) + "\n")
+    values = read_csv(log)
+    controller = DesktopController.from_mission(mission_path)
+    expected = []
+    for k, t in enumerate(values["t"]):
+        frame = [values[name][k] for name in ("y_Q", "z_Q", "y_P", "z_P")]
+        command = controller.step(t, None if k in missing else frame)
+        expected.append((command.F_des, command.phi_des, command.stage, command.abort))
+    expected = np.array(expected)
+    for name, kept in (("dropped", [k for k in range(len(rows)) if k not in missing]),
+                       ("nan", range(len(rows)))):
+        out = tmp_path / f"{name}.out.csv"
+        assert main(["replay", str(tmp_path / f"{name}.csv"), "--mission", str(mission_path),
+                     "--csv", str(out)]) == 0
+        got = read_csv(out)
+        np.testing.assert_allclose(got["t"], values["t"][list(kept)], rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(
+            np.column_stack([got[c] for c in ("F_des", "phi_des", "stage", "abort")]),
+            expected[list(kept)], err_msg=name)
+    assert main(["replay", str(log), "--mission", str(mission_path), "--csv",
+                 str(tmp_path / "x.csv"), "--max-gap", "1"]) == 2
+    assert not (tmp_path / "x.csv").exists()

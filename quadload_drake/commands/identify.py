@@ -41,16 +41,20 @@ def add_arguments(parser):
     parser.add_argument("--plot", metavar="FIG.png", help="draw the paper's Fig 3 from the log")
 
 
-def add_reading_arguments(parser):
-    """The options that read a log (``read_any``): columns, units, gaps, topics, bodies, axis."""
+def add_reading_arguments(parser, bridge=True):
+    """The options that read a log (``read_any``): columns, units, gaps, topics, bodies, axis.
+    ``bridge=False``: the log is read as measured, ``--max-gap`` (default None) bad input."""
     parser.add_argument("--columns", default="", metavar="t=...,y_Q=...",
                         help="map our column names to the file's headers, e.g. y_Q=quad_y,y_P=load_y")
     parser.add_argument("--time-unit", choices=TIME_UNITS, default="s", help="the CSV log's t (default s)")
     parser.add_argument("--length-unit", choices=LENGTH_UNITS, default=None,
                         help="the CSV log's positions (default m; a Motive export's header says)")
-    parser.add_argument("--max-gap", type=float, default=MAX_GAP_S, metavar="S",
+    parser.add_argument("--max-gap", type=float, default=MAX_GAP_S if bridge else None,
+                        metavar="S",
                         help=f"bridge occlusions and dropped frames up to S seconds between "
-                             f"measured samples (default {MAX_GAP_S:g}); refuse longer ones")
+                             f"measured samples (default {MAX_GAP_S:g}); refuse longer ones"
+                        if bridge else "does not apply: a lost frame goes to the controller as "
+                             "None, however long the gap")
     parser.add_argument("--quad-topic", metavar="TOPIC", help="ROS bag: the quad's pose topic")
     parser.add_argument("--load-topic", metavar="TOPIC", help="ROS bag: the load's pose topic")
     parser.add_argument("--quad-body", metavar="NAME",
@@ -121,8 +125,9 @@ def _determined(estimate, log):
         raise InputError(f"{log}: {positive_gain(estimate.K, estimate.wn)}")
 
 
-def read_any(args):
-    """The log at ``args.log`` by its kind; an option of another kind's is bad input."""
+def read_any(args, repair=True):
+    """The log at ``args.log`` by its kind; an option of another kind's is bad input.
+    ``repair=False``: its samples as measured (``FlightLog.from_arrays``)."""
     kind = "bag" if rosbag.is_bag(args.log) else "motive" if mocap.is_motive(args.log) else "csv"
     own = {"bag": ("quad_topic", "load_topic", "axis"), "motive": ("quad_body", "load_body", "axis"),
            "csv": ("columns",)}[kind]
@@ -137,9 +142,11 @@ def read_any(args):
         if args.length_unit not in (None, "m"):
             raise InputError("--length-unit applies to a CSV log or a Motive export (a ROS bag is in m)")
         return rosbag.read_bag(args.log, args.quad_topic, args.load_topic, axis=args.axis,
-                               max_gap_s=args.max_gap)
+                               max_gap_s=args.max_gap, repair=repair)
     if kind == "motive":
         return mocap.read_motive(args.log, args.quad_body, args.load_body, axis=args.axis,
-                                 length_unit=args.length_unit, max_gap_s=args.max_gap)
+                                 length_unit=args.length_unit, max_gap_s=args.max_gap,
+                                 repair=repair)
     return read_log(args.log, parse_columns(args.columns), time_unit=args.time_unit,
-                    length_unit=args.length_unit or "m", max_gap_s=args.max_gap)
+                    length_unit=args.length_unit or "m", max_gap_s=args.max_gap,
+                    repair=repair)

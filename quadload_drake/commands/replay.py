@@ -2,7 +2,10 @@
 controller frame by frame, the dry run a lab does before it arms the vehicle.
 
 LOG is read as ``identify`` reads it (a CSV log, a Motive export or a ROS bag, with the same
-options); each frame goes to ``DesktopController.step`` at its time from the first frame. OUT
+options, but as measured: no repair), each frame going to ``DesktopController.step`` at its time
+from the first complete frame, as a live loop would: a frame with a NaN (empty) cell goes as None
+and a dropped row is a tick skipped, so the estimator predicts through any gap (``--max-gap``
+does not apply). OUT
 has one row per frame: ``t`` (s, from the first frame), ``F_des`` (N), ``phi_des`` (rad),
 ``stage`` and ``abort`` (the abort's reason, 0: none; ``systems/mode_switcher.py``). Exit 0
 once written, whatever the stages; a refused mission is exit 3, nothing written.
@@ -13,7 +16,7 @@ import sys
 import numpy as np
 
 from quadload_drake.commands.identify import LOG_HELP, add_reading_arguments, read_any
-from quadload_drake.errors import EXIT_OK, EXIT_REFUSED, Refusal
+from quadload_drake.errors import EXIT_OK, EXIT_REFUSED, InputError, Refusal
 from quadload_drake.outputs import check_apart, check_file, write_all
 from quadload_drake.tables import table_csv
 from quadload_drake.world import TRACKERS
@@ -29,14 +32,18 @@ def add_arguments(parser):
                         help="fly the mission's plan with this tracker (default: the mission's)")
     parser.add_argument("--csv", required=True, metavar="OUT",
                         help="the commands, one row per frame: t,F_des,phi_des,stage,abort")
-    add_reading_arguments(parser)
+    add_reading_arguments(parser, bridge=False)
 
 
 def replay(controller, log):
-    """The commands of ``controller`` for each frame of ``log`` (a ``FlightLog``), as columns
-    {t, F_des, phi_des, stage, abort}."""
-    t = log.t - log.t[0]
-    rows = [controller.step(s, frame) for s, frame in zip(t, log.positions.T)]
+    """The commands of ``controller`` for each frame of ``log`` (a ``FlightLog`` as measured)
+    from its first complete one, as columns {t, F_des, phi_des, stage, abort}; a frame with a
+    NaN goes to ``step`` as None."""
+    frames = log.positions.T
+    whole = np.all(np.isfinite(frames), axis=1)
+    first = int(np.argmax(whole))
+    t, frames, whole = log.t[first:] - log.t[first], frames[first:], whole[first:]
+    rows = [controller.step(s, frame if ok else None) for s, frame, ok in zip(t, frames, whole)]
     return {"t": t, "F_des": np.array([r.F_des for r in rows]),
             "phi_des": np.array([r.phi_des for r in rows]),
             "stage": np.array([r.stage for r in rows]), "abort": np.array([r.abort for r in rows])}
@@ -46,7 +53,10 @@ def run(args) -> int:
     from quadload_drake.desktop import DesktopController
     check_file(args.csv, "--csv")
     check_apart({"--csv": args.csv}, {"the log": args.log, "the mission": args.mission})
-    log = read_any(args)
+    if args.max_gap is not None:
+        raise InputError("--max-gap does not apply to replay: a missing frame goes to the "
+                         "controller as None, as in a live loop, however long the gap")
+    log = read_any(args, repair=False)
     try:
         controller = DesktopController.from_mission(args.mission, args.tracker)
     except Refusal as refusal:

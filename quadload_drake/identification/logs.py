@@ -105,15 +105,17 @@ class FlightLog:
 
     @classmethod
     def from_arrays(cls, t, y_Q, z_Q, y_P, z_P, y_r=None, *, time_unit="s", length_unit="m",
-                    max_gap_s=MAX_GAP_S, source=""):
+                    max_gap_s=MAX_GAP_S, source="", repair=True):
         """Check the samples, repair them and put them on a uniform grid (the module's pipeline).
 
         NaN positions are missing samples; ``time_unit`` and ``length_unit`` are the arrays'.
+        ``repair=False`` stops after step 1: the samples as measured, NaN cells and dropped
+        frames left missing (what a live loop sees; ``max_gap_s`` unused).
         """
         if time_unit not in TIME_UNITS or length_unit not in LENGTH_UNITS:
             raise InputError(f"unknown unit {time_unit!r} or {length_unit!r}: time in "
                              f"{'|'.join(TIME_UNITS)}, length in {'|'.join(LENGTH_UNITS)}")
-        if not max_gap_s >= 0.0:
+        if repair and not max_gap_s >= 0.0:
             raise InputError(f"the longest gap to bridge must be a number of seconds ≥ 0, got {max_gap_s}")
         signals = {"y_Q": y_Q, "z_Q": z_Q, "y_P": y_P, "z_P": z_P}
         if y_r is not None:
@@ -136,6 +138,8 @@ class FlightLog:
                              f"(t = {t[i]:.6g} s then {t[i + 1]:.6g} s)")
         h = float(np.median(step))
         check_units(h, signals, time_unit, length_unit)
+        if not repair:
+            return cls(t, y_r=signals.pop("y_r", None), source=source, **signals)
         repairs = []
         t, signals = trim_ends(t, signals, repairs)
         reject_outliers(t, signals, h, repairs)
