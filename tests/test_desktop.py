@@ -412,3 +412,14 @@ def test_replay_feeds_a_lost_frame_to_the_controller_as_none(mission_path, tmp_p
     assert main(["replay", str(log), "--mission", str(mission_path), "--csv",
                  str(tmp_path / "x.csv"), "--max-gap", "1"]) == 2
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_the_page_says_which_tick_blocks_and_for_how_long():
+    """docs/desktop.md does not promise that step() never blocks: it names the tick on which
+    stage 4 plans the stop, its cost and what the vehicle does meanwhile."""
+    from pathlib import Path
+    text = (Path(__file__).resolve().parent.parent / "docs" / "desktop.md").read_text()
+    assert "never blocks" not in text
+    flat = " ".join(text.split())
+    assert "the tick on which stage 4 begins" in flat and "`plan_stop`" in flat
+    assert "50–65 ms" in flat and "the vehicle flies on the last command sent" in flat
