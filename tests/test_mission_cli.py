@@ -109,3 +109,25 @@ def test_a_demo_that_is_refused_exits_3_and_reports_why(tmp_path):
     assert "clearance" in report["reason"]
     assert not (out / "fig8.png").exists() and not (out / "replay.html").exists()
     assert "REFUSED" in (out / "report.md").read_text()
+
+
+def test_fly_plan_flies_the_setpoint_files_constant_z_r(tmp_path, capsys):
+    """plan --mission's setpoints.csv carries z_r, the cruise altitude: fly --plan takes it as
+    its altitude (an explicit --z wins); a z_r that varies is bad input, nothing written."""
+    plan, loes = tmp_path / "plan.csv", "-0.976,3.11,0.0056"
+    assert main(["plan", "--loes", loes, "--csv", str(plan)]) == 0
+    header, *rows = plan.read_text().splitlines()
+    with_z = tmp_path / "with_z.csv"
+    with_z.write_text("\n".join([header + ",z_r"] + [r + ",1.6" for r in rows]) + "\n")
+    for extra, z in (([], 1.6), (["--z", "1.55"], 1.55)):
+        out = tmp_path / f"o{z}.json"
+        main(["fly", "--plan", str(with_z), "--loes", loes, "--tracker", "tvlqr", *extra,
+              "--json", str(out), "--quiet"])
+        assert json.loads(out.read_text())["z_cruise"] == z
+    varying = tmp_path / "varying.csv"
+    varying.write_text("\n".join([header + ",z_r"] + [f"{r},{1.5 + 1e-3 * (k % 2)}"
+                                                      for k, r in enumerate(rows)]) + "\n")
+    out = tmp_path / "varying.json"
+    capsys.readouterr()
+    assert main(["fly", "--plan", str(varying), "--loes", loes, "--json", str(out)]) == 2
+    assert one_line_error(capsys) and not out.exists()

@@ -9,6 +9,8 @@ passed, 1 flown and failed (an abort included), 2 bad input, 3 refused before ta
 import math
 from pathlib import Path
 
+import numpy as np
+
 from quadload_drake.beliefs import evidence_of, read_loes
 from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED, InputError
 from quadload_drake.identification_flight import fly_identification
@@ -17,6 +19,7 @@ from quadload_drake.mission import fly_pass, judge_plan, outcome_line, plan_miss
 from quadload_drake.outputs import check_apart, check_file, json_text, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
 from quadload_drake.progress import stage_printer
+from quadload_drake.tables import read_table
 from quadload_drake.verdict import stage_three_text
 from quadload_drake.world import TF_MAX_S, TRACKERS, Scenario, load_scenario
 
@@ -32,11 +35,14 @@ def add_arguments(parser):
     parser.add_argument("--mission", type=Path, metavar="FILE",
                         help="fly the mission file plan --mission wrote, as it was planned and "
                              "judged")
-    parser.add_argument("--plan", type=Path, help="setpoint CSV t,y_r,yd_r,ydd_r,y_e_pred (default: plan now)")
+    parser.add_argument("--plan", type=Path, help="setpoint CSV t,y_r,yd_r,ydd_r,y_e_pred and "
+                        "optionally z_r, one cruise altitude in m (plan --mission writes it; "
+                        "--z wins) (default: plan now)")
     parser.add_argument("--loes", help="the LOES: K,wn,zeta or the JSON file identify --json wrote "
                         "(default: fly the chirp and identify)")
     parser.add_argument("--z", type=float, help="cruise altitude in m (default: from the window; for a "
-                        "given plan, quad top and load bottom centred in the gap at its final y_e)")
+                        "given plan, its z_r column, or without one quad top and load bottom "
+                        "centred in the gap at its final y_e)")
     parser.add_argument("--tracker", choices=TRACKERS, help="stage-II tracker (default: the world's; "
                         f"a --plan file's: the world's, or '{SETPOINT_TRACKER}' for 'replan')")
     parser.add_argument("--dive", type=float, help="stage-III dive in m: the quad sinks this much "
@@ -44,6 +50,18 @@ def add_arguments(parser):
                         "a given plan)")
     parser.add_argument("--json", type=Path, required=True, help="where to write the outcome")
     parser.add_argument("--quiet", action="store_true", help="no stage lines on stderr")
+
+
+def plan_altitude(path):
+    """The cruise altitude (m) of a setpoint CSV's ``z_r`` column (``plan --mission`` writes it),
+    None without one; a z_r that varies is bad input (one cruise altitude is flown)."""
+    z_r = read_table(path, {"z_r": "z_r"}, optional=("z_r",)).get("z_r")
+    if z_r is None or z_r.size == 0:
+        return None
+    if np.any(z_r != z_r[0]):
+        raise InputError(f"{path}: z_r varies from {np.min(z_r):g} to {np.max(z_r):g} m; the "
+                         "window flight holds one cruise altitude (a constant z_r, or --z)")
+    return float(z_r[0])
 
 
 def check_altitude(lab, z, name="--z"):
@@ -121,12 +139,15 @@ def run(args):
     lab = scenario.lab
     check_file(args.json, "--json")
     check_apart({"--json": args.json}, {"the plan": args.plan, "the world file": args.world})
-    if args.z is not None:
-        check_altitude(lab, args.z)
+    z, name = args.z, "--z"
+    if z is None and args.plan:
+        z, name = plan_altitude(args.plan), f"{args.plan}'s z_r"
+    if z is not None:
+        check_altitude(lab, z, name)
     if args.dive is not None and not (math.isfinite(args.dive) and args.dive >= 0.0):
         raise InputError(f"--dive must be a finite non-negative height in m, got {args.dive:g}")
-    if args.dive is not None and args.z is not None:
-        check_altitude(lab, args.z - args.dive, "--z minus --dive")
+    if args.dive is not None and z is not None:
+        check_altitude(lab, z - args.dive, f"{name} minus --dive")
     say = stage_printer(args.quiet)
     plan = read_setpoints(args.plan) if args.plan else None
     if plan is not None and plan.tf > TF_MAX_S:
@@ -146,7 +167,7 @@ def run(args):
                                     dive=args.dive, evidence=evidence)
     else:
         tracker = _setpoint_tracker(args.tracker, tracker, say)
-        mission_plan = judge_plan(lab, loes, plan, args.z, tracker, dive=args.dive or 0.0,
+        mission_plan = judge_plan(lab, loes, plan, z, tracker, dive=args.dive or 0.0,
                                   evidence=evidence)
     if not mission_plan.refused:
         say(f"window flight, tracker '{tracker}', cruise z = {mission_plan.z_cruise:.3f} m, "
