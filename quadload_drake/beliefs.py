@@ -35,6 +35,7 @@ import numpy as np
 
 from quadload_drake.errors import InputError
 from quadload_drake.loes import Loes
+from quadload_drake.outputs import json_number
 
 __all__ = ["Evidence", "evidence_of", "read_loes", "identified_length", "belief_checks",
            "CABLE_TOLERANCE", "MASS_TOLERANCE", "MASS_IMPLAUSIBLE", "HOVER_SETTLE_S"]
@@ -72,12 +73,7 @@ def evidence_of(estimate, log, world) -> Evidence:
 
 
 def _number(data, key, where):
-    value = data.get(key)
-    if value is None:
-        return math.nan
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{where}: '{key}' must be a number, got {value!r}")
-    return float(value)
+    return json_number(data.get(key), f"{where}: '{key}'")
 
 
 def read_loes(text, where="--loes"):

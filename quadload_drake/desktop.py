@@ -99,10 +99,8 @@ class DesktopController:
 
     @classmethod
     def of_mission(cls, mission, tracker=None):
-        """The controller of a mission already read (its ``lab``, ``loes``, ``mission_plan``,
-        ``tracker``, ``refused`` and ``refusal``)."""
-        if mission.refused:
-            raise Refusal(mission.refusal)
+        """The controller of a mission already read (its ``lab``, ``loes``, ``mission_plan``
+        and ``tracker``); ``__init__`` refuses a refused plan."""
         return cls(mission.lab, mission.loes, mission.mission_plan, tracker or mission.tracker)
 
     def reset(self):

@@ -6,7 +6,8 @@ spec (Eq 25–29) with its x_F and t_F, the cruise altitude, the stage-III dive 
 the tracker and its parameters, the stop's target, the plan's knots (so that its cubic Hermite
 state and first-order-hold input rebuild bit for bit: ``knot_trajectories``), the verdict with
 every check's numbers — and its ``digest``, the SHA-256 of the canonical JSON (sorted keys,
-compact separators) of everything else. Derived numbers (the trackers' gains, the re-solve's
+compact separators) of everything else but ``timing`` (the solver's wall times, which differ
+from run to run). Derived numbers (the trackers' gains, the re-solve's
 matrices, the stop plan) are rebuilt from these at flight time, deterministically. Another
 schema or a digest that does not match is an :class:`InputError`. The schema is in
 docs/mission-file.md.
@@ -24,7 +25,7 @@ from quadload_drake import __version__
 from quadload_drake.beliefs import Evidence, belief_checks
 from quadload_drake.errors import InputError
 from quadload_drake.loes import Loes
-from quadload_drake.outputs import json_text, jsonable, write_all
+from quadload_drake.outputs import json_number, json_text, jsonable, write_all
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.swing_plan import SwingPlan, knot_trajectories
 from quadload_drake.planning.terminal import Passage, plan_stop, stop_accel
@@ -41,14 +42,16 @@ SETPOINTS_NAME = "setpoints.csv"
 PLOT_NAME = "plan.png"
 # the plan's numbers kept as they are (the rest of a SwingPlan is its trajectories and knots)
 PLAN_FIELDS = ("model", "tf", "knots", "solver", "status", "program_type", "cost", "objective",
-               "solve_time_s", "build_time_s", "pendulum_length", "cuts", "method", "iterations",
-               "converged", "max_bound_violation")
+               "pendulum_length", "cuts", "method", "iterations", "converged",
+               "max_bound_violation")
+TIMING_FIELDS = ("solve_time_s", "build_time_s")   # the plan's wall times: not digested
+UNDIGESTED = ("digest", "timing")
 
 
 def digest(data) -> str:
     """The SHA-256 (hex) of ``data``'s canonical JSON (sorted keys, compact separators), its
-    ``digest`` field left out."""
-    body = {key: value for key, value in data.items() if key != "digest"}
+    ``digest`` and ``timing`` fields left out."""
+    body = {key: value for key, value in data.items() if key not in UNDIGESTED}
     text = json.dumps(jsonable(body), sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
@@ -124,7 +127,7 @@ def mission_data(lab, loes, mission_plan, tracker=None, evidence=None, source=No
                  "entry": None if passage is None or passage.entry is None
                  else list(passage.entry)},
         "plan": None if plan is None else _plan_data(plan),
-        "predicted_clearance_m": mission_plan.predicted_clearance_m,
+        "search_clearance_m": mission_plan.predicted_clearance_m,
         "predicted_body": None if passage is None else passage.body,
         "verdict": None if verdict is None else verdict.summary(),
         "refused": mission_plan.refused, "refusal": mission_plan.refusal,
@@ -132,6 +135,8 @@ def mission_data(lab, loes, mission_plan, tracker=None, evidence=None, source=No
     }
     data = jsonable(data)
     data["digest"] = digest(data)
+    data["timing"] = jsonable({"plan": None if plan is None else
+                               {name: getattr(plan, name) for name in TIMING_FIELDS}})
     return data
 
 
@@ -166,9 +171,8 @@ class MissionFile:
     """A mission file read back: the lab's world ``lab``, the ``loes``, the ``mission_plan`` (a
     :class:`~quadload_drake.mission.MissionPlan` whose plan is rebuilt from its knots and whose
     numbers are the recorded ones), the ``tracker`` it was judged with, ``refused`` and the
-    ``refusal``, the stop's target ``stop_target_y`` (m; reached by the stop planned in flight),
-    the stage-III ``slack_phase_s`` (the lab's), the identification's ``evidence`` (what the
-    belief checks read, ``beliefs.Evidence``) and the raw ``data``."""
+    ``refusal``, and the raw ``data`` (the stop's target, the slack phase and the evidence are
+    recorded there; the flight rebuilds them from the lab's world)."""
     path: Path
     lab: object
     loes: Loes
@@ -176,9 +180,6 @@ class MissionFile:
     tracker: str
     refused: bool
     refusal: str
-    stop_target_y: float
-    slack_phase_s: float
-    evidence: Evidence
     data: dict = dataclasses.field(repr=False)
 
     @property
@@ -186,18 +187,14 @@ class MissionFile:
         return self.mission_plan.plan
 
 
-def _number(value):
-    """A recorded number (strict JSON has no NaN or infinity: null stands for one)."""
-    return math.nan if value is None else value
-
-
-def _plan(data, loes):
+def _plan(data, timing, loes, where):
     """The SwingPlan of the recorded plan: its trajectories rebuilt from its knots."""
     knots = (data["knot_times"], data["knot_states"], data["knot_derivatives"],
              data["knot_inputs"])
     state, u = knot_trajectories(*knots)
     fields = {name: data[name] for name in PLAN_FIELDS}
-    fields["max_bound_violation"] = data["max_bound_violation"]
+    fields.update({name: json_number((timing or {}).get(name), f"{where} timing '{name}'")
+                   for name in TIMING_FIELDS})
     times, states, derivatives, inputs = (np.asarray(v, float) for v in knots)
     return SwingPlan(loes=loes, spec=SwingSpec(**data["spec"]), state_trajectory=state,
                      input_trajectory=u, tf_sweep=[tuple(p) for p in data["tf_sweep"]],
@@ -206,13 +203,14 @@ def _plan(data, loes):
                      knot_points=(times, states, derivatives, inputs), **fields)
 
 
-def _verdict(data, lab, loes):
+def _verdict(data, lab, loes, where):
     """The recorded verdict: its checks' numbers, its rehearsal, and the search's prediction
     (the stop from the recorded entry planned again: a derived number)."""
     summary = data["verdict"]
     if summary is None:
         return None
-    checks = {name: (_number(c["value"]), _number(c["limit"]), c["ok"])
+    checks = {name: (json_number(c["value"], f"{where} check '{name}'"),
+                     json_number(c["limit"], f"{where} check '{name}'"), c["ok"])
               for name, c in summary["checks"].items()}
     rehearsal = summary["rehearsal"]
     if rehearsal is not None:   # (an edge no body came near: inf, null in JSON)
@@ -220,14 +218,10 @@ def _verdict(data, lab, loes):
         rehearsal = Rehearsal(**{**rehearsal, "by_edge_m": by_edge})
     entry = data["stop"]["entry"]
     entry = None if entry is None else tuple(entry)
-    passage = Passage(_number(summary["predicted_clearance_m"]), data["predicted_body"], entry,
+    passage = Passage(json_number(summary["predicted_clearance_m"], f"{where} verdict"),
+                      data["predicted_body"], entry,
                       plan_stop(lab, loes, entry))
     return Verdict(summary["go"], summary["reason"], checks, passage, rehearsal)
-
-
-def _evidence(data):
-    return Evidence(*(_number(data[name]) for name in ("wn_std", "hover_z_m",
-                                                       "hover_reference_z_m")))
 
 
 def _read_json(path):
@@ -248,13 +242,15 @@ def read_mission(path) -> MissionFile:
     from quadload_drake.mission import MissionPlan
     path = Path(path)
     data = _read_json(path)
-    if not isinstance(data, dict) or data.get("schema") != SCHEMA:
+    if not isinstance(data, dict) or type(data.get("schema")) is not int \
+            or data["schema"] != SCHEMA:
         schema = data.get("schema") if isinstance(data, dict) else None
         raise InputError(f"mission file {path}: schema {schema!r}, this package reads schema "
                          f"{SCHEMA}")
     if data.get("digest") != digest(data):
         raise InputError(f"mission file {path}: its digest does not match its content (edited "
                          "or damaged); plan the mission again")
+    where = f"mission file {path}:"
     try:
         lab = scenario_from_yaml(data["world"], f"embedded in mission file {path}").truth
         loes = Loes(**data["loes"]).validated(f"mission file {path}: 'loes'")
@@ -263,14 +259,16 @@ def read_mission(path) -> MissionFile:
             raise InputError(f"mission file {path}: the tracker '{tracker}' was judged with "
                              "parameters this package does not fly (another version); plan "
                              "the mission again")
-        plan = None if data["plan"] is None else _plan(data["plan"], loes)
+        plan = (None if data["plan"] is None
+                else _plan(data["plan"], (data.get("timing") or {}).get("plan"), loes, where))
         spec = None if data["spec"] is None else SwingSpec(**data["spec"])
-        mission_plan = MissionPlan(spec, plan, _number(data["z_cruise"]), data["terminal"],
-                                   _number(data["predicted_clearance_m"]), math.nan,
-                                   _verdict(data, lab, loes), data["refusal"],
+        z_cruise = json_number(data["z_cruise"], f"{where} 'z_cruise'")
+        mission_plan = MissionPlan(spec, plan, z_cruise, data["terminal"],
+                                   json_number(data["search_clearance_m"],
+                                               f"{where} 'search_clearance_m'"), math.nan,
+                                   _verdict(data, lab, loes, where), data["refusal"],
                                    dive=data["dive_m"])
         return MissionFile(path, lab, loes, mission_plan, tracker, bool(data["refused"]),
-                           data["refusal"], data["stop"]["target_y"], data["slack"]["phase_s"],
-                           _evidence(data["identification"]), data)
+                           data["refusal"], data)
     except (KeyError, TypeError, ValueError) as e:
         raise InputError(f"mission file {path}: malformed ({type(e).__name__}: {e})") from None

@@ -23,7 +23,7 @@ from quadload_drake.errors import InputError
 
 __all__ = ["write_text_atomically", "write_bytes_atomically", "write_all", "check_file",
            "check_png", "check_folder", "check_apart", "reserve_folder", "jsonable", "json_text",
-           "STDOUT", "json_to_stdout"]
+           "json_number", "STDOUT", "json_to_stdout"]
 
 STDOUT = "-"  # an output path meaning stdout
 _stdout = [None]  # the stream that a "-" output goes to while json_to_stdout runs
@@ -212,6 +212,17 @@ def jsonable(value):
     if isinstance(value, (float, np.floating)):
         return float(value) if math.isfinite(value) else None
     return value
+
+
+def json_number(value, where) -> float:
+    """A number read back from JSON as a float, null as NaN (``jsonable`` writes a non-finite
+    number as null); anything else (a bool, a string) is an :class:`InputError` naming
+    ``where``."""
+    if value is None:
+        return math.nan
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{where} must be a number, got {value!r}")
+    return float(value)
 
 
 def json_text(value) -> str:

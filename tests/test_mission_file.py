@@ -40,7 +40,7 @@ def test_a_mission_read_back_is_the_mission_planned(planned):
                               np.asarray(getattr(made.plan, name)(t))), name
     assert read.plan.input_trajectory.get_segment_times() == \
         made.plan.input_trajectory.get_segment_times()
-    assert mission.stop_target_y == lab.window.wall_y + lab.mission.hover_beyond_m
+    assert mission.data["stop"]["target_y"] == lab.window.wall_y + lab.mission.hover_beyond_m
 
 
 def test_the_setpoint_file_holds_the_cruise_altitude(planned):
@@ -66,6 +66,49 @@ def test_the_digest_covers_every_field(planned, tmp_path):
     (tmp_path / "other.json").write_text(json.dumps(other))
     with pytest.raises(InputError, match="schema 2"):
         read_mission(tmp_path / "other.json")
+
+
+@pytest.mark.parametrize("schema", [1.0, True, "1"])
+def test_the_schema_is_the_integer_one(schema, planned, tmp_path):
+    _, _, folder = planned
+    data = json.loads((folder / "mission.json").read_text())
+    other = dict(data, schema=schema)
+    other["digest"] = digest(other)
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    with pytest.raises(InputError, match="schema"):
+        read_mission(tmp_path / "other.json")
+
+
+def test_the_same_mission_has_the_same_digest_whatever_its_solve_time(planned):
+    """The plan's wall times are kept apart (``timing``, not digested): the same inputs give the
+    same digest; the two predicted clearances are named for what each is."""
+    import dataclasses
+    from quadload_drake.mission_file import MissionFile, mission_data
+    lab, mission_plan, folder = planned
+    slower = dataclasses.replace(mission_plan, plan=dataclasses.replace(
+        mission_plan.plan, solve_time_s=mission_plan.plan.solve_time_s + 1.0, build_time_s=9.0))
+    one, other = mission_data(lab, LOES, mission_plan), mission_data(lab, LOES, slower)
+    assert one["digest"] == other["digest"] and one["timing"] != other["timing"]
+    assert other["timing"]["plan"] == {"solve_time_s": mission_plan.plan.solve_time_s + 1.0,
+                                       "build_time_s": 9.0}
+    assert "solve_time_s" not in one["plan"] and "predicted_clearance_m" not in one
+    assert one["search_clearance_m"] == mission_plan.predicted_clearance_m
+    assert one["verdict"]["predicted_clearance_m"] == \
+        mission_plan.verdict.passage.least_clearance_m
+    read = read_mission(folder / "mission.json")
+    assert read.plan.solve_time_s == mission_plan.plan.solve_time_s
+    assert {f.name for f in dataclasses.fields(MissionFile)} == {
+        "path", "lab", "loes", "mission_plan", "tracker", "refused", "refusal", "data"}
+
+
+def test_a_recorded_number_is_read_in_one_place():
+    """beliefs and the mission file read JSON numbers alike: null is NaN, a bool is bad input."""
+    import math
+    from quadload_drake.outputs import json_number
+    assert math.isnan(json_number(None, "x")) and json_number(2, "x") == 2.0
+    for bad in (True, "1"):
+        with pytest.raises(InputError, match="x must be a number"):
+            json_number(bad, "x")
 
 
 @pytest.mark.slow
