@@ -70,13 +70,17 @@ def read_table(path, wanted, blank=(), optional=(), hint=None) -> dict:
     return values
 
 
-def table_csv(columns, digits=17, integers=()) -> str:
+def table_csv(columns, digits=17, integers=(), rounded=None) -> str:
     """CSV text of ``columns`` ({header name: 1-D array}, in order), one row per sample, numbers
-    to ``digits`` significant digits, the columns named in ``integers`` as integers."""
-    names = list(columns)
-    formats = ["{:d}" if name in integers else f"{{:.{digits}g}}" for name in names]
+    to ``digits`` significant digits, the columns named in ``integers`` as integers, those in
+    ``rounded`` ({name: decimals}) rounded so and written as the shortest text of the float
+    (``repr``: 0.03, not 0.029999999999999999)."""
+    names, rounded = list(columns), rounded or {}
+    number = f"{{:.{digits}g}}".format
+    formats = [(lambda v: str(int(v))) if name in integers else
+               (lambda v, d=rounded[name]: repr(round(v, d))) if name in rounded else number
+               for name in names]
     table = zip(*(np.asarray(columns[name]).tolist() for name in names))
     lines = [",".join(names)]
-    lines += [",".join(f.format(int(v) if name in integers else v)
-                       for f, name, v in zip(formats, names, row)) for row in table]
+    lines += [",".join(f(v) for f, v in zip(formats, row)) for row in table]
     return "\n".join(lines) + "\n"

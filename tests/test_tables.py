@@ -53,3 +53,10 @@ def test_a_malformed_table_is_one_input_error_naming_the_place(tmp_path, text, p
 
 def test_an_optional_column_may_be_absent(tmp_path):
     assert set(read_table(write(tmp_path, "t\n0\n"), WANTED, optional=("y",))) == {"t"}
+
+
+def test_a_rounded_column_is_written_as_its_shortest_text():
+    """replay's t: 0.03 s is written 0.03, not 0.029999999999999999 (17 digits)."""
+    from quadload_drake.tables import table_csv
+    text = table_csv({"t": [0.03, 0.1 + 0.2, 1 / 3], "x": [0.03, 1.0, 2.0]}, rounded={"t": 9})
+    assert text.splitlines() == ["t,x", "0.03,0.029999999999999999", "0.3,1", "0.333333333,2"]

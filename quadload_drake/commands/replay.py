@@ -66,7 +66,7 @@ def run(args) -> int:
     if log.source:
         print(log.source)
     columns = replay(controller, log)
-    write_all({args.csv: table_csv(columns, integers=("stage", "abort"))})
+    write_all({args.csv: table_csv(columns, integers=("stage", "abort"), rounded={"t": 9})})
     print(f"{log.n} frames over {columns['t'][-1]:.2f} s; at the end {controller.stage_line()}")
     print(f"wrote {args.csv}")
     return EXIT_OK
