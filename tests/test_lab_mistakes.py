@@ -70,6 +70,13 @@ def test_json_dash_is_the_json_alone_on_stdout_and_the_human_lines_on_stderr(
     out, err = capsys.readouterr()
     assert key in json.loads(out) and err.strip()  # (the verb's own lines, apart)
     assert not (tmp_path / "-").exists()
+    assert "report: -" not in err and "wrote -" not in err   # (no file named -)
+
+
+def test_identify_json_of_a_csv_log_has_no_empty_source(flight_csv, capsys):
+    """A CSV log has no source line: its identification JSON says null, not \"\"."""
+    assert cli.main(["identify", str(flight_csv), "--json", "-"]) == 0
+    assert json.loads(capsys.readouterr().out)["source"] is None
 
 
 def test_two_outputs_on_one_path_are_refused_before_the_flight(tmp_path, monkeypatch, capsys):

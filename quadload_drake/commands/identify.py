@@ -101,7 +101,7 @@ def run(args) -> int:
         files[args.plot] = figure
     if args.json:
         summary = dict(e.summary(), **evidence_of(e, log, lab).summary(), log=str(args.log),
-                       source=log.source)
+                       source=log.source or None)
         files[args.json] = json_text(summary)
     write_all(files)
     return 0

@@ -86,7 +86,8 @@ def _finished(folder, parameters, records, json_path):
         from quadload_drake.sweep_report import SUMMARY
         summary = json.loads((folder / SUMMARY).read_text())
         write_text_atomically(json_path, json_text({**summary, "records": records}))
-        print(f"  report: {json_path}")
+        if str(json_path) != STDOUT:
+            print(f"  report: {json_path}")
     return 0
 
 
@@ -161,5 +162,6 @@ def run(args):
         print(f"  report: {folder}/ (records.jsonl, summary.json, sweep.md, figures)")
     if args.json is not None:
         write_text_atomically(args.json, json_text(result))
-        print(f"  report: {args.json}")
+        if str(args.json) != STDOUT:
+            print(f"  report: {args.json}")
     return 0
