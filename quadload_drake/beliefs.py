@@ -16,9 +16,9 @@ The identification flight measures two beliefs in a different way from a tape an
            HOVER_SETTLE_S (the world's ``chirp`` timing: the settle and a landing after it are
            left out, and the median ignores a short lift-off at the start), against the hover.z
            of the world the mission is planned on, gives the lifted mass
-           m_id = m_lab·(1 + k_p,z·sag/g), m_lab the weighed quad and load. A sag no plausible mass explains (a lifted mass below the
-           weighed quad's, or MASS_IMPLAUSIBLE beyond the weighed total) is an altitude or frame
-           mismatch, named as such.
+           m_id = m_lab·(1 + k_p,z·sag/g), m_lab the weighed quad and load. A sag no plausible
+           mass explains (a lifted mass below the weighed quad's, or MASS_IMPLAUSIBLE beyond the
+           weighed total) is an altitude or frame mismatch, named as such.
 
 A disagreement beyond the tolerance refuses the flight (``verdict.preflight``) and names both
 numbers and what to re-measure: CABLE_TOLERANCE of the identified length plus three standard

@@ -129,6 +129,8 @@ def test_a_refused_plan_has_no_controller(paper_plan):
         DesktopController(lab, PAPER_LOES, refused)
     mission = types.SimpleNamespace(lab=lab, loes=PAPER_LOES, mission_plan=refused,
                                     tracker="replan", refused=True, refusal="no gap")
+    with pytest.raises(Refusal, match="no gap"):
+        DesktopController.of_mission(mission)
     record, outcome = fly_split(lab, mission)
     assert record is None and outcome["refused"] and outcome["reason"] == "no gap"
 
