@@ -99,10 +99,8 @@ class DesktopController:
 
     @classmethod
     def of_mission(cls, mission, tracker=None):
-        """The controller of a mission already read (its ``lab``, ``loes``, ``mission_plan``,
-        ``tracker``, ``refused`` and ``refusal``)."""
-        if mission.refused:
-            raise Refusal(mission.refusal)
+        """The controller of a mission already read (its ``lab``, ``loes``, ``mission_plan``
+        and ``tracker``); ``__init__`` refuses a refused plan."""
         return cls(mission.lab, mission.loes, mission.mission_plan, tracker or mission.tracker)
 
     def reset(self):
@@ -134,8 +132,12 @@ class DesktopController:
         before changes nothing; frames skipped are missing ones."""
         k = int(round(t / self.period))
         if self._tick is None:
-            if frame is None or k != 0:
-                raise ValueError("the first frame is needed, at t = 0 (t counts from it)")
+            if frame is None:
+                raise ValueError("the first frame must be complete (y_Q, z_Q, y_P, z_P), not "
+                                 "None: it sets the estimate; start t at the first complete one")
+            if k != 0:
+                raise ValueError(f"the first frame must be at t = 0 (t counts from it), got "
+                                 f"t = {t} s")
             start_estimate(self.context, self.desktop.estimator, np.asarray(frame, float))
             self.simulator.Initialize()
         elif k < self._tick:

@@ -129,6 +129,8 @@ def test_a_refused_plan_has_no_controller(paper_plan):
         DesktopController(lab, PAPER_LOES, refused)
     mission = types.SimpleNamespace(lab=lab, loes=PAPER_LOES, mission_plan=refused,
                                     tracker="replan", refused=True, refusal="no gap")
+    with pytest.raises(Refusal, match="no gap"):
+        DesktopController.of_mission(mission)
     record, outcome = fly_split(lab, mission)
     assert record is None and outcome.refused and outcome.reason == "no gap"
 
@@ -305,3 +307,122 @@ def test_replay_checks_its_output_and_its_mission_before_the_work(tmp_path, caps
     errors = capsys.readouterr().err.strip().splitlines()
     assert len(errors) == 2 and "none.json" in errors[1]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.csv"]
+
+
+def test_the_first_frame_must_be_complete_and_at_zero(paper_plan):
+    """A first frame None or not at t = 0 is refused, saying so, and the controller still
+    starts at the first complete one."""
+    lab, mp = paper_plan
+    controller = DesktopController(lab, PAPER_LOES, mp, "paper")
+    with pytest.raises(ValueError, match="first frame must be complete"):
+        controller.step(0.0, None)
+    with pytest.raises(ValueError, match="first frame must be at t = 0"):
+        controller.step(0.5, at_rest(lab, mp.plan, mp.z_cruise))
+    assert controller.step(0.0, at_rest(lab, mp.plan, mp.z_cruise)).stage == HOVER
+
+
+def test_the_docs_ros2_node_starts_at_the_first_complete_frame(mission_path, tmp_path,
+                                                               monkeypatch):
+    """docs/desktop.md's ROS 2 node, run on stand-in rclpy modules: a quad pose before any load
+    pose publishes nothing; the clock starts at the first complete frame, and it hovers."""
+    import shutil
+    import sys
+    from pathlib import Path
+    text = (Path(__file__).resolve().parent.parent / "docs" / "desktop.md").read_text()
+    node = next(b.partition("\n")[2] for b in text.split("```")[1::2] if "import rclpy" in b)
+    published = []
+
+    def pose(t, y, z):
+        stamp = types.SimpleNamespace(sec=int(t), nanosec=int(round((t % 1) * 1e9)))
+        return types.SimpleNamespace(header=types.SimpleNamespace(stamp=stamp),
+                                     pose=types.SimpleNamespace(
+                                         position=types.SimpleNamespace(x=y, z=z)))
+
+    def spin(desktop):
+        y0, z, lab = desktop.y0, desktop.z, desktop.controller.lab
+        t0 = 1_700_000_000.0
+        desktop.on_quad(pose(t0, y0, z))                       # no load pose yet
+        for k in range(1, 6):
+            t = t0 + k / lab.motion_capture.rate_hz
+            desktop.on_load(pose(t, y0, z - lab.cable.length))
+            desktop.on_quad(pose(t, y0, z))
+
+    class Node:
+        def __init__(self, name):
+            controller = DesktopController.from_mission("m/mission.json")
+            self.y0 = float(controller.mission_plan.plan.loes_state(0.0)[0][0])
+            self.z = controller.mission_plan.z_cruise
+
+        def create_subscription(self, *args):
+            pass
+
+        def create_publisher(self, *args):
+            return types.SimpleNamespace(publish=published.append)
+
+    modules = {"rclpy": types.SimpleNamespace(init=lambda: None, spin=spin),
+               "rclpy.node": types.SimpleNamespace(Node=Node),
+               "geometry_msgs.msg": types.SimpleNamespace(PoseStamped=object),
+               "std_msgs.msg": types.SimpleNamespace(
+                   Float64MultiArray=lambda data: types.SimpleNamespace(data=data))}
+    for name, module in modules.items():
+        monkeypatch.setitem(sys.modules, name, module)
+    (tmp_path / "m").mkdir()
+    shutil.copy(mission_path, tmp_path / "m" / "mission.json")
+    monkeypatch.chdir(tmp_path)
+    exec(compile(node, "docs/desktop.md", "exec"), {})
+    lab = DesktopController.from_mission(mission_path).lab
+    assert len(published) == 5
+    np.testing.assert_allclose([m.data for m in published],
+                               [[lab.total_mass * lab.gravity, 0.0]] * 5, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_replay_feeds_a_lost_frame_to_the_controller_as_none(mission_path, tmp_path):
+    """A log missing 60 rows (0.6 s, longer than identify's --max-gap) and one more, and the
+    same log with those rows' cells empty or NaN: replay sends each lost frame to step() as None,
+    as a live loop would, not a spline through the gap; --max-gap is bad input."""
+    from quadload_drake.cli import main
+    log = tmp_path / "f.csv"
+    assert main(["idflight", "--csv", str(log)]) == 0
+    header, *rows = log.read_text().splitlines()
+    lost, missing = set(range(300, 360)), set(range(300, 360)) | {500}
+    (tmp_path / "dropped.csv").write_text(
+        "\n".join([header] + [r for k, r in enumerate(rows) if k not in missing]) + "\n")
+    cells = [r.split(",") for r in rows]
+    for k in lost:
+        cells[k][3] = ""                                       # the load occluded
+    cells[500][2] = "nan"                                      # one quad cell lost
+    (tmp_path / "nan.csv").write_text(
+        "\n".join([header] + [",".join(c) for c in cells]) + "\n")
+    values = read_csv(log)
+    controller = DesktopController.from_mission(mission_path)
+    expected = []
+    for k, t in enumerate(values["t"]):
+        frame = [values[name][k] for name in ("y_Q", "z_Q", "y_P", "z_P")]
+        command = controller.step(t, None if k in missing else frame)
+        expected.append((command.F_des, command.phi_des, command.stage, command.abort))
+    expected = np.array(expected)
+    for name, kept in (("dropped", [k for k in range(len(rows)) if k not in missing]),
+                       ("nan", range(len(rows)))):
+        out = tmp_path / f"{name}.out.csv"
+        assert main(["replay", str(tmp_path / f"{name}.csv"), "--mission", str(mission_path),
+                     "--csv", str(out)]) == 0
+        got = read_csv(out)
+        np.testing.assert_allclose(got["t"], values["t"][list(kept)], rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(
+            np.column_stack([got[c] for c in ("F_des", "phi_des", "stage", "abort")]),
+            expected[list(kept)], err_msg=name)
+    assert main(["replay", str(log), "--mission", str(mission_path), "--csv",
+                 str(tmp_path / "x.csv"), "--max-gap", "1"]) == 2
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_the_page_says_which_tick_blocks_and_for_how_long():
+    """docs/desktop.md does not promise that step() never blocks: it names the tick on which
+    stage 4 plans the stop, its cost and what the vehicle does meanwhile."""
+    from pathlib import Path
+    text = (Path(__file__).resolve().parent.parent / "docs" / "desktop.md").read_text()
+    assert "never blocks" not in text
+    flat = " ".join(text.split())
+    assert "the tick on which stage 4 begins" in flat and "`plan_stop`" in flat
+    assert "50–65 ms" in flat and "the vehicle flies on the last command sent" in flat
