@@ -68,10 +68,11 @@ import time
 from typing import Callable, Sequence, Union
 
 import numpy as np
-from pydrake.solvers import ClarabelSolver, MathematicalProgram, MathematicalProgramResult, \
-    OsqpSolver, SolverOptions
+from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
 
 from quadload_drake.errors import InputError
+from quadload_drake.planning.solvers import SOLVERS, clarabel_options, osqp_options, \
+    solution_status
 
 __all__ = ["SwingReplanner", "ReplanResult", "REPLAN_MODELS", "REPLAN_SOLVERS"]
 
@@ -295,18 +296,9 @@ class SwingReplanner:
         self._cuts = []  # (j, component) of the pool's rows, in row order
         self._limited = np.zeros(n, bool)  # commands whose bound |c_i| ≤ u_max is in the box
         self._box_set = None
-        if self.solver_name == "clarabel":
-            self._solver = ClarabelSolver()
-            fast = SolverOptions()  # iterative refinement costs ~30 % and is not needed here;
-            fast.SetOption(ClarabelSolver.id(), "iterative_refinement_enable", False)
-            self._options = [fast, SolverOptions()]  # Clarabel's defaults if that one fails
-        else:
-            self._solver = OsqpSolver()
-            options = SolverOptions()
-            for key, value in (("eps_abs", 1e-7), ("eps_rel", 1e-7), ("max_iter", 4000),
-                               ("polishing", 1)):  # polished: the active set's exact optimum
-                options.SetOption(OsqpSolver.id(), key, value)
-            self._options = [options]
+        self._solver = SOLVERS[self.solver_name]()
+        self._options = (clarabel_options(equilibrate=True) if self.solver_name == "clarabel"
+                         else osqp_options(1e-7, 4000, polish=True))
         self._result = MathematicalProgramResult()
 
     def _nominal(self, plan_states):
@@ -602,7 +594,7 @@ class SwingReplanner:
                         self._solver.Solve(self.prog, None, options, result)
                         if result.is_success():
                             break
-                    status = _status(result)
+                    status = solution_status(result)
                     if not result.is_success():
                         break
                     commands = result.GetSolution(self._c)[k:]
@@ -639,14 +631,3 @@ class SwingReplanner:
                                    f"{len(self._cuts)} cuts)",
                             rounds=rounds, cuts=len(self._cuts))
 
-
-def _status(result):
-    """Drake's result and the solver's own status."""
-    text = result.get_solution_result().name.lstrip("k")
-    try:
-        own = result.get_solver_details().status
-    except (AttributeError, RuntimeError):
-        return text
-    if isinstance(own, (int, np.integer)):
-        own = f"code {own}"
-    return f"{text} ({own})"

@@ -10,7 +10,7 @@ from pydrake.solvers import (ClarabelSolver, IpoptSolver, NloptSolver, OsqpSolve
 from quadload_drake.errors import InputError
 
 __all__ = ["SOLVERS", "CONVEX_SOLVERS", "INFEASIBLE_RESULTS", "available_solvers", "solver_for",
-           "solution_status"]
+           "clarabel_options", "osqp_options", "solution_status"]
 
 SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver,
            "snopt": SnoptSolver, "ipopt": IpoptSolver, "nlopt": NloptSolver}
@@ -36,18 +36,35 @@ def solver_for(name):
     if name not in available:
         raise InputError(f"unknown or unavailable solver '{name}' "
                          f"(available: {', '.join(available)})")
-    options = SolverOptions()
-    if name == "clarabel":  # a small, well-scaled QP: refinement and equilibration only cost time;
-        fast = SolverOptions()  # on a failure the round is solved again with Clarabel's defaults
-        fast.SetOption(ClarabelSolver.id(), "iterative_refinement_enable", False)
-        fast.SetOption(ClarabelSolver.id(), "equilibrate_enable", False)
-        return SOLVERS[name](), [fast, options]
+    if name == "clarabel":
+        return SOLVERS[name](), clarabel_options()
     if name == "osqp":  # OSQP's defaults (1e-3) are far looser than the accuracy asked here
-        for key, value in (("eps_abs", 1e-9), ("eps_rel", 1e-9), ("max_iter", 100000)):
-            options.SetOption(OsqpSolver.id(), key, value)
+        return SOLVERS[name](), osqp_options(1e-9, 100000)
+    options = SolverOptions()
     if name == "ipopt":
         options.SetOption(IpoptSolver.id(), "print_level", 0)
     return SOLVERS[name](), [options]
+
+
+def clarabel_options(equilibrate=False):
+    """Clarabel's options to try in turn on a small, well-scaled QP: iterative refinement (and,
+    unless ``equilibrate``, equilibration) off, as they only cost time there; then, should that
+    fail, Clarabel's defaults."""
+    fast = SolverOptions()
+    fast.SetOption(ClarabelSolver.id(), "iterative_refinement_enable", False)
+    if not equilibrate:
+        fast.SetOption(ClarabelSolver.id(), "equilibrate_enable", False)
+    return [fast, SolverOptions()]
+
+
+def osqp_options(tolerance, max_iter, polish=False):
+    """OSQP's options (one set): absolute and relative ``tolerance``, at most ``max_iter``
+    iterations, and ``polish`` (the active set's exact optimum) or not."""
+    options = SolverOptions()
+    settings = [("eps_abs", tolerance), ("eps_rel", tolerance), ("max_iter", max_iter)]
+    for key, value in settings + ([("polishing", 1)] if polish else []):
+        options.SetOption(OsqpSolver.id(), key, value)
+    return [options]
 
 
 def solution_status(result):
