@@ -11,12 +11,11 @@ animation frame; the page replays it offline (Drake's ``Meshcat.StaticHtml()``).
 frames the flight's extent.
 """
 
-import logging
-
 import numpy as np
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
+from quadload_drake.planning.solvers import drake_notes_muted
 from quadload_drake.systems.clearance import wall_rectangles
 from quadload_drake.systems.plant import load_position
 
@@ -36,15 +35,11 @@ def _get_meshcat():
     """The process's Meshcat, served on localhost (started once, reused by every call)."""
     global _meshcat
     if _meshcat is None:
-        drake_log = logging.getLogger("drake")
-        level = drake_log.level  # Meshcat announces its URL; the replay is the page, not the URL
-        drake_log.setLevel(logging.WARNING)
-        try:
-            _meshcat = Meshcat(MeshcatParams(host="localhost"))
+        try:  # (Meshcat announces its URL; the replay is the page, not the URL)
+            with drake_notes_muted():
+                _meshcat = Meshcat(MeshcatParams(host="localhost"))
         except RuntimeError as e:
             raise RuntimeError(f"Meshcat could not start on localhost, so no replay page: {e}") from e
-        finally:
-            drake_log.setLevel(level)
     return _meshcat
 
 

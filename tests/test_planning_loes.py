@@ -1,6 +1,7 @@
 """Swing-up plans on the paper's LOES (Eq 9, 24–29), checked against physics, not the solver."""
 
 import dataclasses
+import logging
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
 from quadload_drake.planning.collocation import plan_swing, sweep_tf
+from quadload_drake.planning.solvers import drake_notes_muted
 from quadload_drake.planning.spec import SwingSpec, paper_cases
 
 CASES = paper_cases()
@@ -189,3 +191,15 @@ def test_the_first_order_hold_cost_is_one_integral_as_a_sum_and_as_a_quadratic_f
     exact = scipy.integrate.trapezoid(np.interp(fine, t, u) ** 2, fine)
     assert foh_square_integral(h, u) == pytest.approx(exact, rel=1e-8)
     assert u @ foh_square_form(h) @ u == pytest.approx(foh_square_integral(h, u), rel=1e-12)
+
+
+def test_drake_notes_are_muted_within_the_block_and_the_level_restored_after_an_error(caplog):
+    drake_log = logging.getLogger("drake")
+    with caplog.at_level(logging.INFO, logger="drake"):
+        with pytest.raises(ValueError), drake_notes_muted():
+            drake_log.info("a note")
+            drake_log.warning("a warning")
+            raise ValueError
+        assert drake_log.level == logging.INFO
+        drake_log.info("a note after")
+    assert [r.getMessage() for r in caplog.records] == ["a warning", "a note after"]

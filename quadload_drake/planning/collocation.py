@@ -27,7 +27,6 @@ QP, the SCP and the cuts) in ``transcription.py``, the returned plan in ``swing_
 module plans: the knot count, the free-t_F search, the refinement and the verification.
 """
 
-import logging
 import math
 import time
 
@@ -36,7 +35,8 @@ import scipy.optimize
 from pydrake.solvers import GetProgramType
 
 from quadload_drake.errors import Infeasible, InputError
-from quadload_drake.planning.solvers import SOLVERS, available_solvers, solution_status, solver_for
+from quadload_drake.planning.solvers import SOLVERS, available_solvers, drake_notes_muted, \
+    solution_status, solver_for
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.swing_plan import SwingPlan, knot_trajectories
 from quadload_drake.planning.transcription import foh_square_form, foh_square_integral, transcription
@@ -123,13 +123,8 @@ def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, ver
     bounded Brent search over t_F, each a fixed-t_F program. Infeasible: :class:`InputError`.
     """
     spec.validate()
-    drake_log = logging.getLogger("drake")  # solver notes (e.g. "Clarabel returns ...") are
-    level = drake_log.level                 # reported in the plan or the error instead
-    drake_log.setLevel(logging.WARNING)
-    try:
+    with drake_notes_muted():  # the solver's word is in the plan or the error
         return _plan(loes, spec, model, solver, knots, verify, closed_form)
-    finally:
-        drake_log.setLevel(level)
 
 
 def _plan(loes, spec, model, solver, knots, verify, closed_form=False):

@@ -61,8 +61,8 @@ final round's optimum satisfies every bound at the grid points, so it is the opt
 fully bounded QP. Bounds hold at the grid points only (the 50 Hz grid), not between them.
 """
 
+import contextlib
 import dataclasses
-import logging
 import math
 import time
 from typing import Callable, Sequence, Union
@@ -71,8 +71,8 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
 
 from quadload_drake.errors import InputError
-from quadload_drake.planning.solvers import SOLVERS, clarabel_options, osqp_options, \
-    solution_status
+from quadload_drake.planning.solvers import SOLVERS, clarabel_options, drake_notes_muted, \
+    osqp_options, solution_status
 
 __all__ = ["SwingReplanner", "ReplanResult", "REPLAN_MODELS", "REPLAN_SOLVERS"]
 
@@ -573,9 +573,9 @@ class SwingReplanner:
         self._terminal_rows = (k, G[-1, :4], self.xf - free[-1, :4])   # set when Clarabel runs
         self._cuts = [cut for cut in self._cuts if cut[0] > k]
         self._limited[:k] = False
-        drake_log, level = logging.getLogger("drake"), None   # (quietened once a solver runs)
         status, success, rounds = "not solved", False, 0
         commands, states = np.full(n - k, np.nan), np.full((n - k + 1, 5), np.nan)
+        muted, solver_ran = contextlib.ExitStack(), False  # Drake's notes muted once it runs
         try:
             for rounds in range(1, MAX_ROUNDS + 1):
                 closed = (self._closed_form(k, self.xf - free[-1, :4]) if rounds == 1
@@ -583,9 +583,9 @@ class SwingReplanner:
                 if closed is not None:
                     (commands, response), status = closed, "Solved (closed form)"
                 else:
-                    if level is None:
-                        level = drake_log.level
-                        drake_log.setLevel(logging.WARNING)
+                    if not solver_ran:
+                        muted.enter_context(drake_notes_muted())
+                        solver_ran = True
                     self._set_terminal()
                     self._set_cuts(k, free, G)
                     self._set_box()
@@ -621,8 +621,7 @@ class SwingReplanner:
             status = f"solver error: {str(e).splitlines()[0] if str(e) else type(e).__name__}"
             success = False
         finally:
-            if level is not None:
-                drake_log.setLevel(level)
+            muted.close()
         cost = float(np.sum(self.durations[k:] * commands ** 2))
         return ReplanResult(success=success, commands=commands, states=states,
                             times=self.grid[k:].copy(), cost=cost,

@@ -1,7 +1,10 @@
 """The solvers a plan may use: Drake's convex (Clarabel, OSQP) and nonlinear (SNOPT, IPOPT,
-NLopt) solvers, which of them this Drake build runs, their options, and their word on a result."""
+NLopt) solvers, which of them this Drake build runs, their options, and their word on a result;
+and ``drake_notes_muted``, which keeps Drake's informational log lines off the console."""
 
+import contextlib
 import functools
+import logging
 
 import numpy as np
 from pydrake.solvers import (ClarabelSolver, IpoptSolver, NloptSolver, OsqpSolver, SnoptSolver,
@@ -10,7 +13,7 @@ from pydrake.solvers import (ClarabelSolver, IpoptSolver, NloptSolver, OsqpSolve
 from quadload_drake.errors import InputError
 
 __all__ = ["SOLVERS", "CONVEX_SOLVERS", "INFEASIBLE_RESULTS", "available_solvers", "solver_for",
-           "clarabel_options", "osqp_options", "solution_status"]
+           "clarabel_options", "osqp_options", "solution_status", "drake_notes_muted"]
 
 SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver,
            "snopt": SnoptSolver, "ipopt": IpoptSolver, "nlopt": NloptSolver}
@@ -78,3 +81,17 @@ def solution_status(result):
         own = str(own)
     return f"{text} ({own})" if own else text
 
+
+
+@contextlib.contextmanager
+def drake_notes_muted():
+    """Within the block, Drake's log (the "drake" logger) shows warnings and errors only, not its
+    notes (a solver's "Clarabel returns …", Meshcat's URL): they are reported in the caller's own
+    words instead. The level is restored on leaving."""
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    drake_log.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        drake_log.setLevel(level)
