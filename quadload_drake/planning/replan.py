@@ -135,6 +135,20 @@ def _vector(value, n, name, finite=True):
     return v
 
 
+def _rk4(f, y, dt, steps):
+    """``steps`` classic RK4 steps of y' = f(y) for y a list of parts (floats or arrays), part j
+    stepped by dt[j] (a number, or an array broadcast against it); returns the list."""
+    half, sixth = [h / 2 for h in dt], [h / 6 for h in dt]
+    for _ in range(steps):
+        k1 = f(y)
+        k2 = f([a + h * b for a, h, b in zip(y, half, k1)])
+        k3 = f([a + h * b for a, h, b in zip(y, half, k2)])
+        k4 = f([a + h * b for a, h, b in zip(y, dt, k3)])
+        y = [a + h * (b1 + 2 * b2 + 2 * b3 + b4)
+             for a, h, b1, b2, b3, b4 in zip(y, sixth, k1, k2, k3, k4)]
+    return y
+
+
 class _Dynamics:
     """ξ̇ = f(ξ, c) of the augmented model and its Jacobian ∂f/∂ξ, on rows of ξ (shape (..., 5))."""
 
@@ -375,19 +389,12 @@ class SwingReplanner:
         Phi = np.broadcast_to(np.eye(5), (len(x0), 5, 5)).copy()
         Gam = np.zeros((len(x0), 5))
 
-        def rates(x, Phi, Gam):
+        def rates(y):
+            x, Phi, Gam = y
             J = dyn.jacobian(x)
             return dyn.f(x, c), J @ Phi, np.einsum("nij,nj->ni", J, Gam) + b
 
-        for _ in range(m):
-            k1 = rates(x, Phi, Gam)
-            k2 = rates(x + dt / 2 * k1[0], Phi + dt[..., None] / 2 * k1[1], Gam + dt / 2 * k1[2])
-            k3 = rates(x + dt / 2 * k2[0], Phi + dt[..., None] / 2 * k2[1], Gam + dt / 2 * k2[2])
-            k4 = rates(x + dt * k3[0], Phi + dt[..., None] * k3[1], Gam + dt * k3[2])
-            x = x + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            Phi = Phi + dt[..., None] / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            Gam = Gam + dt / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-        return x, Phi, Gam
+        return tuple(_rk4(rates, [x, Phi, Gam], [dt, dt[..., None], dt], m))
 
     def predict(self, xi, s0, s1, commands: Union[Sequence[float], Callable[[float], float]]):
         """Propagate the nonlinear augmented model from time s0 to s1 ≥ s0 (s, swing-up time).
@@ -426,21 +433,13 @@ class SwingReplanner:
         """ξ after ``duration`` s under the command c, by m classic RK4 steps (on floats: one
         state, where numpy's per-call cost would be most of it)."""
         m = self._substeps(duration) if m is None else m
-        dt = duration / m
         rates = self._dyn.float_rates
-        x, c = [float(v) for v in x], float(c)
+        c = float(c)
 
         def f(s):
             return rates(s[1], s[2], s[3], s[4], c)
 
-        for _ in range(m):
-            k1 = f(x)
-            k2 = f([a + dt / 2 * b for a, b in zip(x, k1)])
-            k3 = f([a + dt / 2 * b for a, b in zip(x, k2)])
-            k4 = f([a + dt * b for a, b in zip(x, k3)])
-            x = [a + dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
-                 for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
-        return np.array(x)
+        return np.array(_rk4(f, [float(v) for v in x], [duration / m] * 5, m))
 
     def derivatives(self, xi, c):
         """ξ̇ = f(ξ, c) of the nonlinear augmented model (module docstring), ξ rows (..., 5)."""
