@@ -13,7 +13,8 @@ from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
 from quadload_drake.planning import transcription
 from quadload_drake.planning.collocation import available_solvers, plan_swing
-from quadload_drake.planning.pendulum import Pendulum, pendulum_for
+from quadload_drake.planning.pendulum import Pendulum, load_acceleration_for, \
+    load_acceleration_jacobian, pendulum_for, swing_acceleration
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.world import GRAVITY
 
@@ -163,3 +164,28 @@ def test_an_iteration_cut_short_is_reported_not_converged(monkeypatch):
     plan = plan_swing(PAPER_LOES, SwingSpec(), model="pendulum", verify=False)
     assert not plan.converged and "NOT converged after 2 iterations" in plan.status
     assert plan.summary()["converged"] is False
+
+
+def test_eq7_jacobians_are_drakes_autodiff_ones_and_the_y_e_form_is_the_theta_form():
+    """The hand Jacobians of Eq 7 (θ form: the planner's; y_e form: the re-solve's) equal Drake's
+    AutoDiffXd derivatives, and the y_e form's ÿ_e is L cos θ θ̈ − L sin θ θ̇² of the θ form."""
+    L, loes = 0.9, Loes(K=-0.97, wn=3.2, zeta=0.03)
+    eq7 = (L, loes.wn, loes.zeta, loes.K)
+    system = pendulum_for(loes, length=L)
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        theta, theta_dot, u = rng.uniform(-1.2, 1.2), rng.normal(scale=2.0), rng.normal(scale=4.0)
+        x = np.array([rng.normal(), rng.normal(), theta, theta_dot])
+        z = InitializeAutoDiff(np.r_[x, u]).ravel()
+        x_dot = system.derivatives(z[:4], z[4])
+        np.testing.assert_allclose(system.jacobian(x, u)[0], ExtractGradient(x_dot),
+                                   rtol=1e-12, atol=1e-12)
+        y_e, y_e_dot = L * np.sin(theta), L * np.cos(theta) * theta_dot
+        w = InitializeAutoDiff(np.array([y_e, y_e_dot, u])).ravel()
+        y_e_ddot = load_acceleration_for(*eq7)(*w)
+        np.testing.assert_allclose(load_acceleration_jacobian(y_e, y_e_dot, u, *eq7),
+                                   y_e_ddot.derivatives(), rtol=1e-12, atol=1e-12)
+        theta_ddot = swing_acceleration(theta, theta_dot, u, *eq7)
+        assert y_e_ddot.value() == pytest.approx(
+            L * np.cos(theta) * theta_ddot - L * np.sin(theta) * theta_dot ** 2, rel=1e-12,
+            abs=1e-12)

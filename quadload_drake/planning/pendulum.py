@@ -7,6 +7,9 @@ State (y_Q, ẏ_Q, θ, θ̇), input u = ÿ_Q, load offset y_e = L sin θ (y_e = 
 With K = −1, ω_n² = g/L and ζ = 0 this is Eq 7 exactly (in θ instead of y_e, which avoids its
 singularity at |y_e| = L); its linearisation at hover is the LOES of Eq 9 for any L, so the
 difference between the two is the large-swing nonlinearity alone. By default L = L_eff = g/ω_n².
+
+The one home of Eq 7: ``swing_acceleration`` (θ̈, the planner's and the slack phase's) and
+``load_acceleration_for`` (the same pendulum in y_e, the re-solve's), each with its Jacobian.
 """
 
 import math
@@ -22,13 +25,43 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from quadload_drake.errors import Infeasible, InputError
 
 __all__ = ["Pendulum", "Pendulum_", "pendulum_for", "simulate_pendulum", "swing_acceleration",
-           "to_loes_state", "from_loes_state"]
+           "load_acceleration_for", "load_acceleration_jacobian", "to_loes_state", "from_loes_state"]
 
 
 def swing_acceleration(theta, theta_dot, u, length, wn, zeta, K, sin=np.sin, cos=np.cos):
     """θ̈ of Eq 7 matched to a LOES: (−ω_n² L sin θ − 2ζω_n L θ̇ + K u cos θ) / L, for float,
     AutoDiffXd or symbolic arguments (``sin``, ``cos``: the scalar type's)."""
     return -wn ** 2 * sin(theta) - 2 * zeta * wn * theta_dot + K / length * cos(theta) * u
+
+
+def load_acceleration_for(length, wn, zeta, K, sqrt=np.sqrt):
+    """ÿ_e(y_e, ẏ_e, u) of the same pendulum in y_e = L sin θ (ẏ_e = L cos θ θ̇, ÿ_e =
+    L cos θ θ̈ − L sin θ θ̇²), as a function of those three:
+
+        ÿ_e = −ω_n² y_e cos θ − 2ζω_n ẏ_e + K u cos²θ − y_e ẏ_e² / (L² cos²θ),
+        cos θ = √(1 − y_e²/L²),
+
+    for float, array or AutoDiffXd arguments (``sqrt``: the scalar type's); NaN (numpy) or
+    ValueError/ZeroDivisionError (``math.sqrt``) where |y_e| ≥ L, beyond the cable."""
+    wn2, damp, L2 = wn ** 2, 2 * zeta * wn, length ** 2
+
+    def load_acceleration(y_e, y_e_dot, u):
+        q = 1.0 - y_e * y_e / L2                      # cos²θ
+        return (-wn2 * y_e * sqrt(q) - damp * y_e_dot + K * u * q
+                - y_e * y_e_dot * y_e_dot / (L2 * q))
+
+    return load_acceleration
+
+
+def load_acceleration_jacobian(y_e, y_e_dot, u, length, wn, zeta, K):
+    """(∂ÿ_e/∂y_e, ∂ÿ_e/∂ẏ_e, ∂ÿ_e/∂u) of ``load_acceleration_for``'s ÿ_e (floats or arrays)."""
+    L2 = length ** 2
+    q = 1.0 - y_e * y_e / L2
+    r = np.sqrt(q)
+    return ((-wn ** 2 * (r - y_e * y_e / (L2 * r)) - 2 * K * u * y_e / L2
+             - y_e_dot * y_e_dot * (q + 2 * y_e * y_e / L2) / (L2 * q * q)),
+            -(2 * zeta * wn) - 2 * y_e * y_e_dot / (L2 * q),
+            K * q)
 
 
 def to_loes_state(x, length):

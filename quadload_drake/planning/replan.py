@@ -71,6 +71,8 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
 
 from quadload_drake.errors import InputError
+from quadload_drake.planning.pendulum import load_acceleration_for, \
+    load_acceleration_jacobian
 from quadload_drake.planning.solvers import SOLVERS, clarabel_options, drake_notes_muted, \
     osqp_options, solution_status
 
@@ -150,35 +152,36 @@ def _rk4(f, y, dt, steps):
 
 
 class _Dynamics:
-    """ξ̇ = f(ξ, c) of the augmented model and its Jacobian ∂f/∂ξ, on rows of ξ (shape (..., 5))."""
+    """ξ̇ = f(ξ, c) of the augmented model and its Jacobian ∂f/∂ξ, on rows of ξ (shape (..., 5)):
+    the load row is Eq 7 in y_e (``pendulum.load_acceleration_for``) or Eq 9."""
 
     def __init__(self, loes, length, lag, model):
         self.wn2, self.damp, self.K = loes.wn ** 2, 2 * loes.zeta * loes.wn, loes.K
-        # (a numpy scalar: beyond the cable, on floats as on arrays, the rates are NaN, not complex)
-        self.L2, self.lag, self.pendulum = np.float64(length ** 2), lag, model == "pendulum"
-        self._floats = tuple(float(v) for v in (self.wn2, self.damp, self.K, length ** 2, lag))
+        self.lag, self.pendulum = lag, model == "pendulum"
+        self.eq7 = (length, loes.wn, loes.zeta, loes.K)
+        self._floats = tuple(float(v) for v in (self.wn2, self.damp, self.K, lag))
+        self._load = load_acceleration_for(*self.eq7)
+        self._float_load = load_acceleration_for(*(float(v) for v in self.eq7), sqrt=math.sqrt)
 
     def rates(self, v_q, y, v, a, c):
-        """ξ̇ from ξ's components (floats or arrays alike): (ẏ_Q, ÿ_Q, ẏ_e, ÿ_e, ȧ)."""
+        """ξ̇ from ξ's components (arrays): (ẏ_Q, ÿ_Q, ẏ_e, ÿ_e, ȧ)."""
         if self.pendulum:
-            q = 1.0 - y * y / self.L2                     # cos²θ
-            ydd = (-self.wn2 * y * np.sqrt(q) - self.damp * v + self.K * a * q
-                   - y * v * v / (self.L2 * q))
+            ydd = self._load(y, v, a)
         else:
             ydd = -self.wn2 * y - self.damp * v + self.K * a
         return v_q, a, v, ydd, (c - a) / self.lag
 
     def float_rates(self, v_q, y, v, a, c):
         """``rates`` on Python floats (math, not numpy's scalars: the same numbers; NaN beyond
-        the cable, where ``rates`` gives NaN or inf)."""
-        wn2, damp, K, L2, lag = self._floats
-        if self.pendulum:
-            q = 1.0 - y * y / L2
-            if not q > 0.0:
-                return v_q, a, v, math.nan, (c - a) / lag
-            ydd = -wn2 * y * math.sqrt(q) - damp * v + K * a * q - y * v * v / (L2 * q)
-        else:
+        the cable)."""
+        wn2, damp, K, lag = self._floats
+        if not self.pendulum:
             ydd = -wn2 * y - damp * v + K * a
+        else:
+            try:
+                ydd = self._float_load(y, v, a)
+            except (ValueError, ZeroDivisionError):   # |y_e| ≥ L
+                ydd = math.nan
         return v_q, a, v, ydd, (c - a) / lag
 
     def f(self, x, c):
@@ -192,12 +195,8 @@ class _Dynamics:
         J[..., 2, 3] = 1.0
         J[..., 4, 4] = -1.0 / self.lag
         if self.pendulum:
-            q = 1.0 - y * y / self.L2
-            r = np.sqrt(q)
-            J[..., 3, 2] = (-self.wn2 * (r - y * y / (self.L2 * r)) - 2 * self.K * a * y / self.L2
-                            - v * v * (q + 2 * y * y / self.L2) / (self.L2 * q * q))
-            J[..., 3, 3] = -self.damp - 2 * y * v / (self.L2 * q)
-            J[..., 3, 4] = self.K * q
+            J[..., 3, 2], J[..., 3, 3], J[..., 3, 4] = load_acceleration_jacobian(y, v, a,
+                                                                                  *self.eq7)
         else:
             J[..., 3, 2] = -self.wn2
             J[..., 3, 3] = -self.damp

@@ -28,6 +28,7 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram
 from scipy.integrate import solve_ivp
 
+from quadload_drake.planning.pendulum import swing_acceleration
 from quadload_drake.planning.solvers import solver_for
 from quadload_drake.systems.motion_capture import Estimate
 
@@ -101,14 +102,21 @@ def plan_slack_phase(world, estimate, latency, accel_before=lambda s: 0.0):
 
     Until the commands sent now act (``latency`` s) the quad accelerates by the commands already
     sent, ``accel_before(s)`` at s from now, and the load swings on the taut pendulum,
-    L θ̈ = −g sin θ − ÿ_Q cos θ (Eq 7); from then on the accelerations are planned."""
+    L θ̈ = −g sin θ − ÿ_Q cos θ (Eq 7, ``pendulum.swing_acceleration``); from then on the
+    accelerations are planned."""
     e = Estimate(estimate)
     L, g = world.cable.length, world.gravity
     period = 1.0 / world.command_link.rate_hz
     d, dd, h, hd = e.y_P - e.y_Q, e.yd_P - e.yd_Q, e.z_Q - e.z_P, e.zd_Q - e.zd_P
     theta, thetad = math.atan2(d, h), (dd * h - d * hd) / (d * d + h * h)
-    taut = solve_ivp(lambda s, x: (x[1], -(g * math.sin(x[0]) + accel_before(s) * math.cos(x[0])) / L),
-                     (0.0, latency), (theta, thetad), dense_output=True, rtol=1e-9, atol=1e-12)
+    wn = math.sqrt(g / L)   # Eq 7: K = −1, ω_n² = g/L, no damping
+
+    def swing(s, x):
+        return x[1], swing_acceleration(x[0], x[1], accel_before(s), L, wn, 0.0, -1.0,
+                                        sin=math.sin, cos=math.cos)
+
+    taut = solve_ivp(swing, (0.0, latency), (theta, thetad), dense_output=True, rtol=1e-9,
+                     atol=1e-12)
     th, thd = taut.y[:, -1]
     start = (L * math.sin(th), L * math.cos(th) * thd, L * math.cos(th), -L * math.sin(th) * thd)
     a_max = SLACK_ACCEL_SHARE * g * math.tan(world.quadrotor.tilt_max)
