@@ -61,17 +61,20 @@ final round's optimum satisfies every bound at the grid points, so it is the opt
 fully bounded QP. Bounds hold at the grid points only (the 50 Hz grid), not between them.
 """
 
+import contextlib
 import dataclasses
-import logging
 import math
 import time
 from typing import Callable, Sequence, Union
 
 import numpy as np
-from pydrake.solvers import ClarabelSolver, MathematicalProgram, MathematicalProgramResult, \
-    OsqpSolver, SolverOptions
+from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
 
 from quadload_drake.errors import InputError
+from quadload_drake.planning.pendulum import load_acceleration_for, \
+    load_acceleration_jacobian
+from quadload_drake.planning.solvers import SOLVERS, clarabel_options, drake_notes_muted, \
+    osqp_options, solution_status
 
 __all__ = ["SwingReplanner", "ReplanResult", "REPLAN_MODELS", "REPLAN_SOLVERS"]
 
@@ -134,36 +137,51 @@ def _vector(value, n, name, finite=True):
     return v
 
 
+def _rk4(f, y, dt, steps):
+    """``steps`` classic RK4 steps of y' = f(y) for y a list of parts (floats or arrays), part j
+    stepped by dt[j] (a number, or an array broadcast against it); returns the list."""
+    half, sixth = [h / 2 for h in dt], [h / 6 for h in dt]
+    for _ in range(steps):
+        k1 = f(y)
+        k2 = f([a + h * b for a, h, b in zip(y, half, k1)])
+        k3 = f([a + h * b for a, h, b in zip(y, half, k2)])
+        k4 = f([a + h * b for a, h, b in zip(y, dt, k3)])
+        y = [a + h * (b1 + 2 * b2 + 2 * b3 + b4)
+             for a, h, b1, b2, b3, b4 in zip(y, sixth, k1, k2, k3, k4)]
+    return y
+
+
 class _Dynamics:
-    """ξ̇ = f(ξ, c) of the augmented model and its Jacobian ∂f/∂ξ, on rows of ξ (shape (..., 5))."""
+    """ξ̇ = f(ξ, c) of the augmented model and its Jacobian ∂f/∂ξ, on rows of ξ (shape (..., 5)):
+    the load row is Eq 7 in y_e (``pendulum.load_acceleration_for``) or Eq 9."""
 
     def __init__(self, loes, length, lag, model):
         self.wn2, self.damp, self.K = loes.wn ** 2, 2 * loes.zeta * loes.wn, loes.K
-        # (a numpy scalar: beyond the cable, on floats as on arrays, the rates are NaN, not complex)
-        self.L2, self.lag, self.pendulum = np.float64(length ** 2), lag, model == "pendulum"
-        self._floats = tuple(float(v) for v in (self.wn2, self.damp, self.K, length ** 2, lag))
+        self.lag, self.pendulum = lag, model == "pendulum"
+        self.eq7 = (length, loes.wn, loes.zeta, loes.K)
+        self._floats = tuple(float(v) for v in (self.wn2, self.damp, self.K, lag))
+        self._load = load_acceleration_for(*self.eq7)
+        self._float_load = load_acceleration_for(*(float(v) for v in self.eq7), sqrt=math.sqrt)
 
     def rates(self, v_q, y, v, a, c):
-        """ξ̇ from ξ's components (floats or arrays alike): (ẏ_Q, ÿ_Q, ẏ_e, ÿ_e, ȧ)."""
+        """ξ̇ from ξ's components (arrays): (ẏ_Q, ÿ_Q, ẏ_e, ÿ_e, ȧ)."""
         if self.pendulum:
-            q = 1.0 - y * y / self.L2                     # cos²θ
-            ydd = (-self.wn2 * y * np.sqrt(q) - self.damp * v + self.K * a * q
-                   - y * v * v / (self.L2 * q))
+            ydd = self._load(y, v, a)
         else:
             ydd = -self.wn2 * y - self.damp * v + self.K * a
         return v_q, a, v, ydd, (c - a) / self.lag
 
     def float_rates(self, v_q, y, v, a, c):
         """``rates`` on Python floats (math, not numpy's scalars: the same numbers; NaN beyond
-        the cable, where ``rates`` gives NaN or inf)."""
-        wn2, damp, K, L2, lag = self._floats
-        if self.pendulum:
-            q = 1.0 - y * y / L2
-            if not q > 0.0:
-                return v_q, a, v, math.nan, (c - a) / lag
-            ydd = -wn2 * y * math.sqrt(q) - damp * v + K * a * q - y * v * v / (L2 * q)
-        else:
+        the cable)."""
+        wn2, damp, K, lag = self._floats
+        if not self.pendulum:
             ydd = -wn2 * y - damp * v + K * a
+        else:
+            try:
+                ydd = self._float_load(y, v, a)
+            except (ValueError, ZeroDivisionError):   # |y_e| ≥ L
+                ydd = math.nan
         return v_q, a, v, ydd, (c - a) / lag
 
     def f(self, x, c):
@@ -177,12 +195,8 @@ class _Dynamics:
         J[..., 2, 3] = 1.0
         J[..., 4, 4] = -1.0 / self.lag
         if self.pendulum:
-            q = 1.0 - y * y / self.L2
-            r = np.sqrt(q)
-            J[..., 3, 2] = (-self.wn2 * (r - y * y / (self.L2 * r)) - 2 * self.K * a * y / self.L2
-                            - v * v * (q + 2 * y * y / self.L2) / (self.L2 * q * q))
-            J[..., 3, 3] = -self.damp - 2 * y * v / (self.L2 * q)
-            J[..., 3, 4] = self.K * q
+            J[..., 3, 2], J[..., 3, 3], J[..., 3, 4] = load_acceleration_jacobian(y, v, a,
+                                                                                  *self.eq7)
         else:
             J[..., 3, 2] = -self.wn2
             J[..., 3, 3] = -self.damp
@@ -295,18 +309,9 @@ class SwingReplanner:
         self._cuts = []  # (j, component) of the pool's rows, in row order
         self._limited = np.zeros(n, bool)  # commands whose bound |c_i| ≤ u_max is in the box
         self._box_set = None
-        if self.solver_name == "clarabel":
-            self._solver = ClarabelSolver()
-            fast = SolverOptions()  # iterative refinement costs ~30 % and is not needed here;
-            fast.SetOption(ClarabelSolver.id(), "iterative_refinement_enable", False)
-            self._options = [fast, SolverOptions()]  # Clarabel's defaults if that one fails
-        else:
-            self._solver = OsqpSolver()
-            options = SolverOptions()
-            for key, value in (("eps_abs", 1e-7), ("eps_rel", 1e-7), ("max_iter", 4000),
-                               ("polishing", 1)):  # polished: the active set's exact optimum
-                options.SetOption(OsqpSolver.id(), key, value)
-            self._options = [options]
+        self._solver = SOLVERS[self.solver_name]()
+        self._options = (clarabel_options(equilibrate=True) if self.solver_name == "clarabel"
+                         else osqp_options(1e-7, 4000, polish=True))
         self._result = MathematicalProgramResult()
 
     def _nominal(self, plan_states):
@@ -383,19 +388,12 @@ class SwingReplanner:
         Phi = np.broadcast_to(np.eye(5), (len(x0), 5, 5)).copy()
         Gam = np.zeros((len(x0), 5))
 
-        def rates(x, Phi, Gam):
+        def rates(y):
+            x, Phi, Gam = y
             J = dyn.jacobian(x)
             return dyn.f(x, c), J @ Phi, np.einsum("nij,nj->ni", J, Gam) + b
 
-        for _ in range(m):
-            k1 = rates(x, Phi, Gam)
-            k2 = rates(x + dt / 2 * k1[0], Phi + dt[..., None] / 2 * k1[1], Gam + dt / 2 * k1[2])
-            k3 = rates(x + dt / 2 * k2[0], Phi + dt[..., None] / 2 * k2[1], Gam + dt / 2 * k2[2])
-            k4 = rates(x + dt * k3[0], Phi + dt[..., None] * k3[1], Gam + dt * k3[2])
-            x = x + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            Phi = Phi + dt[..., None] / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            Gam = Gam + dt / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-        return x, Phi, Gam
+        return tuple(_rk4(rates, [x, Phi, Gam], [dt, dt[..., None], dt], m))
 
     def predict(self, xi, s0, s1, commands: Union[Sequence[float], Callable[[float], float]]):
         """Propagate the nonlinear augmented model from time s0 to s1 ≥ s0 (s, swing-up time).
@@ -434,21 +432,13 @@ class SwingReplanner:
         """ξ after ``duration`` s under the command c, by m classic RK4 steps (on floats: one
         state, where numpy's per-call cost would be most of it)."""
         m = self._substeps(duration) if m is None else m
-        dt = duration / m
         rates = self._dyn.float_rates
-        x, c = [float(v) for v in x], float(c)
+        c = float(c)
 
         def f(s):
             return rates(s[1], s[2], s[3], s[4], c)
 
-        for _ in range(m):
-            k1 = f(x)
-            k2 = f([a + dt / 2 * b for a, b in zip(x, k1)])
-            k3 = f([a + dt / 2 * b for a, b in zip(x, k2)])
-            k4 = f([a + dt * b for a, b in zip(x, k3)])
-            x = [a + dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
-                 for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
-        return np.array(x)
+        return np.array(_rk4(f, [float(v) for v in x], [duration / m] * 5, m))
 
     def derivatives(self, xi, c):
         """ξ̇ = f(ξ, c) of the nonlinear augmented model (module docstring), ξ rows (..., 5)."""
@@ -581,9 +571,9 @@ class SwingReplanner:
         self._terminal_rows = (k, G[-1, :4], self.xf - free[-1, :4])   # set when Clarabel runs
         self._cuts = [cut for cut in self._cuts if cut[0] > k]
         self._limited[:k] = False
-        drake_log, level = logging.getLogger("drake"), None   # (quietened once a solver runs)
         status, success, rounds = "not solved", False, 0
         commands, states = np.full(n - k, np.nan), np.full((n - k + 1, 5), np.nan)
+        muted, solver_ran = contextlib.ExitStack(), False  # Drake's notes muted once it runs
         try:
             for rounds in range(1, MAX_ROUNDS + 1):
                 closed = (self._closed_form(k, self.xf - free[-1, :4]) if rounds == 1
@@ -591,9 +581,9 @@ class SwingReplanner:
                 if closed is not None:
                     (commands, response), status = closed, "Solved (closed form)"
                 else:
-                    if level is None:
-                        level = drake_log.level
-                        drake_log.setLevel(logging.WARNING)
+                    if not solver_ran:
+                        muted.enter_context(drake_notes_muted())
+                        solver_ran = True
                     self._set_terminal()
                     self._set_cuts(k, free, G)
                     self._set_box()
@@ -602,7 +592,7 @@ class SwingReplanner:
                         self._solver.Solve(self.prog, None, options, result)
                         if result.is_success():
                             break
-                    status = _status(result)
+                    status = solution_status(result)
                     if not result.is_success():
                         break
                     commands = result.GetSolution(self._c)[k:]
@@ -629,8 +619,7 @@ class SwingReplanner:
             status = f"solver error: {str(e).splitlines()[0] if str(e) else type(e).__name__}"
             success = False
         finally:
-            if level is not None:
-                drake_log.setLevel(level)
+            muted.close()
         cost = float(np.sum(self.durations[k:] * commands ** 2))
         return ReplanResult(success=success, commands=commands, states=states,
                             times=self.grid[k:].copy(), cost=cost,
@@ -639,14 +628,3 @@ class SwingReplanner:
                                    f"{len(self._cuts)} cuts)",
                             rounds=rounds, cuts=len(self._cuts))
 
-
-def _status(result):
-    """Drake's result and the solver's own status."""
-    text = result.get_solution_result().name.lstrip("k")
-    try:
-        own = result.get_solver_details().status
-    except (AttributeError, RuntimeError):
-        return text
-    if isinstance(own, (int, np.integer)):
-        own = f"code {own}"
-    return f"{text} ({own})"
