@@ -51,7 +51,7 @@ def test_the_setpoint_file_holds_the_cruise_altitude(planned):
     rows = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
     assert rows[0, 0] == 0.0 and rows[-1, 0] == pytest.approx(mission_plan.plan.tf)
     assert np.allclose(np.diff(rows[:, 0]), 0.02)
-    assert np.all(rows[:, 4] == pytest.approx(mission_plan.z_cruise, abs=1e-9))
+    assert np.all(rows[:, 4] == float(f"{mission_plan.z_cruise:.9g}"))  # (the file's 9 digits)
 
 
 def test_the_digest_covers_every_field(planned, tmp_path):
