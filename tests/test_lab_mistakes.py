@@ -119,6 +119,7 @@ def test_a_folder_output_is_made_itself_and_a_default_place_with_its_parent(tmp_
     assert reserve_folder(tmp_path / "out" / "20261220-120000", "out").is_dir()  # (demo's out/)
 
 
+@pytest.mark.slow  # (Fig 8 flies the world's mission)
 def test_figures_with_no_flag_draws_every_figure(tmp_path, capsys):
     assert cli.main(["figures", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{name}.png" for name in FIGURES]
@@ -280,6 +281,7 @@ def alive(pid):
     return False
 
 
+@pytest.mark.slow  # (a sweep, killed)
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the processes in /proc")
 def test_no_worker_outlives_a_sweep_killed_by_sigkill(tmp_path):
     """As the resume test and an OOM killer do: the driver alone is killed, not its group."""
