@@ -7,7 +7,6 @@ same for every verb: 0 ok/passed, 1 flown and failed, 2 bad input, 3 refused bef
 """
 
 import argparse
-import importlib
 import re
 import sys
 import traceback
@@ -18,19 +17,18 @@ from quadload_drake.outputs import json_to_stdout
 
 __all__ = ["main"]
 
-# verb -> (module, one-line help)
+# verb -> one-line help
 VERBS = {
-    "demo": ("quadload_drake.commands.demo", "the whole mission: identify, plan, fly through the window, report"),
-    "fly": ("quadload_drake.commands.fly", "fly one window pass (a given plan, or planning itself)"),
-    "sweep": ("quadload_drake.commands.sweep", "Monte Carlo robustness of the mission, per tracker"),
-    "idflight": ("quadload_drake.commands.idflight", "fly the chirp identification flight and log it"),
-    "identify": ("quadload_drake.commands.identify", "identify the LOES from a flight log CSV"),
-    "plan": ("quadload_drake.commands.plan", "plan the swing-up trajectory on a LOES"),
-    "replay": ("quadload_drake.commands.replay",
-               "feed a recorded log through a mission's desktop controller (a dry run)"),
-    "figures": ("quadload_drake.commands.figures", "draw the paper's figures"),
-    "diagrams": ("quadload_drake.commands.diagrams", "export the Drake diagram graphs"),
-    "world": ("quadload_drake.commands.world", "print a world (the default or a file) as YAML"),
+    "demo": "the whole mission: identify, plan, fly through the window, report",
+    "fly": "fly one window pass (a given plan, or planning itself)",
+    "sweep": "Monte Carlo robustness of the mission, per tracker",
+    "idflight": "fly the chirp identification flight and log it",
+    "identify": "identify the LOES from a flight log CSV",
+    "plan": "plan the swing-up trajectory on a LOES",
+    "replay": "feed a recorded log through a mission's desktop controller (a dry run)",
+    "figures": "draw the paper's figures",
+    "diagrams": "export the Drake diagram graphs",
+    "world": "print a world (the default or a file) as YAML",
 }
 
 
@@ -40,6 +38,32 @@ def _version():
         return version("quadload-drake")
     except PackageNotFoundError:  # run from a source tree that was not installed
         return "unknown (not installed)"
+
+
+def _verb_module(verb):
+    """The module of ``verb`` (``add_arguments``, ``run``), imported only when it is the one
+    chosen: each pulls in parts of Drake."""
+    if verb == "demo":
+        from quadload_drake.commands import demo as module
+    elif verb == "fly":
+        from quadload_drake.commands import fly as module
+    elif verb == "sweep":
+        from quadload_drake.commands import sweep as module
+    elif verb == "idflight":
+        from quadload_drake.commands import idflight as module
+    elif verb == "identify":
+        from quadload_drake.commands import identify as module
+    elif verb == "plan":
+        from quadload_drake.commands import plan as module
+    elif verb == "replay":
+        from quadload_drake.commands import replay as module
+    elif verb == "figures":
+        from quadload_drake.commands import figures as module
+    elif verb == "diagrams":
+        from quadload_drake.commands import diagrams as module
+    else:  # (VERBS names no other)
+        from quadload_drake.commands import world as module
+    return module
 
 
 class _Parser(argparse.ArgumentParser):
@@ -54,10 +78,10 @@ def _parser(verb):
     parser.add_argument("--version", action="version", version=f"quadload-drake {_version()}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
     sub.required = True
-    for name, (module_name, help_text) in VERBS.items():
+    for name, help_text in VERBS.items():
         p = sub.add_parser(name, help=help_text, description=help_text, epilog=EXIT_STATUS)
         if name == verb:
-            module = importlib.import_module(module_name)
+            module = _verb_module(name)
             module.add_arguments(p)
             p.set_defaults(run=module.run)
     return parser

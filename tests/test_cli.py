@@ -1,8 +1,11 @@
 """Every verb, every output path: checked before the work, written all or none, one exit code
 per meaning, and the small contracts of the command line (``--version``, ``--world``, messages)."""
 
+import argparse
+import importlib
 import json
 import os
+import re
 import stat
 
 import pytest
@@ -265,3 +268,20 @@ def test_the_verbs_and_the_report_choose_no_matplotlib_backend():
             "quadload_drake.commands.identify, quadload_drake.commands.plan; "
             "assert 'matplotlib.pyplot' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+
+def _options(help_text):
+    return set(re.findall(r"(?<![\w-])(--[a-z][\w-]*)", help_text)) - {"--help"}
+
+
+@pytest.mark.parametrize("verb", sorted(cli.VERBS))
+def test_every_verb_parses_the_options_of_its_own_module(verb, capsys):
+    """The verb's help lists exactly the options its ``commands`` module declares."""
+    own = argparse.ArgumentParser(prog=verb)
+    importlib.import_module(f"quadload_drake.commands.{verb}").add_arguments(own)
+    with pytest.raises(SystemExit) as exit_:
+        cli.main([verb, "--help"])
+    text = capsys.readouterr().out
+    assert exit_.value.code == 0 and text.startswith(f"usage: quadload-drake {verb}")
+    assert _options(text) == _options(own.format_help()) != set()

@@ -13,12 +13,6 @@ from quadload_drake.loes import PAPER_LOES
 HEADER = "t,y_Q,z_Q,y_P,z_P"
 
 
-@pytest.fixture(autouse=True)
-def identify_verb_only(monkeypatch):
-    """The parser imports every verb's module; only ``identify`` is under test here."""
-    monkeypatch.setattr(cli, "VERBS", {"identify": cli.VERBS["identify"]})
-
-
 @pytest.fixture(scope="module")
 def flight_csv(tmp_path_factory):
     log = synthetic_log(PAPER_LOES, noise=0.001, seed=5, f_max=0.7, chirp=20.0, settle=2.0)
