@@ -33,6 +33,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from quadload_drake.errors import Infeasible, Refusal
+from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.pendulum import swing_acceleration, to_loes_state
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.systems.clearance import (BODIES, EDGES, balancing_shift, beyond_the_wall,
@@ -234,7 +235,6 @@ def plan_stop(world, loes, entry, in_flight=False):
     the wall, the stop that lets it come nearest (the load's bound eased by STOP_LOAD_GIVES in
     turn: a stop that keeps braking forward, not a hover whose swing damping would pull the quad
     back towards the wall), before giving up (then the hover's gains brake as they can)."""
-    from quadload_drake.planning.collocation import plan_swing
     if entry is None:
         return None
     whole = {"margin": 0.05, "share": 1.0}   # (the whole room, the whole braking)
