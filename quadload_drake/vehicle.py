@@ -267,12 +267,11 @@ def vehicle_record(vehicle, context, duration):
     ``vehicle`` (its half or its handles) flew into ``context``: t, markers, state, tension,
     taut."""
     frames = frames_of(vehicle.world, duration)
-    captured = vehicle.markers_log.FindLog(context)
+    captured, data = vehicle.markers_log.FindLog(context), logged(context, frames)
     return {"t": captured.sample_times()[:frames + 1].copy(),
             "markers": captured.data().T[1:frames + 2].copy(),
-            "state": vehicle.state_log.FindLog(context).data().T[:frames + 1],
-            "tension": vehicle.tension_log.FindLog(context).data()[0, :frames + 1],
-            "taut": vehicle.mode_log.FindLog(context).data()[0, :frames + 1] > 0.5}
+            "state": data(vehicle.state_log), "tension": data(vehicle.tension_log)[:, 0],
+            "taut": data(vehicle.mode_log)[:, 0] > 0.5}
 
 
 def logged(context, frames):

@@ -568,7 +568,8 @@ class SwingReplanner:
         xi = _vector(xi, 5, "xi")
         n = self.num_ticks
         free, G = self._affine(k, xi)
-        self._terminal_rows = (k, G[-1, :4], self.xf - free[-1, :4])   # set when Clarabel runs
+        target = self.xf - free[-1, :4]
+        self._terminal_rows = (k, G[-1, :4], target)   # set when Clarabel runs
         self._cuts = [cut for cut in self._cuts if cut[0] > k]
         self._limited[:k] = False
         status, success, rounds = "not solved", False, 0
@@ -576,7 +577,7 @@ class SwingReplanner:
         muted, solver_ran = contextlib.ExitStack(), False  # Drake's notes muted once it runs
         try:
             for rounds in range(1, MAX_ROUNDS + 1):
-                closed = (self._closed_form(k, self.xf - free[-1, :4]) if rounds == 1
+                closed = (self._closed_form(k, target) if rounds == 1
                           and not self._cuts and not self._limited[k:].any() else None)
                 if closed is not None:
                     (commands, response), status = closed, "Solved (closed form)"
@@ -584,7 +585,7 @@ class SwingReplanner:
                     if not solver_ran:
                         muted.enter_context(drake_notes_muted())
                         solver_ran = True
-                    self._set_terminal()
+                        self._set_terminal()
                     self._set_cuts(k, free, G)
                     self._set_box()
                     result = self._result

@@ -290,11 +290,12 @@ class _Candidates:
         if cost_bound is None:
             ranked = sorted((plan.cost, index) for index in range(len(self.candidates))
                             if (plan := self.plan(index)) is not None)
-            heap = [(cost, index, True) for cost, index in ranked]
-        else:
-            heap = [(cost_bound(spec), index, False)
-                    for index, (_, spec, _) in enumerate(self.candidates)]
-            heapq.heapify(heap)
+            for _, index in ranked:
+                yield (self.plans[index], *self.candidates[index])
+            return
+        heap = [(cost_bound(spec), index, False)
+                for index, (_, spec, _) in enumerate(self.candidates)]
+        heapq.heapify(heap)
         while heap:
             key, index, exact = heapq.heappop(heap)
             plan = self.plan(index)

@@ -689,19 +689,12 @@ class ClosedFormResult:
 
     def __init__(self, z, trans):
         self._x = trans.guess(z)
-        self._cost = trans.cost(trans.split(z)[1])
 
     def is_success(self):
         return True
 
     def get_x_val(self):
         return self._x
-
-    def GetSolution(self):
-        return self._x
-
-    def get_optimal_cost(self):
-        return self._cost
 
     def get_solver_id(self):
         return self._Id()

@@ -25,10 +25,13 @@ class CommandHold(LeafSystem):
 
     def send(self, context, command, since):
         """From ``since`` on (after that instant's updates), ``command`` (this system's context)."""
+        context.get_mutable_numeric_parameter(0).SetFromVector(
+            np.r_[self._in_force(context), command[:2], since])
+
+    def _in_force(self, context):
+        """The command acting now: the one sent, once past its instant, else the one before."""
         held = context.get_numeric_parameter(0).get_value()
-        before = held[2:4] if context.get_time() > held[4] else held[:2]
-        context.get_mutable_numeric_parameter(0).SetFromVector(np.r_[before, command[:2], since])
+        return held[2:4] if context.get_time() > held[4] else held[:2]
 
     def _calc_command(self, context, output):
-        held = context.get_numeric_parameter(0).get_value()
-        output.SetFromVector(held[2:4] if context.get_time() > held[4] else held[:2])
+        output.SetFromVector(self._in_force(context))

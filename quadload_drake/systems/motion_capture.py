@@ -17,7 +17,7 @@ from pydrake.systems.primitives import (
 
 __all__ = ["MARKERS", "ESTIMATE_NAMES", "Estimate", "tracking_filter", "add_motion_capture",
            "add_markers", "add_estimator", "add_delay", "DELAY_TICK", "estimated_loes_state",
-           "hold_delay", "start_capturing", "start_markers", "start_estimate"]
+           "hold_delay", "start_markers", "start_estimate"]
 
 MARKERS = ("y_Q", "z_Q", "y_P", "z_P")
 ESTIMATE_NAMES = MARKERS + ("yd_Q", "zd_Q", "yd_P", "zd_P")
@@ -85,14 +85,6 @@ def start_estimate(root_context, estimator, markers):
     """Start the estimator at rest at the capture ``markers`` (the first frame)."""
     estimator.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
         np.concatenate([markers, np.zeros(len(markers))]))
-
-
-def start_capturing(root_context, sampler, latency, estimator):
-    """Start the motion capture (``start_markers``) and the estimator at rest at its first
-    capture (``start_estimate``). Returns that capture."""
-    markers = start_markers(root_context, sampler, latency)
-    start_estimate(root_context, estimator, markers)
-    return markers
 
 
 def add_markers(builder, positions_port, world):
