@@ -59,8 +59,8 @@ class Evidence:
     hover_reference_z_m: float = math.nan
 
     def summary(self) -> dict:
-        return {name: None if math.isnan(value) else value
-                for name, value in dataclasses.asdict(self).items()}
+        """The fields by name (NaN where not known; JSON writers make it null)."""
+        return dataclasses.asdict(self)
 
 
 def evidence_of(estimate, log, world) -> Evidence:

@@ -121,7 +121,7 @@ class DesktopController:
         command = self._outputs[0].Eval(context)
         if not np.array_equal(command, self._held):
             self._held = command.copy()
-            self._since = self._stops[-2] if len(self._stops) > 1 else self._stops[0]
+            self._since = self._stops[-2]   # (the list holds where the step began)
         return EventStatus.Succeeded()
 
     def step(self, t, frame):

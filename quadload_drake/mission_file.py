@@ -178,13 +178,19 @@ class MissionFile:
     loes: Loes
     mission_plan: object
     tracker: str
-    refused: bool
-    refusal: str
     data: dict = dataclasses.field(repr=False)
 
     @property
     def plan(self):
         return self.mission_plan.plan
+
+    @property
+    def refused(self) -> bool:
+        return self.mission_plan.refused
+
+    @property
+    def refusal(self):
+        return self.mission_plan.refusal
 
 
 def _plan(data, timing, loes, where):
@@ -268,7 +274,6 @@ def read_mission(path) -> MissionFile:
                                                f"{where} 'search_clearance_m'"), math.nan,
                                    _verdict(data, lab, loes, where), data["refusal"],
                                    dive=data["dive_m"])
-        return MissionFile(path, lab, loes, mission_plan, tracker, bool(data["refused"]),
-                           data["refusal"], data)
+        return MissionFile(path, lab, loes, mission_plan, tracker, data)
     except (KeyError, TypeError, ValueError) as e:
         raise InputError(f"mission file {path}: malformed ({type(e).__name__}: {e})") from None

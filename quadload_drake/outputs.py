@@ -23,13 +23,14 @@ from quadload_drake.errors import InputError
 
 __all__ = ["write_text_atomically", "write_bytes_atomically", "write_all", "check_file",
            "check_png", "check_folder", "check_apart", "reserve_folder", "jsonable", "json_text",
-           "json_number", "STDOUT", "json_to_stdout"]
+           "json_number", "STDOUT", "is_stdout", "json_to_stdout"]
 
 STDOUT = "-"  # an output path meaning stdout
 _stdout = [None]  # the stream that a "-" output goes to while json_to_stdout runs
 
 
-def _is_stdout(path):
+def is_stdout(path):
+    """Whether the output ``path`` means stdout (``-``)."""
     return path is not None and str(path) == STDOUT
 
 
@@ -37,7 +38,7 @@ def _is_stdout(path):
 def json_to_stdout(json_path):
     """Run a verb whose ``--json`` is ``json_path``: with ``-`` its human lines (``print``) go
     to stderr meanwhile, so that stdout carries the JSON alone."""
-    if not _is_stdout(json_path):
+    if not is_stdout(json_path):
         yield
         return
     _stdout[0] = sys.stdout
@@ -83,8 +84,8 @@ def write_all(files) -> list:
     then each renamed over its target; a ``-`` entry then goes to stdout. Returns the files'
     paths."""
     done = []
-    to_stdout = [_encoded(data) for path, data in files.items() if _is_stdout(path)]
-    files = {path: data for path, data in files.items() if not _is_stdout(path)}
+    to_stdout = [_encoded(data) for path, data in files.items() if is_stdout(path)]
+    files = {path: data for path, data in files.items() if not is_stdout(path)}
     try:
         for path, data in files.items():
             target = Path(path).resolve()  # a link stays a link: its file is written
@@ -123,7 +124,7 @@ def _probe(folder, what):
 
 def check_file(path, option):
     """Check now that ``path`` can be written (not a folder; its folder writable): the path."""
-    if path is None or _is_stdout(path):
+    if path is None or is_stdout(path):
         return path
     path = Path(path)
     what = f"{option} {path}"
@@ -153,7 +154,7 @@ def check_apart(outputs, inputs=None):
     taken = {_identity(path): what for what, path in (inputs or {}).items()
              if path is not None and Path(path).is_file()}  # (a world by name is no file)
     for option, path in outputs.items():
-        if path is None or _is_stdout(path):
+        if path is None or is_stdout(path):
             continue
         key = _identity(path)
         if key in taken:

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from quadload_drake.errors import InputError
-from quadload_drake.outputs import (STDOUT, check_apart, check_file, check_folder, json_text,
+from quadload_drake.outputs import (check_apart, check_file, check_folder, is_stdout, json_text,
                                     write_text_atomically)
 
 __all__ = ["add_arguments", "run"]
@@ -86,7 +86,7 @@ def _finished(folder, parameters, records, json_path):
         from quadload_drake.sweep_report import SUMMARY
         summary = json.loads((folder / SUMMARY).read_text())
         write_text_atomically(json_path, json_text({**summary, "records": records}))
-        if str(json_path) != STDOUT:
+        if not is_stdout(json_path):
             print(f"  report: {json_path}")
     return 0
 
@@ -106,7 +106,7 @@ def run(args):
     check_file(args.json, "--json")
     check_apart({"--json": args.json}, {"the world file": args.world})
     folder = args.out or args.resume
-    if args.json is not None and str(args.json) != STDOUT and folder is not None and \
+    if args.json is not None and not is_stdout(args.json) and folder is not None and \
             folder.resolve() in args.json.resolve().parents:
         raise InputError(f"--json {args.json}: is inside the sweep's folder {folder}, which holds "
                          "the sweep's own files; give a path outside it")
@@ -162,6 +162,6 @@ def run(args):
         print(f"  report: {folder}/ (records.jsonl, summary.json, sweep.md, figures)")
     if args.json is not None:
         write_text_atomically(args.json, json_text(result))
-        if str(args.json) != STDOUT:
+        if not is_stdout(args.json):
             print(f"  report: {args.json}")
     return 0

@@ -81,7 +81,8 @@ def fit_spectra(Ye, U, omega, rate_hz, numerator="k", method="transient") -> Spe
     b = np.concatenate([Y.real, Y.imag])
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0.0] = 1.0
-    solution, _, rank, singular = np.linalg.lstsq(A / scale, b, rcond=None)
+    scaled = A / scale
+    solution, _, rank, singular = np.linalg.lstsq(scaled, b, rcond=None)
     theta = solution / scale
     wn = float(np.sqrt(-theta[1])) if theta[1] < 0.0 else float("nan")
     zero = numerator == "zero"
@@ -91,7 +92,6 @@ def fit_spectra(Ye, U, omega, rate_hz, numerator="k", method="transient") -> Spe
         return float((s[0] / s[-1]) ** 2) if s[-1] > 0.0 else float("inf")
     residuals = b - A @ theta
     dof = A.shape[0] - A.shape[1]
-    scaled = A / scale
     wn_std = float("nan")
     if dof > 0 and rank == A.shape[1] and np.isfinite(wn):
         variance = (residuals @ residuals / dof) * np.linalg.inv(scaled.T @ scaled)[1, 1]
