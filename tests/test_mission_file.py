@@ -99,7 +99,9 @@ def test_the_same_mission_has_the_same_digest_whatever_its_solve_time(planned):
     read = read_mission(folder / "mission.json")
     assert read.plan.solve_time_s == mission_plan.plan.solve_time_s
     assert {f.name for f in dataclasses.fields(MissionFile)} == {
-        "path", "lab", "loes", "mission_plan", "tracker", "refused", "refusal", "data"}
+        "path", "lab", "loes", "mission_plan", "tracker", "data"}
+    assert (read.refused, read.refusal) == (False, None) == (read.mission_plan.refused,
+                                                             read.mission_plan.refusal)
 
 
 def test_a_recorded_number_is_read_in_one_place():
