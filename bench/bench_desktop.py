@@ -19,8 +19,9 @@ import numpy as np
 
 from quadload_drake.desktop import STAGE_NAMES, DesktopController, fly_split
 from quadload_drake.identification import identify
-from quadload_drake.identification_flight import fly_identification
-from quadload_drake.mission import outcome_line, plan_mission
+from quadload_drake.flights.identification_flight import fly_identification
+from quadload_drake.mission.judging import outcome_line
+from quadload_drake.mission.planning_step import plan_mission
 from quadload_drake.world import TRACKERS, load_scenario
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from quadload_drake.identification import identify
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.loes import PAPER_LOES
+from quadload_drake.identification.loes import PAPER_LOES
 
 NOISE_MM = (0.5, 1.0, 2.0, 5.0)
 

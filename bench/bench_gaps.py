@@ -4,7 +4,7 @@
                                [--world W.yaml]
 
 For each gap height (the 1.0 m cable, the lower edge 0.9 m up) a sweep of ``--trials`` honest
-trials (the truth perturbed, the lab as it measures: quadload_drake.sweep) of the default tracker,
+trials (the truth perturbed, the lab as it measures: quadload_drake.sweep.runner) of the default tracker,
 written to DIR/gap<h, 2 decimals>.json (``--world``: on that world instead of the default, e.g.
 a mission that allows a slack phase); a gap whose file is already there is read, not rerun (the same seeds
 give the same records). Prints, per gap, the passes (>= 2 cm) with the 95 % Wilson interval, the
@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from quadload_drake.errors import InputError
-from quadload_drake.outputs import json_text, write_text_atomically
-from quadload_drake.progress import TrialBar
-from quadload_drake.sweep import sweep
+from quadload_drake.common.errors import InputError
+from quadload_drake.common.outputs import json_text, write_text_atomically
+from quadload_drake.common.progress import TrialBar
+from quadload_drake.sweep.runner import sweep
 from quadload_drake.world import load_world, replace_field
 
 GAPS = (1.0, 0.9, 0.8, 0.7, 0.6)

@@ -20,7 +20,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from quadload_drake.identification import identify, read_log, write_log
 from quadload_drake.identification.online import OnlineLoesIdentifier
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.loes import PAPER_LOES
+from quadload_drake.identification.loes import PAPER_LOES
 from timing import median_seconds  # bench/timing.py
 
 

@@ -6,8 +6,8 @@ import pstats
 import statistics
 import time
 
-from quadload_drake.identification_flight import build_identification_flight
-from quadload_drake.vehicle import simulate
+from quadload_drake.flights.identification_flight import build_identification_flight
+from quadload_drake.flights.vehicle import simulate
 from quadload_drake.world import World
 
 

@@ -24,12 +24,17 @@ import time
 
 from pydrake.systems.analysis import Simulator
 
-from quadload_drake import mission, trackers
 from quadload_drake.identification import identify
 from quadload_drake.identification_flight import fly_identification
 from quadload_drake.mission import outcome_line, planner_text, run_mission
 from quadload_drake.planning import terminal
 from quadload_drake.world import TRACKERS, World, as_scenario
+
+try:   # (the folders of today; a tree before them had the mission and trackers at the top)
+    from quadload_drake.flights import trackers
+    from quadload_drake.mission import planning_step as mission
+except ImportError:
+    from quadload_drake import mission, trackers
 
 STAGES = (("identification flight", "identification_flight_s"), ("identify", "identify_s"),
           ("planning", "planning_s"), ("window flights", "window_flights_s"), ("total", "total_s"))

@@ -16,7 +16,10 @@ import argparse
 import statistics
 import time
 
-from quadload_drake.loes import PAPER_LOES
+try:   # (the folders of today; a tree before them kept the LOES at the top)
+    from quadload_drake.identification.loes import PAPER_LOES
+except ImportError:
+    from quadload_drake.loes import PAPER_LOES
 from quadload_drake.planning import collocation, transcription
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec, paper_cases

@@ -10,7 +10,7 @@ import argparse
 
 import numpy as np
 
-from quadload_drake.identification_flight import fly_identification
+from quadload_drake.flights.identification_flight import fly_identification
 from quadload_drake.identification import identify
 from quadload_drake.identification.logs import FlightLog
 from quadload_drake.world import load_scenario

@@ -17,7 +17,10 @@ import time
 
 import numpy as np
 
-from quadload_drake.loes import Loes
+try:   # (the folders of today; a tree before them kept the LOES at the top)
+    from quadload_drake.identification.loes import Loes
+except ImportError:
+    from quadload_drake.loes import Loes
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.replan import SwingReplanner
 from quadload_drake.planning.spec import SwingSpec

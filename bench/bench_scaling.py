@@ -21,8 +21,8 @@ import statistics
 import tempfile
 import time
 
-from quadload_drake.executors import trial_executor
-from quadload_drake.sweep import sweep
+from quadload_drake.sweep.executors import trial_executor
+from quadload_drake.sweep.runner import sweep
 from quadload_drake.world import World
 
 NOOP_TASKS = 2000

@@ -36,7 +36,10 @@ LOES = (-0.976, 3.11, 0.0056)   # the default world's identified LOES (K, ω_n, 
 
 def _speed_worker():
     from quadload_drake.identification_flight import fly_identification
-    from quadload_drake.loes import Loes
+    try:   # (the folders of today; a tree before them kept the LOES at the top)
+        from quadload_drake.identification.loes import Loes
+    except ImportError:
+        from quadload_drake.loes import Loes
     from quadload_drake.mission import fly_pass, plan_mission
     from quadload_drake.planning.replan import SwingReplanner
     from quadload_drake.world import World, as_scenario
@@ -79,7 +82,10 @@ def _flight_facts(record, outcome):
 
 
 def _check_worker():
-    from quadload_drake.loes import Loes
+    try:   # (the folders of today; a tree before them kept the LOES at the top)
+        from quadload_drake.identification.loes import Loes
+    except ImportError:
+        from quadload_drake.loes import Loes
     from quadload_drake.mission import evaluate_flight, plan_mission, run_mission
     from quadload_drake.window_flight import PASS_TIME_S, fly_window
     from quadload_drake.world import World, as_scenario

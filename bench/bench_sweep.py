@@ -2,7 +2,7 @@
 
     python bench/bench_sweep.py --trials 100 --jobs 2 [--seed S] [--json OUT]
 
-Each trial perturbs the default world (quadload_drake.sweep.PERTURBATIONS), identifies it, plans
+Each trial perturbs the default world (quadload_drake.sweep.runner.PERTURBATIONS), identifies it, plans
 on what it identified and flies every tracker. Prints the pass rate at >= 2 cm per tracker with
 its 95 % interval, least-clearance quantiles, failure causes, wall time, and which perturbation
 the least clearance follows (Spearman rank correlation over the crossings). The truth is
@@ -14,9 +14,9 @@ nominal delays and noise. Goal: >= 99 % for the default tracker, >= 95 % in ever
 import argparse
 import time
 
-from quadload_drake.outputs import json_text, write_text_atomically
-from quadload_drake.sweep import DRAW_LABELS, PERTURBATIONS, cause_category, rank_correlations, sweep
-from quadload_drake.sweep_report import summary_table
+from quadload_drake.common.outputs import json_text, write_text_atomically
+from quadload_drake.sweep.runner import DRAW_LABELS, PERTURBATIONS, cause_category, rank_correlations, sweep
+from quadload_drake.sweep.report import summary_table
 from quadload_drake.world import TRACKERS
 from quadload_drake.world import World
 

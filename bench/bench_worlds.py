@@ -16,7 +16,9 @@ import concurrent.futures
 import math
 import multiprocessing
 
-from quadload_drake.mission import outcome_line, run_mission
+from quadload_drake.mission.judging import outcome_line
+
+from quadload_drake.mission.run import run_mission
 from quadload_drake.planning.terminal import SWING_LIMIT_RAD
 from quadload_drake.world import Scenario, World, replace_field, validate
 

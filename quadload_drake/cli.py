@@ -3,7 +3,7 @@
 Each verb lives in its own module with ``add_arguments(parser)`` and ``run(args) -> int``.
 Bad input is one line on stderr and exit status 2; nothing is written then. Exit status, the
 same for every verb: 0 ok/passed, 1 flown and failed, 2 bad input, 3 refused before take-off
-(``quadload_drake.verdict``), 130 interrupted; an internal error (a bug) is 70, never 1.
+(``quadload_drake.mission.verdict``), 130 interrupted; an internal error (a bug) is 70, never 1.
 """
 
 import argparse
@@ -11,9 +11,9 @@ import re
 import sys
 import traceback
 
-from quadload_drake.errors import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_STATUS,
+from quadload_drake.common.errors import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_STATUS,
                                    InputError)
-from quadload_drake.outputs import json_to_stdout
+from quadload_drake.common.outputs import json_to_stdout
 
 __all__ = ["main"]
 

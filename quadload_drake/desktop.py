@@ -24,16 +24,17 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
-from quadload_drake.errors import Refusal
-from quadload_drake.mission import ABORT_CAUSES, evaluate_flight
+from quadload_drake.common.errors import Refusal
+from quadload_drake.mission.judging import ABORT_CAUSES, evaluate_flight
 from quadload_drake.systems.command_hold import CommandHold
 from quadload_drake.systems.mode_switcher import Abort, Stage
 from quadload_drake.systems.motion_capture import start_estimate
 from quadload_drake.systems.plant import hover_state
-from quadload_drake.verdict import RefusedOutcome
-from quadload_drake.vehicle import (FlightRecord, configure, end_time, frames_of, logged,
+from quadload_drake.mission.verdict import RefusedOutcome
+from quadload_drake.flights.vehicle import (FlightRecord, configure, end_time, frames_of, logged,
                                     start_vehicle, vehicle_record)
-from quadload_drake.window_flight import add_window_desktop, add_window_vehicle, flight_duration
+from quadload_drake.flights.window_flight import add_window_desktop, add_window_vehicle, flight_duration
+from quadload_drake.mission.mission_file import read_mission
 
 __all__ = ["Command", "DesktopController", "STAGE_NAMES", "fly_split"]
 
@@ -48,7 +49,6 @@ and ``since``, the controller's time (s) from which the command acts (its outer 
 def _mission_of(mission):
     """A mission read from its file (``mission_file.read_mission``) or one already read."""
     if isinstance(mission, (str, Path)):
-        from quadload_drake.mission_file import read_mission
         return read_mission(mission)
     return mission
 
@@ -94,7 +94,7 @@ class DesktopController:
     def from_mission(cls, path, tracker=None):
         """The controller of the mission at ``path`` (``mission.json``); ``tracker`` flies its
         plan with another tracker (default the mission's). A refused mission raises
-        :class:`~quadload_drake.errors.Refusal`."""
+        :class:`~quadload_drake.common.errors.Refusal`."""
         return cls.of_mission(_mission_of(path), tracker)
 
     @classmethod

@@ -11,6 +11,6 @@ settings.load_profile("ci")
 @pytest.fixture(scope="session")
 def hummingbird_flight():
     """The default world's simulated identification flight, flown once for the modules reading it."""
-    from quadload_drake.identification_flight import fly_identification
+    from quadload_drake.flights.identification_flight import fly_identification
     from quadload_drake.world import load_scenario
     return fly_identification(load_scenario("hummingbird"))

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from quadload_drake.sweep import perturbed_scenario
+from quadload_drake.sweep.runner import perturbed_scenario
 
 TRIAL_S = 0.4  # s: long enough that a kill lands while trials are in flight
 

@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from quadload_drake.beliefs import (Evidence, belief_checks, evidence_of, identified_length,
+from quadload_drake.mission.beliefs import (Evidence, belief_checks, evidence_of, identified_length,
                                     read_loes)
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.identification import identify
-from quadload_drake.identification_flight import fly_identification
-from quadload_drake.loes import Loes
+from quadload_drake.flights.identification_flight import fly_identification
+from quadload_drake.identification.loes import Loes
 from quadload_drake.mission import plan_mission
-from quadload_drake.sweep import perturbed_scenario
+from quadload_drake.sweep.runner import perturbed_scenario
 from quadload_drake.world import Scenario, World, replace_field
 
 
@@ -88,7 +88,7 @@ def test_a_loes_given_as_numbers_checks_the_cable_alone():
 
 def test_the_verdict_records_the_belief_checks():
     """The verdict's checks hold the beliefs' numbers, first, and a wrong one is its reason."""
-    from quadload_drake.verdict import preflight
+    from quadload_drake.mission.verdict import preflight
     lab = World()
     loes = Loes(-0.976, 3.11, 0.0056)
     plan = plan_mission(lab, loes).plan

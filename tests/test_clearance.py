@@ -312,7 +312,7 @@ def test_monitor_output_is_the_clearance_of_its_input():
 @pytest.fixture(scope="module")
 def mission_plan():
     """The default world's mission plan (on its identified LOES): its flight passes the gap."""
-    from quadload_drake.loes import Loes
+    from quadload_drake.identification.loes import Loes
     from quadload_drake.mission import plan_mission
     loes = Loes(K=-0.976, wn=3.11, zeta=0.006)
     return loes, plan_mission(WORLD, loes)
@@ -325,7 +325,7 @@ def test_the_referee_after_the_flight_is_the_witness_monitors(mission_plan, drop
     times and the contacts' within 1e-4 s (the flights differ by the monitor's step cuts).
     The monitor isolates only within 0.3 m of the wall (a minimum beyond is its nearest step's
     end): the times of those are compared to the step."""
-    from quadload_drake.window_flight import fly_window
+    from quadload_drake.flights.window_flight import fly_window
     loes, chosen = mission_plan
     witnessed, flown = (fly_window(WORLD, chosen.plan, loes, chosen.z_cruise - drop, "replan",
                                    replanner=chosen.replanner, dive=chosen.dive_m,
@@ -349,10 +349,10 @@ def test_the_referee_after_the_flight_is_the_witness_monitors(mission_plan, drop
 def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, monkeypatch):
     """Folding only the steps ``_steps_to_fold`` picks gives the report of folding all (and
     searching between all): a flight whose load hits the wall."""
-    from quadload_drake.flown import FlownTrajectory
+    from quadload_drake.flights.flown import FlownTrajectory
     from quadload_drake.systems import clearance
-    from quadload_drake.vehicle import end_time, start_simulation
-    from quadload_drake.window_flight import build_window_flight, flight_duration
+    from quadload_drake.flights.vehicle import end_time, start_simulation
+    from quadload_drake.flights.window_flight import build_window_flight, flight_duration
     loes, chosen = mission_plan
     plan, z = chosen.plan, chosen.z_cruise - 0.25
     diagram, handles = build_window_flight(WORLD, plan, loes, z, "paper")
@@ -371,11 +371,11 @@ def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, m
 def test_nothing_in_the_flight_reads_the_clearance(mission_plan):
     """The referee is not in the flown diagram (a vehicle has no such sensor): no clearance
     monitor, only the plant's per-step logs; the monitor is there when asked for."""
-    from quadload_drake.window_flight import build_window_flight
+    from quadload_drake.flights.window_flight import build_window_flight
     loes, chosen = mission_plan
     diagram, handles = build_window_flight(WORLD, chosen.plan, loes, chosen.z_cruise, "paper")
-    from quadload_drake.flown import FlownReferee
-    from quadload_drake.window_flight import MonitorReferee
+    from quadload_drake.flights.flown import FlownReferee
+    from quadload_drake.flights.window_flight import MonitorReferee
     names = [system.get_name() for system in diagram.GetSystems()]
     assert "clearance" not in names and isinstance(handles.referee, FlownReferee)
     assert all(log.get_name() in names and log.get_name().startswith("step_")

@@ -14,7 +14,7 @@ from quadload_drake import cli
 from quadload_drake.commands import demo
 from quadload_drake.identification.logs import write_log
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.loes import PAPER_LOES
+from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.planning.setpoints import read_setpoints
 
 UNWRITABLE = "/proc/quadload-drake/out"  # no file can be made under /proc, not even by root
@@ -264,7 +264,7 @@ def test_a_word_after_an_option_that_is_not_a_negative_number_stays_a_word(capsy
 def test_the_verbs_and_the_report_choose_no_matplotlib_backend():
     import subprocess
     import sys
-    code = ("import sys, quadload_drake.report, quadload_drake.commands.figures, "
+    code = ("import sys, quadload_drake.report.mission_report, quadload_drake.commands.figures, "
             "quadload_drake.commands.identify, quadload_drake.commands.plan; "
             "assert 'matplotlib.pyplot' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -10,12 +10,12 @@ import pytest
 
 import quadload_drake.systems.mode_switcher as mode_switcher
 import quadload_drake.systems.position_pd as position_pd
-import quadload_drake.trackers as trackers
+import quadload_drake.flights.trackers as trackers
 from quadload_drake.desktop import DesktopController, fly_split
-from quadload_drake.errors import Refusal
+from quadload_drake.common.errors import Refusal
 from quadload_drake.identification import identify
-from quadload_drake.identification_flight import fly_identification
-from quadload_drake.loes import PAPER_LOES
+from quadload_drake.flights.identification_flight import fly_identification
+from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.mission import MissionPlan, fly_pass, plan_mission
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
@@ -212,7 +212,7 @@ def read_csv(path):
 @pytest.fixture(scope="module")
 def mission_path(mission, tmp_path_factory):
     """The default mission written as a lab takes it out (``mission.json``)."""
-    from quadload_drake.mission_file import write_mission
+    from quadload_drake.report.mission_folder import write_mission
     folder = tmp_path_factory.mktemp("mission")
     write_mission(folder, mission.lab, mission.loes, mission.mission_plan, mission.tracker)
     return folder / "mission.json"
@@ -262,7 +262,7 @@ def test_replay_of_a_csv_log_and_of_the_same_flight_as_a_bag_write_the_same_comm
 
 def test_replay_of_a_refused_mission_writes_nothing(tmp_path, paper_plan):
     from quadload_drake.cli import main
-    from quadload_drake.mission_file import write_mission
+    from quadload_drake.report.mission_folder import write_mission
     lab, _ = paper_plan
     refused = MissionPlan(None, None, math.nan, "window", math.nan, 0.0, refusal="no gap")
     write_mission(tmp_path, lab, PAPER_LOES, refused, "replan")

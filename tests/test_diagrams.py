@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from quadload_drake.diagrams import graphs
+from quadload_drake.report.diagrams import graphs
 
 DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
 

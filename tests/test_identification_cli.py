@@ -8,7 +8,7 @@ import pytest
 from quadload_drake import cli
 from quadload_drake.identification.logs import FlightLog, write_log
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.loes import PAPER_LOES
+from quadload_drake.identification.loes import PAPER_LOES
 
 HEADER = "t,y_Q,z_Q,y_P,z_P"
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.identification.dft import band, dft, dft_direct, recursive_dft
 
 

@@ -6,7 +6,7 @@ from hypothesis import given, strategies as st
 
 from quadload_drake.identification.estimator import identify
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.loes import PAPER_LOES, Loes
+from quadload_drake.identification.loes import PAPER_LOES, Loes
 
 # The paper's identification flight (Eq 23: chirp to 0.7 Hz over 20 s), logged 2 s past the chirp.
 SWINGING = dict(f_max=0.7, chirp=20.0, settle=2.0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from quadload_drake.cli import main
-from quadload_drake.identification_flight import fly_identification
+from quadload_drake.flights.identification_flight import fly_identification
 from quadload_drake.identification.logs import read_log
 from quadload_drake.world import Load, World
 

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.identification.logs import FlightLog, parse_columns, read_log, write_log
 
 

@@ -10,7 +10,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from quadload_drake.identification.estimator import identify
 from quadload_drake.identification.online import OnlineLoesIdentifier
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.loes import PAPER_LOES
+from quadload_drake.identification.loes import PAPER_LOES
 
 
 @pytest.fixture(scope="module")

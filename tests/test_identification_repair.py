@@ -5,7 +5,7 @@ limits it is refused, naming the gap or the outliers."""
 import numpy as np
 import pytest
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.identification import identify
 from quadload_drake.identification.logs import FlightLog, read_log
 

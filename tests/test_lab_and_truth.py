@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from quadload_drake.cli import main
-from quadload_drake.errors import InputError
-from quadload_drake.identification_flight import build_identification_flight
-from quadload_drake.loes import Loes
+from quadload_drake.common.errors import InputError
+from quadload_drake.flights.identification_flight import build_identification_flight
+from quadload_drake.identification.loes import Loes
 from quadload_drake.mission import plan_mission, run_mission
 from quadload_drake.systems.motion_capture import tracking_filter
 from quadload_drake.world import (CommandLink, Load, MotionCapture, Scenario, World,

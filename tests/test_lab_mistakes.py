@@ -12,13 +12,15 @@ from pathlib import Path
 import pytest
 
 import sweep_doubles
-from quadload_drake import cli, executors, progress, report, sweep as sweep_module
+from quadload_drake import cli
+from quadload_drake.common import progress
+from quadload_drake.sweep import executors, runner as sweep_module
 from quadload_drake.commands import demo
 from quadload_drake.commands.figures import FIGURES
 from quadload_drake.identification import rosbag
 from quadload_drake.identification.logs import write_log
 from quadload_drake.mission import AfterPass, outcome_line
-from quadload_drake.outputs import reserve_folder
+from quadload_drake.common.outputs import reserve_folder
 from test_sweep_stream import child, wait_for_lines
 
 SWAPPED = "y_Q=y_P,z_Q=z_P,y_P=y_Q,z_P=z_Q"  # the quad's columns read as the load's
@@ -150,7 +152,7 @@ def test_demo_off_a_terminal_prints_one_line_per_flight(tmp_path, monkeypatch, c
                                    mission_plan=types.SimpleNamespace(refused=False),
                                    timings={"total_s": 1.0})
     monkeypatch.setattr(demo, "run_mission", lambda scenario, **_: result)
-    monkeypatch.setattr(report, "write_mission_outputs", lambda result, out: [])
+    monkeypatch.setattr(demo, "write_mission_outputs", lambda result, out: [])
     assert cli.main(["demo", "--out", str(tmp_path / "demo")]) == 0
     lines = capsys.readouterr().out.splitlines()
     for name, o in outcomes.items():
@@ -337,7 +339,7 @@ def has_data(ax):
 
 
 def test_the_sweep_figures_keep_the_legend_off_the_bars_count_n_and_whole_flights_no_empty_axes():
-    from quadload_drake.sweep_report import (clearance_vs_draw_figure, least_clearance_histogram,
+    from quadload_drake.sweep.report import (clearance_vs_draw_figure, least_clearance_histogram,
                                              pass_rate_by_delay_figure)
     result = sweep_result()
     fig = pass_rate_by_delay_figure(result)

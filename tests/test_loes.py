@@ -2,8 +2,8 @@
 
 import pytest
 
-from quadload_drake.errors import InputError
-from quadload_drake.loes import PAPER_LOES, Loes
+from quadload_drake.common.errors import InputError
+from quadload_drake.identification.loes import PAPER_LOES, Loes
 
 
 def test_text_reads_as_the_loes_it_names():

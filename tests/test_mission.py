@@ -10,24 +10,24 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from quadload_drake import cli
-from quadload_drake.errors import Infeasible
-from quadload_drake.identification_flight import fly_identification
+from quadload_drake.common.errors import Infeasible
+from quadload_drake.flights.identification_flight import fly_identification
 from quadload_drake.identification import identify
-from quadload_drake.loes import Loes
+from quadload_drake.identification.loes import Loes
 from quadload_drake.mission import (PAPER_BASELINE, PASS_CLEARANCE_M, REST_SPEED, evaluate_flight,
                                     plan_mission, run_mission)
 from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred_altitude, plan_stop,
                                              stop_spec)
-from quadload_drake.vehicle import FlightRecord
+from quadload_drake.flights.vehicle import FlightRecord
 from quadload_drake.systems.clearance import BODIES, EDGES, clearance_table
 from quadload_drake.systems.mode_switcher import (ABORT, ABORT_TRACKING, FOLLOW, PASSED, Abort,
                                                   ModeSwitcher, Stage)
 from quadload_drake.systems.motion_capture import ESTIMATE_NAMES, Estimate
-from quadload_drake.trackers import tracker_gains
-from quadload_drake.verdict import preflight
-from quadload_drake.window_flight import fly_window
+from quadload_drake.flights.trackers import tracker_gains
+from quadload_drake.mission.verdict import preflight
+from quadload_drake.flights.window_flight import fly_window
 from quadload_drake.world import TRACKERS
 from quadload_drake.world import CommandLink, Load, MotionCapture, Mission, Scenario, World
 
@@ -181,7 +181,7 @@ def test_abort_prediction_is_the_closed_loop_loes(tracker):
     tracker's gains, simulated from the error e(τ) to t_F."""
     from scipy.integrate import solve_ivp
     from quadload_drake.systems.mode_switcher import terminal_sensitivity
-    from quadload_drake.trackers import tracker_gains
+    from quadload_drake.flights.trackers import tracker_gains
     world, tf = World(), 5.0
     gains = tracker_gains(world, NOMINAL_LOES, tf, tracker)
     rows = terminal_sensitivity(NOMINAL_LOES, gains, tf, 0.02)
@@ -349,7 +349,7 @@ def test_the_replanning_trackers_pipeline_timing_is_the_diagrams():
     from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S
     from quadload_drake.systems.motion_capture import add_delay, add_motion_capture
     from quadload_drake.systems.position_pd import COMMAND_OFFSET_S
-    from quadload_drake.trackers import pipeline_timing
+    from quadload_drake.flights.trackers import pipeline_timing
     world = World(motion_capture=MotionCapture(noise_std=0.0))
     age, lead = pipeline_timing(world)
     builder = DiagramBuilder()
@@ -378,7 +378,7 @@ def test_the_replanning_trackers_pipeline_timing_is_the_diagrams():
 def test_an_unavailable_solver_is_not_an_infeasible_window():
     """choose_terminal skips the terminal states no swing reaches (Infeasible), not other errors:
     a planner that cannot run says so instead of "no terminal state is feasible"."""
-    from quadload_drake.errors import InputError, Refusal
+    from quadload_drake.common.errors import InputError, Refusal
     from quadload_drake.planning.spec import SwingSpec
     from quadload_drake.planning.terminal import choose_terminal
     world = World()
@@ -391,12 +391,12 @@ def test_an_unavailable_solver_is_not_an_infeasible_window():
 
 
 def test_a_trial_records_a_bug_with_its_traceback(monkeypatch):
-    from quadload_drake import mission
+    from quadload_drake.mission import trials
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug in the mission")
-    monkeypatch.setattr(mission, "run_mission", broken)
-    record = mission.trial(World(), seed=7)
+    monkeypatch.setattr(trials, "run_mission", broken)
+    record = trials.trial(World(), seed=7)
     assert record.error == "ZeroDivisionError: a bug in the mission"
     assert "in broken" in record.traceback and "a bug in the mission" in record.traceback
     assert record.to_json() == {"seed": 7, "draws": {}, "error": record.error,
@@ -404,11 +404,11 @@ def test_a_trial_records_a_bug_with_its_traceback(monkeypatch):
 
 
 def test_a_trial_that_cannot_be_planned_is_a_failed_trial_without_a_traceback(monkeypatch):
-    from quadload_drake import mission
-    from quadload_drake.errors import InputError
+    from quadload_drake.mission import trials
+    from quadload_drake.common.errors import InputError
 
     def unplannable(*args, **kwargs):
         raise InputError("infeasible: no swing")
-    monkeypatch.setattr(mission, "run_mission", unplannable)
-    record = mission.trial(World(), seed=7)
+    monkeypatch.setattr(trials, "run_mission", unplannable)
+    record = trials.trial(World(), seed=7)
     assert record.to_json() == {"seed": 7, "draws": {}, "error": "InputError: infeasible: no swing"}

@@ -6,10 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from quadload_drake.errors import InputError
-from quadload_drake.loes import Loes
+from quadload_drake.common.errors import InputError
+from quadload_drake.identification.loes import Loes
 from quadload_drake.mission import fly_pass, plan_mission
-from quadload_drake.mission_file import digest, read_mission, write_mission
+from quadload_drake.mission.mission_file import digest, read_mission
+from quadload_drake.report.mission_folder import write_mission
 from quadload_drake.world import TRACKERS, World, as_scenario
 
 LOES = Loes(-0.976, 3.11, 0.0056)   # the default world's identification (README)
@@ -84,7 +85,7 @@ def test_the_same_mission_has_the_same_digest_whatever_its_solve_time(planned):
     """The plan's wall times are kept apart (``timing``, not digested): the same inputs give the
     same digest; the two predicted clearances are named for what each is."""
     import dataclasses
-    from quadload_drake.mission_file import MissionFile, mission_data
+    from quadload_drake.mission.mission_file import MissionFile, mission_data
     lab, mission_plan, folder = planned
     slower = dataclasses.replace(mission_plan, plan=dataclasses.replace(
         mission_plan.plan, solve_time_s=mission_plan.plan.solve_time_s + 1.0, build_time_s=9.0))
@@ -107,7 +108,7 @@ def test_the_same_mission_has_the_same_digest_whatever_its_solve_time(planned):
 def test_a_recorded_number_is_read_in_one_place():
     """beliefs and the mission file read JSON numbers alike: null is NaN, a bool is bad input."""
     import math
-    from quadload_drake.outputs import json_number
+    from quadload_drake.common.outputs import json_number
     assert math.isnan(json_number(None, "x")) and json_number(2, "x") == 2.0
     for bad in (True, "1"):
         with pytest.raises(InputError, match="x must be a number"):

@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from quadload_drake import cli
-from quadload_drake.loes import Loes
+from quadload_drake.identification.loes import Loes
 from quadload_drake.mission import PASS_CLEARANCE_M, evaluate_flight, plan_mission
 from quadload_drake.systems.clearance import clearances
 from quadload_drake.systems.plant import PlantState, load_position
 from quadload_drake.planning.terminal import CLEARANCE_ENOUGH
-from quadload_drake.verdict import REHEARSAL_CUSHION_M, fit_check
-from quadload_drake.rehearsal import (GROUND_CLEARANCE_M, REHEARSAL_HOVER_S, REHEARSED_AFTER_TF_S, rehearsal_hover,
+from quadload_drake.mission.verdict import REHEARSAL_CUSHION_M, fit_check
+from quadload_drake.mission.rehearsal import (GROUND_CLEARANCE_M, REHEARSAL_HOVER_S, REHEARSED_AFTER_TF_S, rehearsal_hover,
                                       rehearsal_world, rehearse)
-from quadload_drake.window_flight import fly_window, fly_window_dives, on_event_grid
+from quadload_drake.flights.window_flight import fly_window, fly_window_dives, on_event_grid
 from quadload_drake.world import Scenario, World, replace_field
 
 NOMINAL_LOES = Loes(K=-0.976, wn=3.11, zeta=0.006)   # as identified on the hummingbird world

@@ -11,8 +11,8 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 
-from quadload_drake.errors import InputError
-from quadload_drake.loes import PAPER_LOES, Loes
+from quadload_drake.common.errors import InputError
+from quadload_drake.identification.loes import PAPER_LOES, Loes
 from quadload_drake.planning.collocation import plan_swing, sweep_tf
 from quadload_drake.planning.solvers import drake_notes_muted
 from quadload_drake.planning.spec import SwingSpec, paper_cases

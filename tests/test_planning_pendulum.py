@@ -9,8 +9,8 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.planning import DirectCollocation
 from pydrake.systems.primitives import Linearize
 
-from quadload_drake.errors import InputError
-from quadload_drake.loes import PAPER_LOES, Loes
+from quadload_drake.common.errors import InputError
+from quadload_drake.identification.loes import PAPER_LOES, Loes
 from quadload_drake.planning import transcription
 from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.pendulum import Pendulum, load_acceleration_for, \

@@ -5,7 +5,7 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from quadload_drake.vehicle import add_vehicle, connect_reference, simulate
+from quadload_drake.flights.vehicle import add_vehicle, connect_reference, simulate
 from quadload_drake.systems.position_pd import PositionPD
 from quadload_drake.world import Load, MotionCapture, World
 

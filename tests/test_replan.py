@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from quadload_drake.errors import InputError
-from quadload_drake.loes import Loes
+from quadload_drake.common.errors import InputError
+from quadload_drake.identification.loes import Loes
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.pendulum import Pendulum, from_loes_state, to_loes_state
 from quadload_drake.planning.replan import SwingReplanner

@@ -9,9 +9,9 @@ import re
 
 import pytest
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.mission import run_mission
-from quadload_drake.report import (
+from quadload_drake.report.mission_report import (
     FIGURE_CAPTIONS, report_json, report_markdown, reported_tracker, write_mission_outputs,
 )
 from quadload_drake.world import World

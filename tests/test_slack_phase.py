@@ -7,16 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from quadload_drake.loes import Loes
+from quadload_drake.identification.loes import Loes
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.slack import SLACK_ACCEL_SHARE, SLACK_MARGIN_M, plan_slack_phase
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import swing_bound
-from quadload_drake.rehearsal import rehearse
+from quadload_drake.mission.rehearsal import rehearse
 from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.plant import PlantState
-from quadload_drake.trackers import actuation_latency
-from quadload_drake.window_flight import fly_window
+from quadload_drake.flights.trackers import actuation_latency
+from quadload_drake.flights.window_flight import fly_window
 from quadload_drake.world import World, replace_field
 
 NOMINAL_LOES = Loes(K=-0.976, wn=3.11, zeta=0.006)   # as identified on the hummingbird world

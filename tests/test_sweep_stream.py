@@ -14,10 +14,12 @@ from pathlib import Path
 
 import pytest
 
-from quadload_drake import cli, executors, progress, sweep as sweep_module
-from quadload_drake.outputs import json_text
-from quadload_drake.sweep_folder import PARTS, RECORDS
-from quadload_drake.sweep_report import FIGURES
+from quadload_drake import cli
+from quadload_drake.common import progress
+from quadload_drake.sweep import executors, runner as sweep_module
+from quadload_drake.common.outputs import json_text
+from quadload_drake.sweep.folder import PARTS, RECORDS
+from quadload_drake.sweep.report import FIGURES
 from quadload_drake.world import World
 import sweep_doubles
 from sweep_doubles import InlineExecutor, cheap_trial
@@ -28,7 +30,7 @@ ROOT = TESTS.parent
 # The sweep verb in a child process with the cheap trial. Ctrl-C reaches it as at a terminal: a
 # test run started in the background has SIGINT ignored, and its children would inherit that.
 CHILD = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-         "sys.path.insert(0, sys.argv.pop(1)); import sweep_doubles, quadload_drake.sweep as s; "
+         "sys.path.insert(0, sys.argv.pop(1)); import sweep_doubles, quadload_drake.sweep.runner as s; "
          "s.run_trial = sweep_doubles.cheap_trial; from quadload_drake import cli; sys.exit(cli.main(sys.argv[1:]))")
 
 
@@ -100,7 +102,7 @@ def test_the_folder_holds_parameters_records_summary_report_and_figures(inline, 
 
 def test_the_draw_figure_names_the_draw_the_clearance_follows(monkeypatch):
     """The cheap trial's clearance falls with the link delay alone: rho = -1 for 'link'."""
-    from quadload_drake.sweep_report import clearance_vs_draw_figure
+    from quadload_drake.sweep.report import clearance_vs_draw_figure
     monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.0)
     records = [cheap_trial(World(), s, ("paper",), None) for s in sweep_module.trial_seeds(0, 8)]
     (ax,) = clearance_vs_draw_figure({"records": records, "trackers": {"paper": {}},
@@ -112,7 +114,7 @@ def test_the_delay_figure_draws_bins_that_all_passed():
     """Six of six in a bin: its point at 100 %, its interval from Wilson's n / (n + z²) for n of
     n (61.0 %) to 100 % exactly, never an error bar below zero length."""
     from scipy.stats import norm
-    from quadload_drake.sweep_report import pass_rate_by_delay_figure
+    from quadload_drake.sweep.report import pass_rate_by_delay_figure
     records = [{"seed": s, "draws": {"command_link.delay_s": 0.01}, "trackers": {"paper": {
         "passed": True, "refused": False, "aborted": False, "contacts": 0, "cause": None,
         "least_clearance_m": 0.05}}} for s in range(6)]

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from quadload_drake.errors import InputError
-from quadload_drake.tables import read_table, table_csv
+from quadload_drake.common.errors import InputError
+from quadload_drake.common.tables import read_table, table_csv
 
 WANTED = {"t": "t", "y": "y"}
 
@@ -57,6 +57,6 @@ def test_an_optional_column_may_be_absent(tmp_path):
 
 def test_a_rounded_column_is_written_as_its_shortest_text():
     """replay's t: 0.03 s is written 0.03, not 0.029999999999999999 (17 digits)."""
-    from quadload_drake.tables import table_csv
+    from quadload_drake.common.tables import table_csv
     text = table_csv({"t": [0.03, 0.1 + 0.2, 1 / 3], "x": [0.03, 1.0, 2.0]}, rounded={"t": 9})
     assert text.splitlines() == ["t,x", "0.03,0.029999999999999999", "0.3,1", "0.333333333,2"]

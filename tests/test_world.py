@@ -5,7 +5,7 @@ import dataclasses
 import pytest
 
 from quadload_drake.cli import main
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.world import World, load_scenario, load_world, replace_field, world_to_yaml
 
 

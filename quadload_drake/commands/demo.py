@@ -3,18 +3,20 @@
 Identification flight → identify → plan (from the identified LOES) → the three-stage window
 flight with every tracker, and the paper's own experiment → report. Exit status 0 when the
 default tracker passed, 1 when it flew and failed, 2 for bad input, 3 when the pass was refused
-before take-off (the verdict, ``quadload_drake.verdict``). stdout has one line per flight,
+before take-off (the verdict, ``quadload_drake.mission.verdict``). stdout has one line per flight,
 terminal or not.
 """
 
 import time
 from pathlib import Path
 
-from quadload_drake.outputs import check_folder, reserve_folder
-from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED
-from quadload_drake.mission import outcome_line, run_mission
-from quadload_drake.progress import stage_printer
+from quadload_drake.common.outputs import check_folder, reserve_folder
+from quadload_drake.common.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED
+from quadload_drake.mission.judging import outcome_line
+from quadload_drake.mission.run import run_mission
+from quadload_drake.common.progress import stage_printer
 from quadload_drake.world import TRACKERS, load_scenario
+from quadload_drake.report.mission_report import write_mission_outputs
 
 
 def add_arguments(parser):
@@ -29,7 +31,6 @@ def run(args):
         out = check_folder(args.out, "--out")
     else:  # a fresh folder, reserved now: two demos started in the same second get two
         out = reserve_folder(Path("out") / time.strftime("%Y%m%d-%H%M%S"), "out")
-    from quadload_drake.report import write_mission_outputs
     try:
         result = run_mission(scenario, trackers=TRACKERS, progress=stage_printer(args.quiet),
                              paper_baseline=True)

@@ -3,8 +3,8 @@
 import shutil
 from pathlib import Path
 
-from quadload_drake.diagrams import graph_files
-from quadload_drake.outputs import check_folder, write_all
+from quadload_drake.report.diagrams import graph_files
+from quadload_drake.common.outputs import check_folder, write_all
 from quadload_drake.world import load_scenario
 
 __all__ = ["add_arguments", "run"]

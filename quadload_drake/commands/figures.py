@@ -1,9 +1,11 @@
 """``quadload-drake figures``: the paper's figures, one flag each (``FIGURES``; add more there);
 with no flag, all of them."""
 
-from quadload_drake.errors import InputError
-from quadload_drake.figures import fig7_figure, fig8_figure, figure_png
-from quadload_drake.outputs import check_folder, write_all
+from quadload_drake.common.errors import InputError
+from quadload_drake.report.figures import fig7_figure, fig8_figure, figure_png
+from quadload_drake.common.outputs import check_folder, write_all
+from quadload_drake.mission.run import run_mission
+from quadload_drake.world import load_scenario
 
 __all__ = ["add_arguments", "run", "FIGURES"]
 
@@ -15,7 +17,6 @@ def _fig7(scenario):
 def _fig8(scenario):
     """Fig 8 of the world's mission (identify → plan → fly with its default tracker, ~10 s). A
     refused pass has no Fig 8: InputError."""
-    from quadload_drake.mission import run_mission
     result = run_mission(scenario)
     if not result.flights:
         raise InputError(f"no Fig 8: the pass was refused before take-off ({result.mission_plan.refusal})")
@@ -36,7 +37,6 @@ def add_arguments(parser):
 
 def run(args) -> int:
     chosen = [name for name in FIGURES if getattr(args, name)] or list(FIGURES)
-    from quadload_drake.world import load_scenario
     scenario = load_scenario(args.world)
     out = check_folder(args.out, "--out", empty=False)
     pngs = {out / f"{name}.png": figure_png(FIGURES[name][1](scenario)) for name in chosen}

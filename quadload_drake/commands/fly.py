@@ -1,7 +1,7 @@
 """``quadload-drake fly``: one window pass — of a given setpoint plan, of a mission file, or
 planning itself.
 
-The pass is judged before stage II on what the lab knows (``quadload_drake.verdict``); a mission
+The pass is judged before stage II on what the lab knows (``quadload_drake.mission.verdict``); a mission
 file (``plan --mission``) was judged when it was planned and is flown as it is. Exit status: 0
 passed, 1 flown and failed (an abort included), 2 bad input, 3 refused before take-off.
 """
@@ -11,17 +11,19 @@ from pathlib import Path
 
 import numpy as np
 
-from quadload_drake.beliefs import evidence_of, read_loes
-from quadload_drake.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED, InputError
-from quadload_drake.identification_flight import fly_identification
+from quadload_drake.mission.beliefs import evidence_of, read_loes
+from quadload_drake.common.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED, InputError
+from quadload_drake.flights.identification_flight import fly_identification
 from quadload_drake.identification import identify
-from quadload_drake.mission import fly_pass, judge_plan, outcome_line, plan_mission
-from quadload_drake.outputs import check_apart, check_file, json_text, write_text_atomically
+from quadload_drake.mission.judging import fly_pass, outcome_line
+from quadload_drake.mission.planning_step import judge_plan, plan_mission
+from quadload_drake.common.outputs import check_apart, check_file, json_text, write_text_atomically
 from quadload_drake.planning.setpoints import read_setpoints
-from quadload_drake.progress import stage_printer
-from quadload_drake.tables import read_table
-from quadload_drake.verdict import stage_three_text
+from quadload_drake.common.progress import stage_printer
+from quadload_drake.common.tables import read_table
+from quadload_drake.mission.verdict import stage_three_text
 from quadload_drake.world import TF_MAX_S, TRACKERS, Scenario, load_scenario
+from quadload_drake.mission.mission_file import read_mission
 
 
 # The replanning tracker re-solves the swing on its own plan's spec (bounds, x_F, the cable of
@@ -111,7 +113,6 @@ def _finish(args, outcome, mission_plan, tracker, loes):
 def fly_mission_file(args):
     """``fly --mission FILE``: the mission's plan, altitude, dive and stop flown as judged (no
     search, no new choice), with its tracker or ``--tracker``, on the truth ``--world``."""
-    from quadload_drake.mission_file import read_mission
     for option in ("plan", "loes", "z", "dive"):
         if getattr(args, option) is not None:
             raise InputError(f"--{option} does not combine with --mission (the mission file "

@@ -7,14 +7,16 @@ then repaired and checked by one pipeline (``logs.py``).
 import math
 import sys
 
-from quadload_drake.beliefs import evidence_of
-from quadload_drake.errors import InputError
+from quadload_drake.mission.beliefs import evidence_of
+from quadload_drake.common.errors import InputError
 from quadload_drake.identification.estimator import METHODS, NUMERATORS, identify
 from quadload_drake.identification import mocap, rosbag
-from quadload_drake.loes import positive_gain
+from quadload_drake.identification.loes import positive_gain
 from quadload_drake.identification.logs import (COLUMNS, LENGTH_UNITS, MAX_GAP_S, TIME_UNITS,
                                                 parse_columns, read_log)
-from quadload_drake.outputs import check_apart, check_file, check_png, json_text, write_all
+from quadload_drake.common.outputs import check_apart, check_file, check_png, json_text, write_all
+from quadload_drake.report.figures import figure_png, identification_figure
+from quadload_drake.world import load_scenario
 
 __all__ = ["LOG_HELP", "add_arguments", "add_reading_arguments", "read_any", "run"]
 
@@ -68,7 +70,6 @@ def add_reading_arguments(parser, bridge=True):
 
 
 def run(args) -> int:
-    from quadload_drake.world import load_scenario
     lab = load_scenario(args.world).lab
     if args.f_max is None:
         args.f_max = lab.chirp.f_max
@@ -83,7 +84,6 @@ def run(args) -> int:
     _determined(estimate, args.log)
     figure = None
     if args.plot:
-        from quadload_drake.figures import figure_png, identification_figure
         figure = figure_png(identification_figure(log, estimate))
     e = estimate
     if log.source:

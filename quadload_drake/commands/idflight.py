@@ -3,11 +3,15 @@
 import shutil
 from pathlib import Path
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 
-from quadload_drake.identification_flight import fly_identification
-from quadload_drake.outputs import check_apart, check_file, check_folder, json_text, write_all
+from quadload_drake.flights.identification_flight import fly_identification
+from quadload_drake.common.outputs import check_apart, check_file, check_folder, json_text, write_all
 from quadload_drake.world import load_scenario
+from quadload_drake.identification import rosbag
+from quadload_drake.identification.estimator import identify
+from quadload_drake.identification.logs import log_csv
+from quadload_drake.identification.mocap import motive_take
 
 
 def add_arguments(parser):
@@ -32,7 +36,6 @@ def run(args):
     check_apart({"--csv": args.csv, "--json": args.json, "--bag": args.bag,
                  "--motive": args.motive}, {"the world file": args.world})
     if args.bag is not None:
-        from quadload_drake.identification import rosbag
         rosbag.require_rosbags()
         check_folder(args.bag, "--bag")
     world = scenario.lab  # the chirp and its band are the lab's flight plan
@@ -46,19 +49,16 @@ def run(args):
     log = record.flight_log()
     report = {"flight": summary, "world": str(args.world)}
     if args.identify:
-        from quadload_drake.identification.estimator import identify
         estimate = identify(log, f_max=world.chirp.f_max)
         report["identification"] = estimate.summary()
         print(f"  identified: K = {estimate.K:.4f}, wn = {estimate.wn:.4f} rad/s, "
               f"zeta = {estimate.zeta:.4f}, fit {estimate.fit_percent:.1f} % ({estimate.method})")
         for warning in estimate.warnings:
             print(f"  warning: {warning}")
-    from quadload_drake.identification.logs import log_csv
     files = {args.csv: log_csv(log)}
     if args.json:
         files[args.json] = json_text(report)
     if args.motive:
-        from quadload_drake.identification.mocap import motive_take
         files[args.motive] = motive_take(log)
     if args.bag is not None:
         print(f"  wrote {rosbag.write_bag(args.bag, log)}")

@@ -10,14 +10,20 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from quadload_drake.beliefs import read_loes
-from quadload_drake.errors import EXIT_OK, EXIT_REFUSED, InputError
-from quadload_drake.loes import PAPER_LOES
-from quadload_drake.outputs import (check_apart, check_file, check_folder, check_png, json_text,
+from quadload_drake.mission.beliefs import read_loes
+from quadload_drake.common.errors import EXIT_OK, EXIT_REFUSED, InputError
+from quadload_drake.identification.loes import PAPER_LOES
+from quadload_drake.common.outputs import (check_apart, check_file, check_folder, check_png, json_text,
                                     write_all)
 from quadload_drake.planning.collocation import MODELS, plan_swing
 from quadload_drake.planning.spec import SwingSpec, load_spec
-from quadload_drake.world import read_yaml
+from quadload_drake.common.config import read_yaml
+from quadload_drake.common.progress import stage_printer
+from quadload_drake.mission.mission_file import MISSION_NAME
+from quadload_drake.report.mission_folder import mission_files
+from quadload_drake.mission.planning_step import plan_mission, planner_text
+from quadload_drake.report.figures import figure_png, swing_figure
+from quadload_drake.world import load_scenario
 
 __all__ = ["add_arguments", "run"]
 
@@ -76,7 +82,6 @@ def _problem(args):
     else:
         loes, spec = PAPER_LOES, SwingSpec()
     if args.world:
-        from quadload_drake.world import load_scenario
         spec = dataclasses.replace(spec, cable_length=load_scenario(args.world).lab.cable.length)
     if args.y0 is not None:
         spec = spec.with_y0(args.y0)
@@ -103,7 +108,6 @@ def run(args) -> int:
     text = json_text(summary)
     png = None
     if args.plot:
-        from quadload_drake.figures import figure_png, swing_figure
         png = figure_png(swing_figure([(plan, {"color": "tab:green"})]))
     files = {}
     if args.json:
@@ -143,10 +147,6 @@ def _mission_loes(args):
 
 def run_mission_plan(args) -> int:
     """``plan --mission DIR``: the mission planned and judged on the lab's world, written."""
-    from quadload_drake.mission import plan_mission, planner_text
-    from quadload_drake.mission_file import MISSION_NAME, mission_files
-    from quadload_drake.progress import stage_printer
-    from quadload_drake.world import load_scenario
     given = [name for name in PROBLEM_OPTIONS if getattr(args, name) is not None]
     if given:
         raise InputError(f"--{given[0].replace('_', '-')} does not combine with --mission (the "

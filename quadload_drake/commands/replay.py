@@ -16,10 +16,11 @@ import sys
 import numpy as np
 
 from quadload_drake.commands.identify import LOG_HELP, add_reading_arguments, read_any
-from quadload_drake.errors import EXIT_OK, EXIT_REFUSED, InputError, Refusal
-from quadload_drake.outputs import check_apart, check_file, write_all
-from quadload_drake.tables import table_csv
+from quadload_drake.common.errors import EXIT_OK, EXIT_REFUSED, InputError, Refusal
+from quadload_drake.common.outputs import check_apart, check_file, write_all
+from quadload_drake.common.tables import table_csv
 from quadload_drake.world import TRACKERS
+from quadload_drake.desktop import DesktopController
 
 __all__ = ["add_arguments", "run", "replay"]
 
@@ -50,7 +51,6 @@ def replay(controller, log):
 
 
 def run(args) -> int:
-    from quadload_drake.desktop import DesktopController
     check_file(args.csv, "--csv")
     check_apart({"--csv": args.csv}, {"the log": args.log, "the mission": args.mission})
     if args.max_gap is not None:

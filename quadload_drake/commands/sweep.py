@@ -12,9 +12,20 @@ import json
 import sys
 from pathlib import Path
 
-from quadload_drake.errors import InputError
-from quadload_drake.outputs import (check_apart, check_file, check_folder, is_stdout, json_text,
+from quadload_drake.common.errors import InputError
+from quadload_drake.common.outputs import (check_apart, check_file, check_folder, is_stdout, json_text,
                                     write_text_atomically)
+from quadload_drake.common.progress import TrialBar
+from quadload_drake.sweep.executors import executor_name, trial_executor
+from quadload_drake.sweep.folder import RecordStream, start
+from quadload_drake.sweep.folder import SweepParameters
+from quadload_drake.sweep.folder import read
+from quadload_drake.sweep.report import SUMMARY
+from quadload_drake.sweep.report import summary_table, write_sweep_report
+from quadload_drake.sweep.runner import PERTURBATIONS
+from quadload_drake.sweep.runner import missing_seeds, sweep, trial_seeds
+from quadload_drake.world import TRACKERS
+from quadload_drake.world import load_scenario
 
 __all__ = ["add_arguments", "run"]
 
@@ -43,7 +54,6 @@ def add_arguments(parser):
 
 
 def _trackers(text):
-    from quadload_drake.world import TRACKERS
     trackers = TRACKERS if text is None else tuple(dict.fromkeys(text.split(",")))
     unknown = [repr(name) for name in trackers if name not in TRACKERS]
     if unknown:
@@ -54,9 +64,6 @@ def _trackers(text):
 
 def _new_sweep(args):
     """The parameters and base world of a sweep given on the command line."""
-    from quadload_drake.sweep import PERTURBATIONS
-    from quadload_drake.sweep_folder import SweepParameters
-    from quadload_drake.world import load_scenario
     if args.trials is None:
         raise InputError("--trials N is required (or --resume DIR)")
     if args.out is None and args.json is None:
@@ -83,7 +90,6 @@ def _finished(folder, parameters, records, json_path):
     print(f"sweep: {folder} is finished ({len(records)} of {parameters.trials} trials, "
           f"its report written): nothing to run, left as it is")
     if json_path is not None:
-        from quadload_drake.sweep_report import SUMMARY
         summary = json.loads((folder / SUMMARY).read_text())
         write_text_atomically(json_path, json_text({**summary, "records": records}))
         if not is_stdout(json_path):
@@ -99,7 +105,6 @@ def run(args):
         if given:
             raise InputError(f"--resume reads the sweep's parameters from {args.resume}; "
                              f"{', '.join(given)} cannot be given with it")
-        from quadload_drake.sweep_folder import read
         parameters, world, done, length = read(args.resume)
     else:
         (parameters, world), done, length = _new_sweep(args), [], 0
@@ -110,11 +115,6 @@ def run(args):
             folder.resolve() in args.json.resolve().parents:
         raise InputError(f"--json {args.json}: is inside the sweep's folder {folder}, which holds "
                          "the sweep's own files; give a path outside it")
-    from quadload_drake.executors import executor_name, trial_executor
-    from quadload_drake.progress import TrialBar
-    from quadload_drake.sweep import missing_seeds, sweep, trial_seeds
-    from quadload_drake.sweep_folder import RecordStream, start
-    from quadload_drake.sweep_report import SUMMARY, summary_table, write_sweep_report
     ran_on = executor_name(args.jobs, args.dask)
     try:
         todo = len(missing_seeds(trial_seeds(parameters.seed, parameters.trials), done))

@@ -7,7 +7,7 @@ Eq 11–12 is in continuous time, so bin k stands for the angular frequency ω_k
 
 import numpy as np
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 
 __all__ = ["band", "dft_direct", "dft", "recursive_dft_step", "recursive_dft", "recursive_dft_spectrum"]
 

@@ -22,11 +22,11 @@ from typing import Optional, Tuple
 import numpy as np
 from scipy.signal import cont2discrete, lfilter
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.identification import differentiate
 from quadload_drake.identification.dft import band, dft
 from quadload_drake.identification.logs import FlightLog
-from quadload_drake.loes import Loes
+from quadload_drake.identification.loes import Loes
 
 __all__ = ["METHODS", "NUMERATORS", "DEFAULT_F_MAX", "LoesEstimate", "SpectralFit",
            "fit_spectra", "identify"]

@@ -35,9 +35,9 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.ndimage import median_filter
 
-from quadload_drake.errors import InputError
-from quadload_drake.outputs import write_text_atomically
-from quadload_drake.tables import read_table, table_csv
+from quadload_drake.common.errors import InputError
+from quadload_drake.common.outputs import write_text_atomically
+from quadload_drake.common.tables import read_table, table_csv
 
 __all__ = ["COLUMNS", "UNIFORM_JITTER", "MAX_GAP_S", "MAX_OUTLIER_SHARE", "TIME_UNITS",
            "LENGTH_UNITS", "FlightLog", "parse_columns", "read_log", "log_csv", "write_log"]

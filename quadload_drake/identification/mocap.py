@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.identification.logs import FlightLog
 
 __all__ = ["swing_plane", "is_motive", "read_motive", "motive_take"]

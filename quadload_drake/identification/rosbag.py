@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.identification.logs import FlightLog
 from quadload_drake.identification.mocap import swing_plane
 

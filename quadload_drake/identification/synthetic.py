@@ -14,7 +14,7 @@ from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from quadload_drake.identification.logs import FlightLog
-from quadload_drake.loes import Loes
+from quadload_drake.identification.loes import Loes
 from quadload_drake.systems.chirp import chirp
 from quadload_drake.world import GRAVITY
 

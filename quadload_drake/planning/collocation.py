@@ -34,7 +34,7 @@ import numpy as np
 import scipy.optimize
 from pydrake.solvers import GetProgramType
 
-from quadload_drake.errors import Infeasible, InputError
+from quadload_drake.common.errors import Infeasible, InputError
 from quadload_drake.planning.solvers import SOLVERS, available_solvers, drake_notes_muted, \
     solution_status, solver_for
 from quadload_drake.planning.spec import SwingSpec

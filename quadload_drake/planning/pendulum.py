@@ -22,7 +22,7 @@ from pydrake.symbolic import MakeVectorContinuousVariable, Variable
 from pydrake.systems.primitives import SymbolicVectorSystem, TrajectorySource
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from quadload_drake.errors import Infeasible, InputError
+from quadload_drake.common.errors import Infeasible, InputError
 
 __all__ = ["Pendulum", "Pendulum_", "pendulum_for", "simulate_pendulum", "swing_acceleration",
            "load_acceleration_for", "load_acceleration_jacobian", "to_loes_state", "from_loes_state"]

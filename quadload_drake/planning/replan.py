@@ -70,7 +70,7 @@ from typing import Callable, Sequence, Union
 import numpy as np
 from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.planning.pendulum import load_acceleration_for, \
     load_acceleration_jacobian
 from quadload_drake.planning.solvers import SOLVERS, clarabel_options, drake_notes_muted, \

@@ -6,8 +6,8 @@ from typing import Protocol
 
 import numpy as np
 
-from quadload_drake.errors import InputError
-from quadload_drake.tables import read_table
+from quadload_drake.common.errors import InputError
+from quadload_drake.common.tables import read_table
 
 __all__ = ["Plan", "SetpointPlan", "read_setpoints", "COLUMNS"]
 
@@ -64,7 +64,7 @@ class SetpointPlan:
 
 
 def read_setpoints(path) -> SetpointPlan:
-    """Read and check a setpoint CSV (``quadload_drake.tables``' rules; every cell a finite
+    """Read and check a setpoint CSV (``quadload_drake.common.tables``' rules; every cell a finite
     number); errors are :class:`InputError` naming the problem."""
     columns = read_table(path, {name: name for name in COLUMNS})
     if len(columns["t"]) < 2:

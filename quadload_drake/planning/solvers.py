@@ -10,7 +10,7 @@ import numpy as np
 from pydrake.solvers import (ClarabelSolver, IpoptSolver, NloptSolver, OsqpSolver, SnoptSolver,
                              SolutionResult, SolverOptions)
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 
 __all__ = ["SOLVERS", "CONVEX_SOLVERS", "INFEASIBLE_RESULTS", "available_solvers", "solver_for",
            "clarabel_options", "osqp_options", "solution_status", "drake_notes_muted"]

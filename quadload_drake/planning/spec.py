@@ -14,9 +14,10 @@ from typing import Optional
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from quadload_drake.errors import InputError, read_problem
-from quadload_drake.loes import PAPER_LOES, Loes
-from quadload_drake.world import TF_MAX_S, check_keys, read_yaml
+from quadload_drake.common.errors import InputError, read_problem
+from quadload_drake.identification.loes import PAPER_LOES, Loes
+from quadload_drake.common.config import check_keys, read_yaml
+from quadload_drake.world import TF_MAX_S
 
 __all__ = ["SwingSpec", "PAPER_Y0", "PAPER_TF", "paper_cases", "load_spec"]
 

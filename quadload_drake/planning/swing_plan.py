@@ -8,11 +8,11 @@ import math
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.planning.pendulum import simulate_pendulum, to_loes_state
 from quadload_drake.planning.setpoints import COLUMNS as SETPOINT_COLUMNS
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.tables import table_csv
+from quadload_drake.common.tables import table_csv
 
 __all__ = ["SwingPlan", "knot_trajectories"]
 

@@ -32,7 +32,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from quadload_drake.errors import Infeasible, Refusal
+from quadload_drake.common.errors import Infeasible, Refusal
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.pendulum import swing_acceleration, to_loes_state
 from quadload_drake.planning.spec import SwingSpec

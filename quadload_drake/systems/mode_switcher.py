@@ -23,7 +23,7 @@
              predicts y_e(t_F) off the plan by more than ``abort_terminal_m`` (checked until
              ``abort_commit_s`` before t_F), or a replanning tracker found no way to x_F;
              hover before the wall.
-(A plan beyond the vehicle is refused before stage 2: ``quadload_drake.verdict``.)
+(A plan beyond the vehicle is refused before stage 2: ``quadload_drake.mission.verdict``.)
 Everything here is the lab's: its window, its mission, its identified LOES.
 The prediction is the LOES (Eq 9) closed by the tracker's own feedback: the error e = x̂ − x_plan
 obeys ė = (A − B K(τ)) e, so y_e(t_F) − y_eF = r(τ)·e(τ) with the adjoint row dr/dτ = −r (A − BK),

@@ -8,16 +8,16 @@ import dataclasses
 import math
 from pathlib import Path
 
-from quadload_drake.diagrams import graph_files
-from quadload_drake.errors import InputError
-from quadload_drake.figures import (fig7_figure, fig8_figure, figure_png, identification_figure,
+from quadload_drake.report.diagrams import graph_files
+from quadload_drake.common.errors import InputError
+from quadload_drake.report.figures import (fig7_figure, fig8_figure, figure_png, identification_figure,
                                     pass_figure)
 from quadload_drake.identification.logs import log_csv
-from quadload_drake.mission import outcome_line
-from quadload_drake.outputs import json_text, jsonable, write_all
-from quadload_drake.meshcat_page import replay_html
+from quadload_drake.mission.judging import outcome_line
+from quadload_drake.common.outputs import json_text, jsonable, write_all
+from quadload_drake.report.meshcat_page import replay_html
 from quadload_drake.systems.clearance import BODIES
-from quadload_drake.tables import table_csv
+from quadload_drake.common.tables import table_csv
 from quadload_drake.world import Scenario, lab_differences
 
 __all__ = ["reported_tracker", "fig8_png", "pass_png", "report_json", "report_markdown",
@@ -39,12 +39,12 @@ def reported_tracker(result):
 
 
 def fig8_png(result, tracker) -> bytes:
-    """:func:`~quadload_drake.figures.fig8_figure` as PNG bytes."""
+    """:func:`~quadload_drake.report.figures.fig8_figure` as PNG bytes."""
     return figure_png(fig8_figure(result, tracker))
 
 
 def pass_png(result, tracker) -> bytes:
-    """:func:`~quadload_drake.figures.pass_figure` as PNG bytes."""
+    """:func:`~quadload_drake.report.figures.pass_figure` as PNG bytes."""
     return figure_png(pass_figure(result, tracker))
 
 

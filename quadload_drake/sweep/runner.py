@@ -4,9 +4,9 @@ A trial perturbs the truth (cable length, load mass and drag, motion-capture noi
 link delay, a gust); the lab measures what a lab measures (cable, masses, the window) with
 errors of its instruments and keeps the nominal values of what it cannot measure (delays,
 noise, drag). It then identifies the true world, plans on what it identified and believes, and
-flies every tracker on the same plan (:func:`quadload_drake.mission.trial`). :func:`run_trial` is a pure
+flies every tracker on the same plan (:func:`quadload_drake.mission.trials`). :func:`run_trial` is a pure
 function of (world, seed) returning a small JSON-able record, so any :class:`concurrent.futures.Executor`
-can run the trials (a process pool or Dask: :mod:`quadload_drake.executors`; MPI's
+can run the trials (a process pool or Dask: :mod:`quadload_drake.sweep.executors`; MPI's
 ``MPIPoolExecutor`` would do too) and a stopped sweep can be resumed from the records it kept;
 :func:`summarise` turns the records into pass rates, clearance quantiles and failure causes per
 tracker.
@@ -24,8 +24,9 @@ from collections import Counter
 import numpy as np
 from scipy.stats import binomtest, spearmanr
 
-from quadload_drake.executors import trial_executor
-from quadload_drake.mission import PASS_CLEARANCE_M, trial
+from quadload_drake.sweep.executors import trial_executor
+from quadload_drake.mission.trials import trial
+from quadload_drake.mission.verdict import PASS_CLEARANCE_M
 from quadload_drake.world import TRACKERS, Scenario, get_field, replace_field, validate, world_to_yaml
 
 __all__ = ["PERTURBATIONS", "MEASUREMENT_ERRORS", "perturbed_scenario", "run_trial", "trial_seeds", "cause_category",
@@ -217,7 +218,7 @@ def sweep(base_world, trials, seed=0, jobs=1, trackers=TRACKERS, executor=None, 
     """Run ``trials`` trials of ``base_world`` and summarise them per tracker.
 
     Trials run on ``executor`` (a :class:`concurrent.futures.Executor`: a Dask client's, see
-    :mod:`quadload_drake.executors`) or else on a pool of ``jobs`` fresh (spawned) processes.
+    :mod:`quadload_drake.sweep.executors`) or else on a pool of ``jobs`` fresh (spawned) processes.
     ``done`` holds records of this sweep already run (a resumed sweep): only the trials missing
     from it run. ``progress(i, record)`` is called as each new record arrives, in completion
     order (``i`` counts ``done`` too). Returns the summary (``trackers``), the ``records`` in

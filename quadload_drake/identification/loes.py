@@ -16,7 +16,7 @@ import math
 import numpy as np
 from pydrake.systems.primitives import LinearSystem
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.world import GRAVITY
 
 __all__ = ["Loes", "PAPER_LOES", "positive_gain"]

@@ -16,7 +16,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Rectangle
 
 from quadload_drake.identification import differentiate
-from quadload_drake.loes import PAPER_LOES
+from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import paper_cases
 from quadload_drake.systems.clearance import BODIES, body_geometry, wall_faces, wall_rectangles

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 
 __all__ = ["read_table", "table_csv"]
 

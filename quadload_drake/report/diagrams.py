@@ -8,11 +8,11 @@ import re
 import shutil
 import subprocess
 
-from quadload_drake.identification_flight import build_identification_flight
-from quadload_drake.loes import PAPER_LOES
+from quadload_drake.flights.identification_flight import build_identification_flight
+from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.window_flight import build_window_flight
+from quadload_drake.flights.window_flight import build_window_flight
 from quadload_drake.world import World, as_scenario
 
 __all__ = ["graphs", "graph_files", "normalized"]

@@ -33,9 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from quadload_drake.errors import InputError
-from quadload_drake.loes import Loes
-from quadload_drake.outputs import json_number
+from quadload_drake.common.errors import InputError
+from quadload_drake.identification.loes import Loes
+from quadload_drake.common.outputs import json_number
 
 __all__ = ["Evidence", "evidence_of", "read_loes", "identified_length", "belief_checks",
            "CABLE_TOLERANCE", "MASS_TOLERANCE", "MASS_IMPLAUSIBLE", "HOVER_SETTLE_S"]

@@ -32,10 +32,10 @@ import typing
 
 import numpy as np
 
-from quadload_drake.beliefs import belief_checks
+from quadload_drake.mission.beliefs import belief_checks
 from quadload_drake.planning.terminal import (CLEARANCE_ENOUGH, Passage, predict_passage,
                                               stop_accel)
-from quadload_drake.rehearsal import GROUND_CLEARANCE_M, Rehearsal, rehearse
+from quadload_drake.mission.rehearsal import GROUND_CLEARANCE_M, Rehearsal, rehearse
 
 __all__ = ["Verdict", "required_clearance", "fit_check", "preflight", "stage_three_text",
            "RefusedOutcome", "THRUST_SHARE", "PASS_CLEARANCE_M"]

@@ -18,7 +18,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from quadload_drake.systems.clearance import flown_clearance
 from quadload_drake.systems.plant import SLACK
-from quadload_drake.vehicle import configure
+from quadload_drake.flights.vehicle import configure
 
 __all__ = ["add_step_log", "FlownTrajectory", "FlownReferee"]
 

@@ -13,9 +13,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from quadload_drake.outputs import json_text, write_all
+from quadload_drake.common.outputs import json_text, write_all
 
-from quadload_drake.sweep import DRAW_LABELS, rank_correlations, wilson_interval
+from quadload_drake.sweep.runner import DRAW_LABELS, rank_correlations, wilson_interval
 
 __all__ = ["summary_table", "pass_rate_by_delay_figure", "least_clearance_histogram",
            "clearance_vs_draw_figure", "sweep_figures_png", "sweep_markdown", "write_sweep_report",
@@ -166,7 +166,7 @@ def _png(fig):
 
 
 def sweep_figures_png(result):
-    """The three figures of ``result`` (a :func:`~quadload_drake.sweep.sweep` result) as
+    """The three figures of ``result`` (a :func:`~quadload_drake.sweep.runner.sweep` result) as
     ``{file name: PNG bytes}`` (names and captions in ``FIGURES``)."""
     return {"pass_rate_vs_delay.png": _png(pass_rate_by_delay_figure(result)),
             "least_clearance_hist.png": _png(least_clearance_histogram(result)),

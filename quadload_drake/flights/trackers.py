@@ -24,7 +24,7 @@ from pydrake.systems.controllers import (
     LinearQuadraticRegulator,
 )
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 from quadload_drake.planning.replan import SwingReplanner
 from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S
 from quadload_drake.systems.motion_capture import DELAY_TICK

@@ -1,6 +1,6 @@
 """Where a sweep's trials run: a pool of spawned processes (the default) or a Dask cluster.
 
-Both are :class:`concurrent.futures.Executor`\\ s, so :func:`quadload_drake.sweep.sweep` submits
+Both are :class:`concurrent.futures.Executor`\\ s, so :func:`quadload_drake.sweep.runner.sweep` submits
 the trials and takes the records as they complete, whichever runs them. Dask is the optional
 ``[cluster]`` extra: ``"local"`` starts a :class:`distributed.LocalCluster` of worker processes
 with one thread each; any other address is a running scheduler (``tcp://host:8786``).
@@ -17,7 +17,7 @@ import sys
 import threading
 import time
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 
 __all__ = ["trial_executor", "executor_name", "CLUSTER_EXTRA"]
 

@@ -7,7 +7,7 @@ only the trials in flight. A resumed sweep reads all three back; a truncated las
 record being written when the sweep was killed) is cut off, so that trial runs again.
 ``parts.json`` lists each run of the sweep (the first, each resume): its executor, jobs, trials
 run and wall time, rewritten as each record lands (a killed part counts until its last record).
-The report (``quadload_drake.sweep_report``) is written last.
+The report (``quadload_drake.sweep.report``) is written last.
 """
 
 import dataclasses
@@ -17,8 +17,8 @@ import os
 import time
 from pathlib import Path
 
-from quadload_drake.errors import InputError
-from quadload_drake.outputs import json_text, jsonable, write_all
+from quadload_drake.common.errors import InputError
+from quadload_drake.common.outputs import json_text, jsonable, write_all
 from quadload_drake.world import load_scenario, world_to_yaml
 
 __all__ = ["SweepParameters", "start", "read", "read_parts", "RecordStream", "PARAMETERS", "WORLD",
@@ -30,11 +30,11 @@ PARAMETERS, WORLD, RECORDS, PARTS = "sweep.json", "world.yaml", "records.jsonl",
 @dataclasses.dataclass(frozen=True)
 class SweepParameters:
     """What fixes a sweep's records (with its base world): the trials are the first ``trials``
-    seeds of ``seed`` (``quadload_drake.sweep.trial_seeds``)."""
+    seeds of ``seed`` (``quadload_drake.sweep.runner.trial_seeds``)."""
     trials: int
     seed: int
     trackers: tuple
-    perturbations: dict  # dotted field -> (kind, low, high), as quadload_drake.sweep.PERTURBATIONS
+    perturbations: dict  # dotted field -> (kind, low, high), as quadload_drake.sweep.runner.PERTURBATIONS
 
 
 def _fsync_folder(folder):

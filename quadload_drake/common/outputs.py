@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadload_drake.errors import InputError
+from quadload_drake.common.errors import InputError
 
 __all__ = ["write_text_atomically", "write_bytes_atomically", "write_all", "check_file",
            "check_png", "check_folder", "check_apart", "reserve_folder", "jsonable", "json_text",

@@ -1,6 +1,7 @@
 """The mission file (``mission.json``): the mission a lab takes out of the tool, as judged.
 
-``plan --mission DIR`` writes it; ``fly --mission FILE`` and the desktop controller read it. It
+``plan --mission DIR`` writes it (with the plan's setpoints and figure:
+:mod:`quadload_drake.report.mission_folder`); ``fly --mission FILE`` and the desktop controller read it. It
 holds the lab's world (YAML text) and every choice the mission made on it — the LOES, the swing
 spec (Eq 25–29) with its x_F and t_F, the cruise altitude, the stage-III dive and slack phase,
 the tracker and its parameters, the stop's target, the plan's knots (so that its cubic Hermite
@@ -22,24 +23,24 @@ from pathlib import Path
 import numpy as np
 
 from quadload_drake import __version__
-from quadload_drake.beliefs import Evidence, belief_checks
-from quadload_drake.errors import InputError
-from quadload_drake.loes import Loes
-from quadload_drake.outputs import json_number, json_text, jsonable, write_all
+from quadload_drake.mission.beliefs import Evidence, belief_checks
+from quadload_drake.common.errors import InputError
+from quadload_drake.identification.loes import Loes
+from quadload_drake.common.outputs import json_number, jsonable
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.swing_plan import SwingPlan, knot_trajectories
 from quadload_drake.planning.terminal import Passage, plan_stop, stop_accel
-from quadload_drake.rehearsal import Rehearsal
-from quadload_drake.verdict import Verdict, fit_check
+from quadload_drake.mission.rehearsal import Rehearsal
+from quadload_drake.mission.verdict import Verdict, fit_check
 from quadload_drake.world import scenario_from_yaml, world_to_yaml
+from quadload_drake.flights import trackers
+from quadload_drake.mission.planning_step import MissionPlan
 
-__all__ = ["MISSION_NAME", "SCHEMA", "MissionFile", "digest", "mission_data", "mission_files",
-           "read_mission", "tracker_parameters", "write_mission"]
+__all__ = ["MISSION_NAME", "SCHEMA", "MissionFile", "digest", "mission_data", "read_mission",
+           "tracker_parameters"]
 
 SCHEMA = 1
 MISSION_NAME = "mission.json"
-SETPOINTS_NAME = "setpoints.csv"
-PLOT_NAME = "plan.png"
 # the plan's numbers kept as they are (the rest of a SwingPlan is its trajectories and knots)
 PLAN_FIELDS = ("model", "tf", "knots", "solver", "status", "program_type", "cost", "objective",
                "pendulum_length", "cuts", "method", "iterations", "converged",
@@ -60,7 +61,6 @@ def tracker_parameters(lab, tracker):
     """What configures ``tracker`` on the lab's world beyond its plan and LOES: the outer PD's
     gains (Eq 18–19) and the mode switcher's abort thresholds, the LQR weights of ``tvlqr`` and
     ``replan``, the re-solve's commit time, failures and bound margins (``trackers.py``)."""
-    from quadload_drake import trackers
     m = lab.mission
     parameters = {"gains": dataclasses.asdict(lab.gains),
                   "abort": {"tracking_m": m.abort_tracking_m, "terminal_m": m.abort_terminal_m,
@@ -138,32 +138,6 @@ def mission_data(lab, loes, mission_plan, tracker=None, evidence=None, source=No
     data["timing"] = jsonable({"plan": None if plan is None else
                                {name: getattr(plan, name) for name in TIMING_FIELDS}})
     return data
-
-
-def mission_files(folder, lab, loes, mission_plan, tracker=None, evidence=None, source=None
-                  ) -> dict:
-    """``{path: content}`` of a mission folder: ``mission.json``, and unless refused the plan's
-    50 Hz ``setpoints.csv`` (``plan --csv``'s columns and ``z_r``, the cruise altitude) and its
-    figure ``plan.png``."""
-    folder = Path(folder)
-    files = {folder / MISSION_NAME: json_text(mission_data(lab, loes, mission_plan, tracker,
-                                                           evidence, source))}
-    if not mission_plan.refused:
-        from quadload_drake.figures import figure_png, swing_figure
-        plan = mission_plan.plan
-        files[folder / SETPOINTS_NAME] = plan.setpoints_csv(z_r=mission_plan.z_cruise)
-        files[folder / PLOT_NAME] = figure_png(swing_figure([(plan, {"color": "tab:green"})]))
-    return files
-
-
-def write_mission(dir_or_path, lab, loes, mission_plan, tracker=None, evidence=None, source=None):
-    """Write the mission: into the folder ``dir_or_path`` (``mission_files``), or only its
-    mission file when ``dir_or_path`` names a ``.json`` file. All or nothing; the paths."""
-    target = Path(dir_or_path)
-    if target.suffix == ".json":
-        return write_all({target: json_text(mission_data(lab, loes, mission_plan, tracker,
-                                                         evidence, source))})
-    return write_all(mission_files(target, lab, loes, mission_plan, tracker, evidence, source))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -245,7 +219,6 @@ def read_mission(path) -> MissionFile:
     """Read a mission file, checked: its schema, its digest, its world and its tracker's
     parameters against this package's (a mission planned with other parameters would not fly
     as it was judged). Errors are :class:`InputError` naming the file."""
-    from quadload_drake.mission import MissionPlan
     path = Path(path)
     data = _read_json(path)
     if not isinstance(data, dict) or type(data.get("schema")) is not int \

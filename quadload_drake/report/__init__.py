@@ -1,0 +1,2 @@
+"""What a mission leaves for people to read: the figures, the mission report, the Meshcat page
+and the diagram graphs."""
