@@ -1,30 +1,15 @@
 """Swing-up planning with Drake's DirectCollocation (paper §III, Eq 21–22 with Eq 25–29).
 
-On the LOES (Eq 9) with fixed time steps every collocation constraint is linear, so the default
-path writes each as the exact linear equality it is and solves the resulting convex QP with
-Clarabel: the answer is the global optimum of the transcription, with Clarabel's primal-dual
-certificate. On the nonlinear pendulum of Eq 7 (``model="pendulum"``) the default is sequential
-convex programming on the same transcription: Drake's collocation defects linearised about the
-iterate, one Clarabel QP per iteration in a trust region, started from the LOES plan. SNOPT,
-IPOPT and NLopt solve the same transcription with Drake's generic constraints, as a check. The
-transcription (Drake's DirectCollocation) is built once per model, LOES, cable and knot count;
-a plan only writes its numbers into it.
+``plan_swing`` plans the minimum-∫ÿ_Q² swing-up on the LOES (Eq 9: one convex QP, Clarabel) or
+on the Eq 7 pendulum (sequential convex programming on the same transcription, started from the
+LOES plan; SNOPT, IPOPT and NLopt as a check). The cost is the exact ∫u² of the first-order-hold
+input, Σ h/3 (u_k² + u_k u_{k+1} + u_{k+1}²); bounds hold between knots by cuts on Drake's cubic
+Hermite interpolant; a plan whose input meets and leaves its bound is planned again on a mesh
+refined about the input's corners. This module chooses the knot count, searches a free t_F,
+refines and verifies; the solvers are in ``solvers.py``, the transcription (QP, SCP, cuts) in
+``transcription.py``, the plan in ``swing_plan.py``.
 
-Two corrections make the numbers honest:
-
-* the cost is the exact ∫u² dt of the first-order-hold input that is returned,
-  Σ h/3 (u_k² + u_k u_{k+1} + u_{k+1}²), not Drake's trapezoid rule on knot values;
-* bounds hold between knots too: after each solve the collocation trajectory (Drake's cubic
-  Hermite interpolant, as ``ReconstructStateTrajectory`` gives it) is sampled every ≤ 1 ms, and
-  wherever a bound is exceeded a constraint on the interpolant at that instant of the interval
-  is added (linear in the knot values on the LOES), then the program is solved again.
-
-A plan whose input meets and leaves its bound is planned again on a finer mesh about the
-corners of the input (``_refined_steps``): a first-order hold can only turn at a knot.
-
-Where each part lives: the solvers and their options in ``solvers.py``, the transcription (the
-QP, the SCP and the cuts) in ``transcription.py``, the returned plan in ``swing_plan.py``; this
-module plans: the knot count, the free-t_F search, the refinement and the verification.
+Design notes: docs/planning.md#how-a-plan-is-made.
 """
 
 import math

@@ -145,8 +145,8 @@ def pendulum_for(loes, length=None):
 def simulate_pendulum(loes, input_trajectory, x0_loes, length=None, max_step=1e-3,
                       accuracy=1e-10):
     """Integrate Eq 7 (``pendulum_for(loes, length)``) under ``input_trajectory`` from the
-    LOES-coordinate state ``x0_loes``, with Drake's error-controlled RK5; the same ẋ as a
-    ``SymbolicVectorSystem`` (evaluated in C++, ~6x faster than the Python system).
+    LOES-coordinate state ``x0_loes``, with Drake's error-controlled RK5 on the same ẋ as a
+    ``SymbolicVectorSystem`` (evaluated in C++).
 
     Returns (t, X): X the (y_Q, ẏ_Q, y_e, ẏ_e) every ≤ ``max_step`` s over the input's span,
     from the integrator's dense output (the last column is the integrated state at t_F).

@@ -1,64 +1,16 @@
 """Shrinking-horizon re-solve of the swing-up for a tracker at the command rate (50 Hz).
 
-Every command period h the tracker asks: from the state ξ_k it predicts for the grid point s_k,
-which zero-order-hold commands c_k, …, c_{N−1} reach the same x_F at the same t_F with the least
-command energy? ``SwingReplanner`` answers with one convex QP through Drake, built once in the
-constructor and updated in place at each call.
+At each command period h, from the state ξ_k predicted for the grid point s_k = D + k·h
+(D = ``lead_s``, the nominal link delay), ``SwingReplanner`` finds the zero-order-hold commands
+c_k … c_{N−1} that reach the same x_F at the same t_F with the least command energy Σ Δ_i c_i²,
+within |c_i| ≤ u_max and the state bounds at the grid points (paper Eq 22, 26–28). The model is
+the augmented state ξ = (y_Q, ẏ_Q, y_e, ẏ_e, a), a = ÿ_Q, with a first-order actuation lag
+ȧ = (c − a)/τ_a and the Eq 7 pendulum in y_e matched to the LOES (K, ω_n, ζ) (``model="loes"``:
+Eq 9). Each interval's flow map is linearised (RK4 of the model and its variational equations),
+the QP is condensed in the commands and its bounds are kept as lazy active sets; the nominal,
+a true trajectory of the model, comes from sequential convex programming started from the plan.
 
-Model: augmented state ξ = (y_Q, ẏ_Q, y_e, ẏ_e, a), a = ÿ_Q the actual acceleration, command c
-(zero-order hold over each command interval), first-order actuation lag, and the Eq 7 pendulum
-written in y_e and matched to the LOES (K, ω_n, ζ) with cable length L:
-
-    ẏ_Q = ẏ_Q,  d(ẏ_Q)/dt = a,  ȧ = (c − a)/τ_a,
-    ÿ_e = −ω_n² y_e cosθ − 2ζω_n ẏ_e + K a cos²θ − y_e ẏ_e² / (L² cos²θ),  cosθ = √(1 − y_e²/L²)
-
-(from L θ̈ = −ω_n² L sinθ − 2ζω_n L θ̇ + K a cosθ, the pendulum of ``pendulum.py``, with
-y_e = L sinθ: ẏ_e = L cosθ θ̇, ÿ_e = L cosθ θ̈ − L sinθ θ̇², θ̇ = ẏ_e/(L cosθ)). With
-``model="loes"`` the load row is Eq 9's linear ÿ_e = −ω_n² y_e − 2ζω_n ẏ_e + K a.
-
-Grid (relative to the start of the swing-up): the command issued at tick k acts from
-s_k = D + k·h (D = ``lead_s``, the nominal link delay) until s_{k+1} = min(s_k + h, t_F);
-N = ⌈(t_F − D)/h⌉ intervals, the last one possibly shorter, s_N = t_F.
-
-Linearisation: each interval's flow map F_i is linearised about a reference point (ξ̄_i, c̄_i):
-RK4 substeps of the nonlinear model and of its variational equations give
-ξ_{i+1} = Φ_i ξ_i + Γ_i c_i + d_i, d_i = F_i(ξ̄_i, c̄_i) − Φ_i ξ̄_i − Γ_i c̄_i, exact to first
-order about every reference point.
-
-Nominal (what the re-solve reproduces, and a tracker's fall-back): the plan itself is not a
-solution of this problem (its ÿ_r is first-order hold on coarse knots and ignores the lag), so the
-constructor makes its own, by sequential convex programming started from the plan: linearise each
-interval at the plan's point ξ̄_i = (plan.loes_state(s_i), ÿ_r(s_i)) with the plan's command (the
-lag inverted over the interval Δ_i, so that a goes from ÿ_r(s_i) to ÿ_r(s_{i+1})),
-
-    c_i^plan = (ÿ_r(s_{i+1}) − e^{−Δ_i/τ_a} ÿ_r(s_i)) / (1 − e^{−Δ_i/τ_a}),
-
-solve the QP below from ξ̄_0 = (plan.loes_state(D), ÿ_r(D)), propagate its commands through the
-nonlinear model (single shooting), linearise about that trajectory, repeat until the commands
-change by < SCP_TOLERANCE. The converged (ξ̄, c̄) is a true trajectory of the model that ends at
-x_F, obeys the bounds at the grid points and is the QP's optimum about itself: re-solving from
-ξ̄_k at tick k returns c̄_k … c̄_{N−1} (Bellman). It departs from the plan most near t_F, where
-the plan's ÿ_r rises steeply and a lagged acceleration there costs command energy.
-
-QP at tick k (condensed in the commands: the states are eliminated, ξ_j = Ψ(j,k) ξ_k + f(j,k) +
-Σ_{k≤i<j} G(j,i) c_i with Ψ, f, G precomputed once for all pairs):
-
-    min  Σ_{i≥k} Δ_i c_i²
-    s.t. (y_Q, ẏ_Q, y_e, ẏ_e)(s_N) = x_F                       (4 dense equality rows)
-         |c_i| ≤ u_max                                         (a bounding box, lazily)
-         x_min ≤ (y_Q, ẏ_Q, y_e, ẏ_e)(s_j) ≤ x_max,  k < j < N   (dense rows, lazily)
-
-Why condensed and lazy: the sparse transcription (6 N variables, 5 N equalities, N = 250) costs
-Clarabel several ms; condensed, the QP has N variables, a diagonal Hessian and only the rows that
-matter, and solves in about a millisecond. The decision variables are all N commands; those of
-past ticks (i < k) have no constraint and a positive cost, so they come out 0 and the program
-keeps its shape. Both kinds of bound are active sets kept across calls: a bound that Drake is
-given as ±inf is not passed to the solver, so the box holds u_max only on the commands that broke
-it (and stay within SLACK_DROP_U of it), and a pool of MAX_CUTS state rows holds the grid points
-where a solution broke a bound (one row per broken arc and round, at the excess's peaks; a row
-whose slack exceeds SLACK_DROP leaves the pool), re-expressed for the new k at each call. The
-final round's optimum satisfies every bound at the grid points, so it is the optimum of the
-fully bounded QP. Bounds hold at the grid points only (the 50 Hz grid), not between them.
+The derivation, the grid and the QP: docs/planning.md#the-re-solve-in-flight.
 """
 
 import contextlib

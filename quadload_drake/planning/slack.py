@@ -1,24 +1,14 @@
 """The paper's projectile phase (§IV-C, stage III: "the tension of the cable becomes zero"):
 a planned slack cable as stage III begins, the quad closing in behind the load.
 
-When slack is possible. With the cable taut its tension is T = μ(a0·e_r + L θ̇²) (``plant.py``):
-drag aside, it vanishes only when the thrust leans along the cable towards the load by more
-than M·L·θ̇², (F/M)·b·e_r ≥ L θ̇², and b·e_r = −cos(θ + ψ) for a forward tilt ψ. A slack cable
-needs θ + ψ > 90°: at Eq 27's swing bound (sin θ = 0.7, θ = 44°) the thrust must lean past 46°,
-beyond the Hummingbird's 40° roll limit; at a narrow window's 65° swing, past 25°.
+With the cable taut its tension is T = μ(a0·e_r + L θ̇²) (``systems/plant.py``), so a slack cable
+needs θ + ψ > 90° (ψ the thrust's forward lean). ``plan_slack_phase`` plans, from the estimate one
+actuation latency before t_F, the quad's horizontal acceleration a (piecewise constant at the
+command period, within ``SLACK_ACCEL_SHARE`` of g·tan φ_max, minimum ∫a²: one convex QP per onset
+tried) that keeps the quad ``SLACK_MARGIN_M`` inside the cable's reach of the ballistic load,
+|d| ≤ √((L − δ)² − h²) with d̈ = −a, ḧ = g, for ``mission.slack_phase_s``.
 
-The plan, from the estimate as stage III begins, one actuation latency before t_F (a command
-acts that much later, and the slack is wanted at the apex): the latency is predicted on the taut
-pendulum with the commands already sent, then one convex QP (Clarabel through Drake) per onset
-tried. The load flies ballistically (the lab's model, its drag neglected: drag slows it towards
-the quad, so the plan is the harder case), and the quad keeps its vertical speed. Relative to
-the quad the load is at (d, −h) with d̈ = −a, a the quad's horizontal acceleration, and ḧ = g.
-The cable is slack by at least ``SLACK_MARGIN_M`` while the quad is that much inside the cable's
-reach of the load, |d| ≤ √((L − δ)² − h²): linear in d at each instant, held at every knot and
-between (half-knots). Minimum ∫a², a piecewise constant at the command period and within
-``SLACK_ACCEL_SHARE`` of the tilt-limited g·tan φ_max; slack from the earliest onset that can be
-had, for ``mission.slack_phase_s``. After it the follower takes the load again, and the cable
-tautens with the plant's inelastic jerk.
+Design notes: docs/method.md#the-planned-slack-phase.
 """
 
 import dataclasses

@@ -1,28 +1,14 @@
 """The terminal state x_F (and the cruise altitude) chosen from the window, not by hand.
 
 The paper hand-picks x_F = (1.2 m, 2.0 m/s, 0.6 m, 0) (Eq 26); ``choose_terminal`` searches
-x_F = (y_QF, ẏ_QF, y_eF, 0) — the load at the top of its swing at t_F — and the cruise altitude
-z for the largest predicted clearance of quad, cable and load to the wall's edges.
+x_F = (y_QF, ẏ_QF, y_eF, 0), the load at the top of its swing at t_F, and the cruise altitude,
+from the identified LOES and the lab's geometry only. Each candidate's passage is predicted (the
+LOES plan until t_F, then an ideal stage III on the Eq 7 pendulum), scored by its least clearance
+at the altitude that balances the gap's edges (``systems/clearance.py``), and kept only if its
+stop (stage IV, ``plan_stop``: a minimum-∫ÿ² stop on the LOES) fits the room. The swing a plan
+may ask for comes from the cable length (``swing_bound``), not Eq 27's |y_e| ≤ 0.7 m.
 
-How the passage is predicted (from the identified LOES and the measured geometry only):
-  - until t_F the plan itself: the LOES plan's y_Q(t), y_e(t) (Eq 9, exact under its input);
-  - after t_F stage III: the load swings on the nonlinear pendulum of Eq 7 with the LOES's
-    (K, ω_n, ζ) and the cable's measured length, while the quad follows the load as the
-    stage-III PD would with perfect tracking, ÿ_Q = K_p(y_P − y_Q) + K_d(ẏ_P − ẏ_Q) (its
-    damping term dropped once the load swings back, ẏ_P ≤ 0, as the mode switcher does; clipped
-    to the tilt limit's g·tan φ_max), at constant altitude, rolled by φ = −atan(ÿ_Q/g);
-  - the clearances of the predicted bodies (``systems/clearance.py``) until quad and load are
-    past the wall (the stop begins); the candidate's score is the least of them at the altitude
-    that equalises the gap's two edges (``_best_altitude``); of the candidates that score
-    CLEARANCE_ENOUGH, the one of least
-    ∫ÿ² is chosen (the gentlest swing-up: least pumping, least speed at the wall), else the one
-    of the largest score;
-  - the stop (stage IV): from the predicted state as quad and load are past, a minimum-∫ÿ²
-    stop on the LOES to rest at ``mission.hover_beyond_m`` with the load still, within
-    ``mission.stop_room_m`` of the wall's far face and the tilt-limited acceleration
-    (``stop_spec``). A candidate whose stop does not fit the room is not flown.
-The swing the plan may ask for is the pendulum's, from the cable length (``swing_bound``), not
-the paper vehicle's |y_e| ≤ 0.7 m of Eq 27.
+Design notes: docs/planning.md#x_f-from-the-window.
 """
 
 import dataclasses

@@ -27,8 +27,7 @@ __all__ = ["Transcription", "transcription", "make_model", "foh_square_integral"
 
 CUT_TOLERANCE = 1e-6  # m, m/s, m/s²: bound excess of the trajectory that triggers a cut
 NLP_ROUNDS = 4      # the same on Eq 7 (NLP or SCP): there the interpolant's peaks drift between
-                    # rounds and the cuts need not settle (seen: 30 rounds, 160 s with SNOPT on a
-                    # 47° swing, when the simulated violation was 6e-6 after the first few);
+                    # rounds and the cuts need not settle (docs/results/2026-12-20-docstrings.md);
                     # the verification's simulated violation is what the plan reports
 NEAR_ACTIVE = 1e-3  # m, m/s, m/s²: how close to a bound a local maximum is cut along with it
 MAX_ROUNDS = 30     # solves per t_F (the first one and its refinements)

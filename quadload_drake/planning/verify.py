@@ -33,8 +33,8 @@ def _foh_columns(Phi, h):
 
 
 def _exponential(M, tau):
-    """e^{Mτ}, by Drake's zero-order-hold discretisation of ẋ = M x (Eigen's matrix exponential;
-    scipy's costs ~100x more here when OpenBLAS's threads compete for the cores)."""
+    """e^{Mτ}, by Drake's zero-order-hold discretisation of ẋ = M x (Eigen's matrix
+    exponential)."""
     n = M.shape[0]
     system = LinearSystem(M, np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, 1)))
     return DiscreteTimeApproximation(system, tau).A()
