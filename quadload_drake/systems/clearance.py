@@ -1,27 +1,16 @@
 """Clearance of the quad, the cable and the load to the window's wall, and its Drake monitor.
 
-The solid wall (``wall_rectangles``) is two axis-aligned rectangles of the wall's thickness centred
-on ``window.wall_y``: the ``lower`` one from below the ground (z = −1 m) up to the gap's bottom and
-the ``upper`` one from the gap's top up high. The bodies, from a plant state (see
-``systems/plant.py``): the quad a box centred at (y_Q, z_Q), rolled by φ, 2·arm_length along its
-body y axis (cos φ, sin φ) and body_height across; the cable from the quad's centre to the load's;
-the load a circle of load.radius.
+The solid wall (``wall_rectangles``) is two axis-aligned rectangles of the wall's thickness about
+``window.wall_y``, below and above the gap. The bodies at a plant state (``systems/plant.py``):
+the quad a box at (y_Q, z_Q) rolled by φ (2·arm_length by body_height), the load a circle of
+load.radius, the cable the segment from quad to load when taut and, when slack, the ellipse with
+foci Q, P and major axis L that holds every cable shape (so its clearance is never above the true
+cable's). A clearance is the exact signed distance of a body to the solid wall (m): positive when
+free, negative when penetrating (minus the least separating translation); its time rate is n·v of
+the body's witness point (Danskin). ``ClearanceMonitor`` finds the minima and contacts by
+witness functions; ``flown_clearance`` finds the same after the flight.
 
-The cable: taut (r = L), the straight segment. Slack (r < L) its shape is unknown, but every
-point s of a cable of length L from Q to P has |s − Q| + |s − P| ≤ L: the cable lies inside the
-ellipse with foci Q, P and major axis L (a slack cable is not a straight chord; it may sag
-anywhere inside that ellipse). The slack cable's clearance is the ellipse's signed distance to
-the wall, so never above the true cable's (conservative), and the segment's again as r → L.
-For convex sets it is max over unit directions n of the separation along n,
-min_E n·x − max_R n·x, with the ellipse's support h_E(n) = m·n + ½√(L² − |D|² + (D·n)²)
-(m = (Q + P)/2, D = P − Q) in closed form; the maximum is sampled (ELLIPSE_DIRECTIONS) and then
-refined (Brent), and any direction's separation is a lower bound, so an inexact maximum errs on
-the safe side.
-
-A clearance is the exact signed distance of a body to the solid wall in m: positive when free
-(the least distance), negative when penetrating (minus the least translation that separates, the
-minimum separating-axis overlap, exact for convex polygons). Its time rate is exact too: n·v of
-the body's witness point, with n the unit direction that increases the clearance (Danskin).
+Design notes: docs/method.md#clearance.
 """
 
 import dataclasses

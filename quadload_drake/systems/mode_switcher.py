@@ -1,36 +1,21 @@
-"""The three stages of the window pass (paper §IV-C), with an abort, as the outer loop's reference.
+"""The stages of the window pass (paper §IV-C), with an abort, as the outer loop's reference.
 
     stage 1  hover at the start point y_0 and the cruise altitude, until t_start;
-    stage 2  track the plan: (y_r, ẏ_r, ÿ_r) = plan(τ), τ = t − t_start ∈ [0, t_F], with the
-             tracker's feedback gains on the LOES state (y_Q, ẏ_Q, y_e, ẏ_e);
-    stage 3  follow the load: the load's measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), until
-             quad and load are ``pass_margin_m`` past the wall's far face; once the load swings
-             back (ẏ_P ≤ 0, latched) the follower drops its damping and closes on the load by
-             position alone (braking to the load's speed would pull it, through the cable,
-             back onto the wall's far face); the altitude reference
-             drops by ``dive`` (m) for this stage (it begins with the load at the wall): the quad
-             sinks while it catches up, so it crosses lower than the load did; with ``slack``
-             (and a ``slack_planner``) stage 3 begins one actuation latency before t_F with the
-             paper's projectile phase: planned from the estimate at its first tick
-             (``planning.slack``), the quad closes in behind the load by the planned offset, the
-             cable slack, then follows it again;
-    stage 4  the stop: from the estimate at that instant, a minimum-∫ÿ² stop on the LOES to rest
-             at ``hover_beyond_m`` beyond the wall with the load still, inside the room (the
-             ``stop_planner``, ``planning.terminal.plan_stop``; planned once, as stage 4 begins),
-             then hover there;
-    stage 0  abort: in stage 2 the tracking error exceeded ``abort_tracking_m`` (not for a
-             replanning tracker, which leaves the plan on purpose), or the LOES
-             predicts y_e(t_F) off the plan by more than ``abort_terminal_m`` (checked until
-             ``abort_commit_s`` before t_F), or a replanning tracker found no way to x_F;
-             hover before the wall.
-(A plan beyond the vehicle is refused before stage 2: ``quadload_drake.mission.verdict``.)
-Everything here is the lab's: its window, its mission, its identified LOES.
-The prediction is the LOES (Eq 9) closed by the tracker's own feedback: the error e = x̂ − x_plan
-obeys ė = (A − B K(τ)) e, so y_e(t_F) − y_eF = r(τ)·e(τ) with the adjoint row dr/dτ = −r (A − BK),
-r(t_F) = (0, 0, 1, 0), integrated once at construction. The stage and the abort's reason are
-state (flags set by a periodic update at the command rate, ``COMPUTE_OFFSET_S`` after the
-capture frame of its tick), logged;
-the stop plan and a replanning tracker's memory are abstract state.
+    stage 2  track the plan, (y_r, ẏ_r, ÿ_r) = plan(t − t_start), with the tracker's feedback
+             gains on the LOES state (y_Q, ẏ_Q, y_e, ẏ_e);
+    stage 3  follow the load: its measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), the damping
+             dropped once the load swings back; the altitude reference lowered by ``dive``; with
+             ``slack``, begun one actuation latency before t_F by the planned slack phase;
+    stage 4  the stop beyond the wall (``planning.terminal.plan_stop``), then hover;
+    stage 0  abort (the tracking error, the predicted y_e(t_F), or no re-solve to x_F): hover.
+
+The prediction is the LOES (Eq 9) closed by the tracker's feedback: e = x̂ − x_plan obeys
+ė = (A − B K(τ)) e, so y_e(t_F) − y_eF = r(τ)·e(τ) with the adjoint row dr/dτ = −r (A − BK),
+r(t_F) = (0, 0, 1, 0), integrated once at construction. Stage and abort are discrete state set
+by a periodic update at the command rate; the stop plan and a re-solve's memory are abstract
+state. Everything here is the lab's: its window, mission and identified LOES.
+
+The stages in full: docs/method.md#stages-iiv.
 """
 
 import dataclasses
@@ -70,8 +55,7 @@ ABORT, HOVER, SWING, FOLLOW, PASSED = (Stage.ABORT, Stage.HOVER, Stage.SWING, St
                                        Stage.PASSED)
 ABORT_TRACKING, ABORT_SWING, ABORT_REPLAN = Abort.TRACKING, Abort.SWING, Abort.REPLAN
 ADJOINT_RTOL, ADJOINT_ATOL = 1e-8, 1e-10  # the terminal sensitivity's integration (DOP853): rows
-                                          # within ~1e-8 of exact, as fast as the fixed-step RK4
-                                          # it replaced (whose error was 2e-6 to 5e-5)
+                                          # within ~1e-8 of exact
 COMPUTE_OFFSET_S = 0.001  # s: the desktop decides this long after a capture frame arrives; the
                           # outer PD sends its command after it (``PositionPD``), in the same tick
 

@@ -82,7 +82,7 @@ def hover_state(world, y=None, z=None):
 @TemplateSystem.define("PlanarQuadrotorLoad_", T_list=(float, AutoDiffXd))
 def PlanarQuadrotorLoad_(T):
 
-    # Python floats take the math module (several times faster than the overloaded pydrake.math).
+    # Python floats take the math module (cheaper than the overloaded pydrake.math).
     sin, cos, sqrt = ((math.sin, math.cos, math.sqrt) if T is float else
                       (pydrake.math.sin, pydrake.math.cos, pydrake.math.sqrt))
 
