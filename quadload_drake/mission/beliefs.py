@@ -1,29 +1,17 @@
 """The lab's beliefs checked against its own identification before take-off.
 
-The identification flight measures two beliefs in a different way from a tape and a scale:
+    cable  the identified pendulum's length L_id = g·(1 + |K|)/(2ω_n²) (the Eq 7 pendulum matched
+           to the LOES, corrected for the chirp's finite swing), standard error
+           σ_L = 2·L_id·σ(ω_n)/ω_n, against the lab's cable;
+    mass   the lifted mass m_id = m_lab·(1 + k_p,z·sag/g) from the hover's sag below hover.z (the
+           outer PD of Eq 19–20 has no integral action), against the weighed quad and load.
 
-    cable  the identified pendulum. The pendulum matched to the LOES (Eq 7,
-           ``planning/pendulum.py``) is the plant's exactly when K = −1 and ω_n² = g/L, L the
-           cable from the quad's centre to the load, a point mass (``systems/plant.py``). The
-           chirp's finite swing θ₀ lowers both fitted coefficients: |K| by about θ₀²/4 (cos θ,
-           ``world.Chirp``) and ω_n² by θ₀²/8 (the describing function of sin θ). So the swing's
-           own measure of its amplitude, 1 − |K|, corrects the length:
-           L_id = g·(1 + |K|)/(2ω_n²), with standard error σ_L = 2·L_id·σ(ω_n)/ω_n from the fit.
-    mass   the hover's sag. The outer PD (Eq 19–20) has no integral action and thrusts
-           m_lab·(g + z̈_des), so a vehicle that lifts m hovers g·(m/m_lab − 1)/k_p,z below its
-           reference. The identification flight holds z_r = hover.z from its start to its chirp's
-           end (the chirp is horizontal), so the median z_Q of its log over that span after
-           HOVER_SETTLE_S (the world's ``chirp`` timing: the settle and a landing after it are
-           left out, and the median ignores a short lift-off at the start), against the hover.z
-           of the world the mission is planned on, gives the lifted mass
-           m_id = m_lab·(1 + k_p,z·sag/g), m_lab the weighed quad and load. A sag no plausible
-           mass explains (a lifted mass below the weighed quad's, or MASS_IMPLAUSIBLE beyond the
-           weighed total) is an altitude or frame mismatch, named as such.
+A disagreement beyond CABLE_TOLERANCE (plus three standard errors) or MASS_TOLERANCE refuses the
+flight (``verdict.preflight``), naming both numbers; a sag no plausible mass explains
+(MASS_IMPLAUSIBLE) is named an altitude or frame mismatch. A LOES given as numbers has no
+standard error and no hover: its cable is checked with the tolerance alone, its mass not at all.
 
-A disagreement beyond the tolerance refuses the flight (``verdict.preflight``) and names both
-numbers and what to re-measure: CABLE_TOLERANCE of the identified length plus three standard
-errors, MASS_TOLERANCE of the weighed total. A LOES given as numbers has no standard error and
-no hover: its cable is checked with the tolerance alone, and the mass is not checked.
+Design notes: docs/mission-file.md#the-belief-checks.
 """
 
 import dataclasses

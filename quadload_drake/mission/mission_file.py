@@ -1,17 +1,14 @@
 """The mission file (``mission.json``): the mission a lab takes out of the tool, as judged.
 
 ``plan --mission DIR`` writes it (with the plan's setpoints and figure:
-:mod:`quadload_drake.report.mission_folder`); ``fly --mission FILE`` and the desktop controller read it. It
-holds the lab's world (YAML text) and every choice the mission made on it — the LOES, the swing
-spec (Eq 25–29) with its x_F and t_F, the cruise altitude, the stage-III dive and slack phase,
-the tracker and its parameters, the stop's target, the plan's knots (so that its cubic Hermite
-state and first-order-hold input rebuild bit for bit: ``knot_trajectories``), the verdict with
-every check's numbers — and its ``digest``, the SHA-256 of the canonical JSON (sorted keys,
-compact separators) of everything else but ``timing`` (the solver's wall times, which differ
-from run to run). Derived numbers (the trackers' gains, the re-solve's
-matrices, the stop plan) are rebuilt from these at flight time, deterministically. Another
-schema or a digest that does not match is an :class:`InputError`. The schema is in
-docs/mission-file.md.
+:mod:`quadload_drake.report.mission_folder`); ``fly --mission FILE`` and the desktop controller
+read it. It holds the lab's world and every choice the mission made on it (the LOES, the swing
+spec of Eq 25–29, the altitude, the dive, the tracker, the plan's knots, the verdict) and its
+``digest``, the SHA-256 of the canonical JSON of all else but ``timing``. Derived numbers (gains,
+the re-solve's matrices, the stop plan) are rebuilt at flight time, deterministically. Another
+schema or a digest that does not match is an :class:`InputError`.
+
+The schema: docs/mission-file.md.
 """
 
 import dataclasses

@@ -1,34 +1,17 @@
 """The rehearsal before take-off: the window pass flown first on the lab's own model of its vehicle.
 
-What the lab believes (``scenario.lab``: its measured cable and wall, its weighed masses, the
-datasheet's onboard loop and delays, its gains) is a world; the rehearsal builds the very flight
-about to be flown — the same plan, tracker, mode switcher, estimator and stop — on a simulated
-vehicle of those beliefs, with the sensors noise-free and no gust (the lab's nominal), and reads
-the clearance monitor's least clearance per edge of the gap. Nothing of the truth is read.
+``rehearse`` builds the very flight about to be flown (the same plan, tracker, mode switcher,
+estimator and stop) on a simulated vehicle of the lab's beliefs (``scenario.lab``), noise-free
+and without gust, and reads the least clearance per edge of the gap; nothing of the truth is
+read. It flies once per stage-III dive (``DIVES``, then ``SLACK_DIVES`` after a planned slack
+phase where the lab allows one), the flights shared until stage III
+(``window_flight.fly_window_dives``), skips a dive that brings the load within
+GROUND_CLEARANCE_M of the ground, keeps the gentlest dive that clears by ``enough`` (else the
+best) and flies it again at the altitude that balances the two edges' clearances (the flight is
+translation-invariant in altitude; the move at most ``mission.balancing_shift_max_m``). That
+flight is the one the verdict reads (``verdict.preflight``).
 
-The rehearsed flight is translation-invariant in altitude (nothing in it depends on z but the
-wall), so a rehearsal at z tells the clearances at z + δ: the upper edge's less by δ, the lower
-edge's more by δ (exactly where the nearest wall point is on an edge's face, by a little less at
-a corner: a distance is 1-Lipschitz); the balanced altitude equalises them, and the flight there
-is flown, not extrapolated, so the move needs no small cap (at most the lab's
-``mission.balancing_shift_max_m``, a cable length by default: the search's altitude assumes a
-taut, ideal stage III, and a slack phase can leave the balance 17 cm above it). It is
-time-invariant too: in a noise-free hover at rest nothing changes, so a rehearsal's swing-up
-starts after REHEARSAL_HOVER_S instead of the mission's ``mission.start`` when that moves every
-event by whole periods (the same clearances to 1e-9).
-``rehearse`` flies once per stage-III dive it is offered (``DIVES``: the altitude reference drops by that
-much while the quad catches up with the load, ``systems/mode_switcher.py``, so it crosses lower
-than the load did — what lets a gap narrower than the tilted hanging system pass; a dive that
-brings the load within GROUND_CLEARANCE_M of the ground at the altitude it would fly (the
-balanced one: the load's lowest point moves with the altitude, exactly) is not taken; the flights are one until
-stage III, then branch: ``window_flight.fly_window_dives``), takes the gentlest dive
-whose balanced clearance reaches ``enough`` (else the best), and flies again at its balanced altitude:
-that flight is the one the verdict reads (``verdict.preflight``), against the pass margin plus
-``mission.clearance_allowance_m`` (what the lab's model cannot know). When the lab allows a slack
-phase (``mission.slack_phase_s`` > 0) and no taut dive reaches ``enough``, the ``SLACK_DIVES``
-are tried after them, each with stage III's planned slack cable (``planning/slack.py``): the
-quad closes in behind the load and crosses lower still, and the balancing climb gives that to
-the load's edge.
+Design notes: docs/method.md#the-verdict-before-stage-ii-and-the-rehearsal.
 """
 
 import dataclasses

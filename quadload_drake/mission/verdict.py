@@ -1,29 +1,20 @@
 """The verdict before stage II: go, or refuse with the binding constraint, on what the lab knows.
 
-Every check reads the lab's world (its window, cable, vehicle and mission) and the identified
-LOES, never the simulated truth:
+Every check reads the lab's world and the identified LOES, never the simulated truth:
 
-    cable      the lab's cable length against the identified pendulum (``beliefs.py``);
-    mass       the weighed quad and load against the mass the identification flight's hover
-               lifted (``beliefs.py``; when its log's hover is known);
-    fit        the gap against the thinnest body's height (the quad's min(body_height, 2·arm),
-               its least vertical extent at any roll; the load's 2·radius) plus the required
-               clearance above and below it: geometry alone, judged before any planning;
-    tilt       the plan's largest |ÿ_r| against g·tan φ_max, the onboard loop's roll limit;
-    thrust     the thrust the plan asks for, m·√(ÿ_r² + g²) with m the weighed quad and load,
-               against THRUST_SHARE of the rotors' 4·f_max (the rest is the attitude loop's);
-    ground     the load's lowest point in the rehearsal, above GROUND_CLEARANCE_M;
-    clearance  the least clearance to the wall in the rehearsal (``rehearsal.py``: the flight
-               flown first on the lab's own model of its vehicle) against the pass margin plus
-               ``mission.clearance_allowance_m``;
-    room       the stop after the wall (stage IV): it must fit within ``mission.stop_room_m`` of
-               the wall's far face, braking at a share of the tilt-limited acceleration
-               (``planning.terminal.stop_spec``).
+    cable, mass  the lab's beliefs against its identification (``beliefs.py``);
+    fit          the gap against the thinnest body's height plus the required clearance;
+    tilt         the plan's largest |ÿ_r| against g·tan φ_max;
+    thrust       m·√(ÿ_r² + g²) against THRUST_SHARE of the rotors' 4·f_max;
+    room         the stop after the wall within ``mission.stop_room_m`` (``terminal.stop_spec``);
+    ground       the rehearsal's lowest load point above GROUND_CLEARANCE_M;
+    clearance    the rehearsal's least clearance (``rehearsal.py``) against the pass margin plus
+                 ``mission.clearance_allowance_m``.
 
-The belief checks come first: a plan judged on a wrong belief is not judged. The rehearsal is
-flown only when the other checks pass (a plan beyond the vehicle is not
-rehearsed). A refused flight is not flown: the vehicle stays in hover and the outcome says why
-(``RefusedOutcome``), with exit status 3 from the verbs.
+The belief checks come first; the rehearsal is flown only when the others pass. A refused
+flight is not flown (``RefusedOutcome``; exit status 3 from the verbs).
+
+Design notes: docs/method.md#the-verdict-before-stage-ii-and-the-rehearsal.
 """
 
 import dataclasses
