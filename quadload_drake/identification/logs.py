@@ -3,28 +3,16 @@
 CSV format: a header row naming at least ``t,y_Q,z_Q,y_P,z_P`` (s, m; y forward, z up), optionally
 ``y_r`` (the position reference, m); other columns are ignored, and columns of another name can be
 mapped (``{"y_Q": "quad_y", ...}``). t must be finite and strictly increasing; a position cell may
-be empty or NaN (an occluded marker, as Vicon and Motive export it).
+be empty or NaN (an occluded marker).
 
 Every reader (this CSV, a Motive export in ``mocap.py``, a ROS bag in ``rosbag.py``) ends in
-:meth:`FlightLog.from_arrays`, one pipeline for all of them:
+:meth:`FlightLog.from_arrays`, one pipeline: (1) units made SI, an implausible unit refused;
+(2) the ends without every position cut; (3) outliers beyond what a pendulum can move in a frame,
+6 g·h²/2 plus 8 robust σ of the noise, rejected (more than 1 % refused); (4) gaps bridged per
+signal by a cubic spline up to ``max_gap_s``, a longer gap refused; (5) a jittered time grid
+resampled on t₀ + i·h. Each repair is stated in ``FlightLog.repairs``.
 
-1. **Units**: t in ``time_unit`` (s, ms, us, ns), positions in ``length_unit`` (m, mm), made SI.
-   A median step that no capture system has (outside 5 Hz–20 kHz) or positions larger than any
-   capture volume (a median beyond 100 m) is refused, naming the likely unit and its option.
-2. **Ends**: frames before the first and after the last with every position measured are cut.
-3. **Outliers**: a sample farther from the median of its 5 neighbours than a pendulum can move,
-   ``6 g·h²/2`` (a load on a cable accelerates at most T/m + g ≤ 6 g, the tension of a swing from
-   any angle being ≤ 5 mg; the quad, tilt-limited, less) plus 8 robust σ of the measurement
-   noise, is rejected: a marker swap or a ghost marker. More than 1 % of frames so rejected is
-   refused. (The median of 5 moves a smooth signal by at most its curvature times h²/2.)
-4. **Gaps**: occluded cells, dropped frames and rejected outliers are bridged per signal by a
-   cubic spline, up to ``max_gap_s`` between two measured samples (default 0.35 s: a quarter
-   period at 0.7 Hz, the chirp's top, where the spline's error is ≈ (2πfΔt)⁴/384 ≈ 1.6 % of the
-   amplitude for those few frames); a longer gap is refused, naming it.
-5. **Grid**: with every step within 1 % of the median h the times are kept as they are; with
-   jitter (or a frame dropped) the positions are resampled on t₀ + i·h by the same spline.
-
-Each repair is stated in ``FlightLog.repairs``, which the identification carries into its warnings.
+Design notes: docs/identification.md#imperfect-logs.
 """
 
 import dataclasses

@@ -1,25 +1,19 @@
-"""3-D motion capture to the plane of the swing, and the Motive (OptiTrack) CSV export read directly.
+"""3-D motion capture to the plane of the swing, and the Motive (OptiTrack) CSV export read as is.
 
-The swing plane: the quad's and the load's 3-D positions become the planar ``y, z`` of the
-project (``z`` up; ``y`` the horizontal direction of the swing), either along a named horizontal
-axis or along the principal direction of the load's horizontal motion relative to the quad (the
-direction of largest variance of y_e; its sign makes its largest component positive). K, ω_n and
-ζ do not depend on that sign: y_e and ÿ_Q change sign together.
+The swing plane: the quad's and the load's 3-D positions become the planar ``y, z`` (``z`` up,
+``y`` the horizontal direction of the swing), along a named horizontal axis or along the
+principal direction of the load's horizontal motion relative to the quad (its sign makes its
+largest component positive; K, ω_n and ζ do not depend on it: y_e and ÿ_Q change sign together).
 
-The Motive export (CSV format version 1.2x, as OptiTrack's *Data Export: CSV* page documents it,
-docs.optitrack.com/motive/data-export/data-export-csv), with *Header information* on:
+The Motive export: CSV format version 1.2x with *Header information* on (OptiTrack's *Data
+Export: CSV* page, docs.optitrack.com/motive/data-export/data-export-csv): a line of key, value
+pairs (``Format Version``, ``Length Units``, …), a blank line, the ``Type``, ``Name`` and ``ID``
+rows, a row of what each column holds (``Rotation``, ``Position``), a ``Frame,Time (Seconds),X,…``
+row, then one row per frame (an occluded marker: a blank cell). Motive is Y-up by default; lengths
+in the header's Length Units (Meters or Millimeters). A rigid body is chosen by name over a
+marker of the same name.
 
-- line 1: key, value pairs: ``Format Version,1.23,Take Name,…,Export Frame Rate,100,…,
-  Rotation Type,Quaternion,Length Units,Meters,Coordinate Space,Global``;
-- a blank line;
-- ``,Type,Rigid Body,…`` (Rigid Body, Marker, Rigid Body Marker, …), ``,Name,quad,…``,
-  ``,ID,1,…``: one cell per data column;
-- ``,,Rotation,…,Position,Position,Position,Mean Marker Error``: what each column holds;
-- ``Frame,Time (Seconds),X,Y,Z,W,X,Y,Z,``: the axis of each column;
-- data rows ``frame,time,…``; an occluded marker or untracked body is a blank cell.
-
-Motive is Y-up by default (the X and Z axes horizontal); lengths in the header's Length Units
-(Meters or Millimeters). A rigid body is chosen by name over a marker of the same name.
+The format in full: docs/identification.md#inputs.
 """
 
 import csv

@@ -1,17 +1,14 @@
 """The identifier running in the flight: the recursive DFT (Eq 14) at the mocap rate, the running
 Eq 17 estimate as an output (paper §II-C: the recursive DFT is what makes it real-time).
 
-It samples its input at ``offset + n/rate_hz``; sample n enters a (2M+1)-sample window, whose
-centre gives ÿ_Q (the batch differentiator's weights) and y_e, and that pair updates the spectra
-by one Eq 14 step. The DFT therefore holds the samples M..N−1−M of the ``n_samples`` received, the
-same as :func:`~quadload_drake.identification.estimator.identify` on a log of those samples, and
-after the last one its estimate is the batch estimate. Fed by a ``ZeroOrderHold`` of the same
-period, an ``offset`` in (0, period) makes it read each sample after it is held (at the same
-instant it would read the previous one: simultaneous discrete updates).
-
-Before the end the running estimate is Eq 17 on the partial spectra: their phase origin follows
-the newest sample, so the transient term models the current end and assumes the log started at
-rest (the identification flight starts in hover).
+Sample n, taken at ``offset + n/rate_hz``, enters a (2M+1)-sample window whose centre gives ÿ_Q
+(the batch differentiator's weights) and y_e, and that pair updates the spectra by one Eq 14
+step; after the last sample the estimate is the batch estimate
+(:func:`~quadload_drake.identification.estimator.identify` on the same samples). Before the end
+the running estimate is Eq 17 on the partial spectra, whose transient term models the current end
+and assumes the log started at rest (the identification flight starts in hover). Fed by a
+``ZeroOrderHold`` of the same period, an ``offset`` in (0, period) reads each sample after it
+is held.
 """
 
 import numpy as np
