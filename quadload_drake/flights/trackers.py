@@ -1,17 +1,15 @@
 """The trackers of stage II and the stop's gains: what the window flight's mode switcher flies with.
 
-Trackers (stage II's outer loop; the same Eq 18 PD in stages I and III):
     paper        the PD of Eq 18–20 as the paper flew it;
-    feedforward  the PD, with the cable's pull cancelled in the thrust (``PositionPD``);
-    tvlqr        feed-forward, and feedback on the swing itself: a finite-horizon LQR about the
-                 plan on the identified LOES (Drake ``FiniteHorizonLinearQuadraticRegulator``),
-                 ÿ_des = ÿ_plan − K(τ)(x̂ − x_plan), x = (y_Q, ẏ_Q, y_e, ẏ_e);
-    replan       the cable's pull cancelled, and at every command tick the swing-up re-solved
-                 from the current estimate to the same x_F at the same t_F (a shrinking horizon,
-                 ``planning.replan.SwingReplanner``: the Eq 7 pendulum on the identified LOES,
-                 with the onboard loop's lag), the estimate first predicted forward over the
-                 lab's nominal capture latency and link delay with the commands in flight.
-Every tracker's numbers are the lab's: its gains, its delays, its identified LOES.
+    feedforward  the PD with the cable's pull cancelled in the thrust (``PositionPD``);
+    tvlqr        feed-forward and ÿ_des = ÿ_plan − K(τ)(x̂ − x_plan) on the LOES state (Drake's
+                 ``FiniteHorizonLinearQuadraticRegulator`` about the plan on the identified LOES);
+    replan       feed-forward and, at every command tick, the swing-up re-solved from the
+                 estimate (predicted over the nominal latency and link delay) to the same x_F at
+                 the same t_F (``planning.replan.SwingReplanner``).
+
+Every tracker's numbers are the lab's: its gains, its delays, its identified LOES. Design notes:
+docs/method.md#trackers.
 """
 
 import dataclasses

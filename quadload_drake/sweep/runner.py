@@ -36,9 +36,9 @@ __all__ = ["PERTURBATIONS", "MEASUREMENT_ERRORS", "perturbed_scenario", "run_tri
 # base value, absolute ones replace it. Delays are drawn continuous; the flight rounds them to
 # its 5 ms tick (systems/motion_capture.py DELAY_TICK).
 PERTURBATIONS = {
-    "cable.length": ("relative", 0.95, 1.05),            # ±5 % (issue 5)
+    "cable.length": ("relative", 0.95, 1.05),            # ±5 %
     "load.mass": ("relative", 0.70, 1.30),               # ±30 %
-    "load.drag_coefficient": ("relative", 0.50, 1.50),   # ±50 %: the independent study's main cause
+    "load.drag_coefficient": ("relative", 0.50, 1.50),   # ±50 %
     "motion_capture.noise_std": ("absolute", 0.0005, 0.002),  # m: 0.5–2 mm marker noise
     "motion_capture.latency_s": ("absolute", 0.0, 0.020),     # s: 0–2 mocap frames
     "command_link.delay_s": ("absolute", 0.0, 0.040),         # s: 0–2 command periods
