@@ -2,18 +2,16 @@
 
 :class:`DesktopController` is the lab's half of the window flight's diagram, built by the same
 function as the one-diagram flight (``window_flight.add_window_desktop``): the state estimator,
-the mode switcher with its tracker (``replan`` by default) and its stop, and the outer PD of
-Eq 18–20. Its diagram has the input ``frame`` (y_Q, z_Q, y_P, z_P) and the outputs ``command``
-(F_des, φ_des: what the link carries), ``stage`` and ``abort``; ``step(t, frame)`` feeds one
-capture frame and returns the command to send for it.
+the mode switcher with its tracker and stop, and the outer PD of Eq 18–20. Its diagram has the
+input ``frame`` (y_Q, z_Q, y_P, z_P in m) and the outputs ``command`` (F_des in N, φ_des in rad:
+what the link carries), ``stage`` and ``abort``; ``step(t, frame)`` feeds one capture frame and
+returns the command to send for it.
 
-:func:`fly_split` flies a mission with the truth's vehicle (plant, onboard loop, markers with
-noise, sampling and latency, link, and the referee) as one diagram and the controller as the
-other, exchanging only frames and commands through ``step()``: the vehicle stops wherever the
-controller's simulator stopped (its own periodic events, whatever their periods and offsets),
-a frame is read before the vehicle's updates pending at its instant, and a command acts on the
-vehicle from the instant the controller's outer PD produced it (``systems.command_hold``: the
-vehicle's updates at that instant still read the command before it).
+:func:`fly_split` flies a mission with the truth's vehicle as one diagram and the controller as
+the other, exchanging only frames and commands through ``step()``, with the same update order
+as the one-diagram flight (``systems.command_hold``).
+
+How a lab runs it: docs/desktop.md.
 """
 
 import collections

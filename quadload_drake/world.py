@@ -3,14 +3,15 @@
 Every number of the default world (``World()``, named ``hummingbird``) is documented where it is
 defined, with its source or reasoning. A world file is YAML that overrides any part of it; an
 unknown key, a wrong type or an unphysical value is an :class:`InputError` naming the field.
-Units are SI throughout (m, kg, s, N, rad). Sign convention: see ``systems/plant.py``.
-Worlds are frozen: a changed world is a new one (``replace_field``, ``dataclasses.replace``).
+Units are SI (m, kg, s, N, rad); the sign convention is ``systems/plant.py``'s. Worlds are
+frozen: a changed world is a new one (``replace_field``, ``dataclasses.replace``).
 
-A world file describes the **truth**: what is simulated. Its optional ``lab:`` mapping, with the
-same keys as a world (any subset), holds what the lab **believes** where that differs (a
-tape-measured cable, a weighed load, a datasheet delay); keys it leaves out are believed as they
-are. A :class:`Scenario` carries the two: the plant, the sensors and the link read ``truth``;
-everything on the desktop side (planner, trackers, estimator, verdict) reads ``lab`` only.
+A world file describes the **truth**, what is simulated; its optional ``lab:`` mapping (the same
+keys, any subset) holds what the lab **believes** where that differs. A :class:`Scenario` carries
+the two: the plant, the sensors and the link read ``truth``; the desktop side (planner,
+trackers, estimator, verdict) reads ``lab`` only.
+
+Design notes: docs/world.md.
 """
 
 import dataclasses
@@ -185,9 +186,9 @@ class Mission:
 @dataclasses.dataclass(frozen=True)
 class Simulation:
     """Integrator settings (Drake's SimulatorConfig)."""
-    integrator: str = "runge_kutta2"  # fixed 5 ms explicit midpoint: within 0.1 mm of a 1e-8-accurate
-                                      # RK3 over the 25 s chirp flight (measured), 30 % faster;
-                                      # witness functions still isolate the cable events.
+    integrator: str = "runge_kutta2"  # fixed 5 ms explicit midpoint (its error: docs/results/
+                                      # 2026-12-20-docstrings.md); witness functions still
+                                      # isolate the cable events.
     accuracy: float = 1e-4          # relative: error control (RK3) and witness isolation tolerance.
     max_step: float = 0.005         # s: the onboard loop period; steps never span two updates.
 

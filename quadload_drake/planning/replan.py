@@ -316,7 +316,7 @@ class SwingReplanner:
         eye = np.eye(5)
         Psi[0, 0] = eye
         for j in range(n):
-            Psi[j + 1, :j + 1] = Phi[j] @ Psi[j, :j + 1]   # (matmul: ~9x einsum here)
+            Psi[j + 1, :j + 1] = Phi[j] @ Psi[j, :j + 1]   # (matmul, not einsum)
             Psi[j + 1, j + 1] = eye
             Fd[j + 1, :j + 1] = Fd[j, :j + 1] @ Phi[j].T + d[j]
             G[j + 1, :, :j] = Phi[j] @ G[j, :, :j]
