@@ -4,6 +4,8 @@ Each verb lives in its own module with ``add_arguments(parser)`` and ``run(args)
 Bad input is one line on stderr and exit status 2; nothing is written then. Exit status, the
 same for every verb: 0 ok/passed, 1 flown and failed, 2 bad input, 3 refused before take-off
 (``quadload_drake.mission.verdict``), 130 interrupted; an internal error (a bug) is 70, never 1.
+
+See docs/conventions.md#exit-status.
 """
 
 import argparse

@@ -186,9 +186,9 @@ class Mission:
 @dataclasses.dataclass(frozen=True)
 class Simulation:
     """Integrator settings (Drake's SimulatorConfig)."""
-    integrator: str = "runge_kutta2"  # fixed 5 ms explicit midpoint (its error: docs/results/
-                                      # 2026-12-20-docstrings.md); witness functions still
-                                      # isolate the cable events.
+    integrator: str = "runge_kutta2"  # fixed 5 ms explicit midpoint; witness functions still
+                                      # isolate the cable events (its error against RK3:
+                                      # docs/results/2026-12-20-docstrings.md).
     accuracy: float = 1e-4          # relative: error control (RK3) and witness isolation tolerance.
     max_step: float = 0.005         # s: the onboard loop period; steps never span two updates.
 

@@ -1,4 +1,7 @@
-"""The one error type users see: bad input, reported as one line with exit status 2."""
+"""The one error type users see: bad input, reported as one line with exit status 2.
+
+See docs/conventions.md#exit-status.
+"""
 
 __all__ = ["InputError", "Infeasible", "Refusal", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_REFUSED",
            "EXIT_INTERRUPTED", "EXIT_INTERNAL", "EXIT_STATUS", "read_problem"]

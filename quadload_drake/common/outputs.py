@@ -7,6 +7,8 @@ output that is one of the run's inputs or another of its outputs, ``check_apart`
 several together with ``write_all`` (every one or none). ``-`` as a path is stdout: while a verb
 runs with ``--json -`` (``json_to_stdout``) that JSON alone goes to stdout, after the files are
 written, and the verb's human lines go to stderr.
+
+See docs/conventions.md#outputs.
 """
 
 import contextlib

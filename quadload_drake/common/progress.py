@@ -1,6 +1,9 @@
 """Progress on long work, for a person watching: a bar over a sweep's trials, stage lines of a
 mission. Both go to stderr, and only when it is a terminal and ``--quiet`` was not given, so
-logs, pipes and tests see the results on stdout and nothing else."""
+logs, pipes and tests see the results on stdout and nothing else.
+
+See docs/sweeps.md#progress-on-a-terminal.
+"""
 
 import sys
 

@@ -9,6 +9,8 @@ its input fixed, stepped by a Simulator with the flight's integrator (what a wit
 isolation would have flown). The start of a step is the previous entry, after the cable's jerk
 where the slack cable reached its length there (``PlanarQuadrotorLoad.cable_jerk``, the only
 jump of the state).
+
+Design notes: docs/method.md#clearance.
 """
 
 import numpy as np

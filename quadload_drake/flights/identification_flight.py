@@ -1,5 +1,8 @@
 """The identification flight (paper §IV-A, Fig 3): hover → the chirp of Eq 23 → hover, with the
-online identifier (the recursive DFT of Eq 14) fed by the motion capture."""
+online identifier (the recursive DFT of Eq 14) fed by the motion capture.
+
+Design notes: docs/identification.md.
+"""
 
 import dataclasses
 

@@ -9,6 +9,8 @@ builder (``identification_flight.py``, ``window_flight.py``) adds the vehicle to
 Builders take a :class:`~quadload_drake.world.Scenario` (or a world the lab knows exactly): the
 plant, the onboard loop, the markers' noise and latency and the link are built from its
 ``truth``; the estimator, the outer PD and everything else on the desktop from its ``lab``.
+
+Design notes: docs/method.md#the-simulated-vehicle.
 """
 
 import dataclasses

@@ -1,5 +1,7 @@
 """The window pass (paper §IV-B/C): the three-stage flight on the hybrid plant, with the tracker
 of stage II (``trackers.py``), the mode switcher and a referee of its clearance.
+
+Design notes: docs/method.md#stages-iiv.
 """
 
 import dataclasses

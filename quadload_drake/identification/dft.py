@@ -3,6 +3,8 @@
 The band is the bins k = 1..m with Δf = Fs/N and m = ⌊f_max/Δf⌋ (Eq 15). The regression of
 Eq 11–12 is in continuous time, so bin k stands for the angular frequency ω_k = 2πk·Fs/N in rad/s
 (the paper's Δω = Δf·2π/Fs is the same bin in rad per sample).
+
+See docs/identification.md#the-estimate.
 """
 
 import numpy as np

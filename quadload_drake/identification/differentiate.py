@@ -5,6 +5,8 @@ the second derivative with a gain error ≈ c·(ωMh)⁴; M is the widest window
 f_max is ≤ 0.1 %, so the band of Eq 15 sees ÿ_Q undistorted while the noise above it is smoothed.
 Only the samples whose window fits in the log are used ("valid" edges): M samples are dropped at
 each end, by the batch estimator and by the online identifier alike, so both see the same samples.
+
+See docs/identification.md#the-estimate.
 """
 
 import functools

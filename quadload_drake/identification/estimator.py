@@ -4,16 +4,12 @@ At each bin ω_k of the band (Eq 15), with Ỹ the DFT of y_e and Ũ that of ÿ_
 
     (jω)²Ỹ = −2ζω_n·(jω)Ỹ − ω_n²·Ỹ [+ b1·(jω)Ũ] + K·Ũ [+ T(jω)]            (Eq 11–12)
 
-The paper's estimator ("paper") has no T: it holds only for a log that starts and ends at rest.
-The default ("transient") estimates T with the parameters (Pintelon & Schoukens, *System
-Identification: A Frequency Domain Approach*, the transient term). Integrating by parts over a
-record [a, a+T₀] where e^{−jωT₀} = 1, ∫ẋ e^{−jω(t−a)}dt = jω∫x e^{−jω(t−a)}dt + x(a+T₀) − x(a), so
+The paper's estimator ("paper") has no T and holds only for a log that starts and ends at rest.
+The default ("transient") estimates with the parameters the transient term of a finite record
+(Pintelon & Schoukens), T(jω) = Fs·(c₀ + c₁·jω) with real c₀, c₁, its columns
+e^{jω_k h/2}·(1, jω_k).
 
-    T(jω) = Fs·(c₀ + c₁·jω),  c₁ = −Δy_e,  c₀ = b1·Δu − Δẏ_e − 2ζω_n·Δy_e     (Δ = end − start)
-
-a first-degree polynomial with real coefficients. The DFT sum over i = 0..N−1 is the midpoint rule
-of that integral over [−h/2, T₀−h/2], so its phase origin lies half a sample before the record:
-the transient columns are e^{jω_k h/2}·(1, jω_k), exact to O((ω_k h)²).
+The derivation: docs/identification.md#the-estimate.
 """
 
 import dataclasses

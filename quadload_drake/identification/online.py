@@ -9,6 +9,8 @@ the running estimate is Eq 17 on the partial spectra, whose transient term model
 and assumes the log started at rest (the identification flight starts in hover). Fed by a
 ``ZeroOrderHold`` of the same period, an ``offset`` in (0, period) reads each sample after it
 is held.
+
+See docs/identification.md#the-estimate.
 """
 
 import numpy as np

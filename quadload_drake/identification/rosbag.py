@@ -7,6 +7,8 @@ or ``nav_msgs/Odometry``; only the position is used. The two streams are aligned
 stamps (a quad frame without a load frame within a quarter step is an occlusion, bridged or
 refused by the log pipeline); t is the quad's stamp less its first. ROS is z-up and in metres
 (REP 103); the swing plane is chosen as in ``mocap.swing_plane``.
+
+See docs/identification.md#inputs.
 """
 
 import os

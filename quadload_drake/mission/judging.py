@@ -1,4 +1,7 @@
-"""The referee (paper §IV): a flown window pass judged on the truth, and the pass flown."""
+"""The referee (paper §IV): a flown window pass judged on the truth, and the pass flown.
+
+Design notes: docs/method.md#a-pass.
+"""
 
 import dataclasses
 import typing

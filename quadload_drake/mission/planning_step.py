@@ -3,6 +3,8 @@
 Everything the desktop side knows comes from the identification log (the LOES) and the lab's
 beliefs (``scenario.lab``: the measured geometry, the weighed masses, the datasheet delays); the
 simulated truth (``scenario.truth``) is flown and judged, never read by the planner.
+
+Design notes: docs/planning.md#x_f-from-the-window.
 """
 
 import dataclasses

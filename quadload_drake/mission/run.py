@@ -1,4 +1,7 @@
-"""The mission end to end (paper §IV): identification flight → identify → plan → window pass."""
+"""The mission end to end (paper §IV): identification flight → identify → plan → window pass.
+
+Design notes: docs/method.md#the-mission.
+"""
 
 import dataclasses
 import time

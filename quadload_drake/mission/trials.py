@@ -1,5 +1,8 @@
 """A Monte Carlo trial (``trial(scenario, seed)``): a pure function of its arguments returning a
-small typed record, so that a process pool or a distributed executor can run many."""
+small typed record, so that a process pool or a distributed executor can run many.
+
+Design notes: docs/sweeps.md#a-trial.
+"""
 
 import dataclasses
 import math

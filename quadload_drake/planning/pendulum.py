@@ -10,6 +10,8 @@ difference between the two is the large-swing nonlinearity alone. By default L =
 
 The one home of Eq 7: ``swing_acceleration`` (θ̈, the planner's and the slack phase's) and
 ``load_acceleration_for`` (the same pendulum in y_e, the re-solve's), each with its Jacobian.
+
+Design notes: docs/planning.md#how-a-plan-is-made.
 """
 
 import math

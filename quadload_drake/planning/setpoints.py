@@ -1,5 +1,8 @@
 """A plan given as the 50 Hz setpoint stream ``t,y_r,yd_r,ydd_r,y_e_pred`` (what ``plan --csv``
-writes and a lab streams to its controller), usable wherever a planned swing is flown."""
+writes and a lab streams to its controller), usable wherever a planned swing is flown.
+
+Design notes: docs/lab.md#setpoint-files.
+"""
 
 import dataclasses
 from typing import Protocol

@@ -4,6 +4,8 @@ A spec is a ``SwingSpec`` dataclass; ``SwingSpec()`` is the paper's (0 m, 5 s) c
 ``paper_cases()`` gives all nine (y_0, t_F) cases of Fig 7. A spec file is YAML with an optional
 ``loes:`` section (K, wn, zeta, b1 of Eq 8) and an optional ``swing:`` section overriding any
 field of ``SwingSpec``; unknown keys are an :class:`InputError` naming them.
+
+Design notes: docs/planning.md#the-swing-the-plan-may-ask-for.
 """
 
 import dataclasses

@@ -1,5 +1,8 @@
 """A planned swing-up (``SwingPlan``): its Drake trajectories, its cost and its checks, read as a
-:class:`~quadload_drake.planning.setpoints.Plan` (set-points, predicted y_e, LOES state)."""
+:class:`~quadload_drake.planning.setpoints.Plan` (set-points, predicted y_e, LOES state).
+
+Design notes: docs/planning.md#how-a-plan-is-made.
+"""
 
 import dataclasses
 import functools

@@ -5,6 +5,8 @@ first-order-hold cost); on the LOES every collocation constraint is the exact li
 is (a QP), on Eq 7 the defects are linearised about the iterate (sequential convex programming),
 or Drake's generic constraints are kept for an NLP solver. Bounds between knots are "cuts" on
 Drake's cubic Hermite interpolant (see ``collocation.py``).
+
+Design notes: docs/planning.md#how-a-plan-is-made.
 """
 
 import dataclasses

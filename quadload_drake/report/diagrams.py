@@ -2,6 +2,8 @@
 
 ``graphs`` gives the text, made independent of the process (``normalized``); ``graph_files``
 the .dot files and, where graphviz's ``dot`` is installed, the .svg drawings.
+
+See docs/method.md#the-flight-diagram.
 """
 
 import re

@@ -4,6 +4,8 @@ Both are :class:`concurrent.futures.Executor`\\ s, so :func:`quadload_drake.swee
 the trials and takes the records as they complete, whichever runs them. Dask is the optional
 ``[cluster]`` extra: ``"local"`` starts a :class:`distributed.LocalCluster` of worker processes
 with one thread each; any other address is a running scheduler (``tcp://host:8786``).
+
+See docs/sweeps.md#on-a-cluster.
 """
 
 import concurrent.futures

@@ -8,6 +8,8 @@ record being written when the sweep was killed) is cut off, so that trial runs a
 ``parts.json`` lists each run of the sweep (the first, each resume): its executor, jobs, trials
 run and wall time, rewritten as each record lands (a killed part counts until its last record).
 The report (``quadload_drake.sweep.report``) is written last.
+
+See docs/sweeps.md#streaming-and-resuming.
 """
 
 import dataclasses

@@ -4,6 +4,8 @@ The pictures: the pass rate against the total delay, the least clearance per tra
 least clearance against the draw it follows most closely (matplotlib's object API, no pyplot
 state). The files: ``summary.json`` (the result without its records, which are in
 ``records.jsonl``), ``sweep.md`` (the table, the figures inline) and the figures' PNGs.
+
+See docs/sweeps.md.
 """
 
 import io

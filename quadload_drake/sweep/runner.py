@@ -10,6 +10,8 @@ can run the trials (a process pool or Dask: :mod:`quadload_drake.sweep.executors
 ``MPIPoolExecutor`` would do too) and a stopped sweep can be resumed from the records it kept;
 :func:`summarise` turns the records into pass rates, clearance quantiles and failure causes per
 tracker.
+
+See docs/sweeps.md#a-trial.
 """
 
 import concurrent.futures

@@ -6,6 +6,8 @@ thrust and roll torque the rotors actually deliver. At each period h:
     rotors (+ layout): f_1,2 = F/4 ± τ/(2 l), f_3,4 = F/4, each clipped to [0, f_max]
     (F, τ) ← a (F, τ) + (1 − a)(Σf, l (f_1 − f_2)),  a = exp(−h/τ_m)   (first-order motor lag)
 The output is the lagged (F, τ), held between updates (no direct feed-through).
+
+Design notes: docs/method.md#the-flight-diagram.
 """
 
 import math

@@ -5,6 +5,8 @@ an update at the PD's own instant still reads the command before it (Drake compu
 update of an instant from the state before them). Here the command arrives from the other
 diagram: the hold outputs the command in force, and the next one only after its instant
 ``since``, so that the vehicle's updates at that instant read the one before, as in one diagram.
+
+Design notes: docs/desktop.md.
 """
 
 import numpy as np

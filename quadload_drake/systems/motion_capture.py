@@ -5,6 +5,8 @@ through the context), are sampled at the capture rate (``ZeroOrderHold``) and ar
 capture latency (``DiscreteTimeDelay``). The desktop estimates positions and velocities with a
 steady-state Kalman filter of a constant-velocity model per channel (a discrete ``LinearSystem``):
 the controller sees only what the cameras see, velocities included (paper §IV).
+
+Design notes: docs/method.md#the-flight-diagram.
 """
 
 import numpy as np

@@ -22,6 +22,8 @@ a0 = D_P/m − (F·b − c(q̇ − w))/M (gravity cancels in the relative accele
     r̈   = a0·e_r − T/μ + r θ̇²,   r θ̈ = a0·e_θ − 2 ṙ θ̇
 This is the full coupled version of paper Eq 4–7 (the load's pull acts on the quad), with the
 drag the paper says a first-principles model lacks. Wind w(t) is the world's gust along +y.
+
+Design notes: docs/method.md#the-flight-diagram.
 """
 
 import math

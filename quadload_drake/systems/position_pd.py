@@ -14,6 +14,8 @@ Two extensions, both off by default (then the law is exactly Eq 18–20):
 - ``cable_feedforward``: the thrust also cancels the cable's pull, estimated from the measured
   load: T̂ = m_P (g cos θ + L θ̇²) along the cable, so F·b = M(a_des + g e_z) − T̂ e_r with the
   quad's own mass M, and (F, φ) follow from that vector exactly instead of Eq 20's small angle.
+
+Design notes: docs/method.md#the-flight-diagram.
 """
 
 import math
