@@ -155,9 +155,8 @@ class Mission:
     terminal: str = "window"        # "paper": x_F = (1.2, 2.0, 0.6, 0); "window": chosen from the gap.
     tracker: str = "replan"         # "paper" (Eq 18–20), "feedforward" (+ cable pull), "tvlqr"
                                     # (+ swing feedback), "replan" (re-solved each tick). The
-                                    # default by the sweeps: replan and tvlqr 200/200 in the stated
-                                    # ranges; at 40–80 ms of link delay unknown to the lab replan
-                                    # 57/60 and tvlqr 40/60 (docs/results/2026-12-15-robustness.md).
+                                    # default, chosen by the sweeps:
+                                    # docs/results/2026-12-15-robustness.md.
     abort_tracking_m: float = 0.3   # m: stage II aborts when |y_Q − y_r| exceeds this …
     abort_terminal_m: float = 0.12  # m: … or the predicted y_e(t_F) misses the plan by this …
     abort_commit_s: float = 1.0     # s: … checked up to this long before t_F (then committed).
