@@ -3,11 +3,14 @@
     stage 1  hover at the start point y_0 and the cruise altitude, until t_start;
     stage 2  track the plan, (y_r, ẏ_r, ÿ_r) = plan(t − t_start), with the tracker's feedback
              gains on the LOES state (y_Q, ẏ_Q, y_e, ẏ_e);
-    stage 3  follow the load: its measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), the damping
-             dropped once the load swings back; the altitude reference lowered by ``dive``; with
-             ``slack``, begun one actuation latency before t_F by the planned slack phase;
+    stage 3  follow the load until quad and load are ``pass_margin_m`` past the wall's far face:
+             its measured (y_P, ẏ_P) become the quad's (y_r, ẏ_r), the damping dropped once the
+             load swings back; the altitude reference lowered by ``dive``; with ``slack``, begun
+             one actuation latency before t_F by the planned slack phase;
     stage 4  the stop beyond the wall (``planning.terminal.plan_stop``), then hover;
-    stage 0  abort (the tracking error, the predicted y_e(t_F), or no re-solve to x_F): hover.
+    stage 0  abort: the tracking error beyond ``abort_tracking_m`` (not for a re-solving tracker),
+             the LOES's y_e(t_F) off the plan by ``abort_terminal_m`` (until ``abort_commit_s``
+             before t_F), or no re-solve to x_F; hover before the wall.
 
 The prediction is the LOES (Eq 9) closed by the tracker's feedback: e = x̂ − x_plan obeys
 ė = (A − B K(τ)) e, so y_e(t_F) − y_eF = r(τ)·e(τ) with the adjoint row dr/dτ = −r (A − BK),
