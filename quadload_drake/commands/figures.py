@@ -15,8 +15,9 @@ def _fig7(scenario):
 
 
 def _fig8(scenario):
-    """Fig 8 of the world's mission (identify → plan → fly with its default tracker, ~10 s). A
-    refused pass has no Fig 8: InputError."""
+    """Fig 8 of the world's mission (identify → plan → fly with its default tracker). A refused
+    pass has no Fig 8: InputError.
+    """
     result = run_mission(scenario)
     if not result.flights:
         raise InputError(f"no Fig 8: the pass was refused before take-off ({result.mission_plan.refusal})")
