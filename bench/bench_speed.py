@@ -74,8 +74,8 @@ def _flight_facts(record, outcome):
             "least_t": record.clearance["min_clearance_time_s"],
             "by_edge": record.clearance["min_clearance_by_edge_m"],
             "contacts": [[c["t"], c["body"], c["edge"]] for c in record.clearance["contacts"]],
-            "passed": outcome["passed"], "aborted": outcome["aborted"], "cause": outcome["cause"],
-            "cable_events": [e["to"] for e in outcome["cable_events"]]}
+            "passed": outcome.passed, "aborted": outcome.aborted, "cause": outcome.cause,
+            "cable_events": [e.to for e in outcome.cable_events]}
 
 
 def _check_worker():
