@@ -15,7 +15,8 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from quadload_drake.systems.clearance import ClearanceMonitor, clearances
+from quadload_drake.clearance_geometry import clearances
+from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.plant import PlanarQuadrotorLoad, hover_state
 from quadload_drake.world import World
 from timing import median_seconds  # bench/timing.py

@@ -15,11 +15,11 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Rectangle
 
+from quadload_drake.clearance_geometry import BODIES, body_geometry, wall_faces, wall_rectangles
 from quadload_drake.identification import differentiate
 from quadload_drake.loes import PAPER_LOES
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import paper_cases
-from quadload_drake.systems.clearance import BODIES, body_geometry, wall_faces, wall_rectangles
 from quadload_drake.systems.mode_switcher import Stage
 from quadload_drake.systems.plant import PlantState, load_position, swing_offset
 
@@ -184,9 +184,9 @@ def _nearest_on_segments(points, closed, target):
 
 def _draw_bodies(ax, world, x, alpha, colour="k"):
     shapes = body_geometry(world, x)
-    ax.add_patch(Polygon(shapes["quad"], closed=True, fc="tab:blue", ec=colour, alpha=alpha, lw=0.8))
-    ax.plot(*shapes["cable"].T, color=colour, alpha=alpha, lw=0.8)
-    ax.add_patch(Circle(shapes["load"]["centre"], shapes["load"]["radius"], fc="tab:green", ec=colour,
+    ax.add_patch(Polygon(shapes.quad, closed=True, fc="tab:blue", ec=colour, alpha=alpha, lw=0.8))
+    ax.plot(*shapes.cable.T, color=colour, alpha=alpha, lw=0.8)
+    ax.add_patch(Circle(shapes.load.centre, shapes.load.radius, fc="tab:green", ec=colour,
                         alpha=alpha, lw=0.8))
     return shapes
 
@@ -194,10 +194,10 @@ def _draw_bodies(ax, world, x, alpha, colour="k"):
 def _body_point(shapes, body, wall_point):
     """The point of ``body`` nearest the wall point (for drawing the clearance)."""
     if body == "load":
-        c, r = shapes["load"]["centre"], shapes["load"]["radius"]
+        c, r = shapes.load
         d = wall_point - c
         return c + r * d / max(np.linalg.norm(d), 1e-12)
-    return _nearest_on_segments(shapes[body], body == "quad", wall_point)
+    return _nearest_on_segments(getattr(shapes, body), body == "quad", wall_point)
 
 
 def _crossing(world, x, load):

@@ -16,7 +16,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import TriggerType
 from pydrake.systems.primitives import LogVectorOutput
 
-from quadload_drake.systems.clearance import flown_clearance
+from quadload_drake.clearance_geometry import flown_clearance
 from quadload_drake.systems.plant import SLACK
 from quadload_drake.vehicle import configure
 
@@ -81,7 +81,7 @@ class FlownTrajectory:
 class FlownReferee:
     """The referee of a flight's clearance after it: the plant's per-step logs in the
     ``builder``'s diagram (``add_step_log``), judged on the ``world``'s wall by
-    ``systems.clearance.flown_clearance``."""
+    ``clearance_geometry.flown_clearance``."""
 
     def __init__(self, builder, world, plant, thrust_port):
         self.world, self.plant = world, plant

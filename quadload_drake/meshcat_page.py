@@ -5,7 +5,7 @@ The motion is planar, in the y–z plane at x = 0 (see ``systems/plant.py``): th
 centre to the load's (straight also when slack, as the clearance monitor takes it, and scaled to
 the cable's current length r), the load a sphere (drawn at least LOAD_MARKER_RADIUS, so that it shows at the camera's
 distance; its true size is the clearance's), and the wall two boxes with the gap between
-them (``systems/clearance.wall_rectangles``, cut at the ground). The quad's path is drawn blue and
+them (``clearance_geometry.wall_rectangles``, cut at the ground). The quad's path is drawn blue and
 the load's green, as in Fig 9. Every capture sample of the :class:`FlightRecord` (100 Hz) is one
 animation frame; the page replays it offline (Drake's ``Meshcat.StaticHtml()``). The camera
 frames the flight's extent.
@@ -16,7 +16,7 @@ from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
 from quadload_drake.planning.solvers import drake_notes_muted
-from quadload_drake.systems.clearance import wall_rectangles
+from quadload_drake.clearance_geometry import wall_rectangles
 from quadload_drake.systems.plant import load_position
 
 __all__ = ["ROOT", "replay_html"]

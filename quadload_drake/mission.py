@@ -16,6 +16,7 @@ import typing
 import numpy as np
 
 from quadload_drake.beliefs import Evidence, belief_checks, evidence_of
+from quadload_drake.clearance_geometry import wall_faces
 from quadload_drake.errors import InputError, Refusal
 from quadload_drake.identification_flight import fly_identification
 from quadload_drake.identification import LoesEstimate, identify
@@ -23,7 +24,6 @@ from quadload_drake.planning.collocation import cost_bound, plan_swing
 from quadload_drake.planning.setpoints import Plan
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
-from quadload_drake.systems.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import Abort, Stage
 from quadload_drake.systems.plant import PlantState, swing_offset
 from quadload_drake.rehearsal import DIVES, SLACK_DIVES

@@ -36,7 +36,8 @@ import math
 
 import numpy as np
 
-from quadload_drake.systems.clearance import BODIES, balancing_shift
+from quadload_drake.clearance_geometry import BODIES
+from quadload_drake.passage import balancing_shift
 from quadload_drake.systems.plant import load_position
 from quadload_drake.trackers import ReplanTracker
 from quadload_drake.window_flight import event_periods, fly_window_dives

@@ -8,6 +8,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+from quadload_drake.clearance_geometry import BODIES
 from quadload_drake.diagrams import graph_files
 from quadload_drake.errors import InputError
 from quadload_drake.figures import (fig7_figure, fig8_figure, figure_png, identification_figure,
@@ -16,7 +17,6 @@ from quadload_drake.identification.logs import log_csv
 from quadload_drake.mission import outcome_line
 from quadload_drake.outputs import json_text, jsonable, write_all
 from quadload_drake.meshcat_page import replay_html
-from quadload_drake.systems.clearance import BODIES
 from quadload_drake.tables import table_csv
 from quadload_drake.world import Scenario, lab_differences
 

@@ -9,9 +9,10 @@ from hypothesis import assume, example, given, strategies as st
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
-from quadload_drake.systems.clearance import (
-    ClearanceMonitor, body_geometry, clearance_rates, clearances, wall_rectangles,
+from quadload_drake.clearance_geometry import (
+    body_geometry, clearance_rates, clearances, wall_rectangles,
 )
+from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.plant import hover_state
 from quadload_drake.world import World, replace_field
 
@@ -49,7 +50,7 @@ def test_tilted_quad_under_the_upper_face_clears_by_its_highest_corner():
 
 def test_cable_through_the_gap_clears_the_lower_corner_by_its_perpendicular_distance():
     x = state(2.3, 1.5, theta=-0.5)
-    q, p = np.array([2.3, 1.5]), body_geometry(WORLD, x)["load"]["centre"]
+    q, p = np.array([2.3, 1.5]), body_geometry(WORLD, x).load.centre
     u = (p - q) / np.linalg.norm(p - q)
     to_corner = np.array([Y0, BOTTOM]) - q
     expected = abs(u[0] * to_corner[1] - u[1] * to_corner[0])
@@ -97,12 +98,11 @@ def _ellipse_boundary(q, p, angle):
 def _dense_boundaries(x, n=4000):
     g = body_geometry(WORLD, x)
     s = np.linspace(0.0, 1.0, n)[:, None]
-    quad = np.concatenate([g["quad"][k] + s * (g["quad"][(k + 1) % 4] - g["quad"][k])
-                           for k in range(4)])
+    quad = np.concatenate([g.quad[k] + s * (g.quad[(k + 1) % 4] - g.quad[k]) for k in range(4)])
     angle = 2 * np.pi * s[:, 0]
-    cable = (g["cable"][0] + s * (g["cable"][1] - g["cable"][0]) if x[4] >= L else
-             _ellipse_boundary(*g["cable"], angle))
-    load = g["load"]["centre"] + R * np.column_stack([np.cos(angle), np.sin(angle)])
+    cable = (g.cable[0] + s * (g.cable[1] - g.cable[0]) if x[4] >= L else
+             _ellipse_boundary(*g.cable, angle))
+    load = g.load.centre + R * np.column_stack([np.cos(angle), np.sin(angle)])
     return quad, cable, load
 
 
@@ -346,11 +346,19 @@ def test_the_referee_after_the_flight_is_the_witness_monitors(mission_plan, drop
         assert (cb["y"], cb["z"]) == pytest.approx((ca["y"], ca["z"]), abs=1e-6)
 
 
+def test_the_geometry_and_the_pass_rules_load_without_drake():
+    import subprocess
+    import sys
+    code = ("import sys, quadload_drake.clearance_geometry, quadload_drake.passage; "
+            "assert not [m for m in sys.modules if m.split('.')[0] == 'pydrake']")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
 def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, monkeypatch):
     """Folding only the steps ``_steps_to_fold`` picks gives the report of folding all (and
     searching between all): a flight whose load hits the wall."""
     from quadload_drake.flown import FlownTrajectory
-    from quadload_drake.systems import clearance
+    from quadload_drake import clearance_geometry
     from quadload_drake.vehicle import end_time, start_simulation
     from quadload_drake.window_flight import build_window_flight, flight_duration
     loes, chosen = mission_plan
@@ -360,11 +368,11 @@ def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, m
     simulator = start_simulation(diagram, handles, x0=hover_state(WORLD, y=y0, z=z))
     simulator.AdvanceTo(end_time(WORLD, flight_duration(WORLD, plan)))
     trajectory = FlownTrajectory(handles.plant, handles.referee.logs, simulator.get_context())
-    screened = clearance.flown_clearance(WORLD, trajectory)
+    screened = clearance_geometry.flown_clearance(WORLD, trajectory)
     n = len(trajectory.times)
-    monkeypatch.setattr(clearance, "_steps_to_fold",
+    monkeypatch.setattr(clearance_geometry, "_steps_to_fold",
                         lambda scene, states: (list(range(n)), set(range(1, n))))
-    assert clearance.flown_clearance(WORLD, trajectory) == screened
+    assert clearance_geometry.flown_clearance(WORLD, trajectory) == screened
     assert screened["collided"]
 
 

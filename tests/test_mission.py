@@ -21,7 +21,7 @@ from quadload_drake.planning.setpoints import SetpointPlan
 from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred_altitude, plan_stop,
                                              stop_spec)
 from quadload_drake.vehicle import FlightRecord
-from quadload_drake.systems.clearance import BODIES, EDGES, clearance_table
+from quadload_drake.clearance_geometry import BODIES, EDGES, clearance_table
 from quadload_drake.systems.mode_switcher import (ABORT, ABORT_TRACKING, FOLLOW, PASSED, Abort,
                                                   ModeSwitcher, Stage)
 from quadload_drake.systems.motion_capture import ESTIMATE_NAMES, Estimate

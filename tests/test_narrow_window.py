@@ -11,7 +11,7 @@ import pytest
 from quadload_drake import cli
 from quadload_drake.loes import Loes
 from quadload_drake.mission import PASS_CLEARANCE_M, evaluate_flight, plan_mission
-from quadload_drake.systems.clearance import clearances
+from quadload_drake.clearance_geometry import clearances
 from quadload_drake.systems.plant import PlantState, load_position
 from quadload_drake.planning.terminal import CLEARANCE_ENOUGH
 from quadload_drake.verdict import REHEARSAL_CUSHION_M, fit_check

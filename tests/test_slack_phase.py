@@ -13,7 +13,7 @@ from quadload_drake.planning.slack import SLACK_ACCEL_SHARE, SLACK_MARGIN_M, pla
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import swing_bound
 from quadload_drake.rehearsal import rehearse
-from quadload_drake.systems.clearance import wall_faces
+from quadload_drake.clearance_geometry import wall_faces
 from quadload_drake.systems.plant import PlantState
 from quadload_drake.trackers import actuation_latency
 from quadload_drake.window_flight import fly_window

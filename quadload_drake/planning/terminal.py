@@ -11,7 +11,7 @@ How the passage is predicted (from the identified LOES and the measured geometry
     stage-III PD would with perfect tracking, ÿ_Q = K_p(y_P − y_Q) + K_d(ẏ_P − ẏ_Q) (its
     damping term dropped once the load swings back, ẏ_P ≤ 0, as the mode switcher does; clipped
     to the tilt limit's g·tan φ_max), at constant altitude, rolled by φ = −atan(ÿ_Q/g);
-  - the clearances of the predicted bodies (``systems/clearance.py``) until quad and load are
+  - the clearances of the predicted bodies (``clearance_geometry.py``) until quad and load are
     past the wall (the stop begins); the candidate's score is the least of them at the altitude
     that equalises the gap's two edges (``_best_altitude``); of the candidates that score
     CLEARANCE_ENOUGH, the one of least
@@ -32,12 +32,12 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from quadload_drake.clearance_geometry import BODIES, EDGES, clearance_table, wall_faces
 from quadload_drake.errors import Infeasible, Refusal
+from quadload_drake.passage import balancing_shift, beyond_the_wall, past_the_wall
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.pendulum import swing_acceleration, to_loes_state
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.systems.clearance import (BODIES, EDGES, balancing_shift, beyond_the_wall,
-                                              clearance_table, past_the_wall, wall_faces)
 
 __all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "swing_bound",
            "predict_passage", "stop_spec", "plan_stop", "stop_accel", "PAPER_XF",

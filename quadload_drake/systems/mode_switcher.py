@@ -42,7 +42,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex
 from scipy.integrate import solve_ivp
 
-from quadload_drake.systems.clearance import past_the_wall
+from quadload_drake.passage import past_the_wall
 from quadload_drake.systems.motion_capture import Estimate, estimated_loes_state
 
 __all__ = ["ModeSwitcher", "terminal_sensitivity", "Stage", "Abort", "ABORT", "HOVER", "SWING",
