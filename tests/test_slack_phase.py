@@ -13,7 +13,7 @@ from quadload_drake.planning.slack import SLACK_ACCEL_SHARE, SLACK_MARGIN_M, pla
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import swing_bound
 from quadload_drake.mission.rehearsal import rehearse
-from quadload_drake.systems.clearance import wall_faces
+from quadload_drake.geometry.clearance import wall_faces
 from quadload_drake.systems.plant import PlantState
 from quadload_drake.flights.trackers import actuation_latency
 from quadload_drake.flights.window_flight import fly_window

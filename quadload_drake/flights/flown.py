@@ -18,7 +18,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import TriggerType
 from pydrake.systems.primitives import LogVectorOutput
 
-from quadload_drake.systems.clearance import flown_clearance
+from quadload_drake.geometry.clearance import flown_clearance
 from quadload_drake.systems.plant import SLACK
 from quadload_drake.flights.vehicle import configure
 
@@ -83,7 +83,7 @@ class FlownTrajectory:
 class FlownReferee:
     """The referee of a flight's clearance after it: the plant's per-step logs in the
     ``builder``'s diagram (``add_step_log``), judged on the ``world``'s wall by
-    ``systems.clearance.flown_clearance``."""
+    ``geometry.clearance.flown_clearance``."""
 
     def __init__(self, builder, world, plant, thrust_port):
         self.world, self.plant = world, plant

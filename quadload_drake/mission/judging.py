@@ -10,7 +10,7 @@ import numpy as np
 
 from quadload_drake.flights.window_flight import fly_window
 from quadload_drake.mission.verdict import PASS_CLEARANCE_M, RefusedOutcome, Verdict
-from quadload_drake.systems.clearance import wall_faces
+from quadload_drake.geometry.clearance import wall_faces
 from quadload_drake.systems.mode_switcher import Abort, Stage
 from quadload_drake.systems.plant import PlantState, swing_offset
 from quadload_drake.world import as_scenario

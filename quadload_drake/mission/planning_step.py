@@ -19,7 +19,7 @@ from quadload_drake.planning.collocation import cost_bound, plan_swing
 from quadload_drake.planning.setpoints import Plan
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude, choose_terminal, swing_bound
-from quadload_drake.systems.clearance import wall_faces
+from quadload_drake.geometry.clearance import wall_faces
 
 BEHIND_START_M = 2.0  # m: a window-chosen swing-up may back up this far behind its start point
 SPEED_BOUND = 4.0     # m/s: |ẏ_Q| and |ẏ_e| of a window-chosen swing-up (the paper's Eq 27 bound)

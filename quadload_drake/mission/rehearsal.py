@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-from quadload_drake.systems.clearance import BODIES, balancing_shift
+from quadload_drake.geometry.clearance import BODIES
+from quadload_drake.geometry.passage import balancing_shift
 from quadload_drake.systems.plant import load_position
 from quadload_drake.flights.trackers import ReplanTracker
 from quadload_drake.flights.window_flight import event_periods, fly_window_dives

@@ -18,12 +18,12 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from quadload_drake.geometry.clearance import BODIES, EDGES, clearance_table, wall_faces
 from quadload_drake.common.errors import Infeasible, Refusal
+from quadload_drake.geometry.passage import balancing_shift, beyond_the_wall, past_the_wall
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.pendulum import swing_acceleration, to_loes_state
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.systems.clearance import (BODIES, EDGES, balancing_shift, beyond_the_wall,
-                                              clearance_table, past_the_wall, wall_faces)
 
 __all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "swing_bound",
            "predict_passage", "stop_spec", "plan_stop", "stop_accel", "PAPER_XF",

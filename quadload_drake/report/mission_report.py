@@ -8,6 +8,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+from quadload_drake.geometry.clearance import BODIES
 from quadload_drake.report.diagrams import graph_files
 from quadload_drake.common.errors import InputError
 from quadload_drake.report.figures import (fig7_figure, fig8_figure, figure_png, identification_figure,
@@ -16,7 +17,6 @@ from quadload_drake.identification.logs import log_csv
 from quadload_drake.mission.judging import outcome_line
 from quadload_drake.common.outputs import json_text, jsonable, write_all
 from quadload_drake.report.meshcat_page import replay_html
-from quadload_drake.systems.clearance import BODIES
 from quadload_drake.common.tables import table_csv
 from quadload_drake.world import Scenario, lab_differences
 
