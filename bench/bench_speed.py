@@ -56,7 +56,7 @@ def _speed_worker():
     for tracker in TRACKERS:
         SwingReplanner.solve = timed_solve if tracker == "replan" else solve
         start = time.process_time()
-        fly_pass(scenario, loes, mission_plan, tracker)
+        fly_pass(scenario, loes, mission_plan, tracker=tracker)
         out[f"window {tracker}"] = time.process_time() - start
     SwingReplanner.solve = solve
     out["re-solve (median)"] = statistics.median(solves)
@@ -74,8 +74,8 @@ def _flight_facts(record, outcome):
             "least_t": record.clearance["min_clearance_time_s"],
             "by_edge": record.clearance["min_clearance_by_edge_m"],
             "contacts": [[c["t"], c["body"], c["edge"]] for c in record.clearance["contacts"]],
-            "passed": outcome["passed"], "aborted": outcome["aborted"], "cause": outcome["cause"],
-            "cable_events": [e["to"] for e in outcome["cable_events"]]}
+            "passed": outcome.passed, "aborted": outcome.aborted, "cause": outcome.cause,
+            "cable_events": [e.to for e in outcome.cable_events]}
 
 
 def _check_worker():
@@ -100,8 +100,8 @@ def _check_worker():
     z = round(chosen.z_cruise, 3)
     out["fixed"] = {}
     for tracker in TRACKERS:
-        record = fly_window(scenario, chosen.plan, loes, z, tracker, replanner=chosen.replanner,
-                            dive=chosen.dive_m, slack=chosen.slack)
+        record = fly_window(scenario, chosen.plan, loes, z_cruise=z, tracker=tracker,
+                            replanner=chosen.replanner, dive=chosen.dive_m, slack=chosen.slack)
         out["fixed"][tracker] = _flight_facts(
             record, evaluate_flight(scenario.truth, record, chosen.plan))
     return out

@@ -73,9 +73,9 @@ class DesktopController:
         self.period = 1.0 / lab.motion_capture.rate_hz
         builder = DiagramBuilder()
         self.desktop = add_window_desktop(
-            builder, lab, mission_plan.plan, loes, mission_plan.z_cruise, None, self.period,
-            self.tracker, replanner=mission_plan.replanner, dive=mission_plan.dive_m,
-            slack=mission_plan.slack)
+            builder, lab, mission_plan.plan, loes=loes, z_cruise=mission_plan.z_cruise,
+            frame_port=None, log_period=self.period, tracker=self.tracker,
+            replanner=mission_plan.replanner, dive=mission_plan.dive_m, slack=mission_plan.slack)
         if self.desktop.controller.period < self.period:
             raise ValueError("the command period is shorter than the capture period: a frame "
                              "would have more than one command")

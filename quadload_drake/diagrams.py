@@ -21,7 +21,7 @@ __all__ = ["graphs", "graph_files", "normalized"]
 def _window_flight(world):
     """The window flight's diagram, flying the paper's plan (its structure does not depend on it)."""
     plan = plan_swing(PAPER_LOES, SwingSpec(), verify=False)
-    return build_window_flight(world, plan, PAPER_LOES, as_scenario(world).lab.hover.z)
+    return build_window_flight(world, plan, PAPER_LOES, z_cruise=as_scenario(world).lab.hover.z)
 
 
 def _builders():

@@ -128,7 +128,7 @@ def _spec(world, xf, terminal):
 REHEARSED_CANDIDATES = 3  # of the search's best terminal states, this many at most are rehearsed
 
 
-def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=None,
+def plan_mission(world, loes, *, terminal=None, z_cruise=None, tracker=None, dive=None,
                  evidence=None):
     """Plan the swing-up on the identified ``loes`` (x_F from the window or the paper's) and
     judge it before stage II; ``world`` is what the lab believes (its window, its cable, its
@@ -189,7 +189,7 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
     return best
 
 
-def judge_plan(world, loes, plan, z_cruise=None, tracker=None, dive=0.0, evidence=None):
+def judge_plan(world, loes, plan, *, z_cruise=None, tracker=None, dive=0.0, evidence=None):
     """A plan made elsewhere (a setpoint file) judged before stage II as ``plan_mission`` judges
     its own: at ``z_cruise`` (default: quad top and load bottom centred in the gap at the plan's
     final y_e), with the stage-III ``dive`` (m), rehearsed with ``tracker``; ``world`` is the
@@ -383,7 +383,7 @@ def evaluate_flight(world, record, plan) -> FlightOutcome:
     )
 
 
-def fly_pass(scenario, loes, mission_plan, tracker=None):
+def fly_pass(scenario, loes, mission_plan, *, tracker=None):
     """Fly ``mission_plan`` with ``tracker`` (default the lab's) through the window and judge it
     on the truth (``evaluate_flight``); a refused plan is not flown. ``(record, outcome)``, the
     record None when not flown."""
@@ -400,7 +400,7 @@ def fly_pass(scenario, loes, mission_plan, tracker=None):
 PAPER_BASELINE = "paper PD, paper x_F"  # the paper's experiment as it was flown (Eq 18–20, Eq 26)
 
 
-def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_baseline=False):
+def run_mission(scenario, *, trackers=None, progress=None, terminal=None, paper_baseline=False):
     """Identify, plan and fly: the default tracker (or each of ``trackers``).
 
     ``scenario``: a :class:`~quadload_drake.world.Scenario` (or a world known exactly). The
@@ -429,7 +429,7 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
         say(f"  warning: {warning}")
     say(f"planning the swing-up ({lab.mission.planning_model} model, "
         f"x_F from the {terminal or lab.mission.terminal}) ...")
-    mission_plan = plan_mission(lab, estimate.loes, terminal, evidence=evidence)
+    mission_plan = plan_mission(lab, estimate.loes, terminal=terminal, evidence=evidence)
     timings["planning_s"] = mission_plan.planning_time_s
     plan = mission_plan.plan
     if plan is not None:
@@ -443,7 +443,8 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
     for tracker in trackers:
         if not mission_plan.refused:
             say(f"window flight, tracker '{tracker}' ...")
-        flown, outcomes[tracker] = fly_pass(scenario, estimate.loes, mission_plan, tracker)
+        flown, outcomes[tracker] = fly_pass(scenario, estimate.loes, mission_plan,
+                                            tracker=tracker)
         if flown is not None:
             flights[tracker] = flown
             say("  " + outcome_line(outcomes[tracker]))

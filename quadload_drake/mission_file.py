@@ -65,11 +65,12 @@ def tracker_parameters(lab, tracker):
     parameters = {"gains": dataclasses.asdict(lab.gains),
                   "abort": {"tracking_m": m.abort_tracking_m, "terminal_m": m.abort_terminal_m,
                             "commit_s": m.abort_commit_s, "stop_m": m.abort_stop_m}}
-    if tracker in ("tvlqr", "replan"):
+    tracker = trackers.tracker_named(tracker)
+    if tracker.lqr:
         parameters["lqr"] = {"Q": np.diag(trackers.LQR_Q).tolist(),
                              "Qf": np.diag(trackers.LQR_QF).tolist(),
                              "R": trackers.LQR_R.ravel().tolist()}
-    if tracker == "replan":
+    if tracker.replans:
         parameters["replan"] = {"commit_s": trackers.REPLAN_COMMIT_S,
                                 "failures": trackers.REPLAN_FAILURES,
                                 "bound_margin": trackers.BOUND_MARGIN.tolist()}
@@ -99,7 +100,7 @@ def _binding(lab, mission_plan, beliefs):
     return {"check": failed[0], "value": value, "limit": limit}
 
 
-def mission_data(lab, loes, mission_plan, tracker=None, evidence=None, source=None) -> dict:
+def mission_data(lab, loes, mission_plan, *, tracker=None, evidence=None, source=None) -> dict:
     """The mission file's content (with its digest) for ``mission_plan`` planned on ``loes`` and
     the lab's world ``lab`` for ``tracker`` (default the lab's); ``evidence`` is what the
     identification said beyond the LOES (``beliefs.Evidence``), ``source`` where the LOES came
@@ -140,14 +141,15 @@ def mission_data(lab, loes, mission_plan, tracker=None, evidence=None, source=No
     return data
 
 
-def mission_files(folder, lab, loes, mission_plan, tracker=None, evidence=None, source=None
+def mission_files(folder, lab, loes, mission_plan, *, tracker=None, evidence=None, source=None
                   ) -> dict:
     """``{path: content}`` of a mission folder: ``mission.json``, and unless refused the plan's
     50 Hz ``setpoints.csv`` (``plan --csv``'s columns and ``z_r``, the cruise altitude) and its
     figure ``plan.png``."""
     folder = Path(folder)
-    files = {folder / MISSION_NAME: json_text(mission_data(lab, loes, mission_plan, tracker,
-                                                           evidence, source))}
+    files = {folder / MISSION_NAME: json_text(mission_data(lab, loes, mission_plan,
+                                                           tracker=tracker, evidence=evidence,
+                                                           source=source))}
     if not mission_plan.refused:
         from quadload_drake.figures import figure_png, swing_figure
         plan = mission_plan.plan
@@ -156,14 +158,17 @@ def mission_files(folder, lab, loes, mission_plan, tracker=None, evidence=None, 
     return files
 
 
-def write_mission(dir_or_path, lab, loes, mission_plan, tracker=None, evidence=None, source=None):
+def write_mission(dir_or_path, lab, loes, mission_plan, *, tracker=None, evidence=None,
+                  source=None):
     """Write the mission: into the folder ``dir_or_path`` (``mission_files``), or only its
     mission file when ``dir_or_path`` names a ``.json`` file. All or nothing; the paths."""
     target = Path(dir_or_path)
     if target.suffix == ".json":
-        return write_all({target: json_text(mission_data(lab, loes, mission_plan, tracker,
-                                                         evidence, source))})
-    return write_all(mission_files(target, lab, loes, mission_plan, tracker, evidence, source))
+        return write_all({target: json_text(mission_data(lab, loes, mission_plan,
+                                                         tracker=tracker, evidence=evidence,
+                                                         source=source))})
+    return write_all(mission_files(target, lab, loes, mission_plan, tracker=tracker,
+                                   evidence=evidence, source=source))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -38,7 +38,7 @@ import numpy as np
 
 from quadload_drake.systems.clearance import BODIES, balancing_shift
 from quadload_drake.systems.plant import load_position
-from quadload_drake.trackers import ReplanTracker
+from quadload_drake.trackers import ReplanTracker, tracker_named
 from quadload_drake.window_flight import event_periods, fly_window_dives
 from quadload_drake.world import Scenario, replace_field, whole_multiple
 
@@ -96,8 +96,10 @@ def _flights(lab, plan, loes, z, stages, tracker, replanner):
     (``fly_window_dives``)."""
     hover = rehearsal_hover(lab)
     lab = replace_field(lab, "mission.start", hover)
-    return zip(stages, fly_window_dives(Scenario(rehearsal_world(lab), lab), plan, loes, z, stages,
-                                        tracker, hover + plan.tf + REHEARSED_AFTER_TF_S, replanner))
+    return zip(stages, fly_window_dives(Scenario(rehearsal_world(lab), lab), plan, loes, z_cruise=z,
+                                        stages=stages, tracker=tracker,
+                                        duration=hover + plan.tf + REHEARSED_AFTER_TF_S,
+                                        replanner=replanner))
 
 
 def _rehearsal(lab, record, z, stage, flights, replanner):
@@ -122,8 +124,8 @@ def _balanced(rehearsal, cap):
     return shift, min(lower + shift, upper - shift)
 
 
-def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,), enough=math.inf,
-             required=-math.inf, slack_dives=()):
+def rehearse(lab, plan, loes, *, z_cruise, tracker=None, balance=True, dives=(0.0,),
+             enough=math.inf, required=-math.inf, slack_dives=()):
     """Rehearse flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
     lab's model, once per dive of ``dives`` and then, when the lab allows a slack phase, once per
     dive of ``slack_dives`` after one; keep the gentlest whose (with ``balance``, balanced)
@@ -133,7 +135,7 @@ def rehearse(lab, plan, loes, z_cruise, tracker=None, balance=True, dives=(0.0,)
     of the last flight; it holds the ``replan`` tracker it built, for the flight itself to
     reuse."""
     tracker = tracker or lab.mission.tracker
-    replanner = ReplanTracker(lab, plan, loes) if tracker == "replan" else None
+    replanner = ReplanTracker(lab, plan, loes) if tracker_named(tracker).replans else None
     stages = [(dive, False) for dive in dives]
     if lab.mission.slack_phase_s > 0.0:
         stages += [(dive, True) for dive in slack_dives]

@@ -212,7 +212,7 @@ def missing_seeds(seeds, done):
     return todo
 
 
-def sweep(base_world, trials, seed=0, jobs=1, trackers=TRACKERS, executor=None, progress=None,
+def sweep(base_world, trials, *, seed=0, jobs=1, trackers=TRACKERS, executor=None, progress=None,
           perturbations=None, done=()):
     """Run ``trials`` trials of ``base_world`` and summarise them per tracker.
 

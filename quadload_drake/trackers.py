@@ -30,8 +30,8 @@ from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S
 from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.world import TRACKERS
 
-__all__ = ["tracker_gains", "stop_gains", "ReplanTracker", "onboard_lag", "pipeline_timing",
-           "actuation_latency"]
+__all__ = ["Tracker", "tracker_named", "tvlqr_gains", "stop_gains", "ReplanTracker",
+           "onboard_lag", "pipeline_timing", "actuation_latency"]
 
 # LQR weights on (y_Q, ẏ_Q, y_e, ẏ_e) and ÿ_Q: position weight as the PD's K_p² (so the LQR's
 # position loop matches Eq 18's), the swing weighted to correct a 5 cm load error about as hard
@@ -41,14 +41,55 @@ LQR_QF = np.diag([100.0, 10.0, 400.0, 40.0])
 LQR_R = np.array([[1.0]])
 
 
-def tracker_gains(world, loes, tf, tracker):
-    """Stage-II feedback gains τ ↦ (k_y, k_ẏ, k_e, k_ė) of the tracker."""
-    if tracker not in TRACKERS:
-        raise ValueError(f"unknown tracker {tracker!r}")
-    k = world.gains
-    if tracker != "tvlqr":
+@dataclasses.dataclass(frozen=True)
+class Tracker:
+    """A stage-II tracker (module docstring), by its ``name`` (one of ``world.TRACKERS``), and
+    what differs between them: whether the outer PD cancels the cable's pull
+    (``cable_feedforward``), whether the feed-forward ÿ_r is taken ``actuation_latency`` ahead
+    in the plan (``leads``), whether stage II's gains are the finite-horizon LQR's
+    (``swing_feedback``), and whether it re-solves at every tick (``replans``:
+    :class:`ReplanTracker`, the LQR's gains after its commit)."""
+    name: str
+    cable_feedforward: bool = True
+    leads: bool = False
+    swing_feedback: bool = False
+    replans: bool = False
+
+    @property
+    def lqr(self):
+        """Whether it flies (some of stage II) with the LQR's gains (``LQR_Q``, ``LQR_QF``)."""
+        return self.swing_feedback or self.replans
+
+    def lead(self, world):
+        """How far ahead (s) in the plan the feed-forward ÿ_r is taken on ``world``."""
+        return actuation_latency(world) if self.leads else 0.0
+
+    def gains(self, world, loes, tf):
+        """Stage-II feedback gains τ ↦ (k_y, k_ẏ, k_e, k_ė): Eq 18's PD on ``world``'s gains,
+        or with ``swing_feedback`` the LQR's on ``loes`` over [0, ``tf``]."""
+        if self.swing_feedback:
+            return tvlqr_gains(loes, tf)
+        k = world.gains
         constant = (k.kp_y, k.kd_y, 0.0, 0.0)
         return lambda tau: constant
+
+
+_TRACKERS = {tracker.name: tracker for tracker in (
+    Tracker("paper", cable_feedforward=False),
+    Tracker("feedforward", leads=True),
+    Tracker("tvlqr", leads=True, swing_feedback=True),
+    Tracker("replan", replans=True))}
+
+
+def tracker_named(name):
+    """The :class:`Tracker` called ``name``; another name is an :class:`InputError`."""
+    if name not in TRACKERS:
+        raise InputError(f"unknown tracker {name!r} (choose from {', '.join(TRACKERS)})")
+    return _TRACKERS[name]
+
+
+def tvlqr_gains(loes, tf):
+    """The ``tvlqr`` tracker's gains τ ↦ K(τ) on ``loes`` over [0, ``tf``] (held outside)."""
     K = _tvlqr_gains(loes, tf)
     return lambda tau: K.value(min(max(tau, 0.0), tf))[0]
 
@@ -130,7 +171,7 @@ class ReplanTracker:
             xf=spec.xf, model="pendulum" if plan.model == "pendulum" else "loes")
         self.commit_tick = int(math.floor((plan.tf - REPLAN_COMMIT_S - self.lead) / self.period))
         self.plan = plan
-        self.gains = tracker_gains(lab, loes, plan.tf, "tvlqr")
+        self.gains = tvlqr_gains(loes, plan.tf)
 
     def initial_memory(self):
         return _ReplanMemory(sent=np.full(self.replanner.num_ticks, np.nan))

@@ -94,8 +94,8 @@ def stage_three_text(rehearsal):
     return f"stage-III dive {rehearsal.dive_m:g} m" + (" after a slack phase" if rehearsal.slack else "")
 
 
-def preflight(lab, loes, plan, z_cruise, tracker=None, balance=False, dives=(0.0,), slack_dives=(),
-              evidence=None):
+def preflight(lab, loes, plan, *, z_cruise, tracker=None, balance=False, dives=(0.0,),
+              slack_dives=(), evidence=None):
     """Judge flying ``plan`` at ``z_cruise`` with ``tracker`` (default the mission's) on the
     lab's world ``lab``, the identified ``loes`` and the identification's ``evidence``
     (``beliefs.Evidence``; None: the LOES alone). Once the other checks pass, the pass is

@@ -14,11 +14,11 @@ from quadload_drake.flown import FlownReferee
 from quadload_drake.planning.slack import plan_slack_phase
 from quadload_drake.planning.terminal import plan_stop
 from quadload_drake.systems.clearance import ClearanceMonitor
-from quadload_drake.systems.mode_switcher import ModeSwitcher
+from quadload_drake.systems.mode_switcher import ModeSwitcher, SwitcherPlan
 from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.systems.plant import hover_state
 from quadload_drake.systems.position_pd import PositionPD
-from quadload_drake.trackers import ReplanTracker, actuation_latency, stop_gains, tracker_gains
+from quadload_drake.trackers import ReplanTracker, actuation_latency, stop_gains, tracker_named
 from quadload_drake.vehicle import (VehicleHandles, add_log, add_outer_loop, add_vehicle_half,
                                     configure, end_time, record_of, simulate, start_simulation,
                                     vehicle_handles, vehicle_parts)
@@ -94,19 +94,18 @@ def flight_duration(world, plan):
     return m.start + plan.tf + PASS_TIME_S + m.settle
 
 
-def add_window_desktop(builder, lab, plan, loes, z_cruise, frame_port, log_period, tracker=None,
-                       replanner=None, dive=0.0, slack=False):
+def add_window_desktop(builder, lab, plan, *, loes, z_cruise, frame_port, log_period,
+                       tracker=None, replanner=None, dive=0.0, slack=False):
     """Add the desktop half of the window flight on the ``lab``'s beliefs, after the captured
     frames' ``frame_port``: the state estimator, the mode switcher flying ``plan`` with
     ``tracker`` (default the lab's) and its stop, and the outer PD, whose ``command`` output is
     left to the caller; the reference and the stage are logged every ``log_period`` s.
     Arguments as for :func:`build_window_flight`; returns :class:`WindowDesktop`."""
-    tracker = tracker or lab.mission.tracker
+    tracker = tracker_named(tracker or lab.mission.tracker)
     estimator, controller = add_outer_loop(builder, lab, frame_port,
-                                           cable_feedforward=tracker != "paper")
+                                           cable_feedforward=tracker.cable_feedforward)
     y0 = float(plan.loes_state(0.0)[0][0])
-    lead = 0.0 if tracker in ("paper", "replan") else actuation_latency(lab)
-    if tracker != "replan":
+    if not tracker.replans:
         replanner = None
     elif replanner is None:
         replanner = ReplanTracker(lab, plan, loes)
@@ -115,11 +114,11 @@ def add_window_desktop(builder, lab, plan, loes, z_cruise, frame_port, log_perio
                      lambda estimate, tau: plan_slack_phase(           # the plan's, as sent)
                          lab, estimate, latency,
                          lambda s: float(plan.reference(min(tau + s, plan.tf))[2][0])))
-    switcher = builder.AddNamedSystem("mode_switcher", ModeSwitcher(
-        lab, plan, loes, tracker_gains(lab, loes, plan.tf, tracker), y0, z_cruise, lead,
-        replanner=replanner, stop_gains=stop_gains(loes),
+    switcher = builder.AddNamedSystem("mode_switcher", ModeSwitcher(lab, SwitcherPlan(
+        plan=plan, loes=loes, gains=tracker.gains(lab, loes, plan.tf), y0=y0, z_cruise=z_cruise,
+        lead=tracker.lead(lab), replanner=replanner, stop_gains=stop_gains(loes),
         stop_planner=lambda entry: plan_stop(lab, loes, entry, in_flight=True), dive=dive,
-        slack=slack, slack_planner=slack_planner, slack_lead=latency))
+        slack=slack, slack_planner=slack_planner, slack_lead=latency)))
     builder.Connect(estimator.get_output_port(0), switcher.GetInputPort("estimate"))
     builder.Connect(switcher.GetOutputPort("reference"), controller.GetInputPort("reference"))
     builder.Connect(switcher.GetOutputPort("feedback"), controller.GetInputPort("feedback"))
@@ -154,8 +153,8 @@ def add_window_vehicle(builder, truth, monitor=False):
     return half, MonitorReferee(clearance)
 
 
-def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=None, dive=0.0,
-                        slack=False, monitor=False):
+def build_window_flight(scenario, plan, loes, *, z_cruise, tracker=None, replanner=None,
+                        dive=0.0, slack=False, monitor=False):
     """The three-stage window flight flying ``plan`` (from hover at its y_0, at ``z_cruise``;
     stage III ``dive`` m lower: ``ModeSwitcher``; with ``slack``, and the lab's
     ``mission.slack_phase_s`` > 0, stage III begins with a planned slack cable,
@@ -172,9 +171,10 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
     scenario = as_scenario(scenario)
     builder = DiagramBuilder()
     half, referee = add_window_vehicle(builder, scenario.truth, monitor)
-    desktop = add_window_desktop(builder, scenario.lab, plan, loes, z_cruise, half.frame,
-                                 1.0 / scenario.truth.motion_capture.rate_hz, tracker, replanner,
-                                 dive, slack)
+    desktop = add_window_desktop(builder, scenario.lab, plan, loes=loes, z_cruise=z_cruise,
+                                 frame_port=half.frame,
+                                 log_period=1.0 / scenario.truth.motion_capture.rate_hz,
+                                 tracker=tracker, replanner=replanner, dive=dive, slack=slack)
     builder.Connect(desktop.controller.GetOutputPort("command"), half.command)
     vehicle = vehicle_handles(half, scenario.lab, desktop.estimator, desktop.controller)
     handles = WindowFlightHandles(**{**vehicle_parts(vehicle),
@@ -186,19 +186,20 @@ def build_window_flight(scenario, plan, loes, z_cruise, tracker=None, replanner=
     return diagram, handles
 
 
-def fly_window(scenario, plan, loes, z_cruise, tracker=None, duration=None, replanner=None,
+def fly_window(scenario, plan, loes, *, z_cruise, tracker=None, duration=None, replanner=None,
                dive=0.0, slack=False, monitor=False):
     """Build and fly the window pass (for ``duration`` s, default ``flight_duration``); return
     its :class:`FlightRecord`. ``replanner``, ``dive``, ``slack`` and ``monitor`` as for
     :func:`build_window_flight`."""
-    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner, dive,
-                                           slack, monitor)
+    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise=z_cruise,
+                                           tracker=tracker, replanner=replanner, dive=dive,
+                                           slack=slack, monitor=monitor)
     y0 = float(plan.loes_state(0.0)[0][0])
     return simulate(diagram, handles, duration or flight_duration(handles.lab, plan),
                     x0=hover_state(handles.world, y=y0, z=z_cruise))
 
 
-def fly_window_dives(scenario, plan, loes, z_cruise, stages, tracker=None, duration=None,
+def fly_window_dives(scenario, plan, loes, *, z_cruise, stages, tracker=None, duration=None,
                      replanner=None):
     """The window pass flown once per stage III of ``stages``, each a (dive, slack) pair (as for
     :func:`build_window_flight`): one flight until just before the earliest stage III (where a
@@ -209,11 +210,13 @@ def fly_window_dives(scenario, plan, loes, z_cruise, stages, tracker=None, durat
     scenario = as_scenario(scenario)
     if not on_event_grid(scenario):
         for dive, slack in stages:
-            yield fly_window(scenario, plan, loes, z_cruise, tracker, duration, replanner, dive,
-                             slack)
+            yield fly_window(scenario, plan, loes, z_cruise=z_cruise, tracker=tracker,
+                             duration=duration, replanner=replanner, dive=dive, slack=slack)
         return
-    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise, tracker, replanner,
-                                           *stages[0])
+    dive, slack = stages[0]
+    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise=z_cruise,
+                                           tracker=tracker, replanner=replanner, dive=dive,
+                                           slack=slack)
     world, switcher = handles.world, handles.mode_switcher
     duration = duration or flight_duration(handles.lab, plan)
     y0 = float(plan.loes_state(0.0)[0][0])

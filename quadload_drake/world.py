@@ -36,7 +36,7 @@ __all__ = [
 GRAVITY = 9.81  # m/s², standard gravity rounded as in the paper's Eq 20 use.
 TF_MAX_S = 30.0  # s: the longest swing-up planned (the paper's are 3–7 s; ~15 pendulum periods)
 # The choices of a world's named options (``Mission``, ``Simulation``), where each is read:
-TRACKERS = ("paper", "feedforward", "tvlqr", "replan")   # stage II (window_flight.py)
+TRACKERS = ("paper", "feedforward", "tvlqr", "replan")   # stage II (trackers.Tracker)
 PLANNING_MODELS = ("loes", "pendulum")                  # Eq 9 or Eq 7 (planning/collocation.py)
 TERMINALS = ("paper", "window")                          # x_F: Eq 26, or from the gap (planning/terminal.py)
 INTEGRATORS = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implicit_euler")

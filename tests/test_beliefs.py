@@ -93,7 +93,7 @@ def test_the_verdict_records_the_belief_checks():
     loes = Loes(-0.976, 3.11, 0.0056)
     plan = plan_mission(lab, loes).plan
     short = replace_field(lab, "cable.length", 0.9)
-    verdict = preflight(short, loes, plan, 1.7, evidence=Evidence(0.002, 1.499, 1.5))
+    verdict = preflight(short, loes, plan, z_cruise=1.7, evidence=Evidence(0.002, 1.499, 1.5))
     assert list(verdict.checks)[:2] == ["cable", "mass"]
     assert not verdict.go and verdict.reason.startswith("the lab's cable is 0.900 m")
     assert verdict.rehearsal is None

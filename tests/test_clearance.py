@@ -327,9 +327,9 @@ def test_the_referee_after_the_flight_is_the_witness_monitors(mission_plan, drop
     end): the times of those are compared to the step."""
     from quadload_drake.window_flight import fly_window
     loes, chosen = mission_plan
-    witnessed, flown = (fly_window(WORLD, chosen.plan, loes, chosen.z_cruise - drop, "replan",
-                                   replanner=chosen.replanner, dive=chosen.dive_m,
-                                   monitor=monitor)
+    witnessed, flown = (fly_window(WORLD, chosen.plan, loes, z_cruise=chosen.z_cruise - drop,
+                                   tracker="replan", replanner=chosen.replanner,
+                                   dive=chosen.dive_m, monitor=monitor)
                         for monitor in (True, False))
     a, b = witnessed.clearance, flown.clearance
     assert a["collided"] == b["collided"] == (drop > 0.0)
@@ -355,7 +355,7 @@ def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, m
     from quadload_drake.window_flight import build_window_flight, flight_duration
     loes, chosen = mission_plan
     plan, z = chosen.plan, chosen.z_cruise - 0.25
-    diagram, handles = build_window_flight(WORLD, plan, loes, z, "paper")
+    diagram, handles = build_window_flight(WORLD, plan, loes, z_cruise=z, tracker="paper")
     y0 = float(plan.loes_state(0.0)[0][0])
     simulator = start_simulation(diagram, handles, x0=hover_state(WORLD, y=y0, z=z))
     simulator.AdvanceTo(end_time(WORLD, flight_duration(WORLD, plan)))
@@ -373,14 +373,15 @@ def test_nothing_in_the_flight_reads_the_clearance(mission_plan):
     monitor, only the plant's per-step logs; the monitor is there when asked for."""
     from quadload_drake.window_flight import build_window_flight
     loes, chosen = mission_plan
-    diagram, handles = build_window_flight(WORLD, chosen.plan, loes, chosen.z_cruise, "paper")
+    diagram, handles = build_window_flight(WORLD, chosen.plan, loes, z_cruise=chosen.z_cruise,
+                                           tracker="paper")
     from quadload_drake.flown import FlownReferee
     from quadload_drake.window_flight import MonitorReferee
     names = [system.get_name() for system in diagram.GetSystems()]
     assert "clearance" not in names and isinstance(handles.referee, FlownReferee)
     assert all(log.get_name() in names and log.get_name().startswith("step_")
                for log in handles.referee.logs)
-    monitored, handles = build_window_flight(WORLD, chosen.plan, loes, chosen.z_cruise, "paper",
-                                             monitor=True)
+    monitored, handles = build_window_flight(WORLD, chosen.plan, loes, z_cruise=chosen.z_cruise,
+                                             tracker="paper", monitor=True)
     assert "clearance" in [system.get_name() for system in monitored.GetSystems()]
     assert isinstance(handles.referee, MonitorReferee)

@@ -153,7 +153,7 @@ def assert_same_flight(mission, tracker, scenario=None):
     1e-6 m, the stages tick for tick and the outcome; and, as the exchange allows it, every
     logged array bit for bit."""
     scenario = scenario or mission.scenario
-    one, one_outcome = fly_pass(scenario, mission.loes, mission.mission_plan, tracker)
+    one, one_outcome = fly_pass(scenario, mission.loes, mission.mission_plan, tracker=tracker)
     split, split_outcome = fly_split(scenario.truth, mission, tracker)
     assert one.t.size == split.t.size
     np.testing.assert_allclose(split.state[:, :4], one.state[:, :4], rtol=0, atol=1e-6)
@@ -214,7 +214,8 @@ def mission_path(mission, tmp_path_factory):
     """The default mission written as a lab takes it out (``mission.json``)."""
     from quadload_drake.mission_file import write_mission
     folder = tmp_path_factory.mktemp("mission")
-    write_mission(folder, mission.lab, mission.loes, mission.mission_plan, mission.tracker)
+    write_mission(folder, mission.lab, mission.loes, mission.mission_plan,
+                  tracker=mission.tracker)
     return folder / "mission.json"
 
 
@@ -265,7 +266,7 @@ def test_replay_of_a_refused_mission_writes_nothing(tmp_path, paper_plan):
     from quadload_drake.mission_file import write_mission
     lab, _ = paper_plan
     refused = MissionPlan(None, None, math.nan, "window", math.nan, 0.0, refusal="no gap")
-    write_mission(tmp_path, lab, PAPER_LOES, refused, "replan")
+    write_mission(tmp_path, lab, PAPER_LOES, refused, tracker="replan")
     log = tmp_path / "f.csv"
     log.write_text("t,y_Q,z_Q,y_P,z_P\n" + "".join(f"{k * 0.01},0,1.5,0,0.5\n" for k in range(5)))
     out = tmp_path / "out.csv"

@@ -23,9 +23,9 @@ from quadload_drake.planning.terminal import (PAPER_XF, STOP_LOAD_GIVES, centred
 from quadload_drake.vehicle import FlightRecord
 from quadload_drake.systems.clearance import BODIES, EDGES, clearance_table
 from quadload_drake.systems.mode_switcher import (ABORT, ABORT_TRACKING, FOLLOW, PASSED, Abort,
-                                                  ModeSwitcher, Stage)
+                                                  ModeSwitcher, Stage, SwitcherPlan)
 from quadload_drake.systems.motion_capture import ESTIMATE_NAMES, Estimate
-from quadload_drake.trackers import tracker_gains
+from quadload_drake.trackers import tracker_named
 from quadload_drake.verdict import preflight
 from quadload_drake.window_flight import fly_window
 from quadload_drake.world import TRACKERS
@@ -67,7 +67,8 @@ def test_level_flight_without_swing_hits_the_lower_edge(demo):
     (the system, 1.08 m tall, is taller than the 1.0 m gap), the load hits the lower edge."""
     world = demo.world
     plan = level_traverse(0.0, world.window.wall_y + 1.0, 6.0)
-    record = fly_window(world, plan, NOMINAL_LOES, demo.mission_plan.z_cruise, "paper")
+    record = fly_window(world, plan, NOMINAL_LOES, z_cruise=demo.mission_plan.z_cruise,
+                        tracker="paper")
     report = record.clearance
     assert report["collided"]
     assert report["contacts"][0]["edge"] == "lower"
@@ -165,7 +166,7 @@ def test_plan_too_fast_for_the_vehicle_is_refused_before_stage_two(tmp_path):
     fast = dataclasses.replace(spec, tf_min=2.0, tf_max=2.0, u_min=-15.0, u_max=15.0,
                                x_min=[-3.0, -6.0, -0.7, -6.0], x_max=[3.0, 6.0, 0.7, 6.0])
     plan = plan_swing(NOMINAL_LOES, fast)
-    verdict = preflight(world, NOMINAL_LOES, plan, centred_altitude(world, PAPER_XF[2]))
+    verdict = preflight(world, NOMINAL_LOES, plan, z_cruise=centred_altitude(world, PAPER_XF[2]))
     assert not verdict.go and not verdict.checks["tilt"][2]
     assert "tilt limit 0.70 rad allows 8.26 m/s²" in verdict.reason
     csv, out = tmp_path / "fast.csv", tmp_path / "out.json"
@@ -175,15 +176,41 @@ def test_plan_too_fast_for_the_vehicle_is_refused_before_stage_two(tmp_path):
     assert outcome["refused"] and outcome["min_clearance_m"] is None and "tilt" in outcome["reason"]
 
 
+def test_a_tracker_is_built_from_its_name_and_an_unknown_name_is_bad_input():
+    """Every tracker a world may name is the Tracker of that name: the paper's alone without the
+    cable's pull, the feed-forward of feedforward and tvlqr one actuation latency ahead, tvlqr's
+    gains the LQR's K(τ) and the others' Eq 18's PD, replan alone re-solving, tvlqr and replan
+    configured by the LQR's weights; another name is an InputError."""
+    from quadload_drake.errors import InputError
+    from quadload_drake.trackers import actuation_latency
+    world, tf = World(), 5.0
+    trackers = {name: tracker_named(name) for name in TRACKERS}
+    assert [tracker.name for tracker in trackers.values()] == list(TRACKERS)
+    assert [n for n, t in trackers.items() if not t.cable_feedforward] == ["paper"]
+    assert {n: t.lead(world) for n, t in trackers.items()} == {
+        "paper": 0.0, "feedforward": actuation_latency(world), "tvlqr": actuation_latency(world),
+        "replan": 0.0}
+    k = world.gains
+    for name, tracker in trackers.items():
+        gains = [tuple(tracker.gains(world, NOMINAL_LOES, tf)(tau)) for tau in (0.0, 2.5, tf)]
+        if name == "tvlqr":   # time-varying, with feedback on the swing
+            assert gains[0] != gains[1] and all(g[2] != 0.0 for g in gains)
+        else:
+            assert gains == [(k.kp_y, k.kd_y, 0.0, 0.0)] * 3, name
+    assert [n for n, t in trackers.items() if t.replans] == ["replan"]
+    assert [n for n, t in trackers.items() if t.lqr] == ["tvlqr", "replan"]
+    with pytest.raises(InputError, match="unknown tracker 'pid'"):
+        tracker_named("pid")
+
+
 @pytest.mark.parametrize("tracker", ["paper", "tvlqr"])
 def test_abort_prediction_is_the_closed_loop_loes(tracker):
     """The mode switcher's terminal prediction r(τ)·e(τ) equals the LOES closed by the
     tracker's gains, simulated from the error e(τ) to t_F."""
     from scipy.integrate import solve_ivp
     from quadload_drake.systems.mode_switcher import terminal_sensitivity
-    from quadload_drake.trackers import tracker_gains
     world, tf = World(), 5.0
-    gains = tracker_gains(world, NOMINAL_LOES, tf, tracker)
+    gains = tracker_named(tracker).gains(world, NOMINAL_LOES, tf)
     rows = terminal_sensitivity(NOMINAL_LOES, gains, tf, 0.02)
     A, B = NOMINAL_LOES.A, NOMINAL_LOES.B[:, 0]
     error = np.array([0.05, -0.1, 0.04, 0.2])
@@ -268,8 +295,9 @@ def test_stage_three_drops_its_damping_once_the_load_swings_back():
     load, through the cable, back onto the wall); the reference is still the load's."""
     world = World()
     plan = level_traverse(0.0, 1.0, 2.0)
-    gains = tracker_gains(world, NOMINAL_LOES, plan.tf, "paper")
-    switcher = ModeSwitcher(world, plan, NOMINAL_LOES, gains, 0.0, 1.5)
+    gains = tracker_named("paper").gains(world, NOMINAL_LOES, plan.tf)
+    switcher = ModeSwitcher(world, SwitcherPlan(plan=plan, loes=NOMINAL_LOES, gains=gains, y0=0.0,
+                                                z_cruise=1.5))
     context = switcher.CreateDefaultContext()
     follow = world.mission.start + plan.tf + 0.01
     context.SetTime(follow)

@@ -121,9 +121,9 @@ def test_the_mission_read_back_flies_as_the_mission_planned(tracker, planned):
     tracker asked for: the gains, the re-solve and the stop rebuilt from the recorded numbers."""
     lab, mission_plan, folder = planned
     mission = read_mission(folder / "mission.json")
-    flown, outcome = fly_pass(as_scenario(lab), LOES, mission_plan, tracker)
+    flown, outcome = fly_pass(as_scenario(lab), LOES, mission_plan, tracker=tracker)
     again, outcome_again = fly_pass(as_scenario(mission.lab), mission.loes, mission.mission_plan,
-                                    tracker)
+                                    tracker=tracker)
     assert np.array_equal(flown.t, again.t) and np.array_equal(flown.state, again.state)
     assert np.array_equal(flown.stage, again.stage)
     assert outcome == dataclasses.replace(outcome_again, wall_time_s=outcome.wall_time_s,

@@ -32,7 +32,7 @@ def narrow():
     """The 0.8 m gap: the mission's plan, its rehearsal, and the flight it judged."""
     world = gap(0.8)
     chosen = plan_mission(world, NOMINAL_LOES)
-    flight = fly_window(world, chosen.plan, NOMINAL_LOES, chosen.z_cruise,
+    flight = fly_window(world, chosen.plan, NOMINAL_LOES, z_cruise=chosen.z_cruise,
                         replanner=chosen.replanner, dive=chosen.dive_m)
     return world, chosen, evaluate_flight(world, flight, chosen.plan)
 
@@ -64,7 +64,7 @@ def test_the_rehearsal_is_translation_invariant_in_altitude(narrow):
     world, chosen, _ = narrow
     delta = 0.03
     low, high = (fly_window(Scenario(rehearsal_world(world), world), chosen.plan, NOMINAL_LOES,
-                            z, replanner=chosen.replanner, dive=chosen.dive_m)
+                            z_cruise=z, replanner=chosen.replanner, dive=chosen.dive_m)
                  for z in (chosen.z_cruise, chosen.z_cruise + delta))
     shift = high.state - low.state   # (to rounding, grown through a closed loop: 1e-4)
     assert np.allclose(shift[:, 1], delta, atol=1e-4)
@@ -89,7 +89,8 @@ def test_a_dive_the_balancing_climb_lifts_off_the_ground_is_taken():
     assert chosen.verdict.go and taken.dive_m == 0.5 and taken.lowest_load_m >= GROUND_CLEARANCE_M
     start = taken.z_cruise - (taken.lowest_load_m - GROUND_CLEARANCE_M) - 0.01
     required = PASS_CLEARANCE_M + world.mission.clearance_allowance_m
-    again = rehearse(world, chosen.plan, NOMINAL_LOES, start, dives=(0.25, 0.5), required=required,
+    again = rehearse(world, chosen.plan, NOMINAL_LOES, z_cruise=start, dives=(0.25, 0.5),
+                     required=required,
                      enough=max(required + REHEARSAL_CUSHION_M, CLEARANCE_ENOUGH))
     assert again.dive_m == 0.5 and again.z_cruise > start
     at_start = taken.lowest_load_m - (taken.z_cruise - start)   # 1 cm under the margin
@@ -105,7 +106,8 @@ def test_the_rehearsal_is_time_invariant_in_its_hover(narrow):
     rehearsed = chosen.verdict.rehearsal
     assert world.mission.start > REHEARSAL_HOVER_S + 1.0
     short, full = (fly_window(Scenario(rehearsal_world(lab), lab), chosen.plan, NOMINAL_LOES,
-                              rehearsed.z_cruise, replanner=chosen.replanner, dive=rehearsed.dive_m,
+                              z_cruise=rehearsed.z_cruise, replanner=chosen.replanner,
+                              dive=rehearsed.dive_m,
                               duration=lab.mission.start + chosen.plan.tf + REHEARSED_AFTER_TF_S)
                    for lab in (replace_field(world, "mission.start", REHEARSAL_HOVER_S), world))
     for edge, least in full.clearance["min_clearance_by_edge_m"].items():
@@ -133,11 +135,11 @@ def test_flights_branched_before_stage_three_are_the_flights_flown_whole(narrow)
     scenario, stages = Scenario(rehearsal_world(world), world), ((0.0, False), (0.25, False),
                                                                  (0.5, True))
     duration = REHEARSAL_HOVER_S + chosen.plan.tf + REHEARSED_AFTER_TF_S
-    branched = fly_window_dives(scenario, chosen.plan, NOMINAL_LOES, chosen.z_cruise, stages,
-                                duration=duration, replanner=chosen.replanner)
+    branched = fly_window_dives(scenario, chosen.plan, NOMINAL_LOES, z_cruise=chosen.z_cruise,
+                                stages=stages, duration=duration, replanner=chosen.replanner)
     for (dive, slack), flight in zip(stages, branched):
-        whole = fly_window(scenario, chosen.plan, NOMINAL_LOES, chosen.z_cruise, duration=duration,
-                           replanner=chosen.replanner, dive=dive, slack=slack)
+        whole = fly_window(scenario, chosen.plan, NOMINAL_LOES, z_cruise=chosen.z_cruise,
+                           duration=duration, replanner=chosen.replanner, dive=dive, slack=slack)
         np.testing.assert_array_equal(flight.t, whole.t)
         np.testing.assert_allclose(flight.state, whole.state, atol=1e-4)
         for edge, least in whole.clearance["min_clearance_by_edge_m"].items():
@@ -150,8 +152,8 @@ def test_a_stage_three_dive_lowers_the_quads_crossing(narrow):
     did: the upper edge's clearance grows with the dive, the lower edge's is the load's at its
     crossing, before the dive acts."""
     world, chosen, _ = narrow
-    level, dived = (rehearse(world, chosen.plan, NOMINAL_LOES, chosen.z_cruise, balance=False,
-                             dives=(d,)) for d in (0.0, 0.25))
+    level, dived = (rehearse(world, chosen.plan, NOMINAL_LOES, z_cruise=chosen.z_cruise,
+                             balance=False, dives=(d,)) for d in (0.0, 0.25))
     assert dived.by_edge_m["upper"] > level.by_edge_m["upper"] + 0.03
     assert dived.by_edge_m["lower"] == pytest.approx(level.by_edge_m["lower"], abs=5e-3)
 

@@ -82,7 +82,7 @@ def slack_flights(narrow_plan):
     """That swing-up at the mission's altitude and 0.5 m dive, flown taut and with a 0.1 s slack
     phase."""
     world, plan = narrow_plan
-    return {slack: fly_window(world, plan, NOMINAL_LOES, 1.544, dive=0.5, slack=slack)
+    return {slack: fly_window(world, plan, NOMINAL_LOES, z_cruise=1.544, dive=0.5, slack=slack)
             for slack in (False, True)}
 
 
@@ -116,9 +116,9 @@ def test_the_rehearsal_takes_the_slack_phase_when_it_clears_more(narrow_plan):
     """Asked for more than the taut 0.5 m dive can give, the rehearsal takes it after a slack
     phase: the quad crosses lower, and the balancing climb gives the load's edge half of it."""
     world, plan = narrow_plan
-    taut = rehearse(world, plan, NOMINAL_LOES, 1.544, dives=(0.5,))
-    chosen = rehearse(world, plan, NOMINAL_LOES, 1.544, dives=(0.5,), slack_dives=(0.5,),
-                      enough=taut.least_clearance_m + 0.03)
+    taut = rehearse(world, plan, NOMINAL_LOES, z_cruise=1.544, dives=(0.5,))
+    chosen = rehearse(world, plan, NOMINAL_LOES, z_cruise=1.544, dives=(0.5,),
+                      slack_dives=(0.5,), enough=taut.least_clearance_m + 0.03)
     assert not taut.slack and chosen.slack
     assert chosen.least_clearance_m >= taut.least_clearance_m + 0.03
     assert chosen.z_cruise > taut.z_cruise + 0.03   # (the climb that trades the quad's margin)
@@ -129,13 +129,13 @@ def test_the_balancing_climb_goes_as_far_as_its_cap(narrow_plan):
     """Rehearsed 15 cm below its balance, the pass is flown again at the balance with the
     default 1 m cap, and clears as the balanced rehearsal does; with a 10 cm cap it climbs 10 cm."""
     world, plan = narrow_plan
-    balanced = rehearse(world, plan, NOMINAL_LOES, 1.544, dives=(0.5,))
+    balanced = rehearse(world, plan, NOMINAL_LOES, z_cruise=1.544, dives=(0.5,))
     start = balanced.z_cruise - 0.15
-    low = rehearse(world, plan, NOMINAL_LOES, start, dives=(0.5,))
+    low = rehearse(world, plan, NOMINAL_LOES, z_cruise=start, dives=(0.5,))
     assert low.z_cruise == pytest.approx(balanced.z_cruise, abs=0.01)
     assert low.least_clearance_m == pytest.approx(balanced.least_clearance_m, abs=0.01)
     capped = rehearse(replace_field(world, "mission.balancing_shift_max_m", 0.1), plan,
-                      NOMINAL_LOES, start, dives=(0.5,))
+                      NOMINAL_LOES, z_cruise=start, dives=(0.5,))
     assert capped.z_cruise == pytest.approx(start + 0.1, abs=1e-9)
 
 
@@ -144,7 +144,8 @@ def test_the_referee_judges_a_slack_cable_as_the_witness_monitor(narrow_plan, sl
     after-flight referee replays from its per-step log), the clearances judged after the flight
     are the witness-isolated monitor's: within 1e-6 m, their times within 1e-4 s."""
     world, plan = narrow_plan
-    witnessed = fly_window(world, plan, NOMINAL_LOES, 1.544, dive=0.5, slack=True, monitor=True)
+    witnessed = fly_window(world, plan, NOMINAL_LOES, z_cruise=1.544, dive=0.5, slack=True,
+                           monitor=True)
     flown = slack_flights[True]
     assert not flown.taut.all()
     a, b = witnessed.clearance, flown.clearance

@@ -20,6 +20,7 @@ from quadload_drake.outputs import check_apart, check_file, json_text, write_tex
 from quadload_drake.planning.setpoints import read_setpoints
 from quadload_drake.progress import stage_printer
 from quadload_drake.tables import read_table
+from quadload_drake.trackers import tracker_named
 from quadload_drake.verdict import stage_three_text
 from quadload_drake.world import TF_MAX_S, TRACKERS, Scenario, load_scenario
 
@@ -80,7 +81,7 @@ def check_altitude(lab, z, name="--z"):
 def _setpoint_tracker(asked, tracker, say):
     """The tracker of a setpoint file: the world's, or SETPOINT_TRACKER for 'replan' (which
     re-solves on a spec the file does not carry); 'replan' asked for by name is bad input."""
-    if tracker != "replan":
+    if not tracker_named(tracker).replans:
         return tracker
     if asked:
         raise InputError("--tracker replan re-solves the swing on its own plan's bounds and x_F, "
@@ -127,7 +128,8 @@ def fly_mission_file(args):
         stage_printer(args.quiet)(
             f"window flight of {args.mission}, tracker '{tracker}', cruise z = "
             f"{mission_plan.z_cruise:.3f} m, {stage_three_text(mission_plan.rehearsal)} ...")
-    _, outcome = fly_pass(Scenario(truth, mission.lab), mission.loes, mission_plan, tracker)
+    _, outcome = fly_pass(Scenario(truth, mission.lab), mission.loes, mission_plan,
+                          tracker=tracker)
     return _finish(args, outcome, mission_plan=mission_plan, tracker=tracker, loes=mission.loes)
 
 
@@ -171,5 +173,5 @@ def run(args):
     if not mission_plan.refused:
         say(f"window flight, tracker '{tracker}', cruise z = {mission_plan.z_cruise:.3f} m, "
             f"{stage_three_text(mission_plan.rehearsal)} ...")   # (a go was rehearsed)
-    _, outcome = fly_pass(scenario, loes, mission_plan, tracker)
+    _, outcome = fly_pass(scenario, loes, mission_plan, tracker=tracker)
     return _finish(args, outcome, mission_plan=mission_plan, tracker=tracker, loes=loes)

@@ -39,7 +39,7 @@ def tapered_chirp(t, amplitude, f_max, t_max, taper):
     return w * y, dw * y + w * yd, ddw * y + 2 * dw * yd + w * ydd
 
 
-def synthetic_log(loes: Loes, noise=0.001, seed=0, rate_hz=100.0, amplitude=-0.05, f_max=1.0,
+def synthetic_log(loes: Loes, *, noise=0.001, seed=0, rate_hz=100.0, amplitude=-0.05, f_max=1.0,
                   chirp=20.0, start=2.0, settle=3.0, taper=1.0, y0=0.0, z0=1.0) -> FlightLog:
     """A log of the LOES ``loes`` on a tapered chirp ÿ_Q: hover ``start`` s, chirp ``chirp`` s to
     ``f_max`` Hz, ``settle`` s more; sampled at ``rate_hz`` with ``noise`` m of position noise."""

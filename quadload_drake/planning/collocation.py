@@ -107,7 +107,7 @@ def cost_bound(loes, spec: SwingSpec):
     return -math.inf if z is None else trans.cost(trans.split(z)[1]) * (1.0 - BOUND_MARGIN)
 
 
-def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, verify=True,
+def plan_swing(loes, spec: SwingSpec, *, model="loes", solver=None, knots=None, verify=True,
                closed_form=False) -> SwingPlan:
     """Plan the minimum-∫ÿ_Q² swing-up (Eq 21–22) from x0 to x_F (Eq 25–29) on ``loes``.
 

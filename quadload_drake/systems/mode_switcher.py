@@ -46,7 +46,8 @@ from quadload_drake.systems.clearance import past_the_wall
 from quadload_drake.systems.motion_capture import Estimate, estimated_loes_state
 
 __all__ = ["ModeSwitcher", "terminal_sensitivity", "Stage", "Abort", "ABORT", "HOVER", "SWING",
-           "FOLLOW", "PASSED", "ABORT_TRACKING", "ABORT_SWING", "ABORT_REPLAN", "COMPUTE_OFFSET_S"]
+           "FOLLOW", "PASSED", "ABORT_TRACKING", "ABORT_SWING", "ABORT_REPLAN", "COMPUTE_OFFSET_S",
+           "SwitcherPlan"]
 
 
 class Stage(IntEnum):
@@ -113,42 +114,64 @@ def terminal_sensitivity(loes, gains, tf, period):
     return sol.y[:, ::-1].T
 
 
+@dataclasses.dataclass(frozen=True)
+class SwitcherPlan:
+    """What the mode switcher flies: the mission's plan for stages 1–4.
+
+    ``plan`` offers ``reference(τ)``, ``y_e_pred(τ)``, ``tf`` and LOES states (``loes_state``);
+    ``loes`` predicts; ``gains(τ)`` gives the stage-2 feedback gains (k_y, k_ẏ, k_e, k_ė);
+    stage 1 hovers at ``y0`` and every stage flies at ``z_cruise``; stage 2's feed-forward ÿ_r is
+    the plan's ``lead`` s ahead; ``replanner`` (optional) re-solves stage 2 at each tick;
+    ``stop_gains`` (k_y, k_ẏ, k_e, k_ė) hold the stop and an abort's hover, the swing damped
+    (default: Eq 18's PD alone); ``stop_planner(entry)`` plans the stop from the LOES state as
+    stage 4 begins (None: hover there at once); ``dive`` (m) lowers stage 3's altitude
+    reference; ``slack_planner(estimate, τ)`` (optional) plans stage 3's slack phase
+    (``planning.slack.SlackPhase`` or None) when ``slack``, stage 3 then beginning
+    ``slack_lead`` s before t_F (the actuation latency: the slack is needed at the apex).
+    """
+    plan: object
+    loes: object
+    gains: object
+    y0: float
+    z_cruise: float
+    lead: float = 0.0
+    replanner: object = None
+    stop_gains: object = None
+    stop_planner: object = None
+    dive: float = 0.0
+    slack: bool = False
+    slack_planner: object = None
+    slack_lead: float = 0.0
+
+
 class ModeSwitcher(LeafSystem):
     """Input ``estimate`` (8); outputs ``reference`` (y_r, ẏ_r, ÿ_r, z_r) and ``feedback``
     (k_y, k_ẏ, k_e, k_ė, y_e_r, ẏ_e_r) for :class:`PositionPD`, ``stage`` and ``abort`` (the
-    abort's reason, 0 while none).
+    abort's reason, 0 while none), flying ``flight`` (a :class:`SwitcherPlan`) in ``world``.
 
-    ``plan`` offers ``reference(τ)``, ``y_e_pred(τ)``, ``tf`` and LOES states (``loes_state``);
-    ``gains(τ)`` gives the stage-2 feedback gains (k_y, k_ẏ, k_e, k_ė); ``loes`` predicts;
-    ``stop_gains`` (k_y, k_ẏ, k_e, k_ė) hold the stop and an abort's hover, the swing damped
-    (default: Eq 18's PD alone); ``stop_planner(entry)`` plans the stop from the LOES state as
-    stage 4 begins (None: hover there at once); ``slack_planner(estimate, τ)`` (optional) plans
-    stage 3's slack phase (``planning.slack.SlackPhase`` or None) when ``slack``, stage 3 then
-    beginning ``slack_lead`` s before t_F (the actuation latency: the slack is needed at the
-    apex);
-    ``replanner`` (optional) re-solves stage 2 at each tick; ``dive`` (m) lowers stage 3's
-    altitude reference; ``dive`` and ``slack`` are numeric parameters, so that one flight's
-    context can be flown on with another stage 3: ``set_stage_three``.
+    Stage 3's ``dive`` and ``slack`` are numeric parameters (``flight``'s the default), so
+    that one flight's context can be flown on with another stage 3: ``set_stage_three``.
     """
 
-    def __init__(self, world, plan, loes, gains, y0, z_cruise, lead=0.0, replanner=None,
-                 stop_gains=None, stop_planner=None, dive=0.0, slack=False, slack_planner=None,
-                 slack_lead=0.0):
+    def __init__(self, world, flight):
         super().__init__()
-        self._stage_three = self.DeclareNumericParameter(BasicVector([float(dive), float(slack)]))
-        self._lead = lead
+        plan, loes, gains, replanner = flight.plan, flight.loes, flight.gains, flight.replanner
+        stop_gains, slack_planner = flight.stop_gains, flight.slack_planner
+        self._stage_three = self.DeclareNumericParameter(
+            BasicVector([float(flight.dive), float(flight.slack)]))
+        self._lead = flight.lead
         m, w, k = world.mission, world.window, world.gains
         self._world = world
-        self._stop_planner = stop_planner or (lambda entry: None)
+        self._stop_planner = flight.stop_planner or (lambda entry: None)
         self._slack_planner = slack_planner
-        self._slack_lead = slack_lead if slack_planner is not None else 0.0
+        self._slack_lead = flight.slack_lead if slack_planner is not None else 0.0
         self._plan, self._gains = plan, gains
         self._replanner = replanner
         self._t_start, self._tf = m.start, plan.tf
         self._period = 1.0 / world.command_link.rate_hz
         self._sensitivity = (None if replanner is not None else  # (a replanner predicts itself)
                              terminal_sensitivity(loes, gains, plan.tf, self._period))
-        self._y0, self._z = y0, z_cruise
+        self._y0, self._z = flight.y0, flight.z_cruise
         self._mission = m
         self._pd_gains = np.array([k.kp_y, k.kd_y, 0.0, 0.0, 0.0, 0.0])
         self._returning_gains = np.array([k.kp_y, 0.0, 0.0, 0.0, 0.0, 0.0])   # (no damping)
