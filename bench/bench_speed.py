@@ -59,7 +59,7 @@ def _speed_worker():
     for tracker in TRACKERS:
         SwingReplanner.solve = timed_solve if tracker == "replan" else solve
         start = time.process_time()
-        fly_pass(scenario, loes, mission_plan, tracker)
+        fly_pass(scenario, loes, mission_plan, tracker=tracker)
         out[f"window {tracker}"] = time.process_time() - start
     SwingReplanner.solve = solve
     out["re-solve (median)"] = statistics.median(solves)
@@ -106,8 +106,8 @@ def _check_worker():
     z = round(chosen.z_cruise, 3)
     out["fixed"] = {}
     for tracker in TRACKERS:
-        record = fly_window(scenario, chosen.plan, loes, z, tracker, replanner=chosen.replanner,
-                            dive=chosen.dive_m, slack=chosen.slack)
+        record = fly_window(scenario, chosen.plan, loes, z_cruise=z, tracker=tracker,
+                            replanner=chosen.replanner, dive=chosen.dive_m, slack=chosen.slack)
         out["fixed"][tracker] = _flight_facts(
             record, evaluate_flight(scenario.truth, record, chosen.plan))
     return out

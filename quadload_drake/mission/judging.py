@@ -193,7 +193,7 @@ def evaluate_flight(world, record, plan) -> FlightOutcome:
     )
 
 
-def fly_pass(scenario, loes, mission_plan, tracker=None):
+def fly_pass(scenario, loes, mission_plan, *, tracker=None):
     """Fly ``mission_plan`` with ``tracker`` (default the lab's) through the window and judge it
     on the truth (``evaluate_flight``); a refused plan is not flown. ``(record, outcome)``, the
     record None when not flown."""

@@ -62,11 +62,12 @@ def tracker_parameters(lab, tracker):
     parameters = {"gains": dataclasses.asdict(lab.gains),
                   "abort": {"tracking_m": m.abort_tracking_m, "terminal_m": m.abort_terminal_m,
                             "commit_s": m.abort_commit_s, "stop_m": m.abort_stop_m}}
-    if tracker in ("tvlqr", "replan"):
+    tracker = trackers.tracker_named(tracker)
+    if tracker.lqr:
         parameters["lqr"] = {"Q": np.diag(trackers.LQR_Q).tolist(),
                              "Qf": np.diag(trackers.LQR_QF).tolist(),
                              "R": trackers.LQR_R.ravel().tolist()}
-    if tracker == "replan":
+    if tracker.replans:
         parameters["replan"] = {"commit_s": trackers.REPLAN_COMMIT_S,
                                 "failures": trackers.REPLAN_FAILURES,
                                 "bound_margin": trackers.BOUND_MARGIN.tolist()}
@@ -96,7 +97,7 @@ def _binding(lab, mission_plan, beliefs):
     return {"check": failed[0], "value": value, "limit": limit}
 
 
-def mission_data(lab, loes, mission_plan, tracker=None, evidence=None, source=None) -> dict:
+def mission_data(lab, loes, mission_plan, *, tracker=None, evidence=None, source=None) -> dict:
     """The mission file's content (with its digest) for ``mission_plan`` planned on ``loes`` and
     the lab's world ``lab`` for ``tracker`` (default the lab's); ``evidence`` is what the
     identification said beyond the LOES (``beliefs.Evidence``), ``source`` where the LOES came

@@ -85,7 +85,7 @@ def _spec(world, xf, terminal):
 REHEARSED_CANDIDATES = 3  # of the search's best terminal states, this many at most are rehearsed
 
 
-def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=None,
+def plan_mission(world, loes, *, terminal=None, z_cruise=None, tracker=None, dive=None,
                  evidence=None):
     """Plan the swing-up on the identified ``loes`` (x_F from the window or the paper's) and
     judge it before stage II; ``world`` is what the lab believes (its window, its cable, its
@@ -146,7 +146,7 @@ def plan_mission(world, loes, terminal=None, z_cruise=None, tracker=None, dive=N
     return best
 
 
-def judge_plan(world, loes, plan, z_cruise=None, tracker=None, dive=0.0, evidence=None):
+def judge_plan(world, loes, plan, *, z_cruise=None, tracker=None, dive=0.0, evidence=None):
     """A plan made elsewhere (a setpoint file) judged before stage II as ``plan_mission`` judges
     its own: at ``z_cruise`` (default: quad top and load bottom centred in the gap at the plan's
     final y_e), with the stage-III ``dive`` (m), rehearsed with ``tracker``; ``world`` is the

@@ -43,7 +43,7 @@ class MissionResult:
 PAPER_BASELINE = "paper PD, paper x_F"  # the paper's experiment as it was flown (Eq 18–20, Eq 26)
 
 
-def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_baseline=False):
+def run_mission(scenario, *, trackers=None, progress=None, terminal=None, paper_baseline=False):
     """Identify, plan and fly: the default tracker (or each of ``trackers``).
 
     ``scenario``: a :class:`~quadload_drake.world.Scenario` (or a world known exactly). The
@@ -72,7 +72,7 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
         say(f"  warning: {warning}")
     say(f"planning the swing-up ({lab.mission.planning_model} model, "
         f"x_F from the {terminal or lab.mission.terminal}) ...")
-    mission_plan = plan_mission(lab, estimate.loes, terminal, evidence=evidence)
+    mission_plan = plan_mission(lab, estimate.loes, terminal=terminal, evidence=evidence)
     timings["planning_s"] = mission_plan.planning_time_s
     plan = mission_plan.plan
     if plan is not None:
@@ -86,7 +86,8 @@ def run_mission(scenario, trackers=None, progress=None, terminal=None, paper_bas
     for tracker in trackers:
         if not mission_plan.refused:
             say(f"window flight, tracker '{tracker}' ...")
-        flown, outcomes[tracker] = fly_pass(scenario, estimate.loes, mission_plan, tracker)
+        flown, outcomes[tracker] = fly_pass(scenario, estimate.loes, mission_plan,
+                                            tracker=tracker)
         if flown is not None:
             flights[tracker] = flown
             say("  " + outcome_line(outcomes[tracker]))
