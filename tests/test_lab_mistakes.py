@@ -14,7 +14,7 @@ import pytest
 import sweep_doubles
 from quadload_drake import cli
 from quadload_drake.common import progress
-from quadload_drake.sweep.runner import executors, runner as sweep_module
+from quadload_drake.sweep import executors, runner as sweep_module
 from quadload_drake.commands import demo
 from quadload_drake.commands.figures import FIGURES
 from quadload_drake.identification import rosbag

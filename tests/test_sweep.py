@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from quadload_drake import cli
-from quadload_drake.sweep.runner import runner as sweep_module
+from quadload_drake.sweep import runner as sweep_module
 from quadload_drake.sweep.runner import (MEASUREMENT_ERRORS, PERTURBATIONS, missing_seeds, perturbed_scenario, run_trial,
                                   summarise, sweep, trial_seeds, wilson_interval)
 from quadload_drake.world import World

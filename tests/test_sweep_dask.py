@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("distributed", reason='Dask is the optional cluster extra: pip install ".[cluster]"')
 
 from quadload_drake import cli  # noqa: E402  (after the skip)
-from quadload_drake.sweep.runner import executors  # noqa: E402
+from quadload_drake.sweep import executors  # noqa: E402
 from quadload_drake.sweep.folder import RECORDS  # noqa: E402
 
 pytestmark = pytest.mark.slow  # a sweep or a whole mission

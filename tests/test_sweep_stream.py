@@ -16,7 +16,7 @@ import pytest
 
 from quadload_drake import cli
 from quadload_drake.common import progress
-from quadload_drake.sweep.runner import executors, runner as sweep_module
+from quadload_drake.sweep import executors, runner as sweep_module
 from quadload_drake.common.outputs import json_text
 from quadload_drake.sweep.folder import PARTS, RECORDS
 from quadload_drake.sweep.report import FIGURES
