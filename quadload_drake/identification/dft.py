@@ -9,7 +9,8 @@ import numpy as np
 
 from quadload_drake.errors import InputError
 
-__all__ = ["band", "dft_direct", "dft", "recursive_dft_step", "recursive_dft", "recursive_dft_spectrum"]
+__all__ = ["band", "dft_direct", "dft", "recursive_dft_step", "recursive_dft_block",
+           "rotation_powers", "recursive_dft", "recursive_dft_spectrum"]
 
 
 def band(n, rate_hz, f_max):
@@ -49,6 +50,23 @@ def recursive_dft_step(state, x, rotation):
     ``state`` has shape (signals, bins), ``x`` (signals,), ``rotation`` = W_N^{−k} (bins,).
     """
     return x[:, None] + rotation * state
+
+
+def rotation_powers(k, n, count):
+    """W_N^{−kp} for p = 0..``count`` (rows) and the bins ``k`` (columns): the steps of
+    :func:`recursive_dft_block`."""
+    return np.exp(2j * np.pi * np.outer(np.arange(count + 1), k) / n)
+
+
+def recursive_dft_block(state, x, powers):
+    """B samples of Eq 14 at once, x̃_k[n+B] = W_N^{−kB}·x̃_k[n] + Σ_j W_N^{−k(B−1−j)}·x[n+1+j]
+    (the same sums as B :func:`recursive_dft_step` calls, rounded in another order).
+
+    ``state`` (signals, bins), ``x`` (signals, B), ``powers`` = :func:`rotation_powers` of at
+    least B steps.
+    """
+    b = x.shape[-1]
+    return powers[b] * state + x @ powers[b - 1::-1]
 
 
 def recursive_dft_spectrum(state, rotation):

@@ -3,7 +3,9 @@ Eq 17 estimate as an output (paper §II-C: the recursive DFT is what makes it re
 
 It samples its input at ``offset + n/rate_hz``; sample n enters a (2M+1)-sample window, whose
 centre gives ÿ_Q (the batch differentiator's weights) and y_e, and that pair updates the spectra
-by one Eq 14 step. The DFT therefore holds the samples M..N−1−M of the ``n_samples`` received, the
+by one Eq 14 step. The samples wait in a buffer until the next running estimate (or until it is
+full) and enter the spectra as one block, the closed form of their Eq 14 steps
+(:func:`~quadload_drake.identification.dft.recursive_dft_block`). The DFT therefore holds the samples M..N−1−M of the ``n_samples`` received, the
 same as :func:`~quadload_drake.identification.estimator.identify` on a log of those samples, and
 after the last one its estimate is the batch estimate. Fed by a ``ZeroOrderHold`` of the same
 period, an ``offset`` in (0, period) makes it read each sample after it is held (at the same
@@ -18,7 +20,10 @@ import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from quadload_drake.identification import differentiate
-from quadload_drake.identification.dft import band, recursive_dft_spectrum, recursive_dft_step
+from numpy.lib.stride_tricks import sliding_window_view
+
+from quadload_drake.identification.dft import (band, recursive_dft_block, recursive_dft_spectrum,
+                                               rotation_powers)
 from quadload_drake.identification.estimator import DEFAULT_F_MAX, fit_spectra
 
 __all__ = ["OnlineLoesIdentifier"]
@@ -26,7 +31,8 @@ __all__ = ["OnlineLoesIdentifier"]
 
 class OnlineLoesIdentifier(LeafSystem):
     """Input ``positions`` = (y_Q, z_Q, y_P, z_P) (m); outputs ``estimate`` = (K, ω_n, ζ) (NaN
-    until one period at f_max is in) and ``samples`` (how many samples the DFT holds, ≤ N).
+    until one period at f_max is in) and ``samples`` (how many samples the DFT has taken, ≤ N;
+    the newest of them enter the spectra at the next estimate).
 
     Parameters
     ----------
@@ -57,13 +63,17 @@ class OnlineLoesIdentifier(LeafSystem):
         self._first_estimate = int(np.ceil(self.rate_hz / f_max))
         width = 2 * self.half_width + 1
         m = self._k.size
-        # Discrete state: spectra of (y_e, ÿ_Q) as complex pairs | window of (y_Q, y_e) | estimate | count.
+        self._powers = rotation_powers(self._k, self.N, self._refresh)
+        # The buffer holds the last 2M samples before the block and the block's (≤ refresh).
+        held = width - 1 + self._refresh
+        # Discrete state: spectra of (y_e, ÿ_Q) as complex pairs | buffer of (y_Q, y_e) |
+        # estimate | samples in the buffer | samples received.
         self._spectra = slice(0, 4 * m)
-        self._window = slice(4 * m, 4 * m + 2 * width)
-        self._estimate = slice(4 * m + 2 * width, 4 * m + 2 * width + 3)
-        initial = np.zeros(4 * m + 2 * width + 4)
+        self._buffer = slice(4 * m, 4 * m + 2 * held)
+        self._estimate = slice(4 * m + 2 * held, 4 * m + 2 * held + 3)
+        initial = np.zeros(4 * m + 2 * held + 5)
         initial[self._estimate] = np.nan
-        self._width, self._m = width, m
+        self._width, self._m, self._held = width, m, held
         self._state = self.DeclareDiscreteState(initial)
         self._positions = self.DeclareVectorInputPort("positions", 4)
         period = 1.0 / self.rate_hz
@@ -83,28 +93,38 @@ class OnlineLoesIdentifier(LeafSystem):
             tick = round(context.get_time() / self._grid) - self._first
             if tick < 0 or tick % self._every:
                 return EventStatus.DidNothing()
-        x = np.array(context.get_discrete_state_vector().get_value())
-        received = int(x[-1])
+        # (Drake fills discrete_state with the current state: it is updated in place.)
+        x = discrete_state.get_mutable_vector().get_mutable_value()
+        received, held = int(x[-1]), int(x[-2])
         if received >= self.N + 2 * self.half_width:
             return EventStatus.DidNothing()
-        y_Q, _, y_P, _ = self._positions.Eval(context)
-        window = x[self._window].reshape(2, self._width)
-        window[:, :-1] = window[:, 1:]
-        window[:, -1] = (y_Q, y_P - y_Q)
-        x[self._window] = window.ravel()
-        x[-1] = received + 1
+        y_Q, _, y_P, _ = self._positions.Eval(context).tolist()
+        start = self._buffer.start
+        x[start + held], x[start + self._held + held] = y_Q, y_P - y_Q
+        x[-1], x[-2] = received + 1, held + 1
         absorbed = received + 2 - self._width             # DFT samples after this update
-        if absorbed > 0:
+        estimate = absorbed == self.N or (absorbed >= self._first_estimate
+                                          and absorbed % self._refresh == 0)
+        if absorbed > 0 and (estimate or held + 1 == self._held):
             spectra = x[self._spectra].view(complex).reshape(2, self._m)
-            sample = np.array([window[1, self.half_width], window[0] @ self._weights])
-            spectra = recursive_dft_step(spectra, sample, self._rotation)
-            x[self._spectra] = spectra.view(float).ravel()
-            if absorbed == self.N or (absorbed >= self._first_estimate and absorbed % self._refresh == 0):
+            spectra[:] = self._absorb(x[self._buffer].reshape(2, self._held), held + 1, spectra)
+            x[-2] = self._width - 1
+            if estimate:
                 Ye, U = recursive_dft_spectrum(spectra, self._rotation)
                 fit = fit_spectra(Ye, U, self._omega, self.rate_hz, *self._options)
                 x[self._estimate] = (fit.K, fit.wn, fit.zeta)
-        discrete_state.get_mutable_vector().SetFromVector(x)
         return EventStatus.Succeeded()
+
+    def _absorb(self, buffer, held, spectra):
+        """The spectra after the buffer's block (its windows' centres, y_e and ÿ_Q); the buffer
+        keeps its last 2M samples for the next block."""
+        block = held - (self._width - 1)
+        windows = sliding_window_view(buffer[0, :held], self._width)
+        centre = buffer[1, self.half_width:self.half_width + block]
+        spectra = recursive_dft_block(spectra, np.array([centre, windows @ self._weights]),
+                                      self._powers)
+        buffer[:, :self._width - 1] = buffer[:, block:held]
+        return spectra
 
     def _calc_estimate(self, context, output):
         output.SetFromVector(context.get_discrete_state_vector().get_value()[self._estimate])

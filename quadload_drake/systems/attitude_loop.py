@@ -39,15 +39,19 @@ class HummingbirdAttitudeLoop(LeafSystem):
     def rotor_limited(self, F, tau):
         """(F, τ) after mixing onto four rotors and clipping each to [0, f_max]."""
         half = tau / (2.0 * self._arm)
-        quarter = F / 4.0
-        f1, f2, f34 = (min(max(v, 0.0), self._f_max) for v in (quarter + half, quarter - half, quarter))
+        quarter, f_max = F / 4.0, self._f_max
+        f1 = min(max(quarter + half, 0.0), f_max)
+        f2 = min(max(quarter - half, 0.0), f_max)
+        f34 = min(max(quarter, 0.0), f_max)
         return f1 + f2 + 2.0 * f34, self._arm * (f1 - f2)
 
     def _update(self, context, discrete_state):
         F_des, phi_des = self._command.Eval(context).tolist()   # (floats: numpy's scalars cost)
         phi, phid = self._attitude.Eval(context).tolist()
         phi_des = min(max(phi_des, -self._tilt), self._tilt)
-        tau_cmd = self._kp * (phi_des - phi) - self._kd * phid
-        x = discrete_state.get_mutable_vector()
-        x.SetFromVector([self._lag * now + (1.0 - self._lag) * target for now, target in
-                         zip(x.CopyToVector().tolist(), self.rotor_limited(F_des, tau_cmd))])
+        F, tau = self.rotor_limited(F_des, self._kp * (phi_des - phi) - self._kd * phid)
+        # (Drake fills discrete_state with the current state: it is updated in place.)
+        x = discrete_state.get_mutable_vector().get_mutable_value()
+        F_now, tau_now = x.tolist()
+        lag = self._lag
+        x[:] = lag * F_now + (1.0 - lag) * F, lag * tau_now + (1.0 - lag) * tau

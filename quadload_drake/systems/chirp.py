@@ -18,7 +18,9 @@ def chirp(tau, amplitude, f_max, t_max):
     λ = 2π f_max / t_max: the sweep alone, without start point, hold or taper."""
     lam = 2.0 * math.pi * f_max / t_max
     phase = 0.5 * lam * tau * tau
-    s, c = np.sin(phase), np.cos(phase)
+    # (a float takes the math module's sin and cos: numpy's cost a microsecond on a scalar)
+    s, c = (math.sin(phase), math.cos(phase)) if isinstance(phase, float) else (np.sin(phase),
+                                                                                np.cos(phase))
     return amplitude * s, amplitude * lam * tau * c, amplitude * lam * c - amplitude * lam * lam * tau * tau * s
 
 

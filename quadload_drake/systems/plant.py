@@ -86,6 +86,11 @@ def PlanarQuadrotorLoad_(T):
     sin, cos, sqrt = ((math.sin, math.cos, math.sqrt) if T is float else
                       (pydrake.math.sin, pydrake.math.cos, pydrake.math.sqrt))
 
+    def state_of(context):
+        """The continuous state as a list (floats read in place; AutoDiffXd must be copied)."""
+        x = context.get_continuous_state_vector()
+        return (x.get_value() if T is float else x.CopyToVector()).tolist()
+
     class Impl(LeafSystem_[T]):
         """Hybrid planar quadrotor–load plant (see the module docstring).
 
@@ -165,21 +170,19 @@ def PlanarQuadrotorLoad_(T):
             zdd = (fqz - T * c) / self._M - self._g
             rdd = a0r - T / self._mu + r * thd * thd
             thdd = (a0t - 2.0 * rd * thd) / r
-            return (ydd, zdd, tau / self._J, thdd, rdd), T
-
-        def _dynamics(self, context):
-            """(ẋ as a list, T) at the context. Evaluated afresh by the derivatives and the
-            tension witness: a cache entry shared by them costs more than the evaluation."""
-            x = context.get_continuous_state_vector().CopyToVector().tolist()
-            acc, T = self._accelerations(context, x, self.mode(context) == TAUT)
-            return x[5:] + list(acc), T
+            return [ydd, zdd, tau / self._J, thdd, rdd], T
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            derivatives.SetFromVector(self._dynamics(context)[0])
+            # Evaluated afresh by the derivatives, the tension witness and the tension output:
+            # a cache entry shared by them costs more than the evaluation.
+            x = state_of(context)
+            taut = self.taut_only or context.get_discrete_state_vector().GetAtIndex(0) == TAUT
+            derivatives.SetFromVector(x[5:] + self._accelerations(context, x, taut)[0])
 
         def tension(self, context):
             """Cable tension (N); 0 while slack."""
-            return self._dynamics(context)[1]
+            return self._accelerations(context, state_of(context),
+                                       self.mode(context) == TAUT)[1]
 
         # --- hybrid mode switching (witness functions) ------------------------------------------
         def DoGetWitnessFunctions(self, context):
@@ -189,8 +192,7 @@ def PlanarQuadrotorLoad_(T):
 
         def _tension_witness(self, context):
             # (watched in the taut mode only: DoGetWitnessFunctions)
-            x = context.get_continuous_state_vector().CopyToVector().tolist()
-            return self._accelerations(context, x, True)[1]
+            return self._accelerations(context, state_of(context), True)[1]
 
         def _length_witness(self, context):
             return self._L - context.get_continuous_state_vector().GetAtIndex(4)
@@ -226,7 +228,7 @@ def PlanarQuadrotorLoad_(T):
             return load_position(x, sin, cos)
 
         def _calc_positions(self, context, output):
-            y, z, _, th, r = context.get_continuous_state_vector().CopyToVector()[:5].tolist()
+            y, z, _, th, r = state_of(context)[:5]
             output.SetFromVector([y, z, y + r * sin(th), z - r * cos(th)])  # (load_position)
 
         def _calc_attitude(self, context, output):
