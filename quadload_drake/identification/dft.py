@@ -59,7 +59,8 @@ def rotation_powers(k, n, count):
 
 
 def recursive_dft_block(state, x, powers):
-    """B samples of Eq 14 at once, x̃_k[n+B] = W_N^{−kB}·x̃_k[n] + Σ_j W_N^{−k(B−1−j)}·x[n+1+j]
+    """B samples of Eq 14 at once:
+    x̃_k[n+B] = W_N^{−kB}·x̃_k[n] + Σ_j W_N^{−k(B−1−j)}·x[n+1+j], j = 0..B−1
     (the same sums as B :func:`recursive_dft_step` calls, rounded in another order).
 
     ``state`` (signals, bins), ``x`` (signals, B), ``powers`` = :func:`rotation_powers` of at

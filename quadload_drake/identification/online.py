@@ -2,12 +2,13 @@
 Eq 17 estimate as an output (paper §II-C: the recursive DFT is what makes it real-time).
 
 It samples its input at ``offset + n/rate_hz``; sample n enters a (2M+1)-sample window, whose
-centre gives ÿ_Q (the batch differentiator's weights) and y_e, and that pair updates the spectra
-by one Eq 14 step. The samples wait in a buffer until the next running estimate (or until it is
-full) and enter the spectra as one block, the closed form of their Eq 14 steps
-(:func:`~quadload_drake.identification.dft.recursive_dft_block`). The DFT therefore holds the samples M..N−1−M of the ``n_samples`` received, the
-same as :func:`~quadload_drake.identification.estimator.identify` on a log of those samples, and
-after the last one its estimate is the batch estimate. Fed by a ``ZeroOrderHold`` of the same
+centre gives ÿ_Q (the batch differentiator's weights) and y_e, and that pair is one Eq 14 step
+of the spectra. The samples wait in a buffer until the next running estimate (or until it is
+full) and enter the spectra together, in the closed form of their Eq 14 steps
+(:func:`~quadload_drake.identification.dft.recursive_dft_block`). The DFT therefore holds the
+samples M..N−1−M of the ``n_samples`` received, the same as
+:func:`~quadload_drake.identification.estimator.identify` on a log of those samples, and after
+the last one its estimate is the batch estimate. Fed by a ``ZeroOrderHold`` of the same
 period, an ``offset`` in (0, period) makes it read each sample after it is held (at the same
 instant it would read the previous one: simultaneous discrete updates).
 
@@ -17,11 +18,10 @@ rest (the identification flight starts in hover).
 """
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from quadload_drake.identification import differentiate
-from numpy.lib.stride_tricks import sliding_window_view
-
 from quadload_drake.identification.dft import (band, recursive_dft_block, recursive_dft_spectrum,
                                                rotation_powers)
 from quadload_drake.identification.estimator import DEFAULT_F_MAX, fit_spectra
