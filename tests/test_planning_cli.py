@@ -63,7 +63,7 @@ def test_plan_writes_json_csv_and_plot(tmp_path):
     for key in ("success", "cost", "tf", "solver", "solve_time_s", "terminal_error",
                 "max_bound_violation"):
         assert key in summary
-    assert summary["success"] and summary["tf"] == 3.0 and summary["solver"] == "Clarabel"
+    assert summary["success"] and summary["tf"] == 3.0 and summary["solver"] == "closed form"
     assert paths[1].read_text().startswith("t,y_r,yd_r,ydd_r,y_e_pred\n")
     assert paths[2].read_bytes()[:4] == b"\x89PNG"
 

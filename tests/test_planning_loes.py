@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
+from pydrake.solvers import ClarabelSolver, SolverOptions
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 
 from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
+from quadload_drake.planning import solvers, transcription
 from quadload_drake.planning.collocation import plan_swing, sweep_tf
 from quadload_drake.planning.solvers import drake_notes_muted
 from quadload_drake.planning.spec import SwingSpec, paper_cases
@@ -103,6 +105,53 @@ def test_the_default_program_on_the_loes_is_a_convex_qp(plans):
 def test_the_default_plan_is_the_qps_optimum_an_independent_convex_solver_finds(plans):
     osqp = plan_swing(PAPER_LOES, SwingSpec(), solver="osqp", verify=False)
     assert plans[(0.0, 5.0)].cost == pytest.approx(osqp.cost, rel=1e-6)
+
+
+def clarabel_to(tolerance):
+    """Clarabel's options with its gap, feasibility and KKT-ratio tolerances at ``tolerance``."""
+    def options(equilibrate=False):
+        option = SolverOptions()
+        for key in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio"):
+            option.SetOption(ClarabelSolver.id(), key, tolerance)
+        option.SetOption(ClarabelSolver.id(), "max_iter", 400)
+        return [option]
+    return options
+
+
+def test_the_default_plan_is_the_closed_form_certified_by_kkt_and_equal_to_clarabels(
+        plans, monkeypatch):
+    """Where no input bound is active (the nine Fig 7 cases, four with cuts), the plan is the
+    QP's closed form, its status the KKT certificate; Clarabel on the same program, its
+    tolerances at 1e-14 (1e-13 where it cannot reach that: "AlmostSolved"; at its defaults it
+    stops within ~3e-5 m/s² of the optimum), finds the same cuts, u within 1e-9 m/s² and the
+    cost within 1e-12."""
+    for case, spec in CASES:
+        plan = plans[case]
+        assert plan.solver == "closed form" and "KKT conditions hold" in plan.status
+        for tolerance in (1e-14, 1e-13):
+            monkeypatch.setattr(solvers, "clarabel_options", clarabel_to(tolerance))
+            clarabel = plan_swing(PAPER_LOES, spec, solver="clarabel", verify=False)
+            if clarabel.status.endswith("(Solved)"):
+                break
+        assert clarabel.status.endswith("(Solved)")
+        assert clarabel.solver == "Clarabel" and clarabel.cuts == plan.cuts
+        np.testing.assert_allclose(plan.knot_points[3], clarabel.knot_points[3], rtol=0,
+                                   atol=1e-9)
+        assert plan.cost == pytest.approx(clarabel.cost, rel=1e-12)
+
+
+def test_clarabel_plans_where_an_input_bound_is_active_or_the_kkt_check_fails(monkeypatch):
+    """The saturated (1 m, 2 s) rides |u| = 6: Clarabel's plan. With every KKT residual
+    refused (FEASIBILITY below round-off) the closed form never settles: Clarabel's plan, the
+    closed form's optimum to Clarabel's accuracy."""
+    saturated = plan_swing(PAPER_LOES, SwingSpec().with_y0(1.0).with_tf(2.0), verify=False)
+    assert saturated.solver == "Clarabel"
+    spec = SwingSpec().with_y0(-1.0).with_tf(3.0)
+    closed = plan_swing(PAPER_LOES, spec, verify=False)
+    monkeypatch.setattr(transcription, "FEASIBILITY", 0.0)
+    refused = plan_swing(PAPER_LOES, spec, verify=False)
+    assert closed.solver == "closed form" and refused.solver == "Clarabel"
+    assert refused.cost == pytest.approx(closed.cost, rel=1e-7)
 
 
 def test_default_solve_agrees_with_snopt_on_the_same_transcription_to_1e6th():

@@ -1,9 +1,10 @@
 """Swing-up planning with Drake's DirectCollocation (paper §III, Eq 21–22 with Eq 25–29).
 
 On the LOES (Eq 9) with fixed time steps every collocation constraint is linear, so the default
-path writes each as the exact linear equality it is and solves the resulting convex QP with
-Clarabel: the answer is the global optimum of the transcription, with Clarabel's primal-dual
-certificate. On the nonlinear pendulum of Eq 7 (``model="pendulum"``) the default is sequential
+path writes each as the exact linear equality it is: a convex QP, whose global optimum the
+default answers from its KKT conditions on an active set of its cuts (the closed form, certified
+on the program's own rows), or, where an input bound is active or that does not settle,
+Clarabel's (with its primal-dual certificate). On the nonlinear pendulum of Eq 7 (``model="pendulum"``) the default is sequential
 convex programming on the same transcription: Drake's collocation defects linearised about the
 iterate, one Clarabel QP per iteration in a trust region, started from the LOES plan. SNOPT,
 IPOPT and NLopt solve the same transcription with Drake's generic constraints, as a check. The
@@ -112,13 +113,14 @@ def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, ver
     """Plan the minimum-∫ÿ_Q² swing-up (Eq 21–22) from x0 to x_F (Eq 25–29) on ``loes``.
 
     model: "loes" (Eq 9) or "pendulum" (Eq 7, started from the LOES plan);
-    solver: default "clarabel" (the LOES: one convex QP; the pendulum: sequential convex
-    programming); "osqp" the same; "snopt", "ipopt", "nlopt" the NLP of the same transcription;
+    solver: the LOES's convex QP (the pendulum: sequential convex programming) by "clarabel",
+    "osqp"; "snopt", "ipopt", "nlopt" the NLP of the same transcription; default on the LOES the
+    QP's closed form (the plan's solver "closed form", its status the KKT certificate) where it
+    settles with no input bound active, else Clarabel; on the pendulum Clarabel;
     knots: default one per 0.3 rad of ω_n t (the LOES's swing phase);
     verify: simulate the result (terminal error, bound violation);
-    closed_form: on the LOES, the QP's optimum from its KKT conditions where they settle with no
-    input bound active (the plan's solver is then "closed form"; else ``solver`` solves it):
-    the same optimum to the solver's tolerance, for the many plans of a search.
+    closed_form: on the LOES, the closed form (whatever ``solver``) where it settles, an input
+    bound active or not, for the many plans of a search.
     A free t_F (spec.tf_min < spec.tf_max) minimises ∫u² + time_cost·t_F by a grid then a
     bounded Brent search over t_F, each a fixed-t_F program. Infeasible: :class:`InputError`.
     """
@@ -130,6 +132,7 @@ def plan_swing(loes, spec: SwingSpec, model="loes", solver=None, knots=None, ver
 def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
     if model not in MODELS:
         raise InputError(f"unknown model '{model}' (known: {', '.join(MODELS)})")
+    answer = solver is None or closed_form  # the LOES's closed form as the plan where it settles
     solver = (solver or "clarabel").lower()
     solver_obj, options = solver_for(solver)
     if model == "pendulum" and spec.free_tf:
@@ -163,7 +166,7 @@ def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
             guess = knot_guess(source.loes_state,
                                lambda t: source.input_trajectory.vector_values(t)[0])
         result, t_solve, scp_iterations, outcome = trans.solve(solver_obj, options, guess,
-                                                               closed_form)
+                                                               answer, closed_form)
         if scp_iterations is not None:
             iterations += scp_iterations
         solve_time += t_solve

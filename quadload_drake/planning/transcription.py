@@ -10,6 +10,7 @@ Drake's cubic Hermite interpolant (see ``collocation.py``).
 import dataclasses
 import math
 import time
+import types
 from typing import Callable, Optional
 
 import numpy as np
@@ -188,6 +189,7 @@ class Transcription:
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
         self._cuts_pending = []  # linear cuts not yet given to the program
         self._active = []        # the closed form's active cuts: (row, side)
+        self.certificate = None  # the closed form's last optimum: (active cuts, KKT residual)
         self._condensed = None
         self.h = self.spec = None
         self._xu_index = prog.FindDecisionVariableIndices(self._xu)
@@ -271,7 +273,7 @@ class Transcription:
         A = scipy.sparse.csc_matrix((D.ravel()[order], indices, indptr), shape=shape)
         rhs = A @ z - d.T.ravel()
         self._dynamics.evaluator().UpdateCoefficients(A, rhs)
-        self._dynamics_blocks = D
+        self._dynamics_blocks, self._dynamics_rows = D, (A, rhs)
         if self.kind == "scp" and self.cuts:
             self._linearise_cuts(z)
 
@@ -478,23 +480,23 @@ class Transcription:
                 break
         return result, time.perf_counter() - start
 
-    def solve(self, solver, options, guess=None, closed_form=False):
+    def solve(self, solver, options, guess=None, closed_form=False, inputs_on_bounds=False):
         """Solve, add cuts where bounds break, solve again until none do.
 
         Returns (result, solve time, SCP iterations or None, outcome: see ``_scp``). ``options``: solver
         options to try in turn while a round fails; ``guess``: all decision variables (the SCP
         starts from its knot values). The QP's rounds are found first by its closed form
-        (``closed_form_rounds``), then solved by ``solver`` on the cuts found (one solve where
-        the closed form's rounds hold: the same program as round after round); with
-        ``closed_form`` the closed form's optimum is the result where it settles
-        (:class:`ClosedFormResult`).
+        (``closed_form_rounds``, with ``inputs_on_bounds`` as there), then solved by ``solver``
+        on the cuts found (one solve where the closed form's rounds hold: the same program as
+        round after round); with ``closed_form`` the closed form's optimum is the result where
+        it settles (:class:`ClosedFormResult`).
         """
         if self.kind == "scp":
             return self._scp(solver, options, guess)
         solve_time = 0.0
         if self.kind == "qp":
             start = time.perf_counter()
-            z = self.closed_form_rounds(inputs_on_bounds=closed_form)
+            z = self.closed_form_rounds(inputs_on_bounds)
             solve_time = time.perf_counter() - start
             if closed_form and z is not None:
                 return ClosedFormResult(z, self), solve_time, None, "converged"
@@ -531,10 +533,13 @@ class Transcription:
 
     def closed_form(self, inputs_on_bounds=False):
         """The QP's optimum z on the current cuts, from its KKT conditions on an active set of
-        them (``active_set_qp``); None where that does not settle (a degenerate or infeasible
-        program) or, unless ``inputs_on_bounds``, where an input bound is active (there the
-        input is flat on its bound, its samples tie to round-off and where they peak, so which
-        cuts the next round adds, is the solver's noise: the solver decides)."""
+        them (``active_set_qp``), certified on the program itself: z holds the program's
+        equality rows (the collocation rows, x(0) = x_0, x(t_F) = x_F) to FEASIBILITY
+        (``certificate``: the active cuts and the largest KKT residual). None where that does
+        not settle (a degenerate or infeasible program) or, unless ``inputs_on_bounds``, where
+        an input bound is active (there the input is flat on its bound, its samples tie to
+        round-off and where they peak, so which cuts the next round adds, is the solver's
+        noise: the solver decides)."""
         Z0, Zu, Q = self._condense()
         n = self.knots
         x0 = np.asarray(self._x0_box.evaluator().lower_bound())
@@ -548,12 +553,20 @@ class Transcription:
             shift = np.einsum("cj,cj->c", rows, (Z0 @ x0)[cols])
             i_s = [i for _, _, i in self.cuts]
             lo, hi = self.lo[i_s] - shift, self.hi[i_s] - shift
-        u, active = active_set_qp(Q, Zu[end], xf - Z0[end] @ x0, C, lo, hi, self._active)
+        u, active, residual = active_set_qp(Q, Zu[end], xf - Z0[end] @ x0, C, lo, hi,
+                                            self._active)
         if u is None or not inputs_on_bounds and any(self.cuts[row][2] == INPUT
                                                      for row, _ in active):
             return None
-        self._active = active
-        return Z0 @ x0 + Zu @ u
+        z = Z0 @ x0 + Zu @ u
+        A, rhs = self._dynamics_rows
+        Xk = self.split(z)[0]
+        residual = max(residual, np.max(np.abs(A @ z - rhs)), np.max(np.abs(Xk[:, 0] - x0)),
+                       np.max(np.abs(Xk[:, -1] - xf)))
+        if residual > FEASIBILITY:
+            return None
+        self._active, self.certificate = active, (len(active), residual)
+        return z
 
     def closed_form_rounds(self, inputs_on_bounds=False):
         """``closed_form`` and the cuts its optimum calls for, round after round until none
@@ -648,8 +661,10 @@ def active_set_qp(Q, E, e, C, lo, hi, start=()):
     broken row and shrunk by a multiplier of the wrong sign until the optimum is feasible and
     every multiplier has its sign (then it is the global optimum), from the active rows
     ``start`` ((row, side) pairs, side +1 upper, −1 lower: a neighbouring problem's). Returns
-    (u, the active (row, side) pairs), or (None, None) if that does not happen in
-    ACTIVE_SET_ITERATIONS changes, or an active set is singular."""
+    (u, the active (row, side) pairs, the KKT residual: the largest of the rows' excess over
+    their bounds, the held rows' error and the stationarity error |Qu + Aᵀλ|),
+    or (None, None, None) if that does not happen in ACTIVE_SET_ITERATIONS changes, an active
+    set is singular, or the residual of the optimum found exceeds FEASIBILITY."""
     m = E.shape[0]
     A = np.vstack([E, C])
     Y = scipy.linalg.solveh_banded(Q, A.T)  # Q⁻¹ [Eᵀ Cᵀ]
@@ -661,7 +676,7 @@ def active_set_qp(Q, E, e, C, lo, hi, start=()):
         try:
             lam = np.linalg.solve(A[rows] @ Y[:, rows], -b)
         except np.linalg.LinAlgError:
-            return None, None
+            return None, None, None
         u = -Y[:, rows] @ lam
         multipliers = lam[m:] * np.array(sides)
         if multipliers.size and multipliers.min() < -DUAL_TOLERANCE:
@@ -672,16 +687,23 @@ def active_set_qp(Q, E, e, C, lo, hi, start=()):
         excess = np.maximum(v - hi, lo - v)
         excess[active] = -np.inf
         if not excess.size or excess.max() <= FEASIBILITY:
-            return u, list(zip(active, sides))
+            Qu = Q[1] * u
+            Qu[:-1] += Q[0, 1:] * u[1:]
+            Qu[1:] += Q[0, 1:] * u[:-1]
+            residual = max(np.max(excess, initial=0.0), np.max(np.abs(A[rows] @ u - b)),
+                           np.max(np.abs(Qu + A[rows].T @ lam)))
+            if residual > FEASIBILITY:
+                return None, None, None
+            return u, list(zip(active, sides)), residual
         worst = int(np.argmax(excess))
         active.append(worst)
         sides.append(1.0 if v[worst] > hi[worst] else -1.0)
-    return None, None
+    return None, None, None
 
 
 class ClosedFormResult:
     """A QP's optimum from its closed form (``Transcription.closed_form``), read as Drake's
-    MathematicalProgramResult is read here."""
+    MathematicalProgramResult is read here; its details' status is the KKT certificate."""
 
     class _Id:
         def name(self):
@@ -689,6 +711,9 @@ class ClosedFormResult:
 
     def __init__(self, z, trans):
         self._x = trans.guess(z)
+        active, residual = trans.certificate
+        self._details = types.SimpleNamespace(
+            status=f"KKT conditions hold to {residual:.1e}, {active} active cuts")
 
     def is_success(self):
         return True
@@ -703,7 +728,7 @@ class ClosedFormResult:
         return SolutionResult.kSolutionFound
 
     def get_solver_details(self):
-        return None
+        return self._details
 
 
 _TRANSCRIPTIONS = {}

@@ -52,6 +52,27 @@ def _substep_maps(loes, h, m):
     return _foh_columns(np.array(powers)[:, :n], h)
 
 
+@functools.lru_cache(maxsize=64)
+def _mesh_maps(loes, steps, m):
+    """For the knot steps ``steps`` (a float array's bytes), m substeps an interval: the
+    intervals' keys (equal steps, up to the knot times' round-off, share one), the substep maps
+    by key, and (K0, KU), the knot states x_k = K0_k x_0 + KU_k u (k < N−1, stacked) of the
+    FOH input through knot values u, composed from the knot-to-knot maps (kept for the next
+    plan on the same mesh)."""
+    steps = np.frombuffer(steps)
+    n, knots = loes.A.shape[0], len(steps) + 1
+    keys = np.round(steps / steps.max(), 9)
+    maps = {key: _substep_maps(loes, float(steps[np.argmax(keys == key)]), m)
+            for key in set(keys)}
+    K0, KU = np.zeros((knots - 1, n, n)), np.zeros((knots - 1, n, knots))
+    K0[0] = np.eye(n)
+    for k, key in enumerate(keys[:-1].tolist()):
+        E = maps[key][-1]
+        K0[k + 1], KU[k + 1] = E[:, :n] @ K0[k], E[:, :n] @ KU[k]
+        KU[k + 1, :, k:k + 2] += E[:, n:]
+    return keys, maps, K0.reshape(-1, n), KU.reshape(-1, knots)
+
+
 def simulate_loes(loes, knot_times, u_knots, x0, max_step=GRID_STEP):
     """Exact LOES response to the FOH input through (knot_times, u_knots).
 
@@ -60,27 +81,21 @@ def simulate_loes(loes, knot_times, u_knots, x0, max_step=GRID_STEP):
     """
     knot_times = np.asarray(knot_times, dtype=float)
     u = np.asarray(u_knots, dtype=float).ravel()
+    x0 = np.asarray(x0, dtype=float)
     steps = np.diff(knot_times)
     m = max(1, math.ceil(steps.max() / max_step - 1e-9))
     n = loes.A.shape[0]
-    keys = np.round(steps / steps.max(), 9)  # equal steps, up to the knot times' round-off
-    maps = {key: _substep_maps(loes, float(steps[np.argmax(keys == key)]), m)
-            for key in set(keys)}
-    pairs = np.stack([u[:-1], u[1:]])  # (2, N−1): (u_k, u_{k+1})
-    drive = {key: list((E[-1][:, n:] @ pairs).T) for key, E in maps.items()}
-    flow = {key: E[-1][:, :n].copy() for key, E in maps.items()}
-    x, knots = np.asarray(x0, dtype=float), []
-    for k, key in enumerate(keys.tolist()):  # knot to knot, then every substep at once
-        knots.append(x)
-        x = flow[key] @ x + drive[key][k]
-    Z = np.column_stack([knots, pairs.T])  # (N−1, 6): (x_k, u_k, u_{k+1})
+    keys, maps, K0, KU = _mesh_maps(loes, steps.tobytes(), m)
+    knots = (K0 @ x0 + KU @ u).reshape(-1, n)  # knot to knot, then every substep at once
+    Z = np.column_stack([knots, u[:-1], u[1:]])  # (N−1, 6): (x_k, u_k, u_{k+1})
     sub = np.empty((len(keys), m, n))
     for key, E in maps.items():
         rows = keys == key
         sub[rows] = (Z[rows] @ E.reshape(m * n, -1).T).reshape(-1, m, n)
     t = knot_times[:-1, None] + steps[:, None] * (np.arange(1, m + 1) / m)
-    return (np.r_[knot_times[0], t.ravel()],
-            np.column_stack([np.asarray(x0, float), sub.reshape(-1, n).T]))
+    X = np.empty((n, 1 + sub.shape[0] * m))  # row-major: a state's samples side by side
+    X[:, 0], X[:, 1:] = x0, sub.reshape(-1, n).T
+    return np.r_[knot_times[0], t.ravel()], X
 
 
 def bound_violation(X, U, spec) -> float:
