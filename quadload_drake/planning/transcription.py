@@ -8,6 +8,7 @@ Drake's cubic Hermite interpolant (see ``collocation.py``).
 """
 
 import dataclasses
+import functools
 import math
 import time
 import types
@@ -86,6 +87,13 @@ def _hermite_basis(s):
     s = np.atleast_1d(s)
     return np.column_stack([2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s,
                             -2 * s**3 + 3 * s**2, s**3 - s**2])
+
+
+@functools.lru_cache(maxsize=32)
+def _sampling(m):
+    """The fractions s = j/m (j = 0 … m) of an interval and their Hermite weights (4 × m+1)."""
+    s = np.arange(m + 1) / m
+    return s, _hermite_basis(s).T
 
 
 def _hermite_simpson(model, h, Xk, Uk, jacobian=False):
@@ -292,17 +300,18 @@ class Transcription:
         base = np.array([0, 1, 2, 3, n, 4, 5, 6, 7, n + 1])
         return base + np.multiply.outer(k, [4, 4, 4, 4, 1, 4, 4, 4, 4, 1])
 
-    def interpolant(self, Xk, Uk, s, intervals=slice(None)):
-        """The ``COMPONENTS`` of the collocation trajectory at fractions s of each interval (or
-        of the ``intervals``, indices).
+    def interpolant(self, Xk, Uk, m, intervals=slice(None)):
+        """The ``COMPONENTS`` of the collocation trajectory at the fractions j/m (j = 0 … m) of
+        each interval (or of the ``intervals``, indices).
 
-        Xk (4 × N) and Uk (N) are knot values; returns (6, N−1 or len(intervals), len(s)).
+        Xk (4 × N) and Uk (N) are knot values; returns (6, N−1 or len(intervals), m + 1).
         """
         F = self.model.derivatives(Xk, Uk)
         start, end = np.arange(self.knots - 1)[intervals], np.arange(1, self.knots)[intervals]
         h = self.h[intervals]
         P = np.stack([Xk[:, start], h * F[:, start], Xk[:, end], h * F[:, end]], axis=-1)
-        states = P @ _hermite_basis(s).T
+        s, weights = _sampling(m)
+        states = P @ weights
         states = self.model.to_loes(states.reshape(4, -1)).reshape(states.shape)
         u = Uk[start, None] * (1 - s) + Uk[end, None] * s
         return np.tensordot(COMPONENTS, np.concatenate([states, u[None]]), axes=1)
@@ -394,30 +403,27 @@ class Transcription:
         over a bound that comes within NEAR_ACTIVE of it (so that one round usually settles a
         bound arc), less the cuts the program has already (the same row twice makes the QP
         degenerate: Clarabel then stops short, "AlmostSolved", its input off the bound it is on).
-        Only the intervals that can break a bound are sampled to see whether any does, then
-        those that can come within NEAR_ACTIVE of one and their neighbours (``_hull_excess``):
-        elsewhere no sample is beyond a bound or a peak."""
+        Only the intervals that can come within NEAR_ACTIVE of a bound and their neighbours are
+        sampled, and only if one can break it (``_hull_excess``): elsewhere no sample is beyond
+        a bound or a peak."""
         m, n = max(1, math.ceil(np.max(self.h) / GRID_STEP)), self.knots - 1
-        s = np.arange(m + 1) / m
         bound = self._hull_excess(Xk, Uk)
-        if bound is not None:
-            hot = np.flatnonzero(bound > CUT_TOLERANCE - HULL_MARGIN)
-            values = self.interpolant(Xk, Uk, s, hot)
-            if np.max(np.maximum(values - self.hi[:, None, None],
-                                 self.lo[:, None, None] - values), initial=-np.inf) \
-                    <= CUT_TOLERANCE:
-                return []
+        if bound is None:
+            near = np.arange(n)
+        elif not np.any(bound > CUT_TOLERANCE - HULL_MARGIN):
+            return []
+        else:
             hot = bound > -NEAR_ACTIVE - HULL_MARGIN
             near = hot.copy()
             near[1:] |= hot[:-1]
             near[:-1] |= hot[1:]
             near = np.flatnonzero(near)
-        else:
-            near = np.arange(n)
-        values = self.interpolant(Xk, Uk, s, near)[..., :-1]
+        values = self.interpolant(Xk, Uk, m, near)
+        outside = np.maximum(values - self.hi[:, None, None], self.lo[:, None, None] - values)
+        if bound is not None and outside.max() <= CUT_TOLERANCE:
+            return []
         excess = np.full((len(COMPONENTS), n, m), -np.inf)
-        excess[:, near] = np.maximum(values - self.hi[:, None, None],
-                                     self.lo[:, None, None] - values)
+        excess[:, near] = outside[..., :-1]
         last = COMPONENTS @ np.r_[self.model.to_loes(Xk[:, -1]), Uk[-1]]
         excess = np.concatenate([excess.reshape(len(COMPONENTS), -1),
                                  np.maximum(last - self.hi, self.lo - last)[:, None]], 1)
