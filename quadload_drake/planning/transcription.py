@@ -199,7 +199,7 @@ class Transcription:
         self._active = []        # the closed form's active cuts: (row, side)
         self.certificate = None  # the closed form's last optimum: (active cuts, KKT residual)
         self._condensed = None
-        self.h = self.spec = None
+        self.h = self.times = self.spec = None
         self._xu_index = prog.FindDecisionVariableIndices(self._xu)
         if kind == "scp":
             self._slack_index = prog.FindDecisionVariableIndices(self._slack)
@@ -211,8 +211,8 @@ class Transcription:
         x0, xf = model.from_loes(np.array(spec.x0)), model.from_loes(np.array(spec.xf))
         self._x0_box.evaluator().set_bounds(x0, x0)
         self._xf_box.evaluator().set_bounds(xf, xf)
-        self.lo = np.r_[spec.x_min, spec.u_min, spec.load_range[0]]
-        self.hi = np.r_[spec.x_max, spec.u_max, spec.load_range[1]]
+        self.lo = np.array([*spec.x_min, spec.u_min, spec.load_range[0]], float)
+        self.hi = np.array([*spec.x_max, spec.u_max, spec.load_range[1]], float)
         if self._knot_box is not None:
             lo, hi = self._knot_bounds()
             self.box = (np.r_[np.tile(lo, n), np.full(n, spec.u_min)],
@@ -242,6 +242,7 @@ class Transcription:
             self.add_cuts(cuts)
             return
         self.h, self._condensed = h, None
+        self.times = np.concatenate([[0.0], np.cumsum(h)])  # the knot times
         self._h_box.evaluator().set_bounds(h, h)
         self._cost.evaluator().UpdateCoefficients(2 * foh_square_form(h), np.zeros(n))
         if self.kind == "qp":  # exact: the LOES's defects are linear and vanish at zero
@@ -266,7 +267,7 @@ class Transcription:
         """The knots of the collocation trajectory through the knot values z: (times, states
         X 4 × N, their derivatives f(x_k, u_k), inputs U N), what ``knot_trajectories`` reads."""
         Xk, Uk = self.split(z)
-        return np.r_[0.0, np.cumsum(self.h)], Xk, self.model.derivatives(Xk, Uk), Uk
+        return self.times.copy(), Xk, self.model.derivatives(Xk, Uk), Uk
 
     def split(self, z):
         """Knot values (X 4 × N, U N) of z in the (x, u) ordering."""
@@ -424,7 +425,7 @@ class Transcription:
             return []
         excess = np.full((len(COMPONENTS), n, m), -np.inf)
         excess[:, near] = outside[..., :-1]
-        last = COMPONENTS @ np.r_[self.model.to_loes(Xk[:, -1]), Uk[-1]]
+        last = COMPONENTS @ np.append(self.model.to_loes(Xk[:, -1]), Uk[-1])
         excess = np.concatenate([excess.reshape(len(COMPONENTS), -1),
                                  np.maximum(last - self.hi, self.lo - last)[:, None]], 1)
         if excess.max() <= CUT_TOLERANCE:
@@ -458,7 +459,7 @@ class Transcription:
         the middle of each interval where it meets or leaves an input bound (Eq 28), and each
         cut that holds a state bound there (Eq 27: where the state touches its bound the
         costate jumps); empty if no input bound is met and left."""
-        Uk, t = self.split(z)[1], np.r_[0.0, np.cumsum(self.h)]
+        Uk, t = self.split(z)[1], self.times
         corners = []
         for bound in (self.spec.u_min, self.spec.u_max):
             on = np.abs(Uk - bound) <= KINK_TOLERANCE

@@ -95,7 +95,7 @@ def simulate_loes(loes, knot_times, u_knots, x0, max_step=GRID_STEP):
     t = knot_times[:-1, None] + steps[:, None] * (np.arange(1, m + 1) / m)
     X = np.empty((n, 1 + sub.shape[0] * m))  # row-major: a state's samples side by side
     X[:, 0], X[:, 1:] = x0, sub.reshape(-1, n).T
-    return np.r_[knot_times[0], t.ravel()], X
+    return np.concatenate([knot_times[:1], t.ravel()]), X
 
 
 def bound_violation(X, U, spec) -> float:
@@ -107,6 +107,7 @@ def bound_violation(X, U, spec) -> float:
     load_min, load_max = spec.load_range
     excess = [np.max(X.max(axis=1, keepdims=True) - x_max),
               np.max(x_min - X.min(axis=1, keepdims=True)),
-              np.max(U - spec.u_max), np.max(spec.u_min - U),
-              np.max(X[0] + X[2] - load_max), np.max(load_min - X[0] - X[2])]
+              np.max(U - spec.u_max), np.max(spec.u_min - U)]
+    if math.isfinite(load_min) or math.isfinite(load_max):
+        excess += [np.max(X[0] + X[2] - load_max), np.max(load_min - X[0] - X[2])]
     return float(max(0.0, *excess))
