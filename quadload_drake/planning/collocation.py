@@ -1,10 +1,10 @@
 """Swing-up planning with Drake's DirectCollocation (paper §III, Eq 21–22 with Eq 25–29).
 
 On the LOES (Eq 9) with fixed time steps every collocation constraint is linear, so the default
-path writes each as the exact linear equality it is: a convex QP, whose global optimum the
-default answers from its KKT conditions on an active set of its cuts (the closed form, certified
-on the program's own rows), or, where an input bound is active or that does not settle,
-Clarabel's (with its primal-dual certificate). On the nonlinear pendulum of Eq 7 (``model="pendulum"``) the default is sequential
+path writes each as the exact linear equality it is: a convex QP. Its global optimum is the
+closed form (the KKT conditions on an active set of its cuts, certified on the program's own
+rows) where that settles with no input bound active, else Clarabel's, with Clarabel's primal-dual
+certificate. On the nonlinear pendulum of Eq 7 (``model="pendulum"``) the default is sequential
 convex programming on the same transcription: Drake's collocation defects linearised about the
 iterate, one Clarabel QP per iteration in a trust region, started from the LOES plan. SNOPT,
 IPOPT and NLopt solve the same transcription with Drake's generic constraints, as a check. The
