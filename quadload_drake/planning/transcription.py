@@ -720,7 +720,7 @@ class ClosedFormResult:
         self._x = trans.guess(z)
         active, residual = trans.certificate
         self._details = types.SimpleNamespace(
-            status=f"KKT conditions hold to {residual:.1e}, {active} active cuts")
+            status=f"KKT conditions hold to {residual:.1e}; active cuts: {active}")
 
     def is_success(self):
         return True
