@@ -1,7 +1,7 @@
 """Swing-up planning with Drake's DirectCollocation (paper §III, Eq 21–22 with Eq 25–29).
 
-``plan_swing`` plans the minimum-∫ÿ_Q² swing-up on the LOES (Eq 9: one convex QP, Clarabel) or
-on the Eq 7 pendulum (sequential convex programming on the same transcription, started from the
+``plan_swing`` plans the minimum-∫ÿ_Q² swing-up on the LOES (Eq 9: one convex QP, its closed
+form certified by its KKT conditions where it settles, else Clarabel) or on the Eq 7 pendulum (sequential convex programming on the same transcription, started from the
 LOES plan; SNOPT, IPOPT and NLopt as a check). The cost is the exact ∫u² of the first-order-hold
 input, Σ h/3 (u_k² + u_k u_{k+1} + u_{k+1}²); bounds hold between knots by cuts on Drake's cubic
 Hermite interpolant; a plan whose input meets and leaves its bound is planned again on a mesh
@@ -97,13 +97,14 @@ def plan_swing(loes, spec: SwingSpec, *, model="loes", solver=None, knots=None, 
     """Plan the minimum-∫ÿ_Q² swing-up (Eq 21–22) from x0 to x_F (Eq 25–29) on ``loes``.
 
     model: "loes" (Eq 9) or "pendulum" (Eq 7, started from the LOES plan);
-    solver: default "clarabel" (the LOES: one convex QP; the pendulum: sequential convex
-    programming); "osqp" the same; "snopt", "ipopt", "nlopt" the NLP of the same transcription;
+    solver: the LOES's convex QP (the pendulum: sequential convex programming) by "clarabel",
+    "osqp"; "snopt", "ipopt", "nlopt" the NLP of the same transcription; default on the LOES the
+    QP's closed form (the plan's solver "closed form", its status the KKT certificate) where it
+    settles with no input bound active, else Clarabel; on the pendulum Clarabel;
     knots: default one per 0.3 rad of ω_n t (the LOES's swing phase);
     verify: simulate the result (terminal error, bound violation);
-    closed_form: on the LOES, the QP's optimum from its KKT conditions where they settle with no
-    input bound active (the plan's solver is then "closed form"; else ``solver`` solves it):
-    the same optimum to the solver's tolerance, for the many plans of a search.
+    closed_form: on the LOES, the closed form (whatever ``solver``) where it settles, an input
+    bound active or not, for the many plans of a search.
     A free t_F (spec.tf_min < spec.tf_max) minimises ∫u² + time_cost·t_F by a grid then a
     bounded Brent search over t_F, each a fixed-t_F program. Infeasible: :class:`InputError`.
     """
@@ -115,6 +116,7 @@ def plan_swing(loes, spec: SwingSpec, *, model="loes", solver=None, knots=None, 
 def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
     if model not in MODELS:
         raise InputError(f"unknown model '{model}' (known: {', '.join(MODELS)})")
+    answer = solver is None or closed_form  # the LOES's closed form as the plan where it settles
     solver = (solver or "clarabel").lower()
     solver_obj, options = solver_for(solver)
     if model == "pendulum" and spec.free_tf:
@@ -148,7 +150,7 @@ def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
             guess = knot_guess(source.loes_state,
                                lambda t: source.input_trajectory.vector_values(t)[0])
         result, t_solve, scp_iterations, outcome = trans.solve(solver_obj, options, guess,
-                                                               closed_form)
+                                                               answer, closed_form)
         if scp_iterations is not None:
             iterations += scp_iterations
         solve_time += t_solve

@@ -10,8 +10,10 @@ Design notes: docs/planning.md#how-a-plan-is-made.
 """
 
 import dataclasses
+import functools
 import math
 import time
+import types
 from typing import Callable, Optional
 
 import numpy as np
@@ -86,6 +88,13 @@ def _hermite_basis(s):
     s = np.atleast_1d(s)
     return np.column_stack([2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s,
                             -2 * s**3 + 3 * s**2, s**3 - s**2])
+
+
+@functools.lru_cache(maxsize=32)
+def _sampling(m):
+    """The fractions s = j/m (j = 0 … m) of an interval and their Hermite weights (4 × m+1)."""
+    s = np.arange(m + 1) / m
+    return s, _hermite_basis(s).T
 
 
 def _hermite_simpson(model, h, Xk, Uk, jacobian=False):
@@ -189,8 +198,9 @@ class Transcription:
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
         self._cuts_pending = []  # linear cuts not yet given to the program
         self._active = []        # the closed form's active cuts: (row, side)
+        self.certificate = None  # the closed form's last optimum: (active cuts, KKT residual)
         self._condensed = None
-        self.h = self.spec = None
+        self.h = self.times = self.spec = None
         self._xu_index = prog.FindDecisionVariableIndices(self._xu)
         if kind == "scp":
             self._slack_index = prog.FindDecisionVariableIndices(self._slack)
@@ -202,8 +212,8 @@ class Transcription:
         x0, xf = model.from_loes(np.array(spec.x0)), model.from_loes(np.array(spec.xf))
         self._x0_box.evaluator().set_bounds(x0, x0)
         self._xf_box.evaluator().set_bounds(xf, xf)
-        self.lo = np.r_[spec.x_min, spec.u_min, spec.load_range[0]]
-        self.hi = np.r_[spec.x_max, spec.u_max, spec.load_range[1]]
+        self.lo = np.array([*spec.x_min, spec.u_min, spec.load_range[0]], float)
+        self.hi = np.array([*spec.x_max, spec.u_max, spec.load_range[1]], float)
         if self._knot_box is not None:
             lo, hi = self._knot_bounds()
             self.box = (np.r_[np.tile(lo, n), np.full(n, spec.u_min)],
@@ -233,6 +243,7 @@ class Transcription:
             self.add_cuts(cuts)
             return
         self.h, self._condensed = h, None
+        self.times = np.concatenate([[0.0], np.cumsum(h)])  # the knot times
         self._h_box.evaluator().set_bounds(h, h)
         self._cost.evaluator().UpdateCoefficients(2 * foh_square_form(h), np.zeros(n))
         if self.kind == "qp":  # exact: the LOES's defects are linear and vanish at zero
@@ -257,7 +268,7 @@ class Transcription:
         """The knots of the collocation trajectory through the knot values z: (times, states
         X 4 × N, their derivatives f(x_k, u_k), inputs U N), what ``knot_trajectories`` reads."""
         Xk, Uk = self.split(z)
-        return np.r_[0.0, np.cumsum(self.h)], Xk, self.model.derivatives(Xk, Uk), Uk
+        return self.times.copy(), Xk, self.model.derivatives(Xk, Uk), Uk
 
     def split(self, z):
         """Knot values (X 4 × N, U N) of z in the (x, u) ordering."""
@@ -272,7 +283,7 @@ class Transcription:
         A = scipy.sparse.csc_matrix((D.ravel()[order], indices, indptr), shape=shape)
         rhs = A @ z - d.T.ravel()
         self._dynamics.evaluator().UpdateCoefficients(A, rhs)
-        self._dynamics_blocks = D
+        self._dynamics_blocks, self._dynamics_rows = D, (A, rhs)
         if self.kind == "scp" and self.cuts:
             self._linearise_cuts(z)
 
@@ -291,17 +302,18 @@ class Transcription:
         base = np.array([0, 1, 2, 3, n, 4, 5, 6, 7, n + 1])
         return base + np.multiply.outer(k, [4, 4, 4, 4, 1, 4, 4, 4, 4, 1])
 
-    def interpolant(self, Xk, Uk, s, intervals=slice(None)):
-        """The ``COMPONENTS`` of the collocation trajectory at fractions s of each interval (or
-        of the ``intervals``, indices).
+    def interpolant(self, Xk, Uk, m, intervals=slice(None)):
+        """The ``COMPONENTS`` of the collocation trajectory at the fractions j/m (j = 0 … m) of
+        each interval (or of the ``intervals``, indices).
 
-        Xk (4 × N) and Uk (N) are knot values; returns (6, N−1 or len(intervals), len(s)).
+        Xk (4 × N) and Uk (N) are knot values; returns (6, N−1 or len(intervals), m + 1).
         """
         F = self.model.derivatives(Xk, Uk)
         start, end = np.arange(self.knots - 1)[intervals], np.arange(1, self.knots)[intervals]
         h = self.h[intervals]
         P = np.stack([Xk[:, start], h * F[:, start], Xk[:, end], h * F[:, end]], axis=-1)
-        states = P @ _hermite_basis(s).T
+        s, weights = _sampling(m)
+        states = P @ weights
         states = self.model.to_loes(states.reshape(4, -1)).reshape(states.shape)
         u = Uk[start, None] * (1 - s) + Uk[end, None] * s
         return np.tensordot(COMPONENTS, np.concatenate([states, u[None]]), axes=1)
@@ -393,31 +405,28 @@ class Transcription:
         over a bound that comes within NEAR_ACTIVE of it (so that one round usually settles a
         bound arc), less the cuts the program has already (the same row twice makes the QP
         degenerate: Clarabel then stops short, "AlmostSolved", its input off the bound it is on).
-        Only the intervals that can break a bound are sampled to see whether any does, then
-        those that can come within NEAR_ACTIVE of one and their neighbours (``_hull_excess``):
-        elsewhere no sample is beyond a bound or a peak."""
+        Only the intervals that can come within NEAR_ACTIVE of a bound and their neighbours are
+        sampled, and only if one can break it (``_hull_excess``): elsewhere no sample is beyond
+        a bound or a peak."""
         m, n = max(1, math.ceil(np.max(self.h) / GRID_STEP)), self.knots - 1
-        s = np.arange(m + 1) / m
         bound = self._hull_excess(Xk, Uk)
-        if bound is not None:
-            hot = np.flatnonzero(bound > CUT_TOLERANCE - HULL_MARGIN)
-            values = self.interpolant(Xk, Uk, s, hot)
-            if np.max(np.maximum(values - self.hi[:, None, None],
-                                 self.lo[:, None, None] - values), initial=-np.inf) \
-                    <= CUT_TOLERANCE:
-                return []
+        if bound is None:
+            near = np.arange(n)
+        elif not np.any(bound > CUT_TOLERANCE - HULL_MARGIN):
+            return []
+        else:
             hot = bound > -NEAR_ACTIVE - HULL_MARGIN
             near = hot.copy()
             near[1:] |= hot[:-1]
             near[:-1] |= hot[1:]
             near = np.flatnonzero(near)
-        else:
-            near = np.arange(n)
-        values = self.interpolant(Xk, Uk, s, near)[..., :-1]
+        values = self.interpolant(Xk, Uk, m, near)
+        outside = np.maximum(values - self.hi[:, None, None], self.lo[:, None, None] - values)
+        if bound is not None and outside.max() <= CUT_TOLERANCE:
+            return []
         excess = np.full((len(COMPONENTS), n, m), -np.inf)
-        excess[:, near] = np.maximum(values - self.hi[:, None, None],
-                                     self.lo[:, None, None] - values)
-        last = COMPONENTS @ np.r_[self.model.to_loes(Xk[:, -1]), Uk[-1]]
+        excess[:, near] = outside[..., :-1]
+        last = COMPONENTS @ np.append(self.model.to_loes(Xk[:, -1]), Uk[-1])
         excess = np.concatenate([excess.reshape(len(COMPONENTS), -1),
                                  np.maximum(last - self.hi, self.lo - last)[:, None]], 1)
         if excess.max() <= CUT_TOLERANCE:
@@ -451,7 +460,7 @@ class Transcription:
         the middle of each interval where it meets or leaves an input bound (Eq 28), and each
         cut that holds a state bound there (Eq 27: where the state touches its bound the
         costate jumps); empty if no input bound is met and left."""
-        Uk, t = self.split(z)[1], np.r_[0.0, np.cumsum(self.h)]
+        Uk, t = self.split(z)[1], self.times
         corners = []
         for bound in (self.spec.u_min, self.spec.u_max):
             on = np.abs(Uk - bound) <= KINK_TOLERANCE
@@ -479,23 +488,23 @@ class Transcription:
                 break
         return result, time.perf_counter() - start
 
-    def solve(self, solver, options, guess=None, closed_form=False):
+    def solve(self, solver, options, guess=None, closed_form=False, inputs_on_bounds=False):
         """Solve, add cuts where bounds break, solve again until none do.
 
         Returns (result, solve time, SCP iterations or None, outcome: see ``_scp``). ``options``: solver
         options to try in turn while a round fails; ``guess``: all decision variables (the SCP
         starts from its knot values). The QP's rounds are found first by its closed form
-        (``closed_form_rounds``), then solved by ``solver`` on the cuts found (one solve where
-        the closed form's rounds hold: the same program as round after round); with
-        ``closed_form`` the closed form's optimum is the result where it settles
-        (:class:`ClosedFormResult`).
+        (``closed_form_rounds``, with ``inputs_on_bounds`` as there), then solved by ``solver``
+        on the cuts found (one solve where the closed form's rounds hold: the same program as
+        round after round); with ``closed_form`` the closed form's optimum is the result where
+        it settles (:class:`ClosedFormResult`).
         """
         if self.kind == "scp":
             return self._scp(solver, options, guess)
         solve_time = 0.0
         if self.kind == "qp":
             start = time.perf_counter()
-            z = self.closed_form_rounds(inputs_on_bounds=closed_form)
+            z = self.closed_form_rounds(inputs_on_bounds)
             solve_time = time.perf_counter() - start
             if closed_form and z is not None:
                 return ClosedFormResult(z, self), solve_time, None, "converged"
@@ -532,10 +541,13 @@ class Transcription:
 
     def closed_form(self, inputs_on_bounds=False):
         """The QP's optimum z on the current cuts, from its KKT conditions on an active set of
-        them (``active_set_qp``); None where that does not settle (a degenerate or infeasible
-        program) or, unless ``inputs_on_bounds``, where an input bound is active (there the
-        input is flat on its bound, its samples tie to round-off and where they peak, so which
-        cuts the next round adds, is the solver's noise: the solver decides)."""
+        them (``active_set_qp``), certified on the program itself: z holds the program's
+        equality rows (the collocation rows, x(0) = x_0, x(t_F) = x_F) to FEASIBILITY
+        (``certificate``: the active cuts and the largest KKT residual). None where that does
+        not settle (a degenerate or infeasible program) or, unless ``inputs_on_bounds``, where
+        an input bound is active (there the input is flat on its bound, its samples tie to
+        round-off and where they peak, so which cuts the next round adds, is the solver's
+        noise: the solver decides)."""
         Z0, Zu, Q = self._condense()
         n = self.knots
         x0 = np.asarray(self._x0_box.evaluator().lower_bound())
@@ -549,12 +561,20 @@ class Transcription:
             shift = np.einsum("cj,cj->c", rows, (Z0 @ x0)[cols])
             i_s = [i for _, _, i in self.cuts]
             lo, hi = self.lo[i_s] - shift, self.hi[i_s] - shift
-        u, active = active_set_qp(Q, Zu[end], xf - Z0[end] @ x0, C, lo, hi, self._active)
+        u, active, residual = active_set_qp(Q, Zu[end], xf - Z0[end] @ x0, C, lo, hi,
+                                            self._active)
         if u is None or not inputs_on_bounds and any(self.cuts[row][2] == INPUT
                                                      for row, _ in active):
             return None
-        self._active = active
-        return Z0 @ x0 + Zu @ u
+        z = Z0 @ x0 + Zu @ u
+        A, rhs = self._dynamics_rows
+        Xk = self.split(z)[0]
+        residual = max(residual, np.max(np.abs(A @ z - rhs)), np.max(np.abs(Xk[:, 0] - x0)),
+                       np.max(np.abs(Xk[:, -1] - xf)))
+        if residual > FEASIBILITY:
+            return None
+        self._active, self.certificate = active, (len(active), residual)
+        return z
 
     def closed_form_rounds(self, inputs_on_bounds=False):
         """``closed_form`` and the cuts its optimum calls for, round after round until none
@@ -649,8 +669,10 @@ def active_set_qp(Q, E, e, C, lo, hi, start=()):
     broken row and shrunk by a multiplier of the wrong sign until the optimum is feasible and
     every multiplier has its sign (then it is the global optimum), from the active rows
     ``start`` ((row, side) pairs, side +1 upper, −1 lower: a neighbouring problem's). Returns
-    (u, the active (row, side) pairs), or (None, None) if that does not happen in
-    ACTIVE_SET_ITERATIONS changes, or an active set is singular."""
+    (u, the active (row, side) pairs, the KKT residual: the largest of the rows' excess over
+    their bounds, the held rows' error and the stationarity error |Qu + Aᵀλ|),
+    or (None, None, None) if that does not happen in ACTIVE_SET_ITERATIONS changes, an active
+    set is singular, or the residual of the optimum found exceeds FEASIBILITY."""
     m = E.shape[0]
     A = np.vstack([E, C])
     Y = scipy.linalg.solveh_banded(Q, A.T)  # Q⁻¹ [Eᵀ Cᵀ]
@@ -662,7 +684,7 @@ def active_set_qp(Q, E, e, C, lo, hi, start=()):
         try:
             lam = np.linalg.solve(A[rows] @ Y[:, rows], -b)
         except np.linalg.LinAlgError:
-            return None, None
+            return None, None, None
         u = -Y[:, rows] @ lam
         multipliers = lam[m:] * np.array(sides)
         if multipliers.size and multipliers.min() < -DUAL_TOLERANCE:
@@ -673,16 +695,23 @@ def active_set_qp(Q, E, e, C, lo, hi, start=()):
         excess = np.maximum(v - hi, lo - v)
         excess[active] = -np.inf
         if not excess.size or excess.max() <= FEASIBILITY:
-            return u, list(zip(active, sides))
+            Qu = Q[1] * u
+            Qu[:-1] += Q[0, 1:] * u[1:]
+            Qu[1:] += Q[0, 1:] * u[:-1]
+            residual = max(np.max(excess, initial=0.0), np.max(np.abs(A[rows] @ u - b)),
+                           np.max(np.abs(Qu + A[rows].T @ lam)))
+            if residual > FEASIBILITY:
+                return None, None, None
+            return u, list(zip(active, sides)), residual
         worst = int(np.argmax(excess))
         active.append(worst)
         sides.append(1.0 if v[worst] > hi[worst] else -1.0)
-    return None, None
+    return None, None, None
 
 
 class ClosedFormResult:
     """A QP's optimum from its closed form (``Transcription.closed_form``), read as Drake's
-    MathematicalProgramResult is read here."""
+    MathematicalProgramResult is read here; its details' status is the KKT certificate."""
 
     class _Id:
         def name(self):
@@ -690,6 +719,9 @@ class ClosedFormResult:
 
     def __init__(self, z, trans):
         self._x = trans.guess(z)
+        active, residual = trans.certificate
+        self._details = types.SimpleNamespace(
+            status=f"KKT conditions hold to {residual:.1e}; active cuts: {active}")
 
     def is_success(self):
         return True
@@ -704,7 +736,7 @@ class ClosedFormResult:
         return SolutionResult.kSolutionFound
 
     def get_solver_details(self):
-        return None
+        return self._details
 
 
 _TRANSCRIPTIONS = {}
