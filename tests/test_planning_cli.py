@@ -95,4 +95,4 @@ def test_a_swing_up_beyond_the_stated_longest_is_bad_input_at_once(tf, capsys):
 def test_the_pendulum_plan_reports_its_convex_solver(capsys):
     assert main(["plan", "--model", "pendulum", "--json", "-"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert (summary["solver"], summary["method"], summary["converged"]) == ("Clarabel", "SCP", True)
+    assert (summary["solver"], summary["method"], summary["converged"]) == ("closed form", "SCP", True)

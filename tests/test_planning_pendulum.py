@@ -13,6 +13,8 @@ from quadload_drake.errors import InputError
 from quadload_drake.loes import PAPER_LOES, Loes
 from quadload_drake.planning import transcription
 from quadload_drake.planning.collocation import available_solvers, plan_swing
+from quadload_drake.planning.condensed_scp import CondensedQP
+from quadload_drake.planning.solvers import INFEASIBLE_RESULTS, solver_for
 from quadload_drake.planning.pendulum import Pendulum, load_acceleration_for, \
     load_acceleration_jacobian, pendulum_for, swing_acceleration
 from quadload_drake.planning.spec import SwingSpec
@@ -79,7 +81,7 @@ def test_pendulum_plan_lands_on_x_F_on_eq7_within_1mm(pendulum_plan):
 def test_pendulum_plan_is_checked_on_eq7_and_keeps_its_bounds(pendulum_plan):
     assert np.max(np.abs(pendulum_plan.terminal_error)) < 1e-3
     assert pendulum_plan.max_bound_violation < 1e-3
-    assert (pendulum_plan.solver, pendulum_plan.method) == ("Clarabel", "SCP")
+    assert (pendulum_plan.solver, pendulum_plan.method) == ("closed form", "SCP")
 
 
 def test_loes_plan_misses_x_F_on_eq7_by_the_reported_amount():
@@ -117,6 +119,37 @@ def test_the_convex_iterations_linearise_drakes_own_collocation_constraint():
     np.testing.assert_allclose(D @ z - rhs, d, rtol=1e-12, atol=1e-12)
 
 
+def test_the_condensed_qp_is_the_program_clarabel_solves():
+    """An SCP QP condensed onto the inputs and solved by its active set (trust region, knot
+    bounds and cuts) has Clarabel's optimum of the whole program, the box binding or not; where
+    the region holds no linearised swing both say so (None; Clarabel: infeasible)."""
+    spec = SwingSpec().with_y0(1.0).with_tf(3.0)  # bounds active between knots: cuts
+    plan = plan_swing(PAPER_LOES, spec, model="pendulum", verify=False)
+    trans = transcription.transcription(PAPER_LOES, "pendulum", spec.cable_length, plan.knots,
+                                        "clarabel")
+    assert trans.cuts
+    _, X, _, U = plan.knot_points
+    lo, hi = trans.box
+    z = np.clip(np.r_[trans.model.from_loes(X).T.ravel(), U]
+                + 0.05 * np.random.default_rng(3).normal(size=5 * trans.knots), lo, hi)
+    qp = CondensedQP(trans, z)
+    trans.linearise(z)
+    solver, options = solver_for("clarabel")
+    box_rows = 4 * (trans.knots - 2) + trans.knots
+    for radius, box_binds in ((0.6, False), (0.45, True), (0.2, None)):
+        region = np.maximum(lo, z - radius), np.minimum(hi, z + radius)
+        z_qp, active = qp.solve(*region)
+        trans._knot_box.evaluator().set_bounds(*region)
+        result = trans._solve_once(solver, options, None)[0]
+        if box_binds is None:
+            assert z_qp is None and result.get_solution_result() in INFEASIBLE_RESULTS
+            continue
+        assert result.is_success()
+        np.testing.assert_allclose(z_qp, trans.knot_values(result), atol=1e-7)
+        assert any(row < box_rows for row, _ in active) == box_binds
+        assert any(row >= box_rows for row, _ in active)  # a cut holds
+
+
 needs_snopt = pytest.mark.skipif("snopt" not in available_solvers(),
                                  reason="SNOPT is not available in this Drake build")
 AGAINST_SNOPT = {(0.0, 5.0): "the flown case", (1.0, 3.0): "bounds active between knots"}
@@ -137,7 +170,7 @@ def scp_and_snopt():
 @pytest.mark.parametrize("case", list(AGAINST_SNOPT), ids=lambda c: f"y0={c[0]:g},tF={c[1]:g}")
 def test_sequential_convex_programming_reaches_the_snopt_optimum(scp_and_snopt, case):
     scp, snopt, _ = scp_and_snopt[case]
-    assert scp.converged and (scp.solver, snopt.solver) == ("Clarabel", "SNOPT")
+    assert scp.converged and (scp.solver, snopt.solver) == ("closed form", "SNOPT")
     assert scp.cost == pytest.approx(snopt.cost, rel=1e-4)
 
 

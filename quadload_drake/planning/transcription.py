@@ -19,6 +19,7 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.planning import DirectCollocation
 from pydrake.solvers import SolutionResult
 
+from quadload_drake.planning import condensed_scp
 from quadload_drake.planning.pendulum import from_loes_state, pendulum_for, to_loes_state
 from quadload_drake.planning.solvers import CONVEX_SOLVERS, INFEASIBLE_RESULTS
 from quadload_drake.planning.verify import GRID_STEP
@@ -330,16 +331,21 @@ class Transcription:
             (rows.ravel(), (np.repeat(np.arange(len(cuts)), 10), cols.ravel())),
             shape=(len(cuts), len(self._xu)))
 
-    def _linearise_cuts(self, z):
-        """The pendulum's cuts linearised at z, in one linear constraint (SCP), elastic: the
-        first SCP_CUT_SLACK rows may be broken at the merit's price μ per unit."""
+    def _cut_linearisation(self, z):
+        """The cuts' values at z and their gradients over (x_k, u_k, x_{k+1}, u_{k+1})."""
         values, rows = [], []
         for k, s, i in self.cuts:
             y = self._cut_value(InitializeAutoDiff(z[self._columns(k)]), k, s, i)
             values.append(ExtractValue(y)[0, 0])
             rows.append(ExtractGradient(y)[0])
-        A = self._cut_matrix(np.array(rows), self.cuts)
-        shift = A @ z - np.array(values)
+        return np.array(values), np.array(rows)
+
+    def _linearise_cuts(self, z):
+        """The pendulum's cuts linearised at z, in one linear constraint (SCP), elastic: the
+        first SCP_CUT_SLACK rows may be broken at the merit's price μ per unit."""
+        values, rows = self._cut_linearisation(z)
+        A = self._cut_matrix(rows, self.cuts)
+        shift = A @ z - values
         i_s = [i for _, _, i in self.cuts]
         c, pool = len(self.cuts), SCP_CUT_SLACK
         elastic = np.arange(min(c, pool))  # rows with slack: row − s⁺ + s⁻ within the bounds
@@ -596,12 +602,21 @@ class Transcription:
         z = np.clip(guess[self._xu_index], lo, hi)
         radius, merit, solve_time, accepted, result = SCP_RADIUS, self._merit(z), 0.0, None, None
         recent, rounds = [merit], 0
-        self.linearise(z)
+        qp, active, drake_at_z = None, [], False  # the condensed QP at z; Drake's program too?
         for iteration in range(1, SCP_ITERATIONS + 1):
-            self._knot_box.evaluator().set_bounds(np.maximum(lo, z - radius),
+            start, region = time.perf_counter(), (np.maximum(lo, z - radius),
                                                   np.minimum(hi, z + radius))
-            result, t = self._solve_once(solver, options, None)
-            solve_time += t
+            qp = qp or condensed_scp.CondensedQP(self, z)
+            z_qp, found = qp.solve(*region, active)
+            if z_qp is not None:
+                result, active = ClosedFormResult(z_qp, self), found
+            else:  # the whole program, elastic cuts and all, by the convex solver
+                if not drake_at_z:
+                    self.linearise(z)
+                    drake_at_z = True
+                self._knot_box.evaluator().set_bounds(*region)
+                result = self._solve_once(solver, options, None)[0]
+            solve_time += time.perf_counter() - start
             if not result.is_success():
                 if result.get_solution_result() not in INFEASIBLE_RESULTS:
                     return accepted or result, solve_time, iteration, "failed"
@@ -621,6 +636,7 @@ class Transcription:
                 recent = (recent + [merit])[-SCP_MEMORY:]
             else:
                 radius = 0.5 * min(radius, step)
+            cuts = []
             if abs(predicted) <= SCP_TOL * merit or radius < SCP_RADIUS_MIN:
                 if accepted is None or np.max(np.abs(self.defects(z))) > SCP_DEFECT_TOL:
                     return accepted or result, solve_time, iteration, "stalled"
@@ -631,8 +647,8 @@ class Transcription:
                 self.add_cuts(cuts)
                 radius, merit = SCP_RADIUS, self._merit(z)
                 recent = [merit]
-            if kept or self.cuts and self._cut_linear is None:
-                self.linearise(z)
+            if kept or cuts:
+                qp, drake_at_z = None, False
         return accepted or result, solve_time, iteration, "iterations"
 
 
