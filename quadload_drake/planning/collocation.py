@@ -138,7 +138,7 @@ def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
     build_start = time.perf_counter()
     warm = None
     if model == "pendulum":
-        warm = plan_swing(loes, spec, knots=knots, verify=False)
+        warm = plan_swing(loes, spec, knots=knots, verify=False, closed_form=True)
     trans = transcription(loes, model, spec.cable_length, knots, solver)
     trans.set_problem(spec)
     solve_time, sweep, iterations, outcome = 0.0, [], 0, "converged"
