@@ -150,6 +150,28 @@ def test_the_condensed_qp_is_the_program_clarabel_solves():
         assert any(row >= box_rows for row, _ in active)  # a cut holds
 
 
+def test_the_hull_bounds_every_sample_of_the_pendulum_trajectory():
+    """``_hull_excess`` on Eq 7 (interval arithmetic on the Bézier hull of the θ-form cubic)
+    is never below the excess of the trajectory's samples in y_e, ẏ_e, y_P: the intervals it
+    leaves unsampled cannot break a bound."""
+    trans = transcription.Transcription(transcription.make_model(PAPER_LOES, "pendulum", 1.0),
+                                        12, "scp")
+    trans.set_problem(SwingSpec())
+    trans.set_mesh(0.15)
+    rng = np.random.default_rng(5)
+    s = np.linspace(0.0, 1.0, 201)
+    for _ in range(20):
+        X = np.vstack([rng.normal(scale=1.5, size=(2, 12)), rng.uniform(-1.3, 1.3, size=12),
+                       rng.normal(scale=3.0, size=12)])
+        U = rng.normal(scale=4.0, size=12)
+        values = trans.interpolant(X, U, s)
+        sampled = np.maximum(values - trans.hi[:, None, None],
+                             trans.lo[:, None, None] - values).max(axis=(0, 2))
+        bound = trans._hull_excess(X, U)
+        assert np.all(bound >= sampled - 1e-12)
+        assert np.any(bound < sampled + 0.5)  # a bound, not just large
+
+
 needs_snopt = pytest.mark.skipif("snopt" not in available_solvers(),
                                  reason="SNOPT is not available in this Drake build")
 AGAINST_SNOPT = {(0.0, 5.0): "the flown case", (1.0, 3.0): "bounds active between knots"}

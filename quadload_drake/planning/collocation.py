@@ -5,7 +5,8 @@ path writes each as the exact linear equality it is and solves the resulting con
 Clarabel: the answer is the global optimum of the transcription, with Clarabel's primal-dual
 certificate. On the nonlinear pendulum of Eq 7 (``model="pendulum"``) the default is sequential
 convex programming on the same transcription: Drake's collocation defects linearised about the
-iterate, one Clarabel QP per iteration in a trust region, started from the LOES plan. SNOPT,
+iterate, one QP per iteration in a trust region (condensed and solved by its active set,
+``condensed_scp.py``; Clarabel where that does not settle), started from the LOES plan. SNOPT,
 IPOPT and NLopt solve the same transcription with Drake's generic constraints, as a check. The
 transcription (Drake's DirectCollocation) is built once per model, LOES, cable and knot count;
 a plan only writes its numbers into it.

@@ -404,20 +404,17 @@ class Transcription:
         m, n = max(1, math.ceil(np.max(self.h) / GRID_STEP)), self.knots - 1
         s = np.arange(m + 1) / m
         bound = self._hull_excess(Xk, Uk)
-        if bound is not None:
-            hot = np.flatnonzero(bound > CUT_TOLERANCE - HULL_MARGIN)
-            values = self.interpolant(Xk, Uk, s, hot)
-            if np.max(np.maximum(values - self.hi[:, None, None],
-                                 self.lo[:, None, None] - values), initial=-np.inf) \
-                    <= CUT_TOLERANCE:
-                return []
-            hot = bound > -NEAR_ACTIVE - HULL_MARGIN
-            near = hot.copy()
-            near[1:] |= hot[:-1]
-            near[:-1] |= hot[1:]
-            near = np.flatnonzero(near)
-        else:
-            near = np.arange(n)
+        hot = np.flatnonzero(bound > CUT_TOLERANCE - HULL_MARGIN)
+        values = self.interpolant(Xk, Uk, s, hot)
+        if np.max(np.maximum(values - self.hi[:, None, None],
+                             self.lo[:, None, None] - values), initial=-np.inf) \
+                <= CUT_TOLERANCE:
+            return []
+        hot = bound > -NEAR_ACTIVE - HULL_MARGIN
+        near = hot.copy()
+        near[1:] |= hot[:-1]
+        near[:-1] |= hot[1:]
+        near = np.flatnonzero(near)
         values = self.interpolant(Xk, Uk, s, near)[..., :-1]
         excess = np.full((len(COMPONENTS), n, m), -np.inf)
         excess[:, near] = np.maximum(values - self.hi[:, None, None],
@@ -437,19 +434,34 @@ class Transcription:
         return [cut for cut in cuts if cut not in have]
 
     def _hull_excess(self, Xk, Uk):
-        """A bound on each interval's excess over the bounds (N−1; None for a nonlinear model):
+        """A bound on each interval's excess over the bounds (N−1):
         a cubic lies in the hull of its Bézier points x_k, x_k + h ẋ_k/3, x_{k+1} − h ẋ_{k+1}/3,
         x_{k+1} (the input in its two knots'), so no sample of it is nearer a bound than its hull
-        (to round-off, HULL_MARGIN)."""
-        if self.model.AB is None:
-            return None
+        (to round-off, HULL_MARGIN). On Eq 7 the hull is of (y_Q, ẏ_Q, θ, θ̇), and y_e = L sin θ,
+        ẏ_e = L cos θ θ̇ are bounded from it by interval arithmetic (inf where |θ| may pass π/2)."""
         F, h = self.model.derivatives(Xk, Uk), self.h
         points = np.stack([Xk[:, :-1], Xk[:, :-1] + h * F[:, :-1] / 3,
                            Xk[:, 1:] - h * F[:, 1:] / 3, Xk[:, 1:]], axis=-1)  # (4, N−1, 4)
         u = np.stack([Uk[:-1], Uk[:-1], Uk[1:], Uk[1:]], axis=-1)
+        if self.model.AB is None:
+            return self._pendulum_hull_excess(points.min(axis=2), points.max(axis=2), u)
         hull = np.tensordot(COMPONENTS, np.concatenate([points, u[None]]), axes=1)
         return np.maximum(hull.max(axis=2) - self.hi[:, None],
                           self.lo[:, None] - hull.min(axis=2)).max(axis=0)
+
+    def _pendulum_hull_excess(self, lo, hi, u):
+        """``_hull_excess`` on Eq 7 from the hull lo ≤ (y_Q, ẏ_Q, θ, θ̇) ≤ hi of each interval."""
+        L = self.model.length
+        y_e = L * np.sin(lo[2]), L * np.sin(hi[2])  # sin is monotone on [−π/2, π/2]
+        cos = np.cos(lo[2]), np.cos(hi[2])
+        cos = np.minimum(*cos), np.where((lo[2] <= 0) & (hi[2] >= 0), 1.0, np.maximum(*cos))
+        rates = [L * c * w for c in cos for w in (lo[3], hi[3])]
+        low = np.stack([lo[0], lo[1], y_e[0], np.min(rates, axis=0), u.min(axis=1),
+                        lo[0] + y_e[0]])
+        high = np.stack([hi[0], hi[1], y_e[1], np.max(rates, axis=0), u.max(axis=1),
+                         hi[0] + y_e[1]])
+        excess = np.maximum(high - self.hi[:, None], self.lo[:, None] - low).max(axis=0)
+        return np.where(np.maximum(-lo[2], hi[2]) < np.pi / 2, excess, np.inf)
 
     def corners(self, z):
         """Where the optimal input has a kink the first-order hold can only turn at a knot:
@@ -586,7 +598,7 @@ class Transcription:
     def _scp(self, solver, options, guess):
         """Sequential convex programming on Eq 7: linearise the collocation defects (and the
         cuts) about the iterate z, solve the QP inside the trust region |Δz|∞ ≤ r (one box with
-        the knot bounds), keep the step if the true merit (``_merit``) falls below the largest
+        the knot bounds; condensed, ``condensed_scp.CondensedQP``, else by ``solver``), keep the step if the true merit (``_merit``) falls below the largest
         of the last SCP_MEMORY kept by at least SCP_ACCEPT of the QP's predicted fall (then
         widen r where the step reached it), else shrink r; a QP infeasible in its region is
         tried again in a wider one. Converged when the QP predicts a change of the merit under
