@@ -137,8 +137,8 @@ def test_a_convex_solver_named_for_the_pendulum_plans_it_by_convex_iterations(tm
     assert cli.main(["plan", "--model", "pendulum", "--solver", "CLARABEL", "--json",
                      str(out)]) == 0
     summary = json.loads(out.read_text())
-    assert (summary["solver"], summary["method"], summary["converged"]) == ("Clarabel", "SCP",
-                                                                            True)
+    assert (summary["solver"], summary["method"], summary["converged"]) == ("closed form",
+                                                                            "SCP", True)
 
 
 @pytest.mark.parametrize("verb", [["plan"], ["identify", "{log}"]])

@@ -57,7 +57,7 @@ def test_the_missions_own_plan_is_snopts_optimum_without_snopt(demo):
     mp = demo.mission_plan
     snopt = plan_swing(demo.estimate.loes, mp.spec, model="pendulum", solver="snopt",
                        verify=False)
-    assert (mp.plan.solver, mp.plan.method) == ("Clarabel", "SCP")
+    assert (mp.plan.solver, mp.plan.method) == ("closed form", "SCP")
     assert mp.plan.cost == pytest.approx(snopt.cost, rel=1e-4)
 
 

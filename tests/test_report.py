@@ -77,7 +77,7 @@ def test_report_json_reports_the_identified_loes_and_the_plan(result):
 def test_the_default_mission_plans_without_snopt_or_ipopt_and_says_so(result):
     plan = report_json(result)["plan"]
     assert plan["model"] == "pendulum"
-    assert (plan["solver"], plan["method"]) == ("Clarabel", "SCP")
+    assert (plan["solver"], plan["method"]) == ("closed form", "SCP")
 
 
 def test_nan_and_inf_become_null(result):

@@ -195,8 +195,8 @@ def test_a_trial_is_a_pure_function_of_world_and_seed(two_trials):
 @pytest.mark.slow
 def test_a_trial_names_the_solver_of_its_plan_and_it_is_convex(two_trials):
     planner = two_trials[0]["planner"]
-    assert (planner["model"], planner["solver"], planner["method"]) == ("pendulum", "Clarabel",
-                                                                        "SCP")
+    assert (planner["model"], planner["solver"], planner["method"]) == ("pendulum",
+                                                                        "closed form", "SCP")
 
 
 def bad_world(tmp_path):

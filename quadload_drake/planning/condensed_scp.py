@@ -7,8 +7,8 @@ the linearised steps) give every knot value as z' = c + Z u' (x_0 fixed). The QP
 iterate is then min u'ᵀHu' (H: the exact FOH ∫u² of Eq 21, tridiagonal) with the 4 rows
 x_{N−1} = x_F (Eq 26), the trust region ∩ the knot bounds (Eq 27–28) on every other knot value
 and the linearised cuts as rows of Z, solved by ``active_set_qp`` (banded solves) from the
-previous QP's active set. The condensed QP is kept
-while the iterate is (a rejected step only shrinks the region).
+previous QP's active set. The condensed QP is kept while the iterate is (a rejected step only
+shrinks the region).
 
 The program Clarabel solves prices the first SCP_CUT_SLACK cuts' excess at μ = SCP_PENALTY
 instead of forbidding it; the optimum with hard cuts is that program's where none of their
@@ -17,6 +17,7 @@ does not settle (an infeasible region), ``solve`` returns None and Clarabel solv
 """
 
 import numpy as np
+
 from quadload_drake.planning import transcription as tr
 
 __all__ = ["CondensedQP"]
@@ -26,7 +27,7 @@ class CondensedQP:
     """The SCP's QP at the iterate z of ``trans`` (a "scp" Transcription), condensed."""
 
     def __init__(self, trans, z):
-        self.trans, self.z = trans, z
+        self.trans = trans
         n = trans.knots
         Xk, Uk = trans.split(z)
         d, D = tr._hermite_simpson(trans.model, trans.h, Xk, Uk, jacobian=True)
@@ -73,7 +74,8 @@ class CondensedQP:
         box = rows < self.free.size
         out = np.empty((rows.size, self.trans.knots))
         out[box] = self.Z[self.free[rows[box]]]
-        out[~box] = self.cut_rows[rows[~box] - self.free.size] if not box.all() else 0.0
+        if not box.all():
+            out[~box] = self.cut_rows[rows[~box] - self.free.size]
         return out
 
     def solve(self, lo, hi, start=()):

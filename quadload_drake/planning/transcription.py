@@ -598,13 +598,13 @@ class Transcription:
     def _scp(self, solver, options, guess):
         """Sequential convex programming on Eq 7: linearise the collocation defects (and the
         cuts) about the iterate z, solve the QP inside the trust region |Δz|∞ ≤ r (one box with
-        the knot bounds; condensed, ``condensed_scp.CondensedQP``, else by ``solver``), keep the step if the true merit (``_merit``) falls below the largest
-        of the last SCP_MEMORY kept by at least SCP_ACCEPT of the QP's predicted fall (then
-        widen r where the step reached it), else shrink r; a QP infeasible in its region is
-        tried again in a wider one. Converged when the QP predicts a change of the merit under
-        SCP_TOL of it (kept or not: nothing left to gain) and every defect is under
-        SCP_DEFECT_TOL; then cut where bounds break between knots and go on (NLP_ROUNDS
-        rounds in all, as the NLP).
+        the knot bounds; condensed, ``condensed_scp.CondensedQP``, else by ``solver``), keep the
+        step if the true merit (``_merit``) falls below the largest of the last SCP_MEMORY kept
+        by at least SCP_ACCEPT of the QP's predicted fall (then widen r where the step reached
+        it), else shrink r; a QP infeasible in its region is tried again in a wider one.
+        Converged when the QP predicts a change of the merit under SCP_TOL of it (kept or not:
+        nothing left to gain) and every defect is under SCP_DEFECT_TOL; then cut where bounds
+        break between knots and go on (NLP_ROUNDS rounds in all, as the NLP).
 
         The outcome: "converged"; "stalled" (the region shrinks to nothing with defects left,
         or no region up to SCP_RADIUS_MAX holds a linearised swing: none near the iterate);
