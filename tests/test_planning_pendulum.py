@@ -150,6 +150,21 @@ def test_the_condensed_qp_is_the_program_clarabel_solves():
         assert any(row >= box_rows for row, _ in active)  # a cut holds
 
 
+def test_where_the_condensed_qp_declines_clarabel_solves_the_same_plan(monkeypatch):
+    """The fallback: every SCP QP declined by the active set goes to Clarabel (the whole
+    program, elastic cuts and all); the plan is the same optimum, and says Clarabel made it."""
+    spec = SwingSpec().with_y0(1.0).with_tf(3.0)  # cuts, as in the flown cases
+    condensed = plan_swing(PAPER_LOES, spec, model="pendulum", verify=False)
+    monkeypatch.setattr(CondensedQP, "solve", lambda self, lo, hi, start=(): (None, None))
+    clarabel = plan_swing(PAPER_LOES, spec, model="pendulum", verify=False)
+    assert (condensed.solver, clarabel.solver) == ("closed form", "Clarabel")
+    assert clarabel.converged and clarabel.cuts == condensed.cuts
+    assert clarabel.cost == pytest.approx(condensed.cost, rel=1e-9)
+    t = np.array(clarabel.input_trajectory.get_segment_times())
+    np.testing.assert_allclose(clarabel.input_trajectory.vector_values(t),
+                               condensed.input_trajectory.vector_values(t), atol=1e-6)
+
+
 def test_the_hull_bounds_every_sample_of_the_pendulum_trajectory():
     """``_hull_excess`` on Eq 7 (interval arithmetic on the Bézier hull of the θ-form cubic)
     is never below the excess of the trajectory's samples in y_e, ẏ_e, y_P: the intervals it
