@@ -13,6 +13,8 @@ from quadload_drake.common.errors import InputError
 from quadload_drake.identification.loes import PAPER_LOES, Loes
 from quadload_drake.planning import transcription
 from quadload_drake.planning.collocation import available_solvers, plan_swing
+from quadload_drake.planning.condensed_scp import CondensedQP
+from quadload_drake.planning.solvers import INFEASIBLE_RESULTS, solver_for
 from quadload_drake.planning.pendulum import Pendulum, load_acceleration_for, \
     load_acceleration_jacobian, pendulum_for, swing_acceleration
 from quadload_drake.planning.spec import SwingSpec
@@ -79,7 +81,7 @@ def test_pendulum_plan_lands_on_x_F_on_eq7_within_1mm(pendulum_plan):
 def test_pendulum_plan_is_checked_on_eq7_and_keeps_its_bounds(pendulum_plan):
     assert np.max(np.abs(pendulum_plan.terminal_error)) < 1e-3
     assert pendulum_plan.max_bound_violation < 1e-3
-    assert (pendulum_plan.solver, pendulum_plan.method) == ("Clarabel", "SCP")
+    assert (pendulum_plan.solver, pendulum_plan.method) == ("closed form", "SCP")
 
 
 def test_loes_plan_misses_x_F_on_eq7_by_the_reported_amount():
@@ -117,6 +119,74 @@ def test_the_convex_iterations_linearise_drakes_own_collocation_constraint():
     np.testing.assert_allclose(D @ z - rhs, d, rtol=1e-12, atol=1e-12)
 
 
+def test_the_condensed_qp_is_the_program_clarabel_solves():
+    """An SCP QP condensed onto the inputs and solved by its active set (trust region, knot
+    bounds and cuts) has Clarabel's optimum of the whole program, the box binding or not; where
+    the region holds no linearised swing both say so (None; Clarabel: infeasible)."""
+    spec = SwingSpec().with_y0(1.0).with_tf(3.0)  # bounds active between knots: cuts
+    plan = plan_swing(PAPER_LOES, spec, model="pendulum", verify=False)
+    trans = transcription.transcription(PAPER_LOES, "pendulum", spec.cable_length, plan.knots,
+                                        "clarabel")
+    assert trans.cuts
+    _, X, _, U = plan.knot_points
+    lo, hi = trans.box
+    z = np.clip(np.r_[trans.model.from_loes(X).T.ravel(), U]
+                + 0.05 * np.random.default_rng(3).normal(size=5 * trans.knots), lo, hi)
+    qp = CondensedQP(trans, z)
+    trans.linearise(z)
+    solver, options = solver_for("clarabel")
+    box_rows = 4 * (trans.knots - 2) + trans.knots
+    for radius, box_binds in ((0.6, False), (0.45, True), (0.2, None)):
+        region = np.maximum(lo, z - radius), np.minimum(hi, z + radius)
+        z_qp, active = qp.solve(*region)
+        trans._knot_box.evaluator().set_bounds(*region)
+        result = trans._solve_once(solver, options, None)[0]
+        if box_binds is None:
+            assert z_qp is None and result.get_solution_result() in INFEASIBLE_RESULTS
+            continue
+        assert result.is_success()
+        np.testing.assert_allclose(z_qp, trans.knot_values(result), atol=1e-7)
+        assert any(row < box_rows for row, _ in active) == box_binds
+        assert any(row >= box_rows for row, _ in active)  # a cut holds
+
+
+def test_where_the_condensed_qp_declines_clarabel_solves_the_same_plan(monkeypatch):
+    """The fallback: every SCP QP declined by the active set goes to Clarabel (the whole
+    program, elastic cuts and all); the plan is the same optimum, and says Clarabel made it."""
+    spec = SwingSpec().with_y0(1.0).with_tf(3.0)  # cuts, as in the flown cases
+    condensed = plan_swing(PAPER_LOES, spec, model="pendulum", verify=False)
+    monkeypatch.setattr(CondensedQP, "solve", lambda self, lo, hi, start=(): (None, None))
+    clarabel = plan_swing(PAPER_LOES, spec, model="pendulum", verify=False)
+    assert (condensed.solver, clarabel.solver) == ("closed form", "Clarabel")
+    assert clarabel.converged and clarabel.cuts == condensed.cuts
+    assert clarabel.cost == pytest.approx(condensed.cost, rel=1e-9)
+    t = np.array(clarabel.input_trajectory.get_segment_times())
+    np.testing.assert_allclose(clarabel.input_trajectory.vector_values(t),
+                               condensed.input_trajectory.vector_values(t), atol=1e-6)
+
+
+def test_the_hull_bounds_every_sample_of_the_pendulum_trajectory():
+    """``_hull_excess`` on Eq 7 (interval arithmetic on the Bézier hull of the θ-form cubic)
+    is never below the excess of the trajectory's samples in y_e, ẏ_e, y_P: the intervals it
+    leaves unsampled cannot break a bound."""
+    trans = transcription.Transcription(transcription.make_model(PAPER_LOES, "pendulum", 1.0),
+                                        12, "scp")
+    trans.set_problem(SwingSpec())
+    trans.set_mesh(0.15)
+    rng = np.random.default_rng(5)
+    m = 200   # samples at j/200 of each interval
+    for _ in range(20):
+        X = np.vstack([rng.normal(scale=1.5, size=(2, 12)), rng.uniform(-1.3, 1.3, size=12),
+                       rng.normal(scale=3.0, size=12)])
+        U = rng.normal(scale=4.0, size=12)
+        values = trans.interpolant(X, U, m)
+        sampled = np.maximum(values - trans.hi[:, None, None],
+                             trans.lo[:, None, None] - values).max(axis=(0, 2))
+        bound = trans._hull_excess(X, U)
+        assert np.all(bound >= sampled - 1e-12)
+        assert np.any(bound < sampled + 0.5)  # a bound, not just large
+
+
 needs_snopt = pytest.mark.skipif("snopt" not in available_solvers(),
                                  reason="SNOPT is not available in this Drake build")
 AGAINST_SNOPT = {(0.0, 5.0): "the flown case", (1.0, 3.0): "bounds active between knots"}
@@ -137,7 +207,7 @@ def scp_and_snopt():
 @pytest.mark.parametrize("case", list(AGAINST_SNOPT), ids=lambda c: f"y0={c[0]:g},tF={c[1]:g}")
 def test_sequential_convex_programming_reaches_the_snopt_optimum(scp_and_snopt, case):
     scp, snopt, _ = scp_and_snopt[case]
-    assert scp.converged and (scp.solver, snopt.solver) == ("Clarabel", "SNOPT")
+    assert scp.converged and (scp.solver, snopt.solver) == ("closed form", "SNOPT")
     assert scp.cost == pytest.approx(snopt.cost, rel=1e-4)
 
 

@@ -1,13 +1,15 @@
 """Swing-up planning with Drake's DirectCollocation (paper §III, Eq 21–22 with Eq 25–29).
 
 ``plan_swing`` plans the minimum-∫ÿ_Q² swing-up on the LOES (Eq 9: one convex QP, its closed
-form certified by its KKT conditions where it settles, else Clarabel) or on the Eq 7 pendulum (sequential convex programming on the same transcription, started from the
-LOES plan; SNOPT, IPOPT and NLopt as a check). The cost is the exact ∫u² of the first-order-hold
-input, Σ h/3 (u_k² + u_k u_{k+1} + u_{k+1}²); bounds hold between knots by cuts on Drake's cubic
-Hermite interpolant; a plan whose input meets and leaves its bound is planned again on a mesh
-refined about the input's corners. This module chooses the knot count, searches a free t_F,
-refines and verifies; the solvers are in ``solvers.py``, the transcription (QP, SCP, cuts) in
-``transcription.py``, the plan in ``swing_plan.py``.
+form certified by its KKT conditions where it settles, else Clarabel) or on the Eq 7 pendulum
+(sequential convex programming on the same transcription, each QP condensed and solved by its
+active set, started from the LOES plan; SNOPT, IPOPT and NLopt as a check). The cost is the
+exact ∫u² of the first-order-hold input, Σ h/3 (u_k² + u_k u_{k+1} + u_{k+1}²); bounds hold
+between knots by cuts on Drake's cubic Hermite interpolant; a plan whose input meets and leaves
+its bound is planned again on a mesh refined about the input's corners. This module chooses the
+knot count, searches a free t_F, refines and verifies; the solvers are in ``solvers.py``, the
+transcription (QP, SCP, cuts) in ``transcription.py`` and ``condensed_scp.py``, the plan in
+``swing_plan.py``.
 
 Design notes: docs/planning.md#how-a-plan-is-made.
 """
@@ -125,7 +127,7 @@ def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
     build_start = time.perf_counter()
     warm = None
     if model == "pendulum":
-        warm = plan_swing(loes, spec, knots=knots, verify=False)
+        warm = plan_swing(loes, spec, knots=knots, verify=False, closed_form=True)
     trans = transcription(loes, model, spec.cable_length, knots, solver)
     trans.set_problem(spec)
     solve_time, sweep, iterations, outcome = 0.0, [], 0, "converged"

@@ -23,6 +23,7 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.planning import DirectCollocation
 from pydrake.solvers import SolutionResult
 
+from quadload_drake.planning import condensed_scp
 from quadload_drake.planning.pendulum import from_loes_state, pendulum_for, to_loes_state
 from quadload_drake.planning.solvers import CONVEX_SOLVERS, INFEASIBLE_RESULTS
 from quadload_drake.planning.verify import GRID_STEP
@@ -343,16 +344,21 @@ class Transcription:
             (rows.ravel(), (np.repeat(np.arange(len(cuts)), 10), cols.ravel())),
             shape=(len(cuts), len(self._xu)))
 
-    def _linearise_cuts(self, z):
-        """The pendulum's cuts linearised at z, in one linear constraint (SCP), elastic: the
-        first SCP_CUT_SLACK rows may be broken at the merit's price μ per unit."""
+    def _cut_linearisation(self, z):
+        """The cuts' values at z and their gradients over (x_k, u_k, x_{k+1}, u_{k+1})."""
         values, rows = [], []
         for k, s, i in self.cuts:
             y = self._cut_value(InitializeAutoDiff(z[self._columns(k)]), k, s, i)
             values.append(ExtractValue(y)[0, 0])
             rows.append(ExtractGradient(y)[0])
-        A = self._cut_matrix(np.array(rows), self.cuts)
-        shift = A @ z - np.array(values)
+        return np.array(values), np.array(rows)
+
+    def _linearise_cuts(self, z):
+        """The pendulum's cuts linearised at z, in one linear constraint (SCP), elastic: the
+        first SCP_CUT_SLACK rows may be broken at the merit's price μ per unit."""
+        values, rows = self._cut_linearisation(z)
+        A = self._cut_matrix(rows, self.cuts)
+        shift = A @ z - values
         i_s = [i for _, _, i in self.cuts]
         c, pool = len(self.cuts), SCP_CUT_SLACK
         elastic = np.arange(min(c, pool))  # rows with slack: row − s⁺ + s⁻ within the bounds
@@ -410,19 +416,16 @@ class Transcription:
         a bound or a peak."""
         m, n = max(1, math.ceil(np.max(self.h) / GRID_STEP)), self.knots - 1
         bound = self._hull_excess(Xk, Uk)
-        if bound is None:
-            near = np.arange(n)
-        elif not np.any(bound > CUT_TOLERANCE - HULL_MARGIN):
+        if not np.any(bound > CUT_TOLERANCE - HULL_MARGIN):
             return []
-        else:
-            hot = bound > -NEAR_ACTIVE - HULL_MARGIN
-            near = hot.copy()
-            near[1:] |= hot[:-1]
-            near[:-1] |= hot[1:]
-            near = np.flatnonzero(near)
+        hot = bound > -NEAR_ACTIVE - HULL_MARGIN
+        near = hot.copy()
+        near[1:] |= hot[:-1]
+        near[:-1] |= hot[1:]
+        near = np.flatnonzero(near)
         values = self.interpolant(Xk, Uk, m, near)
         outside = np.maximum(values - self.hi[:, None, None], self.lo[:, None, None] - values)
-        if bound is not None and outside.max() <= CUT_TOLERANCE:
+        if outside.max() <= CUT_TOLERANCE:
             return []
         excess = np.full((len(COMPONENTS), n, m), -np.inf)
         excess[:, near] = outside[..., :-1]
@@ -441,19 +444,34 @@ class Transcription:
         return [cut for cut in cuts if cut not in have]
 
     def _hull_excess(self, Xk, Uk):
-        """A bound on each interval's excess over the bounds (N−1; None for a nonlinear model):
+        """A bound on each interval's excess over the bounds (N−1):
         a cubic lies in the hull of its Bézier points x_k, x_k + h ẋ_k/3, x_{k+1} − h ẋ_{k+1}/3,
         x_{k+1} (the input in its two knots'), so no sample of it is nearer a bound than its hull
-        (to round-off, HULL_MARGIN)."""
-        if self.model.AB is None:
-            return None
+        (to round-off, HULL_MARGIN). On Eq 7 the hull is of (y_Q, ẏ_Q, θ, θ̇), and y_e = L sin θ,
+        ẏ_e = L cos θ θ̇ are bounded from it by interval arithmetic (inf where |θ| may pass π/2)."""
         F, h = self.model.derivatives(Xk, Uk), self.h
         points = np.stack([Xk[:, :-1], Xk[:, :-1] + h * F[:, :-1] / 3,
                            Xk[:, 1:] - h * F[:, 1:] / 3, Xk[:, 1:]], axis=-1)  # (4, N−1, 4)
         u = np.stack([Uk[:-1], Uk[:-1], Uk[1:], Uk[1:]], axis=-1)
+        if self.model.AB is None:
+            return self._pendulum_hull_excess(points.min(axis=2), points.max(axis=2), u)
         hull = np.tensordot(COMPONENTS, np.concatenate([points, u[None]]), axes=1)
         return np.maximum(hull.max(axis=2) - self.hi[:, None],
                           self.lo[:, None] - hull.min(axis=2)).max(axis=0)
+
+    def _pendulum_hull_excess(self, lo, hi, u):
+        """``_hull_excess`` on Eq 7 from the hull lo ≤ (y_Q, ẏ_Q, θ, θ̇) ≤ hi of each interval."""
+        L = self.model.length
+        y_e = L * np.sin(lo[2]), L * np.sin(hi[2])  # sin is monotone on [−π/2, π/2]
+        cos = np.cos(lo[2]), np.cos(hi[2])
+        cos = np.minimum(*cos), np.where((lo[2] <= 0) & (hi[2] >= 0), 1.0, np.maximum(*cos))
+        rates = [L * c * w for c in cos for w in (lo[3], hi[3])]
+        low = np.stack([lo[0], lo[1], y_e[0], np.min(rates, axis=0), u.min(axis=1),
+                        lo[0] + y_e[0]])
+        high = np.stack([hi[0], hi[1], y_e[1], np.max(rates, axis=0), u.max(axis=1),
+                         hi[0] + y_e[1]])
+        excess = np.maximum(high - self.hi[:, None], self.lo[:, None] - low).max(axis=0)
+        return np.where(np.maximum(-lo[2], hi[2]) < np.pi / 2, excess, np.inf)
 
     def corners(self, z):
         """Where the optimal input has a kink the first-order hold can only turn at a knot:
@@ -507,7 +525,9 @@ class Transcription:
             z = self.closed_form_rounds(inputs_on_bounds)
             solve_time = time.perf_counter() - start
             if closed_form and z is not None:
-                return ClosedFormResult(z, self), solve_time, None, "converged"
+                active, residual = self.certificate
+                status = f"KKT conditions hold to {residual:.1e}; active cuts: {active}"
+                return ClosedFormResult(z, self, status), solve_time, None, "converged"
         for _ in range(MAX_ROUNDS if self.kind == "qp" else NLP_ROUNDS):
             result, t = self._solve_once(solver, options, guess)
             solve_time += t
@@ -601,13 +621,13 @@ class Transcription:
     def _scp(self, solver, options, guess):
         """Sequential convex programming on Eq 7: linearise the collocation defects (and the
         cuts) about the iterate z, solve the QP inside the trust region |Δz|∞ ≤ r (one box with
-        the knot bounds), keep the step if the true merit (``_merit``) falls below the largest
-        of the last SCP_MEMORY kept by at least SCP_ACCEPT of the QP's predicted fall (then
-        widen r where the step reached it), else shrink r; a QP infeasible in its region is
-        tried again in a wider one. Converged when the QP predicts a change of the merit under
-        SCP_TOL of it (kept or not: nothing left to gain) and every defect is under
-        SCP_DEFECT_TOL; then cut where bounds break between knots and go on (NLP_ROUNDS
-        rounds in all, as the NLP).
+        the knot bounds; condensed, ``condensed_scp.CondensedQP``, else by ``solver``), keep the
+        step if the true merit (``_merit``) falls below the largest of the last SCP_MEMORY kept
+        by at least SCP_ACCEPT of the QP's predicted fall (then widen r where the step reached
+        it), else shrink r; a QP infeasible in its region is tried again in a wider one.
+        Converged when the QP predicts a change of the merit under SCP_TOL of it (kept or not:
+        nothing left to gain) and every defect is under SCP_DEFECT_TOL; then cut where bounds
+        break between knots and go on (NLP_ROUNDS rounds in all, as the NLP).
 
         The outcome: "converged"; "stalled" (the region shrinks to nothing with defects left,
         or no region up to SCP_RADIUS_MAX holds a linearised swing: none near the iterate);
@@ -617,12 +637,22 @@ class Transcription:
         z = np.clip(guess[self._xu_index], lo, hi)
         radius, merit, solve_time, accepted, result = SCP_RADIUS, self._merit(z), 0.0, None, None
         recent, rounds = [merit], 0
-        self.linearise(z)
+        qp, active, drake_at_z = None, [], False  # the condensed QP at z; Drake's program too?
         for iteration in range(1, SCP_ITERATIONS + 1):
-            self._knot_box.evaluator().set_bounds(np.maximum(lo, z - radius),
+            start, region = time.perf_counter(), (np.maximum(lo, z - radius),
                                                   np.minimum(hi, z + radius))
-            result, t = self._solve_once(solver, options, None)
-            solve_time += t
+            qp = qp or condensed_scp.CondensedQP(self, z)
+            z_qp, found = qp.solve(*region, active)
+            if z_qp is not None:
+                result = ClosedFormResult(z_qp, self, f"active set: {len(found)} rows")
+                active = found
+            else:  # the whole program, elastic cuts and all, by the convex solver
+                if not drake_at_z:
+                    self.linearise(z)
+                    drake_at_z = True
+                self._knot_box.evaluator().set_bounds(*region)
+                result = self._solve_once(solver, options, None)[0]
+            solve_time += time.perf_counter() - start
             if not result.is_success():
                 if result.get_solution_result() not in INFEASIBLE_RESULTS:
                     return accepted or result, solve_time, iteration, "failed"
@@ -642,6 +672,7 @@ class Transcription:
                 recent = (recent + [merit])[-SCP_MEMORY:]
             else:
                 radius = 0.5 * min(radius, step)
+            cuts = []
             if abs(predicted) <= SCP_TOL * merit or radius < SCP_RADIUS_MIN:
                 if accepted is None or np.max(np.abs(self.defects(z))) > SCP_DEFECT_TOL:
                     return accepted or result, solve_time, iteration, "stalled"
@@ -652,8 +683,8 @@ class Transcription:
                 self.add_cuts(cuts)
                 radius, merit = SCP_RADIUS, self._merit(z)
                 recent = [merit]
-            if kept or self.cuts and self._cut_linear is None:
-                self.linearise(z)
+            if kept or cuts:
+                qp, drake_at_z = None, False
         return accepted or result, solve_time, iteration, "iterations"
 
 
@@ -711,17 +742,15 @@ def active_set_qp(Q, E, e, C, lo, hi, start=()):
 
 class ClosedFormResult:
     """A QP's optimum from its closed form (``Transcription.closed_form``), read as Drake's
-    MathematicalProgramResult is read here; its details' status is the KKT certificate."""
+    MathematicalProgramResult is read here; its details' status says how it is certified."""
 
     class _Id:
         def name(self):
             return "closed form"
 
-    def __init__(self, z, trans):
+    def __init__(self, z, trans, status):
         self._x = trans.guess(z)
-        active, residual = trans.certificate
-        self._details = types.SimpleNamespace(
-            status=f"KKT conditions hold to {residual:.1e}; active cuts: {active}")
+        self._details = types.SimpleNamespace(status=status)
 
     def is_success(self):
         return True
