@@ -276,7 +276,16 @@ class SwingReplanner:
         If a QP fails, the last linearisation that solved (or the plan's) is kept and
         ``nominal_status`` says why.
         """
-        self._linearise(plan_states, self.plan_commands)
+        try:   # (the iterates solve from tick 0 alone: the last one's maps completed at the end)
+            self._iterate_nominal(plan_states)
+        finally:
+            if self._Psi.shape[1] <= self.num_ticks:
+                self._condense(self.num_ticks + 1)
+
+    def _iterate_nominal(self, plan_states):
+        """``_nominal``'s iterations, linearising for a solve from tick 0 (two columns: a one-row
+        product would take numpy's matrix-vector path, whose round-off differs)."""
+        self._linearise(plan_states, self.plan_commands, columns=2)
         self.nominal_states, self.nominal_commands = plan_states, self.plan_commands
         self.nominal_status = "plan (not re-solved)"
         x0 = plan_states[0]
@@ -296,32 +305,43 @@ class SwingReplanner:
                 states[i + 1] = self._propagate(states[i], c, duration, m)
             change = float(np.max(np.abs(commands - self.nominal_commands)))
             self.nominal_states, self.nominal_commands = states, commands.copy()
-            self._linearise(states, commands)
+            self._linearise(states, commands, columns=2)
             self.nominal_status = f"re-solved ({iteration} iterations, last change {change:.2g})"
             if change < SCP_TOLERANCE:
                 return
 
-    def _linearise(self, ref_states, ref_commands):
+    def _linearise(self, ref_states, ref_commands, columns=None):
         """Per-interval flow maps at (ξ̄_i, c̄_i): ξ_{i+1} = Φ_i ξ_i + Γ_i c_i + d_i, and the
-        condensed maps for all pairs j ≥ k: Ψ(j,k) (N+1,N+1,5,5), f(j,k) (N+1,N+1,5) and
-        G(j,i) = Ψ(j,i+1) Γ_i, stored (N+1, 5, N)."""
+        condensed maps G(j,i) = Ψ(j,i+1) Γ_i, stored (N+1, 5, N), and (``_condense``) Ψ(j,k),
+        f(j,k) for j ≥ k, k < ``columns`` (default all N+1)."""
         n = self.num_ticks
         xi_end, Phi, Gam = self._flow(ref_states[:-1], ref_commands, self.durations)
         d = (xi_end - np.einsum("nij,nj->ni", Phi, ref_states[:-1])
              - Gam * ref_commands[:, None])
         self.Phi, self.Gamma, self.offsets = Phi, Gam, d
-        Psi = np.zeros((n + 1, n + 1, 5, 5))
-        Fd = np.zeros((n + 1, n + 1, 5))
         G = np.zeros((n + 1, 5, n))
-        eye = np.eye(5)
-        Psi[0, 0] = eye
         for j in range(n):
-            Psi[j + 1, :j + 1] = Phi[j] @ Psi[j, :j + 1]   # (matmul, not einsum)
-            Psi[j + 1, j + 1] = eye
-            Fd[j + 1, :j + 1] = Fd[j, :j + 1] @ Phi[j].T + d[j]
             G[j + 1, :, :j] = Phi[j] @ G[j, :, :j]
             G[j + 1, :, j] = Gam[j]
-        self._Psi, self._Fd, self._G = Psi, Fd, G
+        self._G = G
+        self._condense(n + 1 if columns is None else columns)
+
+    def _condense(self, columns):
+        """Ψ(j,k) (N+1, columns, 5, 5) and f(j,k) (N+1, columns, 5) for k < ``columns`` from the
+        flow maps: a solve from tick k needs column k (the nominal's iterates column 0 alone)."""
+        n, Phi, d = self.num_ticks, self.Phi, self.offsets
+        rows = np.zeros((n + 1, 5, 5 * columns))   # Ψ(j,k) in rows[j, :, 5k:5k+5]: one product
+        Fd = np.zeros((n + 1, columns, 5))         # a step (the same numbers as one per k)
+        eye = np.eye(5)
+        rows[0, :, :5] = eye
+        for j in range(n):
+            k = min(j + 1, columns)
+            rows[j + 1, :, :5 * k] = Phi[j] @ rows[j, :, :5 * k]
+            if j + 1 < columns:
+                rows[j + 1, :, 5 * k:5 * k + 5] = eye
+            Fd[j + 1, :k] = Fd[j, :k] @ Phi[j].T + d[j]
+        self._Psi = rows.reshape(n + 1, 5, columns, 5).transpose(0, 2, 1, 3)
+        self._Fd = Fd
 
     # ----------------------------------------------------------------------------- the model
     def _substeps(self, duration):
