@@ -18,16 +18,18 @@ import types
 import numpy as np
 
 from quadload_drake.desktop import STAGE_NAMES, DesktopController, fly_split
-from quadload_drake.identification import identify
 from quadload_drake.flights.identification_flight import fly_identification
+from quadload_drake.identification import identify
 from quadload_drake.mission.judging import outcome_line
 from quadload_drake.mission.planning_step import plan_mission
 from quadload_drake.world import TRACKERS, load_scenario
 
 
 def _spread(seconds):
-    return (f"median {np.median(seconds) * 1e3:.3f} ms, p99 {np.percentile(seconds, 99) * 1e3:.3f} "
-            f"ms, max {seconds.max() * 1e3:.3f} ms")
+    return (
+        f"median {np.median(seconds) * 1e3:.3f} ms, p99 {np.percentile(seconds, 99) * 1e3:.3f} "
+        f"ms, max {seconds.max() * 1e3:.3f} ms"
+    )
 
 
 def main():
@@ -38,9 +40,14 @@ def main():
     scenario = load_scenario(args.world)
     lab = scenario.lab
     estimate = identify(fly_identification(scenario).flight_log(), f_max=lab.chirp.f_max)
-    mission = types.SimpleNamespace(lab=lab, loes=estimate.loes, tracker=lab.mission.tracker,
-                                    mission_plan=plan_mission(lab, estimate.loes),
-                                    refused=False, refusal=None)
+    mission = types.SimpleNamespace(
+        lab=lab,
+        loes=estimate.loes,
+        tracker=lab.mission.tracker,
+        mission_plan=plan_mission(lab, estimate.loes),
+        refused=False,
+        refusal=None,
+    )
     ticks = []
     step = DesktopController.step
 
@@ -58,12 +65,16 @@ def main():
     for clock, column in (("wall", 0), ("cpu", 1)):
         seconds = np.array([tick[column] for tick in ticks])
         slowest = int(np.argmax(seconds))
-        print(f"  {clock}: {_spread(seconds)} (the slowest at t = {ticks[slowest][2]:.2f} s, "
-              f"stage {stages[slowest]}: {STAGE_NAMES[stages[slowest]]})")
+        print(
+            f"  {clock}: {_spread(seconds)} (the slowest at t = {ticks[slowest][2]:.2f} s, "
+            f"stage {stages[slowest]}: {STAGE_NAMES[stages[slowest]]})"
+        )
         for stage, name in STAGE_NAMES.items():
             if np.any(stages == stage):
-                print(f"    stage {stage} ({name}), {np.count_nonzero(stages == stage)} ticks: "
-                      f"{_spread(seconds[stages == stage])}")
+                print(
+                    f"    stage {stage} ({name}), {np.count_nonzero(stages == stage)} ticks: "
+                    f"{_spread(seconds[stages == stage])}"
+                )
     print(f"flight: {record.t[-1]:.2f} s simulated in {record.wall_time_s:.2f} s wall")
 
 

@@ -16,12 +16,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
+from timing import median_seconds  # bench/timing.py
 
 from quadload_drake.identification import identify, read_log, write_log
+from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.identification.online import OnlineLoesIdentifier
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.identification.loes import PAPER_LOES
-from timing import median_seconds  # bench/timing.py
 
 
 def replay_seconds(log, with_identifier):
@@ -29,8 +29,11 @@ def replay_seconds(log, with_identifier):
     h = 1.0 / log.rate_hz
     t = np.append(log.t, log.t[-1] + h)
     builder = DiagramBuilder()
-    replay = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
-        t, np.hstack([log.positions, log.positions[:, -1:]]))))
+    replay = builder.AddSystem(
+        TrajectorySource(
+            PiecewisePolynomial.ZeroOrderHold(t, np.hstack([log.positions, log.positions[:, -1:]]))
+        )
+    )
     if with_identifier:
         identifier = builder.AddSystem(OnlineLoesIdentifier(log.rate_hz, log.n, offset=h / 2))
         builder.Connect(replay.get_output_port(), identifier.get_input_port())
@@ -50,21 +53,27 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=21)
     args = parser.parse_args()
-    log = synthetic_log(PAPER_LOES, noise=0.001, seed=1, f_max=0.7, chirp=20.0, start=2.0, settle=3.0)
+    log = synthetic_log(
+        PAPER_LOES, noise=0.001, seed=1, f_max=0.7, chirp=20.0, start=2.0, settle=3.0
+    )
     with tempfile.TemporaryDirectory() as tmp:
         path = write_log(Path(tmp) / "flight.csv", log)
-        identify(read_log(path))   # warm caches (differentiator weights)
+        identify(read_log(path))  # warm caches (differentiator weights)
         read = median_seconds(lambda: read_log(path), args.repeats)
         total = median_seconds(lambda: identify(read_log(path)), args.repeats)
     print(f"log: {log.n} samples at {log.rate_hz:g} Hz ({log.n / log.rate_hz:g} s)")
-    print(f"end to end (CSV read → estimate): median {total * 1e3:.1f} ms over {args.repeats} "
-          f"(read {read * 1e3:.1f} ms) = {total / 50e-3:.2f}x the 50 ms goal")
+    print(
+        f"end to end (CSV read → estimate): median {total * 1e3:.1f} ms over {args.repeats} "
+        f"(read {read * 1e3:.1f} ms) = {total / 50e-3:.2f}x the 50 ms goal"
+    )
     full = statistics.median(replay_seconds(log, True) for _ in range(5))
     idle = statistics.median(replay_seconds(log, False) for _ in range(5))
     per, own = full / log.n, (full - idle) / log.n
-    print(f"online identifier: median {per * 1e6:.1f} µs per sample in the replay diagram, "
-          f"{own * 1e6:.1f} µs of it the identifier's own (replay with an idle event: "
-          f"{idle / log.n * 1e6:.1f} µs) = {own / 50e-6:.2f}x the 50 µs goal")
+    print(
+        f"online identifier: median {per * 1e6:.1f} µs per sample in the replay diagram, "
+        f"{own * 1e6:.1f} µs of it the identifier's own (replay with an idle event: "
+        f"{idle / log.n * 1e6:.1f} µs) = {own / 50e-6:.2f}x the 50 µs goal"
+    )
 
 
 if __name__ == "__main__":

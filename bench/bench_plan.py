@@ -16,14 +16,13 @@ import argparse
 import statistics
 import time
 
-try:   # (the folders of today; a tree before them kept the LOES at the top)
+try:  # (the folders of today; a tree before them kept the LOES at the top)
     from quadload_drake.identification.loes import PAPER_LOES
 except ImportError:
     from quadload_drake.loes import PAPER_LOES
 from quadload_drake.planning import collocation, transcription
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.spec import SwingSpec, paper_cases
-
 
 CLOCK = [time.perf_counter]  # (time.process_time with --cpu)
 
@@ -57,46 +56,70 @@ def main():
         CLOCK[0] = time.process_time
     print("LOES, spec to verified plan (Clarabel):")
     clock = "cpu ms" if args.cpu else "wall ms"
-    print(f"{'case':>14} {'knots':>5} {'cuts':>4} {clock:>8} {'solve ms':>9} {'cold ms':>8} "
-          f"{'cost':>10}")
+    print(
+        f"{'case':>14} {'knots':>5} {'cuts':>4} {clock:>8} {'solve ms':>9} {'cold ms':>8} "
+        f"{'cost':>10}"
+    )
     walls, total = [], 0.0
     for (y0, tf), spec in paper_cases():
         cold = cold_build(spec)
         wall, solve, plan = timed(n, spec=spec)
         walls.append(wall)
         total += wall
-        print(f"{f'({y0:g} m, {tf:g} s)':>14} {plan.knots:5d} {plan.cuts:4d} {wall * 1e3:8.2f} "
-              f"{solve * 1e3:9.2f} {cold * 1e3:8.2f} {plan.cost:10.6f}")
-    print(f"median case {statistics.median(walls) * 1e3:.2f} ms (goal <= 2 ms); the nine cases "
-          f"{total * 1e3:.1f} ms in all")
+        print(
+            f"{f'({y0:g} m, {tf:g} s)':>14} {plan.knots:5d} {plan.cuts:4d} {wall * 1e3:8.2f} "
+            f"{solve * 1e3:9.2f} {cold * 1e3:8.2f} {plan.cost:10.6f}"
+        )
+    print(
+        f"median case {statistics.median(walls) * 1e3:.2f} ms (goal <= 2 ms); the nine cases "
+        f"{total * 1e3:.1f} ms in all"
+    )
     saturated = SwingSpec().with_y0(1.0).with_tf(2.0)
     wall, solve, plan = timed(max(3, n // 3), spec=saturated)
-    print(f"(1 m, 2 s), the input saturated: {plan.knots} knots after refinement, wall "
-          f"{wall * 1e3:.1f} ms, cost {plan.cost:.6f}")
+    print(
+        f"(1 m, 2 s), the input saturated: {plan.knots} knots after refinement, wall "
+        f"{wall * 1e3:.1f} ms, cost {plan.cost:.6f}"
+    )
     free = SwingSpec().with_tf(3.0, 7.0)
     free.time_cost = 0.5
     wall, solve, plan = timed(n, spec=free)
-    print(f"free t_F in [3, 7] s, time cost 0.5: t_F = {plan.tf:.3f} s, {len(plan.tf_sweep)} "
-          f"QPs: wall {wall * 1e3:.1f} ms")
+    print(
+        f"free t_F in [3, 7] s, time cost 0.5: t_F = {plan.tf:.3f} s, {len(plan.tf_sweep)} "
+        f"QPs: wall {wall * 1e3:.1f} ms"
+    )
 
     print("\npendulum (Eq 7), fixed t_F, no verification:")
     solvers = ["clarabel"] + [s for s in ("snopt", "ipopt") if s in collocation.available_solvers()]
-    print(f"{'case':>14} " + " ".join(f"{s + ' ms':>11}" for s in solvers)
-          + f" {'SCP QPs':>7} {'cost rel. to snopt':>18}")
+    print(
+        f"{'case':>14} "
+        + " ".join(f"{s + ' ms':>11}" for s in solvers)
+        + f" {'SCP QPs':>7} {'cost rel. to snopt':>18}"
+    )
     medians = {s: [] for s in solvers}
     for (y0, tf), spec in paper_cases():
         row, plans = [], {}
         for solver in solvers:
-            wall, _, plans[solver] = timed(n if solver == "clarabel" else max(3, n // 7), spec=spec,
-                                           model="pendulum", solver=solver, verify=False)
+            wall, _, plans[solver] = timed(
+                n if solver == "clarabel" else max(3, n // 7),
+                spec=spec,
+                model="pendulum",
+                solver=solver,
+                verify=False,
+            )
             medians[solver].append(wall)
             row.append(f"{wall * 1e3:11.1f}")
         scp = plans["clarabel"]
-        rel = (f"{(scp.cost - plans['snopt'].cost) / plans['snopt'].cost:+18.1e}"
-               if "snopt" in plans else f"{'-':>18}")
+        rel = (
+            f"{(scp.cost - plans['snopt'].cost) / plans['snopt'].cost:+18.1e}"
+            if "snopt" in plans
+            else f"{'-':>18}"
+        )
         print(f"{f'({y0:g} m, {tf:g} s)':>14} " + " ".join(row) + f" {scp.iterations:7d} {rel}")
-    print("median case: " + ", ".join(f"{s} {statistics.median(v) * 1e3:.1f} ms"
-                                      for s, v in medians.items()) + " (goal: SCP <= 20 ms)")
+    print(
+        "median case: "
+        + ", ".join(f"{s} {statistics.median(v) * 1e3:.1f} ms" for s, v in medians.items())
+        + " (goal: SCP <= 20 ms)"
+    )
 
 
 if __name__ == "__main__":

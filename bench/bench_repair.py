@@ -21,9 +21,9 @@ def cases(log):
     t, y_Q, z_Q, y_P, z_P = (np.array(v) for v in (log.t, log.y_Q, log.z_Q, log.y_P, log.z_P))
     i = int(np.argmax(np.abs(log.y_e)))
     occluded_y, occluded_z = y_P.copy(), z_P.copy()
-    occluded_y[i - 5:i + 5] = occluded_z[i - 5:i + 5] = np.nan
+    occluded_y[i - 5 : i + 5] = occluded_z[i - 5 : i + 5] = np.nan
     keep = np.ones(t.size, bool)
-    keep[i - 15:i + 15] = False
+    keep[i - 15 : i + 15] = False
     spiked = y_P.copy()
     spiked[i] += 0.05
     quad_spiked = y_Q.copy()
@@ -32,8 +32,10 @@ def cases(log):
         "10 occluded load frames": ((t, y_Q, z_Q, occluded_y, occluded_z), {}),
         "0.3 s of dropped frames": ((t[keep], y_Q[keep], z_Q[keep], y_P[keep], z_P[keep]), {}),
         "time in ms (--time-unit ms)": ((t * 1e3, y_Q, z_Q, y_P, z_P), {"time_unit": "ms"}),
-        "lengths in mm (--length-unit mm)": ((t, *(1e3 * v for v in (y_Q, z_Q, y_P, z_P))),
-                                             {"length_unit": "mm"}),
+        "lengths in mm (--length-unit mm)": (
+            (t, *(1e3 * v for v in (y_Q, z_Q, y_P, z_P))),
+            {"length_unit": "mm"},
+        ),
         "5 cm spike of the load marker": ((t, y_Q, z_Q, spiked, z_P), {}),
         "5 cm spike of the quad marker": ((t, quad_spiked, z_Q, y_P, z_P), {}),
     }
@@ -49,9 +51,14 @@ def main():
     print(f"{'case':36s} {'ΔK':>9s} {'Δω_n':>9s} {'Δζ':>9s}   kept as is (no repair): ΔK")
     for name, (columns, options) in cases(log).items():
         estimate = identify(FlightLog.from_arrays(*columns, **options), f_max=args.f_max)
-        d = [e / c - 1 for e, c in zip((estimate.K, estimate.wn, estimate.zeta), (clean.K, clean.wn, clean.zeta))]
+        d = [
+            e / c - 1
+            for e, c in zip(
+                (estimate.K, estimate.wn, estimate.zeta), (clean.K, clean.wn, clean.zeta)
+            )
+        ]
         raw = ""
-        if "spike" in name:   # the spike kept, bypassing the pipeline
+        if "spike" in name:  # the spike kept, bypassing the pipeline
             raw = f"{identify(FlightLog(*columns), f_max=args.f_max).K / clean.K - 1:+.4%}"
         print(f"{name:36s} {d[0]:+9.4%} {d[1]:+9.4%} {d[2]:+9.4%}   {raw}")
         for warning in estimate.warnings:

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-try:   # (the folders of today; a tree before them kept the LOES at the top)
+try:  # (the folders of today; a tree before them kept the LOES at the top)
     from quadload_drake.identification.loes import Loes
 except ImportError:
     from quadload_drake.loes import Loes
@@ -47,8 +47,9 @@ def fly(replanner, rng):
             applied[k] = result.commands[0]
         else:
             failed.append(k)
-            applied[k] = (previous[k - previous_k] if previous is not None
-                          else replanner.nominal_command(k))
+            applied[k] = (
+                previous[k - previous_k] if previous is not None else replanner.nominal_command(k)
+            )
         x = replanner.predict(x, replanner.grid[k], replanner.grid[k + 1], applied)
         x = x + rng.normal(0, 1, 5) * PROCESS_SIGMA
     return times, failed, float(np.max(np.abs(x[:4] - replanner.xf))), rounds
@@ -60,19 +61,31 @@ def main():
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeat", type=int, default=3, help="swing-ups per solver")
     args = parser.parse_args()
-    plans = {"pendulum": plan_swing(LOES, SPEC, model="pendulum"),
-             "loes": plan_swing(LOES, SPEC, model="loes")}
-    print(f"{'model':>9} {'solver':>9} {'build ms':>9} {'median ms':>10} {'min ms':>7} "
-          f"{'p90 ms':>7} {'max ms':>7} {'rounds':>6} {'failed':>7} {'miss':>8}  nominal")
+    plans = {
+        "pendulum": plan_swing(LOES, SPEC, model="pendulum"),
+        "loes": plan_swing(LOES, SPEC, model="loes"),
+    }
+    print(
+        f"{'model':>9} {'solver':>9} {'build ms':>9} {'median ms':>10} {'min ms':>7} "
+        f"{'p90 ms':>7} {'max ms':>7} {'rounds':>6} {'failed':>7} {'miss':>8}  nominal"
+    )
     for model, plan in plans.items():
         for solver in ("clarabel", "osqp"):
             builds, times, failed, misses, rounds = [], [], 0, [], []
             rng = np.random.default_rng(args.seed)
             for _ in range(args.repeat):
                 start = time.perf_counter()
-                replanner = SwingReplanner(plan, LOES, SPEC.cable_length, args.lag,
-                                           u_max=8.0, x_min=SPEC.x_min, x_max=SPEC.x_max,
-                                           model=model, solver=solver)
+                replanner = SwingReplanner(
+                    plan,
+                    LOES,
+                    SPEC.cable_length,
+                    args.lag,
+                    u_max=8.0,
+                    x_min=SPEC.x_min,
+                    x_max=SPEC.x_max,
+                    model=model,
+                    solver=solver,
+                )
                 builds.append(time.perf_counter() - start)
                 t, f, miss, r = fly(replanner, rng)
                 times += t
@@ -80,14 +93,18 @@ def main():
                 misses.append(miss)
                 rounds += r
             ms = np.array(times) * 1e3
-            print(f"{model:>9} {solver:>9} {statistics.median(builds) * 1e3:9.0f} "
-                  f"{np.median(ms):10.3f} {ms.min():7.3f} {np.percentile(ms, 90):7.3f} "
-                  f"{ms.max():7.2f} {np.mean(rounds):6.2f} "
-                  f"{f'{failed}/{len(ms)}':>7} {max(misses):8.1e}  {replanner.nominal_status}")
-    print(f"({replanner.num_ticks} ticks per swing-up; 'failed': re-solves with success=False: "
-          "the last ~0.4 s, where |c| <= 8 m/s² can no longer null the noise at the fixed t_F, "
-          "and ticks where the noisy state is past a bound the plan touches; "
-          "'miss': worst max|x(t_F) − x_F| of the flights)")
+            print(
+                f"{model:>9} {solver:>9} {statistics.median(builds) * 1e3:9.0f} "
+                f"{np.median(ms):10.3f} {ms.min():7.3f} {np.percentile(ms, 90):7.3f} "
+                f"{ms.max():7.2f} {np.mean(rounds):6.2f} "
+                f"{f'{failed}/{len(ms)}':>7} {max(misses):8.1e}  {replanner.nominal_status}"
+            )
+    print(
+        f"({replanner.num_ticks} ticks per swing-up; 'failed': re-solves with success=False: "
+        "the last ~0.4 s, where |c| <= 8 m/s² can no longer null the noise at the fixed t_F, "
+        "and ticks where the noisy state is past a bound the plan touches; "
+        "'miss': worst max|x(t_F) − x_F| of the flights)"
+    )
 
 
 if __name__ == "__main__":

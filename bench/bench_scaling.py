@@ -77,8 +77,11 @@ def main():
     trackers = tuple(args.trackers.split(","))
     counts = [int(n) for n in args.workers.split(",")]
     kinds = [("pool", None)] + ([] if args.no_dask else [("dask", "local")])
-    print(f"{args.trials} trials (seed 0, trackers {', '.join(trackers)}), {os.cpu_count()} cores; "
-          "time from starting the executor to the last record", flush=True)
+    print(
+        f"{args.trials} trials (seed 0, trackers {', '.join(trackers)}), {os.cpu_count()} cores; "
+        "time from starting the executor to the last record",
+        flush=True,
+    )
     rates, cpu_per_trial, share, records = {}, {}, {}, None
     for name, dask in kinds:
         for n in counts:
@@ -87,26 +90,45 @@ def main():
                 load = os.getloadavg()[0]
                 wall, up, cpu, records = timed_sweep(args.trials, n, trackers, dask)
                 runs.append((wall, cpu))
-                print(f"  {name} x{n}: {wall:6.1f} s (executor up in {up:.1f} s), workers' CPU {cpu:.1f} s, "
-                      f"load average before {load:.1f}, after {os.getloadavg()[0]:.1f}", flush=True)
+                print(
+                    f"  {name} x{n}: {wall:6.1f} s (executor up in {up:.1f} s), workers' CPU "
+                    f"{cpu:.1f} s, "
+                    f"load average before {load:.1f}, after {os.getloadavg()[0]:.1f}",
+                    flush=True,
+                )
             wall, cpu = (statistics.median(v) for v in zip(*runs))
-            rates[name, n], cpu_per_trial[name, n], share[name, n] = args.trials / wall, cpu / args.trials, cpu / (wall * n)
-    print("\nefficiency: trials/s with n workers over n x trials/s with 1; CPU share: the workers' CPU time "
-          "over n x wall (below 100 %: the cores were busy with other work, or the workers idle)")
-    print(f"{'executor':<8} {'workers':>7} {'trials/s':>9} {'wall s/trial':>12} {'CPU s/trial':>11} "
-          f"{'CPU share':>9} {'efficiency':>10}")
+            rates[name, n], cpu_per_trial[name, n], share[name, n] = (
+                args.trials / wall,
+                cpu / args.trials,
+                cpu / (wall * n),
+            )
+    print(
+        "\nefficiency: trials/s with n workers over n x trials/s with 1; CPU share: the workers' "
+        "CPU time "
+        "over n x wall (below 100 %: the cores were busy with other work, or the workers idle)"
+    )
+    print(
+        f"{'executor':<8} {'workers':>7} {'trials/s':>9} {'wall s/trial':>12} {'CPU s/trial':>11} "
+        f"{'CPU share':>9} {'efficiency':>10}"
+    )
     for (name, n), rate in rates.items():
         efficiency = rate / (n * rates[name, counts[0]] / counts[0])
-        print(f"{name:<8} {n:>7} {rate:9.4f} {1 / rate:12.1f} {cpu_per_trial[name, n]:11.1f} "
-              f"{share[name, n]:9.0%} {efficiency:10.0%}")
+        print(
+            f"{name:<8} {n:>7} {rate:9.4f} {1 / rate:12.1f} {cpu_per_trial[name, n]:11.1f} "
+            f"{share[name, n]:9.0%} {efficiency:10.0%}"
+        )
     peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     size = statistics.median(len(json.dumps(r)) for r in records)
-    print(f"\nrecord: {size:.0f} bytes of JSON (median); streamed with fsync: "
-          f"{fsync_per_record(records[0]) * 1e3:.2f} ms a record here")
+    print(
+        f"\nrecord: {size:.0f} bytes of JSON (median); streamed with fsync: "
+        f"{fsync_per_record(records[0]) * 1e3:.2f} ms a record here"
+    )
     print(f"largest pool worker's peak memory: {peak_mb:.0f} MB")
     for name, dask in kinds:
-        print(f"{name}: {overhead_per_task(2, dask) * 1e3:.2f} ms per no-op task (2 workers, "
-              f"{NOOP_TASKS} tasks)")
+        print(
+            f"{name}: {overhead_per_task(2, dask) * 1e3:.2f} ms per no-op task (2 workers, "
+            f"{NOOP_TASKS} tasks)"
+        )
 
 
 if __name__ == "__main__":

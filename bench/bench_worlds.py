@@ -17,7 +17,6 @@ import math
 import multiprocessing
 
 from quadload_drake.mission.judging import outcome_line
-
 from quadload_drake.mission.run import run_mission
 from quadload_drake.planning.terminal import SWING_LIMIT_RAD
 from quadload_drake.world import Scenario, World, replace_field, validate
@@ -25,8 +24,12 @@ from quadload_drake.world import Scenario, World, replace_field, validate
 
 def _window(bottom, height=1.0, wall_y=2.0):
     """A window and the hover altitude to match (the quad centred for a 45° swing)."""
-    return {"window.gap_bottom": bottom, "window.gap_height": height, "window.wall_y": wall_y,
-            "hover.z": bottom + 0.5 * height + 0.35}
+    return {
+        "window.gap_bottom": bottom,
+        "window.gap_height": height,
+        "window.wall_y": wall_y,
+        "hover.z": bottom + 0.5 * height + 0.35,
+    }
 
 
 WORLDS = {
@@ -47,11 +50,19 @@ WORLDS = {
     "gap 0.9 m": _window(0.9, 0.9),
     "gap 0.9 m, cable 0.8 m": {**_window(0.9, 0.9), "cable.length": 0.8},
     "gap 0.1 m": {"window.gap_bottom": 1.4, "window.gap_height": 0.1},
-    "wrong lab (0.09 kg, 1.03 m, 35 ms)": {"load.mass": 0.09, "cable.length": 1.03,
-                                           "command_link.delay_s": 0.035},
+    "wrong lab (0.09 kg, 1.03 m, 35 ms)": {
+        "load.mass": 0.09,
+        "cable.length": 1.03,
+        "command_link.delay_s": 0.035,
+    },
 }
-LAB = {"wrong lab (0.09 kg, 1.03 m, 35 ms)": {"load.mass": 0.07, "cable.length": 1.0,
-                                              "command_link.delay_s": 0.02}}
+LAB = {
+    "wrong lab (0.09 kg, 1.03 m, 35 ms)": {
+        "load.mass": 0.07,
+        "cable.length": 1.0,
+        "command_link.delay_s": 0.02,
+    }
+}
 
 
 def scenario(name):
@@ -66,8 +77,11 @@ def scenario(name):
 
 def fits(world):
     """Whether the system swung to the planner's largest angle fits the gap with 2 cm a side."""
-    height = (0.5 * world.quadrotor.body_height + world.cable.length * math.cos(SWING_LIMIT_RAD)
-              + world.load.radius)
+    height = (
+        0.5 * world.quadrotor.body_height
+        + world.cable.length * math.cos(SWING_LIMIT_RAD)
+        + world.load.radius
+    )
     return height + 0.04 <= world.window.gap_height
 
 
@@ -86,7 +100,8 @@ def main():
     args = parser.parse_args()
     names = args.only or list(WORLDS)
     with concurrent.futures.ProcessPoolExecutor(
-            args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        args.jobs, mp_context=multiprocessing.get_context("spawn")
+    ) as pool:
         results = list(pool.map(fly, names, [args.tracker] * len(names)))
     touched = 0
     for name, fit, outcome in results:
@@ -95,8 +110,10 @@ def main():
         print(f"{name:<36} fits {'yes' if fit else 'no ':<3} {verdict:<8} {outcome_line(outcome)}")
     passed = sum(o["passed"] for _, _, o in results)
     refused = sum(o["refused"] for _, _, o in results)
-    print(f"{len(results)} worlds: {passed} passed, {refused} refused, "
-          f"{len(results) - passed - refused} flown and failed, {touched} touched the wall")
+    print(
+        f"{len(results)} worlds: {passed} passed, {refused} refused, "
+        f"{len(results) - passed - refused} flown and failed, {touched} touched the wall"
+    )
 
 
 if __name__ == "__main__":

@@ -47,8 +47,9 @@ def main(before, after):
         discrete += [(seed, k, ra[k], rb[k]) for k in DISCRETE if ra[k] != rb[k]]
         for tracker in ra["trackers"]:
             ta, tb = ra["trackers"][tracker], rb["trackers"][tracker]
-            discrete += [(seed, f"{tracker}.{k}", ta[k], tb[k]) for k in TRACKER_DISCRETE
-                         if ta[k] != tb[k]]
+            discrete += [
+                (seed, f"{tracker}.{k}", ta[k], tb[k]) for k in TRACKER_DISCRETE if ta[k] != tb[k]
+            ]
     largest = {}
     for seed in a:
         nb = dict(numbers(b[seed]))

@@ -13,8 +13,13 @@ import re
 import sys
 import traceback
 
-from quadload_drake.common.errors import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_STATUS,
-                                   InputError)
+from quadload_drake.common.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_STATUS,
+    InputError,
+)
 from quadload_drake.common.outputs import json_to_stdout
 
 __all__ = ["main"]
@@ -36,6 +41,7 @@ VERBS = {
 
 def _version():
     from importlib.metadata import PackageNotFoundError, version
+
     try:
         return version("quadload-drake")
     except PackageNotFoundError:  # run from a source tree that was not installed
@@ -98,8 +104,7 @@ def _values_attached(argv):
     it is a single negative number, and no verb has an option that looks like a number."""
     out = []
     for word in argv:
-        if (out and NEGATIVE_NUMBERS.match(word) and out[-1].startswith("--")
-                and "=" not in out[-1]):
+        if out and NEGATIVE_NUMBERS.match(word) and out[-1].startswith("--") and "=" not in out[-1]:
             out[-1] = f"{out[-1]}={word}"
         else:
             out.append(word)
@@ -121,8 +126,11 @@ def main(argv=None) -> int:
     argv = _values_attached(sys.argv[1:] if argv is None else list(argv))
     empty = _empty_option(argv)
     if empty is not None:
-        print(f"quadload-drake: error: {empty} is given an empty value (leave it out for its "
-              "default)", file=sys.stderr)
+        print(
+            f"quadload-drake: error: {empty} is given an empty value (leave it out for its "
+            "default)",
+            file=sys.stderr,
+        )
         return EXIT_BAD_INPUT
     args = _parser(argv[0] if argv else None).parse_args(argv)
     try:
@@ -136,8 +144,11 @@ def main(argv=None) -> int:
         return EXIT_INTERRUPTED
     except Exception:  # a bug, not a failed flight: its own exit status, and the traceback
         traceback.print_exc()
-        print(f"quadload-drake {args.verb}: internal error (exit {EXIT_INTERNAL}); please report it "
-              "with the traceback above", file=sys.stderr)
+        print(
+            f"quadload-drake {args.verb}: internal error (exit {EXIT_INTERNAL}); please report it "
+            "with the traceback above",
+            file=sys.stderr,
+        )
         return EXIT_INTERNAL
 
 

@@ -23,21 +23,37 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from quadload_drake.common.errors import Refusal
+from quadload_drake.flights.vehicle import (
+    FlightRecord,
+    configure,
+    end_time,
+    frames_of,
+    logged,
+    start_vehicle,
+    vehicle_record,
+)
+from quadload_drake.flights.window_flight import (
+    add_window_desktop,
+    add_window_vehicle,
+    flight_duration,
+)
 from quadload_drake.mission.judging import ABORT_CAUSES, evaluate_flight
+from quadload_drake.mission.mission_file import read_mission
+from quadload_drake.mission.verdict import RefusedOutcome
 from quadload_drake.systems.command_hold import CommandHold
 from quadload_drake.systems.mode_switcher import Abort, Stage
 from quadload_drake.systems.motion_capture import start_estimate
 from quadload_drake.systems.plant import hover_state
-from quadload_drake.mission.verdict import RefusedOutcome
-from quadload_drake.flights.vehicle import (FlightRecord, configure, end_time, frames_of, logged,
-                                    start_vehicle, vehicle_record)
-from quadload_drake.flights.window_flight import add_window_desktop, add_window_vehicle, flight_duration
-from quadload_drake.mission.mission_file import read_mission
 
 __all__ = ["Command", "DesktopController", "STAGE_NAMES", "fly_split"]
 
-STAGE_NAMES = {Stage.ABORT: "abort", Stage.HOVER: "hover", Stage.SWING: "swing-up",
-               Stage.FOLLOW: "follow the load", Stage.PASSED: "stop beyond the wall"}
+STAGE_NAMES = {
+    Stage.ABORT: "abort",
+    Stage.HOVER: "hover",
+    Stage.SWING: "swing-up",
+    Stage.FOLLOW: "follow the load",
+    Stage.PASSED: "stop beyond the wall",
+}
 Command = collections.namedtuple("Command", "F_des phi_des stage abort since")
 Command.__doc__ = """What to send for a frame: thrust F_des (N) and roll φ_des (rad) (the link's
 pair), the :class:`Stage` and the :class:`Abort` reason (NONE: none) after the frame's decision,
@@ -71,12 +87,23 @@ class DesktopController:
         self.period = 1.0 / lab.motion_capture.rate_hz
         builder = DiagramBuilder()
         self.desktop = add_window_desktop(
-            builder, lab, mission_plan.plan, loes=loes, z_cruise=mission_plan.z_cruise,
-            frame_port=None, log_period=self.period, tracker=self.tracker,
-            replanner=mission_plan.replanner, dive=mission_plan.dive_m, slack=mission_plan.slack)
+            builder,
+            lab,
+            mission_plan.plan,
+            loes=loes,
+            z_cruise=mission_plan.z_cruise,
+            frame_port=None,
+            log_period=self.period,
+            tracker=self.tracker,
+            replanner=mission_plan.replanner,
+            dive=mission_plan.dive_m,
+            slack=mission_plan.slack,
+        )
         if self.desktop.controller.period < self.period:
-            raise ValueError("the command period is shorter than the capture period: a frame "
-                             "would have more than one command")
+            raise ValueError(
+                "the command period is shorter than the capture period: a frame "
+                "would have more than one command"
+            )
         builder.ExportInput(self.desktop.estimator.get_input_port(0), "frame")
         builder.ExportOutput(self.desktop.controller.GetOutputPort("command"), "command")
         builder.ExportOutput(self.desktop.mode_switcher.GetOutputPort("stage"), "stage")
@@ -106,11 +133,11 @@ class DesktopController:
         self.simulator = Simulator(self.diagram)
         self.simulator.set_monitor(self._monitor)
         self.context = self.simulator.get_mutable_context()
-        self._tick = None                       # the last frame's capture tick
+        self._tick = None  # the last frame's capture tick
         self._stops, self._since = [0.0], 0.0
         self._held = np.array(self.hover_command)  # the command output at the last stop
         self.command = Command(*self._held, Stage.HOVER, Abort.NONE, 0.0)
-        self.instants = ()                      # where the last step's updates were handled
+        self.instants = ()  # where the last step's updates were handled
 
     def _monitor(self, context):
         """At each stop of the simulator (before the updates pending there): note where it
@@ -119,7 +146,7 @@ class DesktopController:
         command = self._outputs[0].Eval(context)
         if not np.array_equal(command, self._held):
             self._held = command.copy()
-            self._since = self._stops[-2]   # (the list holds where the step began)
+            self._since = self._stops[-2]  # (the list holds where the step began)
         return EventStatus.Succeeded()
 
     def step(self, t, frame):
@@ -131,11 +158,14 @@ class DesktopController:
         k = int(round(t / self.period))
         if self._tick is None:
             if frame is None:
-                raise ValueError("the first frame must be complete (y_Q, z_Q, y_P, z_P), not "
-                                 "None: it sets the estimate; start t at the first complete one")
+                raise ValueError(
+                    "the first frame must be complete (y_Q, z_Q, y_P, z_P), not "
+                    "None: it sets the estimate; start t at the first complete one"
+                )
             if k != 0:
-                raise ValueError(f"the first frame must be at t = 0 (t counts from it), got "
-                                 f"t = {t} s")
+                raise ValueError(
+                    f"the first frame must be at t = 0 (t counts from it), got t = {t} s"
+                )
             start_estimate(self.context, self.desktop.estimator, np.asarray(frame, float))
             self.simulator.Initialize()
         elif k < self._tick:
@@ -149,7 +179,7 @@ class DesktopController:
 
     def _advance(self, tick, frame):
         """Handle the updates of capture tick ``tick`` and those until the next one."""
-        if frame is None:   # z = H F x̂: the filter's update is then its prediction x̂ ← F x̂
+        if frame is None:  # z = H F x̂: the filter's update is then its prediction x̂ ← F x̂
             estimator = self.desktop.estimator.GetMyContextFromRoot(self.context)
             x = estimator.get_discrete_state_vector().CopyToVector()
             frame = x[:4] + self.period * x[4:]
@@ -159,8 +189,9 @@ class DesktopController:
         self._tick = tick
         self.instants = tuple(self._stops[:-1])
         command, stage, abort = (port.Eval(self.context) for port in self._outputs)
-        self.command = Command(command[0], command[1], Stage(int(stage[0])), Abort(int(abort[0])),
-                               self._since)
+        self.command = Command(
+            command[0], command[1], Stage(int(stage[0])), Abort(int(abort[0])), self._since
+        )
 
     def stage_line(self):
         """The stage in words, with the abort's reason: "t = 4.20 s: stage 2 (swing-up)"."""
@@ -173,8 +204,11 @@ class DesktopController:
         """The stage reached and an abort's reason (None: no abort). Whether the flight passed
         is the referee's (``mission.evaluate_flight``), not the desktop's."""
         c = self.command
-        return {"stage": c.stage, "stage_name": STAGE_NAMES[c.stage],
-                "abort": ABORT_CAUSES[c.abort] if c.abort else None}
+        return {
+            "stage": c.stage,
+            "stage_name": STAGE_NAMES[c.stage],
+            "abort": ABORT_CAUSES[c.abort] if c.abort else None,
+        }
 
     def record_parts(self, frames):
         """The record's fields the desktop logged over the first ``frames`` + 1 ticks: the
@@ -220,12 +254,15 @@ def fly_split(truth, mission, tracker=None):
                 simulator.AdvanceTo(s)
             if s == command.since:
                 hold.send(hold_context, command, s)
-        t = controller.context.get_time()   # (the next frame's instant)
+        t = controller.context.get_time()  # (the next frame's instant)
         if t < end:
             simulator.AdvanceTo(t)
     simulator.AdvanceTo(end)
     wall = time.perf_counter() - start
-    record = FlightRecord(**vehicle_record(half, context, duration), wall_time_s=wall,
-                          clearance=referee.report(context),
-                          **controller.record_parts(frames_of(truth, duration)))
+    record = FlightRecord(
+        **vehicle_record(half, context, duration),
+        wall_time_s=wall,
+        clearance=referee.report(context),
+        **controller.record_parts(frames_of(truth, duration)),
+    )
     return record, evaluate_flight(truth, record, plan)

@@ -27,8 +27,14 @@ def cheap_trial(base_world, seed, trackers, perturbations):
     draws = perturbed_scenario(base_world, np.random.default_rng(seed), perturbations)[1]
     least = 0.10 - 2.0 * draws["command_link.delay_s"]
     passed = least >= 0.02
-    flight = {"passed": passed, "refused": False, "aborted": False, "contacts": 0,
-              "cause": None if passed else f"load cleared by only {least * 100:.1f} cm",
-              "min_clearance_m": {"quad": 0.3, "cable": 0.2, "load": least},
-              "least_clearance_m": least, "y_e_at_tf": 0.6}
+    flight = {
+        "passed": passed,
+        "refused": False,
+        "aborted": False,
+        "contacts": 0,
+        "cause": None if passed else f"load cleared by only {least * 100:.1f} cm",
+        "min_clearance_m": {"quad": 0.3, "cable": 0.2, "load": least},
+        "least_clearance_m": least,
+        "y_e_at_tf": 0.6,
+    }
     return {"seed": int(seed), "draws": draws, "trackers": {t: dict(flight) for t in trackers}}

@@ -22,7 +22,7 @@ def test_values_follow_eq_23(t):
     lam = 2 * math.pi * F_MAX / T_MAX
     assert lam == pytest.approx(0.2199, abs=1e-4)  # the paper's λ
     tau = t - T0
-    assert source_output(t)[0] == pytest.approx(Y0 + A * math.sin(0.5 * lam * tau ** 2), abs=1e-14)
+    assert source_output(t)[0] == pytest.approx(Y0 + A * math.sin(0.5 * lam * tau**2), abs=1e-14)
 
 
 @pytest.mark.parametrize("t", [2.5, 7.0, 13.7, 21.0])

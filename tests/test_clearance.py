@@ -5,12 +5,16 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, example, given, strategies as st
+from hypothesis import assume, example, given
+from hypothesis import strategies as st
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from quadload_drake.geometry.clearance import (
-    body_geometry, clearance_rates, clearances, wall_rectangles,
+    body_geometry,
+    clearance_rates,
+    clearances,
+    wall_rectangles,
 )
 from quadload_drake.systems.clearance import ClearanceMonitor
 from quadload_drake.systems.plant import hover_state
@@ -32,8 +36,9 @@ def load_at(py, pz, r=0.5):
     return state(py, pz + r, r=r)
 
 
-@pytest.mark.parametrize("corner, direction",
-                         [((Y0, BOTTOM), (-3.0, 4.0)), ((Y1, TOP), (3.0, -4.0))])
+@pytest.mark.parametrize(
+    "corner, direction", [((Y0, BOTTOM), (-3.0, 4.0)), ((Y1, TOP), (3.0, -4.0))]
+)
 def test_load_near_a_corner_is_its_centre_distance_minus_radius(corner, direction):
     offset = 0.05 * np.array(direction) / 5.0
     x = load_at(*(np.array(corner) + offset), r=0.3)
@@ -42,7 +47,7 @@ def test_load_near_a_corner_is_its_centre_distance_minus_radius(corner, directio
 
 def test_tilted_quad_under_the_upper_face_clears_by_its_highest_corner():
     phi, a, b = 0.3, QUAD.arm_length, QUAD.body_height / 2
-    corner_y = a * math.cos(phi) - b * math.sin(phi)   # the highest corner, relative to the centre
+    corner_y = a * math.cos(phi) - b * math.sin(phi)  # the highest corner, relative to the centre
     x = state(WIN.wall_y - corner_y, 1.7, phi=phi, r=0.5)
     expected = TOP - (1.7 + a * math.sin(phi) + b * math.cos(phi))
     assert clearances(WORLD, x)[0] == pytest.approx(expected, abs=1e-12)
@@ -55,7 +60,7 @@ def test_cable_through_the_gap_clears_the_lower_corner_by_its_perpendicular_dist
     to_corner = np.array([Y0, BOTTOM]) - q
     expected = abs(u[0] * to_corner[1] - u[1] * to_corner[0])
     assert clearances(WORLD, x)[1] == pytest.approx(expected, abs=1e-12)
-    assert expected < 0.01   # a close pass, through the gap
+    assert expected < 0.01  # a close pass, through the gap
 
 
 def test_cable_hanging_inside_the_wall_penetrates_by_half_the_thickness():
@@ -69,9 +74,15 @@ def test_penetration_is_negative_by_the_least_separating_translation():
     assert (d_quad, d_load) == pytest.approx((-0.01, -WIN.thickness / 2 - R))
 
 
-states = st.builds(state, st.floats(1.5, 2.5), st.floats(1.1, 2.3), st.floats(-0.7, 0.7),
-                   st.floats(-1.2, 1.2), st.floats(0.3, 1.0),
-                   st.tuples(*[st.floats(-2.0, 2.0)] * 5))
+states = st.builds(
+    state,
+    st.floats(1.5, 2.5),
+    st.floats(1.1, 2.3),
+    st.floats(-0.7, 0.7),
+    st.floats(-1.2, 1.2),
+    st.floats(0.3, 1.0),
+    st.tuples(*[st.floats(-2.0, 2.0)] * 5),
+)
 
 
 def _point_to_wall(points):
@@ -100,8 +111,11 @@ def _dense_boundaries(x, n=4000):
     s = np.linspace(0.0, 1.0, n)[:, None]
     quad = np.concatenate([g.quad[k] + s * (g.quad[(k + 1) % 4] - g.quad[k]) for k in range(4)])
     angle = 2 * np.pi * s[:, 0]
-    cable = (g.cable[0] + s * (g.cable[1] - g.cable[0]) if x[4] >= L else
-             _ellipse_boundary(*g.cable, angle))
+    cable = (
+        g.cable[0] + s * (g.cable[1] - g.cable[0])
+        if x[4] >= L
+        else _ellipse_boundary(*g.cable, angle)
+    )
     load = g.load.centre + R * np.column_stack([np.cos(angle), np.sin(angle)])
     return quad, cable, load
 
@@ -142,9 +156,12 @@ def test_clearance_rate_is_its_time_derivative_along_the_velocities(x):
     forward = (clearances(WORLD, ahead) - now) / h
     backward = (now - clearances(WORLD, behind)) / h
     rates = clearance_rates(WORLD, x)
-    near_slack = L - x[4] < 1e-3 and (x[4] < L or x[9] < 0.0)   # (going slack, or slack)
-    checked = [i for i in range(3) if not (i == 0 and now[0] <= 0.0 and x[7] != 0.0)
-               and not (i == 1 and near_slack)]
+    near_slack = L - x[4] < 1e-3 and (x[4] < L or x[9] < 0.0)  # (going slack, or slack)
+    checked = [
+        i
+        for i in range(3)
+        if not (i == 0 and now[0] <= 0.0 and x[7] != 0.0) and not (i == 1 and near_slack)
+    ]
     assert np.all(np.minimum(abs(rates - forward), abs(rates - backward))[checked] < 1e-4)
 
 
@@ -157,7 +174,7 @@ def _polyline_to_wall(points):
         if length < 1e-12:
             continue
         taut = replace_field(WORLD, "cable.length", length)
-        theta = math.atan2(b[0] - a[0], a[1] - b[1])   # the load at a + r (sin θ, −cos θ)
+        theta = math.atan2(b[0] - a[0], a[1] - b[1])  # the load at a + r (sin θ, −cos θ)
         best = min(best, clearances(taut, state(*a, theta=theta, r=length))[1])
     return best
 
@@ -170,25 +187,32 @@ def _cable_shape(q, p, bends):
     v = np.array([-u[1], u[0]])
     along = np.sort(np.array([b[0] for b in bends]))
     across = np.array([b[1] for b in bends])
+
     def shape(k):
         inner = q + np.outer(along, d) + k * np.outer(across, v)
         return np.vstack([q, inner, p])
+
     length = lambda k: np.linalg.norm(np.diff(shape(k), axis=0), axis=1).sum()  # noqa: E731
     lo, hi = 0.0, 1.0
     while length(hi) < L:
         hi *= 2
         assert math.isfinite(hi), "bends on the chord: no cable of length L goes through them"
-    for _ in range(80):   # bisect the scale k for length L
+    for _ in range(80):  # bisect the scale k for length L
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if length(mid) < L else (lo, mid)
     return shape(lo)
 
 
-@given(st.floats(1.6, 2.4), st.floats(1.2, 2.2), st.floats(-2.0, 2.0), st.floats(0.3, 0.99),
-       st.lists(st.tuples(st.floats(0.0, 1.0), st.floats(-1.0, 1.0)), min_size=1, max_size=4))
+@given(
+    st.floats(1.6, 2.4),
+    st.floats(1.2, 2.2),
+    st.floats(-2.0, 2.0),
+    st.floats(0.3, 0.99),
+    st.lists(st.tuples(st.floats(0.0, 1.0), st.floats(-1.0, 1.0)), min_size=1, max_size=4),
+)
 def test_a_slack_cable_clears_at_least_by_its_conservative_clearance(y, z, theta, r, bends):
     """Whatever shape a slack cable takes, it is never nearer the wall than its clearance."""
-    assume(any(abs(across) > 1e-6 for _, across in bends))   # (bends on the chord: no shape)
+    assume(any(abs(across) > 1e-6 for _, across in bends))  # (bends on the chord: no shape)
     q = np.array([y, z])
     p = q + r * np.array([math.sin(theta), -math.cos(theta)])
     conservative = clearances(WORLD, state(y, z, theta=theta, r=r))[1]
@@ -200,7 +224,7 @@ def test_a_slack_cable_becomes_the_taut_segment_as_it_straightens(theta):
     x = state(WIN.wall_y - 0.3, 1.6, theta=theta, r=L)
     slack = x.copy()
     slack[4] = L - 1e-8
-    b = math.sqrt(L * L - slack[4] ** 2) / 2    # the ellipse's half-width
+    b = math.sqrt(L * L - slack[4] ** 2) / 2  # the ellipse's half-width
     taut, loose = clearances(WORLD, x)[1], clearances(WORLD, slack)[1]
     assert taut - b - 1e-7 <= loose <= taut
 
@@ -231,7 +255,9 @@ SPEED, T_CLOSEST, CORNER = 2.0, 0.105, np.array([Y0, BOTTOM])
 DIRECTION, NORMAL = np.array([1.0, 1.0]) / math.sqrt(2), np.array([-1.0, 1.0]) / math.sqrt(2)
 
 
-SHORT = dataclasses.replace(WORLD, cable=dataclasses.replace(WORLD.cable, length=0.5))  # taut at 0.5 m
+SHORT = dataclasses.replace(
+    WORLD, cable=dataclasses.replace(WORLD.cable, length=0.5)
+)  # taut at 0.5 m
 
 
 def diagonal_pass(miss):
@@ -261,11 +287,11 @@ def sampled_clearances(x0, rate_hz=100.0, duration=0.2):
 
 
 def test_monitor_catches_a_touch_between_two_samples_at_its_first_instant():
-    miss = R - 1e-3   # a 1 mm deep touch lasting 7.7 ms, between the 0.10 s and 0.11 s samples
+    miss = R - 1e-3  # a 1 mm deep touch lasting 7.7 ms, between the 0.10 s and 0.11 s samples
     assert sampled_clearances(diagonal_pass(miss)).min() > 0.0
     monitor, context = fly(diagonal_pass(miss))
     (contact,) = monitor.report(context)["contacts"]
-    first_touch = T_CLOSEST - math.sqrt(R ** 2 - miss ** 2) / SPEED
+    first_touch = T_CLOSEST - math.sqrt(R**2 - miss**2) / SPEED
     assert (contact["body"], contact["edge"]) == ("load", "lower")
     assert contact["t"] == pytest.approx(first_touch, abs=1e-6)
     assert (contact["y"], contact["z"]) == pytest.approx(tuple(CORNER))
@@ -314,11 +340,12 @@ def mission_plan():
     """The default world's mission plan (on its identified LOES): its flight passes the gap."""
     from quadload_drake.identification.loes import Loes
     from quadload_drake.mission import plan_mission
+
     loes = Loes(K=-0.976, wn=3.11, zeta=0.006)
     return loes, plan_mission(WORLD, loes)
 
 
-@pytest.mark.parametrize("drop", [0.0, 0.25])   # passes; 25 cm lower, the load hits the wall
+@pytest.mark.parametrize("drop", [0.0, 0.25])  # passes; 25 cm lower, the load hits the wall
 def test_the_referee_after_the_flight_is_the_witness_monitors(mission_plan, drop):
     """The clearances judged after the flight from its per-step log (between steps on the
     integrator's own step) are the witness-isolated monitor's: minima within 1e-6 m, their
@@ -326,11 +353,21 @@ def test_the_referee_after_the_flight_is_the_witness_monitors(mission_plan, drop
     The monitor isolates only within 0.3 m of the wall (a minimum beyond is its nearest step's
     end): the times of those are compared to the step."""
     from quadload_drake.flights.window_flight import fly_window
+
     loes, chosen = mission_plan
-    witnessed, flown = (fly_window(WORLD, chosen.plan, loes, z_cruise=chosen.z_cruise - drop,
-                                   tracker="replan", replanner=chosen.replanner,
-                                   dive=chosen.dive_m, monitor=monitor)
-                        for monitor in (True, False))
+    witnessed, flown = (
+        fly_window(
+            WORLD,
+            chosen.plan,
+            loes,
+            z_cruise=chosen.z_cruise - drop,
+            tracker="replan",
+            replanner=chosen.replanner,
+            dive=chosen.dive_m,
+            monitor=monitor,
+        )
+        for monitor in (True, False)
+    )
     a, b = witnessed.clearance, flown.clearance
     assert a["collided"] == b["collided"] == (drop > 0.0)
     for key in ("min_clearance_m", "min_clearance_by_edge_m"):
@@ -339,8 +376,9 @@ def test_the_referee_after_the_flight_is_the_witness_monitors(mission_plan, drop
     for body, t in a["min_clearance_time_s"].items():
         near = a["min_clearance_m"][body] < 0.3
         assert b["min_clearance_time_s"][body] == pytest.approx(t, abs=1e-4 if near else 5e-3)
-    assert [(c["body"], c["edge"]) for c in a["contacts"]] == \
-        [(c["body"], c["edge"]) for c in b["contacts"]]
+    assert [(c["body"], c["edge"]) for c in a["contacts"]] == [
+        (c["body"], c["edge"]) for c in b["contacts"]
+    ]
     for ca, cb in zip(a["contacts"], b["contacts"]):
         assert cb["t"] == pytest.approx(ca["t"], abs=1e-4)
         assert (cb["y"], cb["z"]) == pytest.approx((ca["y"], ca["z"]), abs=1e-6)
@@ -349,8 +387,11 @@ def test_the_referee_after_the_flight_is_the_witness_monitors(mission_plan, drop
 def test_the_geometry_and_the_pass_rules_load_without_drake():
     import subprocess
     import sys
-    code = ("import sys, quadload_drake.geometry.clearance, quadload_drake.geometry.passage; "
-            "assert not [m for m in sys.modules if m.split('.')[0] == 'pydrake']")
+
+    code = (
+        "import sys, quadload_drake.geometry.clearance, quadload_drake.geometry.passage; "
+        "assert not [m for m in sys.modules if m.split('.')[0] == 'pydrake']"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -358,9 +399,10 @@ def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, m
     """Folding only the steps ``_steps_to_fold`` picks gives the report of folding all (and
     searching between all): a flight whose load hits the wall."""
     from quadload_drake.flights.flown import FlownTrajectory
-    from quadload_drake.geometry import clearance as clearance_geometry
     from quadload_drake.flights.vehicle import end_time, start_simulation
     from quadload_drake.flights.window_flight import build_window_flight, flight_duration
+    from quadload_drake.geometry import clearance as clearance_geometry
+
     loes, chosen = mission_plan
     plan, z = chosen.plan, chosen.z_cruise - 0.25
     diagram, handles = build_window_flight(WORLD, plan, loes, z_cruise=z, tracker="paper")
@@ -370,8 +412,11 @@ def test_the_referee_folds_every_step_that_can_change_its_report(mission_plan, m
     trajectory = FlownTrajectory(handles.plant, handles.referee.logs, simulator.get_context())
     screened = clearance_geometry.flown_clearance(WORLD, trajectory)
     n = len(trajectory.times)
-    monkeypatch.setattr(clearance_geometry, "_steps_to_fold",
-                        lambda scene, states: (list(range(n)), set(range(1, n))))
+    monkeypatch.setattr(
+        clearance_geometry,
+        "_steps_to_fold",
+        lambda scene, states: (list(range(n)), set(range(1, n))),
+    )
     assert clearance_geometry.flown_clearance(WORLD, trajectory) == screened
     assert screened["collided"]
 
@@ -380,16 +425,22 @@ def test_nothing_in_the_flight_reads_the_clearance(mission_plan):
     """The referee is not in the flown diagram (a vehicle has no such sensor): no clearance
     monitor, only the plant's per-step logs; the monitor is there when asked for."""
     from quadload_drake.flights.window_flight import build_window_flight
+
     loes, chosen = mission_plan
-    diagram, handles = build_window_flight(WORLD, chosen.plan, loes, z_cruise=chosen.z_cruise,
-                                           tracker="paper")
+    diagram, handles = build_window_flight(
+        WORLD, chosen.plan, loes, z_cruise=chosen.z_cruise, tracker="paper"
+    )
     from quadload_drake.flights.flown import FlownReferee
     from quadload_drake.flights.window_flight import MonitorReferee
+
     names = [system.get_name() for system in diagram.GetSystems()]
     assert "clearance" not in names and isinstance(handles.referee, FlownReferee)
-    assert all(log.get_name() in names and log.get_name().startswith("step_")
-               for log in handles.referee.logs)
-    monitored, handles = build_window_flight(WORLD, chosen.plan, loes, z_cruise=chosen.z_cruise,
-                                             tracker="paper", monitor=True)
+    assert all(
+        log.get_name() in names and log.get_name().startswith("step_")
+        for log in handles.referee.logs
+    )
+    monitored, handles = build_window_flight(
+        WORLD, chosen.plan, loes, z_cruise=chosen.z_cruise, tracker="paper", monitor=True
+    )
     assert "clearance" in [system.get_name() for system in monitored.GetSystems()]
     assert isinstance(handles.referee, MonitorReferee)

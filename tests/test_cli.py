@@ -12,9 +12,9 @@ import pytest
 
 from quadload_drake import cli
 from quadload_drake.commands import demo
+from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.identification.logs import write_log
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.planning.setpoints import read_setpoints
 
 UNWRITABLE = "/proc/quadload-drake/out"  # no file can be made under /proc, not even by root
@@ -25,19 +25,24 @@ def one_line(capsys):
     return err.count("\n") == 1 and "Traceback" not in err
 
 
-@pytest.mark.parametrize("argv", [
-    ["demo", "--out", UNWRITABLE],
-    ["idflight", "--csv", UNWRITABLE + ".csv"],
-    ["idflight", "--csv", "{tmp}/id.csv", "--json", UNWRITABLE + ".json"],
-    ["identify", "{log}", "--json", UNWRITABLE + ".json"],
-    ["plan", "--csv", UNWRITABLE + ".csv"],
-    ["plan", "--csv", "{tmp}/plan.csv", "--json", UNWRITABLE + ".json"],
-    ["fly", "--loes", "-1,3.13,0.01", "--json", UNWRITABLE + ".json"],
-    ["sweep", "--trials", "1", "--json", UNWRITABLE + ".json"],
-    ["diagrams", "--out", UNWRITABLE],
-    ["figures", "--fig7", "--out", UNWRITABLE],
-])
-def test_an_unwritable_output_is_bad_input_before_any_work_and_nothing_is_written(argv, tmp_path, capsys):
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["demo", "--out", UNWRITABLE],
+        ["idflight", "--csv", UNWRITABLE + ".csv"],
+        ["idflight", "--csv", "{tmp}/id.csv", "--json", UNWRITABLE + ".json"],
+        ["identify", "{log}", "--json", UNWRITABLE + ".json"],
+        ["plan", "--csv", UNWRITABLE + ".csv"],
+        ["plan", "--csv", "{tmp}/plan.csv", "--json", UNWRITABLE + ".json"],
+        ["fly", "--loes", "-1,3.13,0.01", "--json", UNWRITABLE + ".json"],
+        ["sweep", "--trials", "1", "--json", UNWRITABLE + ".json"],
+        ["diagrams", "--out", UNWRITABLE],
+        ["figures", "--fig7", "--out", UNWRITABLE],
+    ],
+)
+def test_an_unwritable_output_is_bad_input_before_any_work_and_nothing_is_written(
+    argv, tmp_path, capsys
+):
     log = tmp_path / "log.csv"
     log.write_text("t,y_Q,z_Q,y_P,z_P\n")
     argv = [a.format(tmp=tmp_path, log=log) for a in argv]
@@ -46,17 +51,20 @@ def test_an_unwritable_output_is_bad_input_before_any_work_and_nothing_is_writte
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]  # the other output neither
 
 
-@pytest.mark.parametrize("argv", [
-    ["identify", "{log}", "--json", "{log}"],
-    ["identify", "{log}", "--json", "{tmp}/both.png", "--plot", "{tmp}/both.png"],
-    ["identify", "{log}", "--json", "{tmp}/linked.csv"],
-    ["plan", "--csv", "{tmp}/plan.out", "--json", "{tmp}/plan.out"],
-    ["plan", "--spec", "{tmp}/spec.yaml", "--json", "{tmp}/spec.yaml"],
-    ["fly", "--plan", "{plan}", "--json", "{plan}"],
-    ["idflight", "--csv", "{tmp}/id.out", "--json", "{tmp}/id.out"],
-    ["sweep", "--trials", "1", "--world", "{tmp}/world.yaml", "--json", "{tmp}/world.yaml"],
-    ["sweep", "--trials", "1", "--out", "{tmp}/sweep", "--json", "{tmp}/sweep/summary.json"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["identify", "{log}", "--json", "{log}"],
+        ["identify", "{log}", "--json", "{tmp}/both.png", "--plot", "{tmp}/both.png"],
+        ["identify", "{log}", "--json", "{tmp}/linked.csv"],
+        ["plan", "--csv", "{tmp}/plan.out", "--json", "{tmp}/plan.out"],
+        ["plan", "--spec", "{tmp}/spec.yaml", "--json", "{tmp}/spec.yaml"],
+        ["fly", "--plan", "{plan}", "--json", "{plan}"],
+        ["idflight", "--csv", "{tmp}/id.out", "--json", "{tmp}/id.out"],
+        ["sweep", "--trials", "1", "--world", "{tmp}/world.yaml", "--json", "{tmp}/world.yaml"],
+        ["sweep", "--trials", "1", "--out", "{tmp}/sweep", "--json", "{tmp}/sweep/summary.json"],
+    ],
+)
 def test_an_output_that_is_an_input_or_another_output_is_bad_input(argv, tmp_path, capsys):
     """A run never writes over what it reads (also through a link) nor two results into one
     file: one line, exit 2, before any work, the inputs as they were (each would do: the log
@@ -73,8 +81,9 @@ def test_an_output_that_is_an_input_or_another_output_is_bad_input(argv, tmp_pat
     assert cli.main([a.format(tmp=tmp_path, log=log, plan=plan) for a in argv]) == 2
     assert one_line(capsys)
     assert {p.name: p.read_text() for p in inputs} == before
-    assert not any(p.suffix in (".out", ".png", ".json") or p.name == "sweep"
-                   for p in tmp_path.iterdir())
+    assert not any(
+        p.suffix in (".out", ".png", ".json") or p.name == "sweep" for p in tmp_path.iterdir()
+    )
 
 
 def test_an_output_through_a_link_writes_the_file_it_points_to(tmp_path):
@@ -113,7 +122,7 @@ def test_two_demos_started_in_the_same_second_get_two_folders(tmp_path, monkeypa
     monkeypatch.setattr(demo, "run_mission", fake_mission)
     assert cli.main(["demo"]) == 130
     assert not (tmp_path / "out" / "20261215-120000").exists()  # empty, so removed
-    (tmp_path / "out" / "20261215-120000").mkdir(parents=True)   # a demo running there
+    (tmp_path / "out" / "20261215-120000").mkdir(parents=True)  # a demo running there
     (tmp_path / "out" / "20261215-120000" / "report.json").write_text("{}")
 
     def fake_mission_2(scenario, **_):
@@ -134,11 +143,15 @@ def test_solver_names_are_case_insensitive(solver, tmp_path):
 
 def test_a_convex_solver_named_for_the_pendulum_plans_it_by_convex_iterations(tmp_path):
     out = tmp_path / "plan.json"
-    assert cli.main(["plan", "--model", "pendulum", "--solver", "CLARABEL", "--json",
-                     str(out)]) == 0
+    assert (
+        cli.main(["plan", "--model", "pendulum", "--solver", "CLARABEL", "--json", str(out)]) == 0
+    )
     summary = json.loads(out.read_text())
-    assert (summary["solver"], summary["method"], summary["converged"]) == ("closed form",
-                                                                            "SCP", True)
+    assert (summary["solver"], summary["method"], summary["converged"]) == (
+        "closed form",
+        "SCP",
+        True,
+    )
 
 
 @pytest.mark.parametrize("verb", [["plan"], ["identify", "{log}"]])
@@ -150,8 +163,10 @@ def test_a_figure_must_be_named_png(verb, tmp_path, capsys):
     assert one_line(capsys) and not (tmp_path / "fig.xyz").exists()
 
 
-@pytest.mark.parametrize("argv", [["plan", "--loes", ""], ["plan", "--solver="],
-                                  ["fly", "--loes", "", "--json", "x.json"]])
+@pytest.mark.parametrize(
+    "argv",
+    [["plan", "--loes", ""], ["plan", "--solver="], ["fly", "--loes", "", "--json", "x.json"]],
+)
 def test_an_option_given_an_empty_value_is_bad_input_not_its_default(argv, capsys):
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
@@ -164,8 +179,9 @@ def test_version(capsys):
     assert exit_.value.code == 0 and capsys.readouterr().out.startswith("quadload-drake ")
 
 
-@pytest.mark.parametrize("verb", ["demo", "fly", "sweep", "idflight", "identify", "plan",
-                                  "figures", "diagrams", "world"])
+@pytest.mark.parametrize(
+    "verb", ["demo", "fly", "sweep", "idflight", "identify", "plan", "figures", "diagrams", "world"]
+)
 def test_every_verb_that_flies_plans_or_draws_takes_a_world_and_states_the_exit_codes(verb, capsys):
     with pytest.raises(SystemExit):
         cli.main([verb, "--help"])
@@ -180,10 +196,13 @@ def test_diagrams_draw_the_given_world(tmp_path):
     assert "command_link" not in (tmp_path / "d" / "window_flight.dot").read_text()
 
 
-@pytest.mark.parametrize("text, message", [
-    ("cable: {length: [1.0, }\n", "line 1, column 23"),
-    ("cable: {length: .inf}\n", "must be a finite positive number, got inf"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("cable: {length: [1.0, }\n", "line 1, column 23"),
+        ("cable: {length: .inf}\n", "must be a finite positive number, got inf"),
+    ],
+)
 def test_world_file_messages_name_the_place_and_the_problem(text, message, tmp_path, capsys):
     world = tmp_path / "w.yaml"
     world.write_text(text)
@@ -192,12 +211,15 @@ def test_world_file_messages_name_the_place_and_the_problem(text, message, tmp_p
     assert err.count("\n") == 1 and message in err
 
 
-@pytest.mark.parametrize("rows, message", [
-    (["0,0,0,0,0", "0.02,0,0,0,nan"], "line 3, column 'y_e_pred': nan is not finite"),
-    (["0,0,0,0,0", "0.02,0,x,0,0"], "line 3, column 'yd_r': 'x' is not a number"),
-    (["0,0,0,0,0", "5,1,0,0,0"], "5 s apart"),
-    (["0,0,0,0,0", "0.02,0,0,0,0"], "lasts 0.02 s"),
-])
+@pytest.mark.parametrize(
+    "rows, message",
+    [
+        (["0,0,0,0,0", "0.02,0,0,0,nan"], "line 3, column 'y_e_pred': nan is not finite"),
+        (["0,0,0,0,0", "0.02,0,x,0,0"], "line 3, column 'yd_r': 'x' is not a number"),
+        (["0,0,0,0,0", "5,1,0,0,0"], "5 s apart"),
+        (["0,0,0,0,0", "0.02,0,0,0,0"], "lasts 0.02 s"),
+    ],
+)
 def test_a_plan_csv_message_names_the_line_and_the_problem(rows, message, tmp_path, capsys):
     plan = tmp_path / "plan.csv"
     plan.write_text("\n".join(["t,y_r,yd_r,ydd_r,y_e_pred"] + rows) + "\n")
@@ -210,7 +232,9 @@ def test_a_plan_csv_message_names_the_line_and_the_problem(rows, message, tmp_pa
 def test_setpoints_written_every_tenth_of_a_second_are_read_despite_rounding(tmp_path):
     """0.1 s is the widest step a swing allows; decimal times 0.1 apart differ by 0.1 ± 1e-16."""
     plan = tmp_path / "plan.csv"
-    plan.write_text("t,y_r,yd_r,ydd_r,y_e_pred\n" + "".join(f"{k / 10:.1f},0,0,0,0\n" for k in range(51)))
+    plan.write_text(
+        "t,y_r,yd_r,ydd_r,y_e_pred\n" + "".join(f"{k / 10:.1f},0,0,0,0\n" for k in range(51))
+    )
     assert read_setpoints(plan).tf == 5.0
 
 
@@ -264,11 +288,13 @@ def test_a_word_after_an_option_that_is_not_a_negative_number_stays_a_word(capsy
 def test_the_verbs_and_the_report_choose_no_matplotlib_backend():
     import subprocess
     import sys
-    code = ("import sys, quadload_drake.report.mission_report, quadload_drake.commands.figures, "
-            "quadload_drake.commands.identify, quadload_drake.commands.plan; "
-            "assert 'matplotlib.pyplot' not in sys.modules")
-    subprocess.run([sys.executable, "-c", code], check=True)
 
+    code = (
+        "import sys, quadload_drake.report.mission_report, quadload_drake.commands.figures, "
+        "quadload_drake.commands.identify, quadload_drake.commands.plan; "
+        "assert 'matplotlib.pyplot' not in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def _options(help_text):

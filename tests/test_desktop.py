@@ -8,13 +8,13 @@ import types
 import numpy as np
 import pytest
 
+import quadload_drake.flights.trackers as trackers
 import quadload_drake.systems.mode_switcher as mode_switcher
 import quadload_drake.systems.position_pd as position_pd
-import quadload_drake.flights.trackers as trackers
-from quadload_drake.desktop import DesktopController, fly_split
 from quadload_drake.common.errors import Refusal
-from quadload_drake.identification import identify
+from quadload_drake.desktop import DesktopController, fly_split
 from quadload_drake.flights.identification_flight import fly_identification
+from quadload_drake.identification import identify
 from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.mission import MissionPlan, fly_pass, plan_mission
 from quadload_drake.planning.collocation import plan_swing
@@ -22,7 +22,7 @@ from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.systems.mode_switcher import HOVER
 from quadload_drake.world import TRACKERS, Scenario, load_scenario, load_world
 
-UNTIMED = ("wall_time_s", "real_time_factor")   # an outcome's keys that time the simulation
+UNTIMED = ("wall_time_s", "real_time_factor")  # an outcome's keys that time the simulation
 
 
 @pytest.fixture(scope="module")
@@ -43,8 +43,10 @@ def test_the_controllers_diagram_has_the_links_ports(paper_plan):
     lab, mp = paper_plan
     diagram = DesktopController(lab, PAPER_LOES, mp, "paper").diagram
     assert diagram.num_input_ports() == 1 and diagram.GetInputPort("frame").size() == 4
-    assert {diagram.get_output_port(i).get_name(): diagram.get_output_port(i).size()
-            for i in range(diagram.num_output_ports())} == {"command": 2, "stage": 1, "abort": 1}
+    assert {
+        diagram.get_output_port(i).get_name(): diagram.get_output_port(i).size()
+        for i in range(diagram.num_output_ports())
+    } == {"command": 2, "stage": 1, "abort": 1}
 
 
 def test_a_vehicle_at_rest_at_the_start_is_told_to_hover(paper_plan):
@@ -85,12 +87,13 @@ def test_a_missing_frame_is_the_estimators_prediction(paper_plan):
     x = estimator.get_discrete_state_vector().CopyToVector()
     a.step(0.02, None)
     predicted = np.r_[x[:4] + 0.01 * x[4:], x[4:]]
-    np.testing.assert_allclose(estimator.get_discrete_state_vector().CopyToVector(), predicted,
-                               rtol=0, atol=1e-12)   # (rounding of A x̂ + B z at 1.5 m)
+    np.testing.assert_allclose(
+        estimator.get_discrete_state_vector().CopyToVector(), predicted, rtol=0, atol=1e-12
+    )  # (rounding of A x̂ + B z at 1.5 m)
     b = DesktopController(lab, PAPER_LOES, mp, "paper")
     b.step(0.0, frame)
     b.step(0.01, moving)
-    skipped = [a.step(0.03, moving), b.step(0.03, moving)]   # b never saw t = 0.02
+    skipped = [a.step(0.03, moving), b.step(0.03, moving)]  # b never saw t = 0.02
     assert skipped[0] == skipped[1]
 
 
@@ -127,8 +130,14 @@ def test_a_refused_plan_has_no_controller(paper_plan):
     refused = MissionPlan(None, None, math.nan, "window", math.nan, 0.0, refusal="no gap")
     with pytest.raises(Refusal, match="no gap"):
         DesktopController(lab, PAPER_LOES, refused)
-    mission = types.SimpleNamespace(lab=lab, loes=PAPER_LOES, mission_plan=refused,
-                                    tracker="replan", refused=True, refusal="no gap")
+    mission = types.SimpleNamespace(
+        lab=lab,
+        loes=PAPER_LOES,
+        mission_plan=refused,
+        tracker="replan",
+        refused=True,
+        refusal="no gap",
+    )
     with pytest.raises(Refusal, match="no gap"):
         DesktopController.of_mission(mission)
     record, outcome = fly_split(lab, mission)
@@ -143,9 +152,15 @@ def mission():
     estimate = identify(fly_identification(scenario).flight_log(), f_max=lab.chirp.f_max)
     mission_plan = plan_mission(lab, estimate.loes)
     assert not mission_plan.refused
-    return types.SimpleNamespace(scenario=scenario, lab=lab, loes=estimate.loes,
-                                 mission_plan=mission_plan, tracker=lab.mission.tracker,
-                                 refused=False, refusal=None)
+    return types.SimpleNamespace(
+        scenario=scenario,
+        lab=lab,
+        loes=estimate.loes,
+        mission_plan=mission_plan,
+        tracker=lab.mission.tracker,
+        refused=False,
+        refusal=None,
+    )
 
 
 def assert_same_flight(mission, tracker, scenario=None):
@@ -159,8 +174,9 @@ def assert_same_flight(mission, tracker, scenario=None):
     np.testing.assert_allclose(split.state[:, :4], one.state[:, :4], rtol=0, atol=1e-6)
     np.testing.assert_array_equal(split.stage, one.stage)
     untimed = dict.fromkeys(UNTIMED, 0.0)
-    assert (dataclasses.replace(split_outcome, **untimed)
-            == dataclasses.replace(one_outcome, **untimed))
+    assert dataclasses.replace(split_outcome, **untimed) == dataclasses.replace(
+        one_outcome, **untimed
+    )
     for field in ("t", "state", "markers", "tension", "taut", "reference", "stage"):
         np.testing.assert_array_equal(getattr(split, field), getattr(one, field), err_msg=field)
     assert (split.abort_reason, split.slack_window_s) == (one.abort_reason, one.slack_window_s)
@@ -172,7 +188,7 @@ def assert_same_flight(mission, tracker, scenario=None):
 @pytest.mark.parametrize("tracker", TRACKERS)
 def test_the_split_flight_is_the_one_diagram_flight(mission, tracker):
     outcome = assert_same_flight(mission, tracker)
-    if tracker == "replan":   # (the default flight passes: the comparison covers all stages)
+    if tracker == "replan":  # (the default flight passes: the comparison covers all stages)
         assert outcome.passed
 
 
@@ -183,9 +199,11 @@ def test_the_split_flight_flies_the_truth_and_decides_on_the_lab(mission):
     diagram."""
     lab = mission.lab
     truth = dataclasses.replace(
-        lab, command_link=dataclasses.replace(lab.command_link, delay_s=0.03),
+        lab,
+        command_link=dataclasses.replace(lab.command_link, delay_s=0.03),
         cable=dataclasses.replace(lab.cable, length=lab.cable.length + 0.01),
-        motion_capture=dataclasses.replace(lab.motion_capture, seed=7))
+        motion_capture=dataclasses.replace(lab.motion_capture, seed=7),
+    )
     assert_same_flight(mission, "replan", Scenario(truth, lab))
 
 
@@ -213,9 +231,9 @@ def read_csv(path):
 def mission_path(mission, tmp_path_factory):
     """The default mission written as a lab takes it out (``mission.json``)."""
     from quadload_drake.report.mission_folder import write_mission
+
     folder = tmp_path_factory.mktemp("mission")
-    write_mission(folder, mission.lab, mission.loes, mission.mission_plan,
-                  tracker=mission.tracker)
+    write_mission(folder, mission.lab, mission.loes, mission.mission_plan, tracker=mission.tracker)
     return folder / "mission.json"
 
 
@@ -234,20 +252,35 @@ def test_the_mission_file_flies_split_as_the_plan_in_memory(mission, mission_pat
 
 @pytest.mark.slow
 def test_replay_of_a_csv_log_and_of_the_same_flight_as_a_bag_write_the_same_commands(
-        mission_path, tmp_path, capsys):
+    mission_path, tmp_path, capsys
+):
     """idflight writes its flight as a CSV and as a ROS 2 bag (stamps from an epoch); replayed
     through the mission's controller, both give the same commands frame for frame."""
     pytest.importorskip("rosbags")
     from quadload_drake.cli import main
+
     log, bag = tmp_path / "f.csv", tmp_path / "bag"
     assert main(["idflight", "--csv", str(log), "--bag", str(bag)]) == 0
     out = {}
-    for name, source, options in (("csv", log, []),
-                                  ("bag", bag, ["--quad-topic", "/quad/pose",
-                                                "--load-topic", "/load/pose", "--axis", "x"])):
+    for name, source, options in (
+        ("csv", log, []),
+        ("bag", bag, ["--quad-topic", "/quad/pose", "--load-topic", "/load/pose", "--axis", "x"]),
+    ):
         out[name] = tmp_path / f"{name}.csv"
-        assert main(["replay", str(source), "--mission", str(mission_path), "--csv",
-                     str(out[name]), *options]) == 0
+        assert (
+            main(
+                [
+                    "replay",
+                    str(source),
+                    "--mission",
+                    str(mission_path),
+                    "--csv",
+                    str(out[name]),
+                    *options,
+                ]
+            )
+            == 0
+        )
     columns = ("t", "F_des", "phi_des", "stage", "abort")
     csv, bag_commands = (read_csv(out[name]) for name in ("csv", "bag"))
     assert list(csv) == list(columns)
@@ -255,7 +288,7 @@ def test_replay_of_a_csv_log_and_of_the_same_flight_as_a_bag_write_the_same_comm
     np.testing.assert_allclose(bag_commands["t"], csv["t"], rtol=0, atol=1e-9)
     for column in columns[1:]:
         np.testing.assert_array_equal(bag_commands[column], csv[column], err_msg=column)
-    hover = csv["stage"] == HOVER   # (the chirp's log starts still at the lab's hover point)
+    hover = csv["stage"] == HOVER  # (the chirp's log starts still at the lab's hover point)
     assert hover[0] and csv["t"][0] == 0.0
     assert set(np.unique(csv["stage"])) <= {0, 1, 2, 3, 4}
     assert "wrote" in capsys.readouterr().out
@@ -264,14 +297,17 @@ def test_replay_of_a_csv_log_and_of_the_same_flight_as_a_bag_write_the_same_comm
 def test_replay_of_a_refused_mission_writes_nothing(tmp_path, paper_plan):
     from quadload_drake.cli import main
     from quadload_drake.report.mission_folder import write_mission
+
     lab, _ = paper_plan
     refused = MissionPlan(None, None, math.nan, "window", math.nan, 0.0, refusal="no gap")
     write_mission(tmp_path, lab, PAPER_LOES, refused, tracker="replan")
     log = tmp_path / "f.csv"
     log.write_text("t,y_Q,z_Q,y_P,z_P\n" + "".join(f"{k * 0.01},0,1.5,0,0.5\n" for k in range(5)))
     out = tmp_path / "out.csv"
-    assert main(["replay", str(log), "--mission", str(tmp_path / "mission.json"),
-                 "--csv", str(out)]) == 3
+    assert (
+        main(["replay", str(log), "--mission", str(tmp_path / "mission.json"), "--csv", str(out)])
+        == 3
+    )
     assert not out.exists()
 
 
@@ -282,6 +318,7 @@ def test_the_docs_loop_runs_and_hovers(mission, mission_path, tmp_path, monkeypa
     import re
     import shutil
     from pathlib import Path
+
     text = (Path(__file__).resolve().parent.parent / "docs" / "desktop.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, re.S)
     assert len(blocks) == 1
@@ -299,12 +336,35 @@ def test_the_docs_loop_runs_and_hovers(mission, mission_path, tmp_path, monkeypa
 
 def test_replay_checks_its_output_and_its_mission_before_the_work(tmp_path, capsys):
     from quadload_drake.cli import main
+
     log = tmp_path / "f.csv"
     log.write_text("t,y_Q,z_Q,y_P,z_P\n" + "".join(f"{k * 0.01},0,1.5,0,0.5\n" for k in range(5)))
-    assert main(["replay", str(log), "--mission", str(tmp_path / "none.json"),
-                 "--csv", str(tmp_path / "no" / "out.csv")]) == 2
-    assert main(["replay", str(log), "--mission", str(tmp_path / "none.json"),
-                 "--csv", str(tmp_path / "out.csv")]) == 2
+    assert (
+        main(
+            [
+                "replay",
+                str(log),
+                "--mission",
+                str(tmp_path / "none.json"),
+                "--csv",
+                str(tmp_path / "no" / "out.csv"),
+            ]
+        )
+        == 2
+    )
+    assert (
+        main(
+            [
+                "replay",
+                str(log),
+                "--mission",
+                str(tmp_path / "none.json"),
+                "--csv",
+                str(tmp_path / "out.csv"),
+            ]
+        )
+        == 2
+    )
     errors = capsys.readouterr().err.strip().splitlines()
     assert len(errors) == 2 and "none.json" in errors[1]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.csv"]
@@ -322,27 +382,28 @@ def test_the_first_frame_must_be_complete_and_at_zero(paper_plan):
     assert controller.step(0.0, at_rest(lab, mp.plan, mp.z_cruise)).stage == HOVER
 
 
-def test_the_docs_ros2_node_starts_at_the_first_complete_frame(mission_path, tmp_path,
-                                                               monkeypatch):
+def test_the_docs_ros2_node_starts_at_the_first_complete_frame(mission_path, tmp_path, monkeypatch):
     """docs/desktop.md's ROS 2 node, run on stand-in rclpy modules: a quad pose before any load
     pose publishes nothing; the clock starts at the first complete frame, and it hovers."""
     import shutil
     import sys
     from pathlib import Path
+
     text = (Path(__file__).resolve().parent.parent / "docs" / "desktop.md").read_text()
     node = next(b.partition("\n")[2] for b in text.split("```")[1::2] if "import rclpy" in b)
     published = []
 
     def pose(t, y, z):
         stamp = types.SimpleNamespace(sec=int(t), nanosec=int(round((t % 1) * 1e9)))
-        return types.SimpleNamespace(header=types.SimpleNamespace(stamp=stamp),
-                                     pose=types.SimpleNamespace(
-                                         position=types.SimpleNamespace(x=y, z=z)))
+        return types.SimpleNamespace(
+            header=types.SimpleNamespace(stamp=stamp),
+            pose=types.SimpleNamespace(position=types.SimpleNamespace(x=y, z=z)),
+        )
 
     def spin(desktop):
         y0, z, lab = desktop.y0, desktop.z, desktop.controller.lab
         t0 = 1_700_000_000.0
-        desktop.on_quad(pose(t0, y0, z))                       # no load pose yet
+        desktop.on_quad(pose(t0, y0, z))  # no load pose yet
         for k in range(1, 6):
             t = t0 + k / lab.motion_capture.rate_hz
             desktop.on_load(pose(t, y0, z - lab.cable.length))
@@ -360,11 +421,14 @@ def test_the_docs_ros2_node_starts_at_the_first_complete_frame(mission_path, tmp
         def create_publisher(self, *args):
             return types.SimpleNamespace(publish=published.append)
 
-    modules = {"rclpy": types.SimpleNamespace(init=lambda: None, spin=spin),
-               "rclpy.node": types.SimpleNamespace(Node=Node),
-               "geometry_msgs.msg": types.SimpleNamespace(PoseStamped=object),
-               "std_msgs.msg": types.SimpleNamespace(
-                   Float64MultiArray=lambda data: types.SimpleNamespace(data=data))}
+    modules = {
+        "rclpy": types.SimpleNamespace(init=lambda: None, spin=spin),
+        "rclpy.node": types.SimpleNamespace(Node=Node),
+        "geometry_msgs.msg": types.SimpleNamespace(PoseStamped=object),
+        "std_msgs.msg": types.SimpleNamespace(
+            Float64MultiArray=lambda data: types.SimpleNamespace(data=data)
+        ),
+    }
     for name, module in modules.items():
         monkeypatch.setitem(sys.modules, name, module)
     (tmp_path / "m").mkdir()
@@ -373,8 +437,9 @@ def test_the_docs_ros2_node_starts_at_the_first_complete_frame(mission_path, tmp
     exec(compile(node, "docs/desktop.md", "exec"), {})
     lab = DesktopController.from_mission(mission_path).lab
     assert len(published) == 5
-    np.testing.assert_allclose([m.data for m in published],
-                               [[lab.total_mass * lab.gravity, 0.0]] * 5, atol=1e-9)
+    np.testing.assert_allclose(
+        [m.data for m in published], [[lab.total_mass * lab.gravity, 0.0]] * 5, atol=1e-9
+    )
 
 
 @pytest.mark.slow
@@ -383,18 +448,19 @@ def test_replay_feeds_a_lost_frame_to_the_controller_as_none(mission_path, tmp_p
     same log with those rows' cells empty or NaN: replay sends each lost frame to step() as None,
     as a live loop would, not a spline through the gap; --max-gap is bad input."""
     from quadload_drake.cli import main
+
     log = tmp_path / "f.csv"
     assert main(["idflight", "--csv", str(log)]) == 0
     header, *rows = log.read_text().splitlines()
     lost, missing = set(range(300, 360)), set(range(300, 360)) | {500}
     (tmp_path / "dropped.csv").write_text(
-        "\n".join([header] + [r for k, r in enumerate(rows) if k not in missing]) + "\n")
+        "\n".join([header] + [r for k, r in enumerate(rows) if k not in missing]) + "\n"
+    )
     cells = [r.split(",") for r in rows]
     for k in lost:
-        cells[k][3] = ""                                       # the load occluded
-    cells[500][2] = "nan"                                      # one quad cell lost
-    (tmp_path / "nan.csv").write_text(
-        "\n".join([header] + [",".join(c) for c in cells]) + "\n")
+        cells[k][3] = ""  # the load occluded
+    cells[500][2] = "nan"  # one quad cell lost
+    (tmp_path / "nan.csv").write_text("\n".join([header] + [",".join(c) for c in cells]) + "\n")
     values = read_csv(log)
     controller = DesktopController.from_mission(mission_path)
     expected = []
@@ -403,18 +469,46 @@ def test_replay_feeds_a_lost_frame_to_the_controller_as_none(mission_path, tmp_p
         command = controller.step(t, None if k in missing else frame)
         expected.append((command.F_des, command.phi_des, command.stage, command.abort))
     expected = np.array(expected)
-    for name, kept in (("dropped", [k for k in range(len(rows)) if k not in missing]),
-                       ("nan", range(len(rows)))):
+    for name, kept in (
+        ("dropped", [k for k in range(len(rows)) if k not in missing]),
+        ("nan", range(len(rows))),
+    ):
         out = tmp_path / f"{name}.out.csv"
-        assert main(["replay", str(tmp_path / f"{name}.csv"), "--mission", str(mission_path),
-                     "--csv", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "replay",
+                    str(tmp_path / f"{name}.csv"),
+                    "--mission",
+                    str(mission_path),
+                    "--csv",
+                    str(out),
+                ]
+            )
+            == 0
+        )
         got = read_csv(out)
         np.testing.assert_allclose(got["t"], values["t"][list(kept)], rtol=0, atol=1e-9)
         np.testing.assert_array_equal(
             np.column_stack([got[c] for c in ("F_des", "phi_des", "stage", "abort")]),
-            expected[list(kept)], err_msg=name)
-    assert main(["replay", str(log), "--mission", str(mission_path), "--csv",
-                 str(tmp_path / "x.csv"), "--max-gap", "1"]) == 2
+            expected[list(kept)],
+            err_msg=name,
+        )
+    assert (
+        main(
+            [
+                "replay",
+                str(log),
+                "--mission",
+                str(mission_path),
+                "--csv",
+                str(tmp_path / "x.csv"),
+                "--max-gap",
+                "1",
+            ]
+        )
+        == 2
+    )
     assert not (tmp_path / "x.csv").exists()
 
 
@@ -422,6 +516,7 @@ def test_the_page_says_which_tick_blocks_and_for_how_long():
     """docs/desktop.md does not promise that step() never blocks: it names the tick on which
     stage 4 plans the stop, its cost and what the vehicle does meanwhile."""
     from pathlib import Path
+
     text = (Path(__file__).resolve().parent.parent / "docs" / "desktop.md").read_text()
     assert "never blocks" not in text
     flat = " ".join(text.split())

@@ -10,8 +10,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 FENCE = re.compile(r"^(```|~~~).*?^\1", flags=re.S | re.M)
 INLINE_CODE = re.compile(r"`[^`\n]*`")
-INLINE_LINK = re.compile(r"!?\[(?:[^\[\]]|\[[^\[\]]*\])*\]"  # [text], one level of [] inside
-                         r"\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")  # (target "title")
+INLINE_LINK = re.compile(
+    r"!?\[(?:[^\[\]]|\[[^\[\]]*\])*\]"  # [text], one level of [] inside
+    r"\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)"
+)  # (target "title")
 REFERENCE = re.compile(r"^\s{0,3}\[[^\]]+\]:\s*<?(\S+?)>?(?:\s+\"[^\"]*\")?\s*$", flags=re.M)
 HEADING = re.compile(r"^\s{0,3}(#{1,6})\s+(.*?)\s*#*\s*$", flags=re.M)
 EXTERNAL = re.compile(r"^[a-z][a-z0-9+.-]*:", flags=re.I)  # http:, https:, mailto:, ...
@@ -104,9 +106,13 @@ def test_the_checker_finds_a_missing_file_and_a_missing_heading(tmp_path):
         "# Here\n[web](https://example.org/x.md) `[code](nowhere.md)`\n"
         "```\n[fenced](nowhere.md)\n```\n"
         "[gone](docs/b.md) [no heading](docs/a.md#same-2) ![img](fig.png)\n"
-        "[outside](../x.md)\n[ref]: docs/c.md\n")
+        "[outside](../x.md)\n[ref]: docs/c.md\n"
+    )
     (tmp_path / "x.md").write_text("")
     assert broken_links(page, root=root) == [
-        ("docs/b.md", "no such file"), ("docs/a.md#same-2", "no heading #same-2"),
-        ("fig.png", "no such file"), ("../x.md", "outside the repository"),
-        ("docs/c.md", "no such file")]
+        ("docs/b.md", "no such file"),
+        ("docs/a.md#same-2", "no heading #same-2"),
+        ("fig.png", "no such file"),
+        ("../x.md", "outside the repository"),
+        ("docs/c.md", "no such file"),
+    ]

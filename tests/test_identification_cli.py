@@ -1,4 +1,5 @@
-"""``quadload-drake identify``: answers, and every bad input is one line on stderr, exit 2, no JSON."""
+"""``quadload-drake identify``: answers, and every bad input is one line on stderr, exit 2, no
+JSON."""
 
 import json
 
@@ -6,9 +7,9 @@ import numpy as np
 import pytest
 
 from quadload_drake import cli
+from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.identification.logs import FlightLog, write_log
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.identification.loes import PAPER_LOES
 
 HEADER = "t,y_Q,z_Q,y_P,z_P"
 
@@ -27,7 +28,16 @@ def test_identify_writes_the_json_keys_and_the_figure(flight_csv, tmp_path, caps
     out, fig = tmp_path / "id.json", tmp_path / "fig3.png"
     assert identify(flight_csv, "--f-max", 1.5, "--json", out, "--plot", fig) == 0
     result = json.loads(out.read_text())
-    assert {"K", "wn", "zeta", "fit_percent", "band_hz", "n_samples", "warnings", "method"} <= result.keys()
+    assert {
+        "K",
+        "wn",
+        "zeta",
+        "fit_percent",
+        "band_hz",
+        "n_samples",
+        "warnings",
+        "method",
+    } <= result.keys()
     assert result["K"] == pytest.approx(PAPER_LOES.K, rel=0.01) and result["warnings"] == []
     assert fig.read_bytes().startswith(b"\x89PNG")
     assert "ζ" in capsys.readouterr().out
@@ -83,32 +93,65 @@ def backwards_rows(tmp):
 
 def gap_rows(tmp, lost=40):
     rows = rows_of()
-    return write_rows(tmp / "log.csv", rows[:100] + rows[100 + lost:])
+    return write_rows(tmp / "log.csv", rows[:100] + rows[100 + lost :])
 
 
 BAD_INPUTS = {
     "missing file": (lambda tmp: tmp / "nope.csv", [], "cannot read"),
-    "missing column": (lambda tmp: write_rows(tmp / "log.csv", [r.rsplit(",", 1)[0] for r in rows_of()],
-                                              "t,y_Q,z_Q,y_P"), [], "'z_P' is missing"),
-    "misnamed column": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--columns", "y_P=load_y"],
-                        "'load_y' is missing"),
-    "bad mapping": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--columns", "load=y"], "not one of"),
+    "missing column": (
+        lambda tmp: write_rows(
+            tmp / "log.csv", [r.rsplit(",", 1)[0] for r in rows_of()], "t,y_Q,z_Q,y_P"
+        ),
+        [],
+        "'z_P' is missing",
+    ),
+    "misnamed column": (
+        lambda tmp: write_rows(tmp / "log.csv", rows_of()),
+        ["--columns", "y_P=load_y"],
+        "'load_y' is missing",
+    ),
+    "bad mapping": (
+        lambda tmp: write_rows(tmp / "log.csv", rows_of()),
+        ["--columns", "load=y"],
+        "not one of",
+    ),
     "NaN cells over the gap limit": (nan_rows, [], "a 410 ms gap in z_Q from t = 0.49 s"),
-    "a column never measured": (lambda tmp: write_rows(tmp / "log.csv", [r.replace(",1.0,", ",,")
-                                                                        for r in rows_of()]),
-                                [], "z_Q holds no measured value"),
+    "a column never measured": (
+        lambda tmp: write_rows(tmp / "log.csv", [r.replace(",1.0,", ",,") for r in rows_of()]),
+        [],
+        "z_Q holds no measured value",
+    ),
     "infinite cell": (inf_rows, [], "line 52, column 'z_Q': inf is not finite"),
     "empty time cell": (empty_rows, [], "line 62, column 't': an empty cell"),
     "time not increasing": (backwards_rows, [], "not strictly increasing"),
     "dropped frames over the gap limit": (gap_rows, [], "longer than the 0.35 s that is bridged"),
-    "dropped frames over --max-gap": (lambda tmp: gap_rows(tmp, lost=10), ["--max-gap", "0.05"],
-                                      "a 110 ms gap"),
-    "time in ms": (lambda tmp: write_rows(tmp / "log.csv", rows_of(t=np.arange(300) * 10.0)), [],
-                   "t is likely in ms (100 Hz), pass --time-unit ms"),
-    "length in mm": (lambda tmp: write_rows(tmp / "log.csv", [r.replace(",1.0,", ",1000.0,") for r in rows_of()]),
-                     [], "likely in mm: pass --length-unit mm"),
-    "shorter than a period": (lambda tmp: write_rows(tmp / "log.csv", rows_of(n=50)), [], "one period"),
-    "f_max above Nyquist": (lambda tmp: write_rows(tmp / "log.csv", rows_of()), ["--f-max", "60"], "Nyquist"),
+    "dropped frames over --max-gap": (
+        lambda tmp: gap_rows(tmp, lost=10),
+        ["--max-gap", "0.05"],
+        "a 110 ms gap",
+    ),
+    "time in ms": (
+        lambda tmp: write_rows(tmp / "log.csv", rows_of(t=np.arange(300) * 10.0)),
+        [],
+        "t is likely in ms (100 Hz), pass --time-unit ms",
+    ),
+    "length in mm": (
+        lambda tmp: write_rows(
+            tmp / "log.csv", [r.replace(",1.0,", ",1000.0,") for r in rows_of()]
+        ),
+        [],
+        "likely in mm: pass --length-unit mm",
+    ),
+    "shorter than a period": (
+        lambda tmp: write_rows(tmp / "log.csv", rows_of(n=50)),
+        [],
+        "one period",
+    ),
+    "f_max above Nyquist": (
+        lambda tmp: write_rows(tmp / "log.csv", rows_of()),
+        ["--f-max", "60"],
+        "Nyquist",
+    ),
 }
 
 
@@ -147,8 +190,9 @@ def test_a_log_with_no_damped_pendulum_is_bad_input_and_nothing_is_written(case,
     t = np.arange(2000) / 100.0
     y_Q = 0.05 * np.sin(t * 100.0 / 30.0) if case == "the load does not swing" else np.zeros(2000)
     y_P = y_Q if case == "the load does not swing" else 0.02 * np.sin(t * 100.0 / 30.0)
-    log = write_log(tmp_path / "log.csv", FlightLog.from_arrays(t, y_Q, np.ones(2000), y_P,
-                                                                np.zeros(2000)))
+    log = write_log(
+        tmp_path / "log.csv", FlightLog.from_arrays(t, y_Q, np.ones(2000), y_P, np.zeros(2000))
+    )
     out = tmp_path / "id.json"
     assert identify(log, "--json", out) == 2
     err = capsys.readouterr().err

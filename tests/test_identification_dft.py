@@ -4,19 +4,25 @@ import numpy as np
 import pytest
 
 from quadload_drake.common.errors import InputError
-from quadload_drake.identification.dft import (band, dft, dft_direct, recursive_dft,
-                                               recursive_dft_block, recursive_dft_step,
-                                               rotation_powers)
+from quadload_drake.identification.dft import (
+    band,
+    dft,
+    dft_direct,
+    recursive_dft,
+    recursive_dft_block,
+    recursive_dft_step,
+    rotation_powers,
+)
 
 
 def test_band_is_eq15_in_rad_per_second():
-    k, omega = band(2500, 100.0, 0.7)          # Δf = 0.04 Hz, m = ⌊0.7/0.04⌋ = 17
+    k, omega = band(2500, 100.0, 0.7)  # Δf = 0.04 Hz, m = ⌊0.7/0.04⌋ = 17
     np.testing.assert_array_equal(k, np.arange(1, 18))
     np.testing.assert_allclose(omega, 2 * np.pi * 0.04 * k, rtol=1e-15)
 
 
 def test_band_keeps_a_bin_exactly_at_f_max():
-    k, _ = band(2500, 100.0, 2.0)               # 2.0/0.04 = 50 exactly, despite rounding
+    k, _ = band(2500, 100.0, 2.0)  # 2.0/0.04 = 50 exactly, despite rounding
     assert k[-1] == 50
 
 

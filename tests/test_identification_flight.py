@@ -30,8 +30,10 @@ def tracking_gain(record, f):
     near = np.abs(t - centre) < 0.5 / f
     phase = 0.5 * lam * (t[near] - c.start) ** 2
     basis = np.column_stack([np.sin(phase), np.cos(phase), np.ones(near.sum())])
-    amplitude = [np.hypot(*np.linalg.lstsq(basis, s[near], rcond=None)[0][:2])
-                 for s in (record.state[:, 0], record.reference[:, 0])]
+    amplitude = [
+        np.hypot(*np.linalg.lstsq(basis, s[near], rcond=None)[0][:2])
+        for s in (record.state[:, 0], record.reference[:, 0])
+    ]
     return amplitude[0] / amplitude[1]
 
 
@@ -68,6 +70,7 @@ def test_csv_log_round_trips(flight, tmp_path):
     log = flight.flight_log()
     path = tmp_path / "id.csv"
     from quadload_drake.identification.logs import write_log
+
     write_log(path, log)
     back = read_log(path)
     for name in ("t", "y_Q", "z_Q", "y_P", "z_P", "y_r"):
@@ -89,10 +92,11 @@ def test_identified_loes_matches_the_pendulum_it_flew(flight):
     swing θ_p (the resonance, where the estimate is made, is where the swing peaks); K within
     5 % of the small-angle model's −1 (ÿ_e = −ÿ_Q − (g/L) y_e); fit ≥ 90 %."""
     from quadload_drake.identification import identify
+
     world = World()
     estimate = identify(flight.flight_log(), f_max=world.chirp.f_max)
     theta_p = flight.peak_swing_rad
-    expected_wn = math.sqrt(world.gravity / world.cable.length) * (1 - theta_p ** 2 / 16)
+    expected_wn = math.sqrt(world.gravity / world.cable.length) * (1 - theta_p**2 / 16)
     assert estimate.wn == pytest.approx(expected_wn, rel=0.02)
     assert estimate.K == pytest.approx(-1.0, rel=0.05)
     assert estimate.fit_percent >= 90.0
@@ -103,5 +107,6 @@ def test_online_identifier_ends_on_the_batch_estimate(flight):
     """The recursive DFT running in the flight (Eq 14 at the mocap rate) ends where the batch
     estimate on the same logged samples does."""
     from quadload_drake.identification import identify
+
     batch = identify(flight.flight_log(), f_max=World().chirp.f_max)
     np.testing.assert_allclose(flight.online_estimate, [batch.K, batch.wn, batch.zeta], rtol=1e-9)

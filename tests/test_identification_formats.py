@@ -16,8 +16,10 @@ from quadload_drake.identification.logs import write_log
 from quadload_drake.identification.mocap import read_motive, swing_plane
 
 FIXTURE = Path(__file__).parent / "data" / "motive_take.csv"
-needs_rosbags = pytest.mark.skipif(importlib.util.find_spec("rosbags") is None,
-                                   reason='the [ros] extra is not installed (pip install ".[ros]")')
+needs_rosbags = pytest.mark.skipif(
+    importlib.util.find_spec("rosbags") is None,
+    reason='the [ros] extra is not installed (pip install ".[ros]")',
+)
 TOPICS = ("--quad-topic", "/quad/pose", "--load-topic", "/load/pose")
 
 
@@ -54,25 +56,38 @@ def test_idflight_writes_a_ros2_bag_that_identifies_as_its_csv(flight, tmp_path,
 @pytest.mark.parametrize("storage", ["mcap", "ros1"])
 def test_a_ros1_bag_and_a_mcap_bag_identify_as_the_csv(storage, flight, tmp_path):
     from quadload_drake.identification.rosbag import write_bag
+
     record, _, reference = flight
-    bag = write_bag(tmp_path / ("flight.bag" if storage == "ros1" else "flight_mcap"),
-                    record.flight_log(), storage)
+    bag = write_bag(
+        tmp_path / ("flight.bag" if storage == "ros1" else "flight_mcap"),
+        record.flight_log(),
+        storage,
+    )
     result = identified(bag, *TOPICS)
     assert_same_estimate(result, reference)
-    assert "aligned on header stamps" in result["source"] and "swing plane along (+1.000, +0.000)" in result["source"]
+    assert (
+        "aligned on header stamps" in result["source"]
+        and "swing plane along (+1.000, +0.000)" in result["source"]
+    )
 
 
 def motive_export(path, log):
     """``log`` as a Motive export (tests/data/motive_take.csv's layout), in mm, Y up, the swing
     along Motive's Z; the quad a rigid body, the load a marker."""
-    header = ("Format Version,1.23,Take Name,flight,Export Frame Rate,100.000000,"
-              "Rotation Type,Quaternion,Length Units,Millimeters,Coordinate Space,Global")
-    rows = [header, "",
-            ",Type," + ",".join(["Rigid Body"] * 8 + ["Marker"] * 3),
-            ",Name," + ",".join(["quad"] * 8 + ["load"] * 3),
-            ",ID," + ",".join(["1"] * 8 + ["2"] * 3),
-            ",," + ",".join(["Rotation"] * 4 + ["Position"] * 3 + ["Mean Marker Error"] + ["Position"] * 3),
-            "Frame,Time (Seconds),X,Y,Z,W,X,Y,Z,,X,Y,Z"]
+    header = (
+        "Format Version,1.23,Take Name,flight,Export Frame Rate,100.000000,"
+        "Rotation Type,Quaternion,Length Units,Millimeters,Coordinate Space,Global"
+    )
+    rows = [
+        header,
+        "",
+        ",Type," + ",".join(["Rigid Body"] * 8 + ["Marker"] * 3),
+        ",Name," + ",".join(["quad"] * 8 + ["load"] * 3),
+        ",ID," + ",".join(["1"] * 8 + ["2"] * 3),
+        ",,"
+        + ",".join(["Rotation"] * 4 + ["Position"] * 3 + ["Mean Marker Error"] + ["Position"] * 3),
+        "Frame,Time (Seconds),X,Y,Z,W,X,Y,Z,,X,Y,Z",
+    ]
     for i, (t, y_Q, z_Q, y_P, z_P) in enumerate(zip(log.t, log.y_Q, log.z_Q, log.y_P, log.z_P)):
         mm = [f"{1e3 * v:.17g}" for v in (y_Q, z_Q, y_P, z_P)]
         rows.append(f"{i},{t:.17g},0,0,0,1,0,{mm[1]},{mm[0]},0.0002,0,{mm[3]},{mm[2]}")
@@ -106,7 +121,9 @@ def test_the_swing_plane_is_the_principal_direction_of_the_relative_motion():
     normal = np.array([-heading[1], heading[0]])
     quad = np.zeros((500, 3))
     quad[:, 2] = 1.5
-    load = quad + np.column_stack([np.outer(along, heading) + np.outer(across, normal), -np.ones(500)])
+    load = quad + np.column_stack(
+        [np.outer(along, heading) + np.outer(across, normal), -np.ones(500)]
+    )
     y_Q, z_Q, y_P, z_P, said = swing_plane(quad, load, up=2)
     np.testing.assert_allclose(y_P - y_Q, along, atol=1e-3)
     assert "in x/y: the principal direction of the load's motion relative to the quad" in said
@@ -116,6 +133,7 @@ def tiny_bag(path, msgtype):
     """A ROS 2 bag whose /quad/pose and /load/pose topics are ``msgtype`` and hold no message."""
     from rosbags.rosbag2 import Writer
     from rosbags.typesys import Stores, get_typestore
+
     with Writer(path, version=9) as writer:
         for topic in ("/quad/pose", "/load/pose"):
             writer.add_connection(topic, msgtype, typestore=get_typestore(Stores.ROS2_HUMBLE))
@@ -125,19 +143,37 @@ def tiny_bag(path, msgtype):
 @pytest.fixture(scope="module")
 def bag(flight):
     from quadload_drake.identification.rosbag import write_bag
+
     return write_bag(flight[1].parent / "flight_bag", flight[0].flight_log())
 
 
 BAD_BAGS = {
-    "missing topic": (lambda bag, tmp: bag, ["--quad-topic", "/drone", "--load-topic", "/load/pose"],
-                      "no topic '/drone' in the bag (it has /quad/pose (geometry_msgs/msg/PoseStamped)"),
+    "missing topic": (
+        lambda bag, tmp: bag,
+        ["--quad-topic", "/drone", "--load-topic", "/load/pose"],
+        "no topic '/drone' in the bag (it has /quad/pose (geometry_msgs/msg/PoseStamped)",
+    ),
     "no topic named": (lambda bag, tmp: bag, [], "name its pose topics with --quad-topic"),
-    "wrong type": (lambda bag, tmp: tiny_bag(tmp / "s", "std_msgs/msg/String"), list(TOPICS),
-                   "topic '/quad/pose' is std_msgs/msg/String, not one of geometry_msgs/msg/PoseStamped"),
-    "empty bag": (lambda bag, tmp: tiny_bag(tmp / "e", "geometry_msgs/msg/PoseStamped"), list(TOPICS),
-                  "topic '/quad/pose' has no messages"),
-    "vertical axis": (lambda bag, tmp: bag, [*TOPICS, "--axis", "z"], "--axis z is the vertical here"),
-    "a CSV option": (lambda bag, tmp: bag, [*TOPICS, "--columns", "t=time"], "--columns does not apply"),
+    "wrong type": (
+        lambda bag, tmp: tiny_bag(tmp / "s", "std_msgs/msg/String"),
+        list(TOPICS),
+        "topic '/quad/pose' is std_msgs/msg/String, not one of geometry_msgs/msg/PoseStamped",
+    ),
+    "empty bag": (
+        lambda bag, tmp: tiny_bag(tmp / "e", "geometry_msgs/msg/PoseStamped"),
+        list(TOPICS),
+        "topic '/quad/pose' has no messages",
+    ),
+    "vertical axis": (
+        lambda bag, tmp: bag,
+        [*TOPICS, "--axis", "z"],
+        "--axis z is the vertical here",
+    ),
+    "a CSV option": (
+        lambda bag, tmp: bag,
+        [*TOPICS, "--columns", "t=time"],
+        "--columns does not apply",
+    ),
 }
 
 

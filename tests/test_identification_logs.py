@@ -25,15 +25,19 @@ def test_csv_round_trip_is_lossless(tmp_path):
 def test_extra_columns_are_ignored_and_names_mapped(tmp_path):
     t, y_Q, z_Q, y_P, z_P = swing_log()
     rows = ["frame,time,quad_y,quad_z,load_y,load_z,battery"] + [
-        f"{i},{a},{b},{c},{d},{e},ok" for i, (a, b, c, d, e) in enumerate(zip(t, y_Q, z_Q, y_P, z_P))]
+        f"{i},{a},{b},{c},{d},{e},ok"
+        for i, (a, b, c, d, e) in enumerate(zip(t, y_Q, z_Q, y_P, z_P))
+    ]
     (tmp_path / "vicon.csv").write_text("\n".join(rows) + "\n")
-    log = read_log(tmp_path / "vicon.csv", parse_columns("t=time,y_Q=quad_y,z_Q=quad_z,y_P=load_y,z_P=load_z"))
+    log = read_log(
+        tmp_path / "vicon.csv", parse_columns("t=time,y_Q=quad_y,z_Q=quad_z,y_P=load_y,z_P=load_z")
+    )
     np.testing.assert_array_equal(log.y_e, y_P - y_Q)
 
 
 def test_small_jitter_is_used_as_is():
     t, *signals = swing_log()
-    jittered = t + 5e-5 * np.random.default_rng(1).uniform(-1, 1, t.size)   # ±0.5 % of a step
+    jittered = t + 5e-5 * np.random.default_rng(1).uniform(-1, 1, t.size)  # ±0.5 % of a step
     log = FlightLog.from_arrays(jittered, *signals)
     assert not log.resampled and log.n == t.size
 
@@ -41,7 +45,7 @@ def test_small_jitter_is_used_as_is():
 def test_dropped_frames_are_resampled_on_the_uniform_grid():
     t, *signals = swing_log()
     keep = np.ones(t.size, bool)
-    keep[[100, 250, 251]] = False                            # one and two frames lost
+    keep[[100, 250, 251]] = False  # one and two frames lost
     log = FlightLog.from_arrays(t[keep], *(s[keep] for s in signals))
     assert log.resampled and log.n == t.size
     np.testing.assert_allclose(log.t, t, atol=1e-12)

@@ -8,9 +8,9 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from quadload_drake.identification.estimator import identify
+from quadload_drake.identification.loes import PAPER_LOES
 from quadload_drake.identification.online import OnlineLoesIdentifier
 from quadload_drake.identification.synthetic import synthetic_log
-from quadload_drake.identification.loes import PAPER_LOES
 
 
 @pytest.fixture(scope="module")
@@ -29,9 +29,12 @@ def fly(log, extra=0, running_at=None, **options):
     t = np.append(log.t, log.t[-1] + h * np.arange(1, extra + 2))
     positions = np.hstack([log.positions, np.repeat(log.positions[:, -1:], extra + 1, axis=1)])
     builder = DiagramBuilder()
-    replay = builder.AddNamedSystem("mocap", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(t, positions)))
-    identifier = builder.AddNamedSystem("online_id", OnlineLoesIdentifier(
-        log.rate_hz, log.n, offset=h / 2, **options))
+    replay = builder.AddNamedSystem(
+        "mocap", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(t, positions))
+    )
+    identifier = builder.AddNamedSystem(
+        "online_id", OnlineLoesIdentifier(log.rate_hz, log.n, offset=h / 2, **options)
+    )
     builder.Connect(replay.get_output_port(), identifier.GetInputPort("positions"))
     simulator = Simulator(builder.Build())
     context = identifier.GetMyContextFromRoot(simulator.get_context())
@@ -43,12 +46,17 @@ def fly(log, extra=0, running_at=None, **options):
     return identifier, context, running
 
 
-@pytest.mark.parametrize("numerator,method", [("k", "transient"), ("zero", "transient"), ("k", "paper")])
+@pytest.mark.parametrize(
+    "numerator,method", [("k", "transient"), ("zero", "transient"), ("k", "paper")]
+)
 def test_online_estimate_equals_batch_at_the_end(log, numerator, method):
     identifier, context, _ = fly(log, numerator=numerator, method=method)
     batch = identify(log, numerator=numerator, method=method)
-    np.testing.assert_allclose(identifier.GetOutputPort("estimate").Eval(context),
-                               [batch.K, batch.wn, batch.zeta], rtol=1e-9)
+    np.testing.assert_allclose(
+        identifier.GetOutputPort("estimate").Eval(context),
+        [batch.K, batch.wn, batch.zeta],
+        rtol=1e-9,
+    )
 
 
 def test_online_dft_holds_the_batch_samples_and_ignores_later_ones(log):

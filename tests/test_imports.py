@@ -7,13 +7,17 @@ import pytest
 
 import quadload_drake
 
-MODULES = sorted(name for _, name, _ in pkgutil.walk_packages(quadload_drake.__path__,
-                                                              "quadload_drake."))
+MODULES = sorted(
+    name for _, name, _ in pkgutil.walk_packages(quadload_drake.__path__, "quadload_drake.")
+)
 
 
 def test_the_package_has_its_modules():
-    assert {"quadload_drake.cli", "quadload_drake.planning.collocation",
-            "quadload_drake.systems.plant"} <= set(MODULES)
+    assert {
+        "quadload_drake.cli",
+        "quadload_drake.planning.collocation",
+        "quadload_drake.systems.plant",
+    } <= set(MODULES)
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -10,26 +10,28 @@ import types
 from pathlib import Path
 
 import pytest
-
 import sweep_doubles
+from test_sweep_stream import child, wait_for_lines
+
 from quadload_drake import cli
-from quadload_drake.common import progress
-from quadload_drake.sweep import executors, runner as sweep_module
 from quadload_drake.commands import demo
 from quadload_drake.commands.figures import FIGURES
+from quadload_drake.common import progress
+from quadload_drake.common.outputs import reserve_folder
 from quadload_drake.identification import rosbag
 from quadload_drake.identification.logs import write_log
 from quadload_drake.mission import AfterPass, outcome_line
-from quadload_drake.common.outputs import reserve_folder
-from test_sweep_stream import child, wait_for_lines
+from quadload_drake.sweep import executors
+from quadload_drake.sweep import runner as sweep_module
 
 SWAPPED = "y_Q=y_P,z_Q=z_P,y_P=y_Q,z_P=z_Q"  # the quad's columns read as the load's
 
 
 @pytest.fixture(scope="module")
 def flight_csv(tmp_path_factory, hummingbird_flight):
-    return write_log(tmp_path_factory.mktemp("mistakes") / "flight.csv",
-                     hummingbird_flight.flight_log())
+    return write_log(
+        tmp_path_factory.mktemp("mistakes") / "flight.csv", hummingbird_flight.flight_log()
+    )
 
 
 def test_quad_and_load_swapped_is_refused_naming_the_swap(flight_csv, tmp_path, capsys):
@@ -39,8 +41,9 @@ def test_quad_and_load_swapped_is_refused_naming_the_swap(flight_csv, tmp_path, 
     assert "swapped" in err and "K = +" in err and err.count("\n") == 1 and not out.exists()
 
 
-@pytest.mark.parametrize("verb", [["plan", "--csv", "{tmp}/plan.csv"],
-                                  ["fly", "--json", "{tmp}/fly.json"]])
+@pytest.mark.parametrize(
+    "verb", [["plan", "--csv", "{tmp}/plan.csv"], ["fly", "--json", "{tmp}/fly.json"]]
+)
 def test_a_positive_gain_given_to_plan_or_fly_is_refused_naming_the_swap(verb, tmp_path, capsys):
     argv = [a.format(tmp=tmp_path) for a in verb] + ["--loes", "18.3,13.7,0.05"]
     assert cli.main(argv) == 2
@@ -54,25 +57,30 @@ def cheap_sweep(monkeypatch):
     monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.0)
     monkeypatch.setattr(sweep_module, "run_trial", sweep_doubles.cheap_trial)
     inline = sweep_doubles.InlineExecutor()
-    monkeypatch.setattr(executors, "trial_executor",
-                        lambda jobs, dask=None: contextlib.nullcontext(inline))
+    monkeypatch.setattr(
+        executors, "trial_executor", lambda jobs, dask=None: contextlib.nullcontext(inline)
+    )
 
 
-@pytest.mark.parametrize("argv, key", [
-    (["identify", "{log}"], "K"),
-    (["plan", "--loes", "-0.976,3.11,0.006", "--csv", "plan.csv"], "tf"),
-    (["fly", "--loes", "-0.976,3.11,0.006"], "passed"),
-    (["idflight", "--csv", "id.csv"], "flight"),
-    (["sweep", "--trials", "2", "--trackers", "paper"], "trials"),
-])
+@pytest.mark.parametrize(
+    "argv, key",
+    [
+        (["identify", "{log}"], "K"),
+        (["plan", "--loes", "-0.976,3.11,0.006", "--csv", "plan.csv"], "tf"),
+        (["fly", "--loes", "-0.976,3.11,0.006"], "passed"),
+        (["idflight", "--csv", "id.csv"], "flight"),
+        (["sweep", "--trials", "2", "--trackers", "paper"], "trials"),
+    ],
+)
 def test_json_dash_is_the_json_alone_on_stdout_and_the_human_lines_on_stderr(
-        argv, key, flight_csv, cheap_sweep, tmp_path, monkeypatch, capsys):
+    argv, key, flight_csv, cheap_sweep, tmp_path, monkeypatch, capsys
+):
     monkeypatch.chdir(tmp_path)
     assert cli.main([a.format(log=flight_csv) for a in argv] + ["--json", "-"]) in (0, 1)
     out, err = capsys.readouterr()
     assert key in json.loads(out) and err.strip()  # (the verb's own lines, apart)
     assert not (tmp_path / "-").exists()
-    assert "report: -" not in err and "wrote -" not in err   # (no file named -)
+    assert "report: -" not in err and "wrote -" not in err  # (no file named -)
 
 
 def test_identify_json_of_a_csv_log_has_no_empty_source(flight_csv, capsys):
@@ -92,22 +100,26 @@ def test_two_outputs_on_one_path_are_refused_before_the_flight(tmp_path, monkeyp
 MISSING = "{tmp}/no/such"  # a folder that does not exist
 
 
-@pytest.mark.parametrize("argv", [
-    ["identify", "{log}", "--json", MISSING + "/loes.json"],
-    ["identify", "{log}", "--plot", MISSING + "/fig3.png"],
-    ["plan", "--csv", MISSING + "/plan.csv"],
-    ["fly", "--loes", "-0.976,3.11,0.006", "--json", MISSING + "/fly.json"],
-    ["idflight", "--csv", MISSING + "/id.csv"],
-    ["idflight", "--csv", "{tmp}/id.csv", "--bag", MISSING + "/bag"],
-    ["idflight", "--csv", "{tmp}/id.csv", "--motive", MISSING + "/take.csv"],
-    ["sweep", "--trials", "1", "--json", MISSING + "/sweep.json"],
-    ["sweep", "--trials", "1", "--out", MISSING + "/sweep"],
-    ["demo", "--out", MISSING + "/demo"],
-    ["diagrams", "--out", MISSING + "/diagrams"],
-    ["figures", "--fig7", "--out", MISSING + "/figures"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["identify", "{log}", "--json", MISSING + "/loes.json"],
+        ["identify", "{log}", "--plot", MISSING + "/fig3.png"],
+        ["plan", "--csv", MISSING + "/plan.csv"],
+        ["fly", "--loes", "-0.976,3.11,0.006", "--json", MISSING + "/fly.json"],
+        ["idflight", "--csv", MISSING + "/id.csv"],
+        ["idflight", "--csv", "{tmp}/id.csv", "--bag", MISSING + "/bag"],
+        ["idflight", "--csv", "{tmp}/id.csv", "--motive", MISSING + "/take.csv"],
+        ["sweep", "--trials", "1", "--json", MISSING + "/sweep.json"],
+        ["sweep", "--trials", "1", "--out", MISSING + "/sweep"],
+        ["demo", "--out", MISSING + "/demo"],
+        ["diagrams", "--out", MISSING + "/diagrams"],
+        ["figures", "--fig7", "--out", MISSING + "/figures"],
+    ],
+)
 def test_an_output_in_a_missing_folder_is_refused_and_nothing_is_made(
-        argv, flight_csv, cheap_sweep, tmp_path, capsys):
+    argv, flight_csv, cheap_sweep, tmp_path, capsys
+):
     argv = [a.format(tmp=tmp_path, log=flight_csv) for a in argv]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
@@ -128,12 +140,20 @@ def test_figures_with_no_flag_draws_every_figure(tmp_path, capsys):
     assert all((tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG" for name in FIGURES)
 
 
-@pytest.mark.parametrize("f_max, what", [(0.45, "ends below the pendulum resonance 0.49"),
-                                         (0.58, "ends too close to the pendulum resonance 0.49")])
+@pytest.mark.parametrize(
+    "f_max, what",
+    [
+        (0.45, "ends below the pendulum resonance 0.49"),
+        (0.58, "ends too close to the pendulum resonance 0.49"),
+    ],
+)
 def test_the_band_warning_says_what_is_wrong_and_what_to_raise(f_max, what, flight_csv, capsys):
     assert cli.main(["identify", str(flight_csv), "--f-max", str(f_max)]) == 0
-    warning = [line for line in capsys.readouterr().out.splitlines()
-               if line.startswith("warning: the band")]
+    warning = [
+        line
+        for line in capsys.readouterr().out.splitlines()
+        if line.startswith("warning: the band")
+    ]
     assert len(warning) == 1 and what in warning[0] and "outside" not in warning[0]
     assert "raise f_max (identify's and the chirp's) to 0.59" in warning[0]
 
@@ -141,16 +161,24 @@ def test_the_band_warning_says_what_is_wrong_and_what_to_raise(f_max, what, flig
 def test_demo_off_a_terminal_prints_one_line_per_flight(tmp_path, monkeypatch, capsys):
     """The flights' outcomes, not only the default tracker's (the paper's PD touching the wall
     was visible in report.md alone)."""
+
     def outcome(passed, cause=None):
         never = AfterPass(t_pass=None, beyond_wall=False, at_rest=False)
-        return types.SimpleNamespace(refused=False, passed=passed, min_clearance_m=None,
-                                     cause=cause, after_pass=never)
+        return types.SimpleNamespace(
+            refused=False, passed=passed, min_clearance_m=None, cause=cause, after_pass=never
+        )
 
-    outcomes = {"paper": outcome(False, "quad touched the wall"), "replan": outcome(True),
-                "feedforward": outcome(False, "aborted: swing beyond the cable's bound")}
-    result = types.SimpleNamespace(outcomes=outcomes, default=outcomes["replan"],
-                                   mission_plan=types.SimpleNamespace(refused=False),
-                                   timings={"total_s": 1.0})
+    outcomes = {
+        "paper": outcome(False, "quad touched the wall"),
+        "replan": outcome(True),
+        "feedforward": outcome(False, "aborted: swing beyond the cable's bound"),
+    }
+    result = types.SimpleNamespace(
+        outcomes=outcomes,
+        default=outcomes["replan"],
+        mission_plan=types.SimpleNamespace(refused=False),
+        timings={"total_s": 1.0},
+    )
     monkeypatch.setattr(demo, "run_mission", lambda scenario, **_: result)
     monkeypatch.setattr(demo, "write_mission_outputs", lambda result, out: [])
     assert cli.main(["demo", "--out", str(tmp_path / "demo")]) == 0
@@ -164,18 +192,27 @@ def test_demo_off_a_terminal_prints_one_line_per_flight(tmp_path, monkeypatch, c
 def flight_bag(tmp_path_factory, hummingbird_flight):
     """The flight as a ROS 2 bag: the swing along x, z up (``rosbag.write_bag``)."""
     pytest.importorskip("rosbags", reason="the [ros] extra is not installed")
-    return rosbag.write_bag(tmp_path_factory.mktemp("bag") / "flight",
-                            hummingbird_flight.flight_log())
+    return rosbag.write_bag(
+        tmp_path_factory.mktemp("bag") / "flight", hummingbird_flight.flight_log()
+    )
 
 
-@pytest.mark.parametrize("options, named", [
-    (["--quad-topic", "/quad/pose", "--load-topic", "/load/pose", "--axis", "y"],
-     "the load swings along x, not y"),
-    (["--quad-topic", "/quad/pose", "--load-topic", "/quad/pose"],
-     "--quad-topic and --load-topic are both '/quad/pose'"),
-])
+@pytest.mark.parametrize(
+    "options, named",
+    [
+        (
+            ["--quad-topic", "/quad/pose", "--load-topic", "/load/pose", "--axis", "y"],
+            "the load swings along x, not y",
+        ),
+        (
+            ["--quad-topic", "/quad/pose", "--load-topic", "/quad/pose"],
+            "--quad-topic and --load-topic are both '/quad/pose'",
+        ),
+    ],
+)
 def test_a_bag_read_along_the_wrong_axis_or_one_topic_twice_is_named(
-        options, named, flight_bag, capsys):
+    options, named, flight_bag, capsys
+):
     assert cli.main(["identify", str(flight_bag), *options]) == 2
     err = capsys.readouterr().err
     assert named in err and err.count("\n") == 1
@@ -213,18 +250,28 @@ def identified(*argv):
 def test_idflight_writes_a_motive_take_that_identifies_as_its_csv(take):
     log, motive = take
     assert motive.read_text().startswith("Format Version,1.23,")
-    reference, result = identified(log), identified(motive, "--quad-body", "quad",
-                                                    "--load-body", "load")
+    reference, result = (
+        identified(log),
+        identified(motive, "--quad-body", "quad", "--load-body", "load"),
+    )
     for key in ("K", "wn", "zeta"):
         assert result[key] == pytest.approx(reference[key], rel=1e-9, abs=0)
     assert "2501 frames in mm, Y up; swing plane along (+1.000, +0.000) in x/z" in result["source"]
 
 
-@pytest.mark.parametrize("options, named", [
-    (["--quad-body", "quad", "--load-body", "load", "--axis", "z"],
-     "the load swings along x, not z"),
-    (["--quad-body", "quad", "--load-body", "quad"], "--quad-body and --load-body are both 'quad'"),
-])
+@pytest.mark.parametrize(
+    "options, named",
+    [
+        (
+            ["--quad-body", "quad", "--load-body", "load", "--axis", "z"],
+            "the load swings along x, not z",
+        ),
+        (
+            ["--quad-body", "quad", "--load-body", "quad"],
+            "--quad-body and --load-body are both 'quad'",
+        ),
+    ],
+)
 def test_a_take_read_along_the_wrong_axis_or_one_body_twice_is_named(options, named, take, capsys):
     assert cli.main(["identify", str(take[1]), *options]) == 2
     err = capsys.readouterr().err
@@ -306,41 +353,68 @@ def test_no_worker_outlives_a_sweep_killed_by_sigkill(tmp_path):
 def sweep_result():
     """40 stand-in trials over 5-44 ms of link delay: replan and tvlqr cross every time,
     paper twice only (it aborts otherwise), feedforward never (it always aborts)."""
+
     def flight(least, aborted=False):
         passed = least is not None and least >= 0.02
-        return {"passed": passed, "refused": False, "aborted": aborted, "contacts": 0,
-                "cause": None if passed else "aborted" if aborted else "cleared by only 1 cm",
-                "least_clearance_m": least}
+        return {
+            "passed": passed,
+            "refused": False,
+            "aborted": aborted,
+            "contacts": 0,
+            "cause": None if passed else "aborted" if aborted else "cleared by only 1 cm",
+            "least_clearance_m": least,
+        }
 
     records = []
     for s in range(40):
         delay = 0.005 + 0.001 * s
-        records.append({"seed": s, "draws": {"command_link.delay_s": delay,
-                                             "cable.length": 1.0 + 0.0005 * ((7 * s) % 11)},
-                        "trackers": {"paper": flight(0.03 if s in (3, 20) else None,
-                                                     aborted=s not in (3, 20)),
-                                     "feedforward": flight(None, aborted=True),
-                                     "tvlqr": flight(0.09 - 2.0 * delay),
-                                     "replan": flight(0.08 - 0.5 * delay)}})
+        records.append(
+            {
+                "seed": s,
+                "draws": {
+                    "command_link.delay_s": delay,
+                    "cable.length": 1.0 + 0.0005 * ((7 * s) % 11),
+                },
+                "trackers": {
+                    "paper": flight(0.03 if s in (3, 20) else None, aborted=s not in (3, 20)),
+                    "feedforward": flight(None, aborted=True),
+                    "tvlqr": flight(0.09 - 2.0 * delay),
+                    "replan": flight(0.08 - 0.5 * delay),
+                },
+            }
+        )
     trackers = ("paper", "feedforward", "tvlqr", "replan")
-    return {"trials": 40, "seed": 0, "records": records, "pass_clearance_m": 0.02,
-            "trackers": sweep_module.summarise(records, trackers)}
+    return {
+        "trials": 40,
+        "seed": 0,
+        "records": records,
+        "pass_clearance_m": 0.02,
+        "trackers": sweep_module.summarise(records, trackers),
+    }
 
 
 def drawn(fig):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     FigureCanvasAgg(fig).draw()
     return fig.canvas.get_renderer()
 
 
 def has_data(ax):
-    return (any(len(line.get_xdata()) for line in ax.lines)
-            or any(len(c.get_offsets()) for c in ax.collections) or bool(ax.patches))
+    return (
+        any(len(line.get_xdata()) for line in ax.lines)
+        or any(len(c.get_offsets()) for c in ax.collections)
+        or bool(ax.patches)
+    )
 
 
 def test_the_sweep_figures_keep_the_legend_off_the_bars_count_n_and_whole_flights_no_empty_axes():
-    from quadload_drake.sweep.report import (clearance_vs_draw_figure, least_clearance_histogram,
-                                             pass_rate_by_delay_figure)
+    from quadload_drake.sweep.report import (
+        clearance_vs_draw_figure,
+        least_clearance_histogram,
+        pass_rate_by_delay_figure,
+    )
+
     result = sweep_result()
     fig = pass_rate_by_delay_figure(result)
     renderer = drawn(fig)
@@ -355,8 +429,11 @@ def test_the_sweep_figures_keep_the_legend_off_the_bars_count_n_and_whole_flight
         for b in bars:
             for seg in b.get_segments():
                 (x0, y0), (x1, y1) = ax.transData.transform(seg)
-                assert not (legend.x0 <= x0 <= legend.x1 and min(y0, y1) <= legend.y1
-                            and max(y0, y1) >= legend.y0), container.get_label()
+                assert not (
+                    legend.x0 <= x0 <= legend.x1
+                    and min(y0, y1) <= legend.y1
+                    and max(y0, y1) >= legend.y0
+                ), container.get_label()
     labels = [t.get_text() for t in ax.get_xticklabels()]
     counts = [b["trials"] for b in result["trackers"]["paper"]["by_total_delay"]]
     assert [int(label.split("\nn = ")[1]) for label in labels] == counts and sum(counts) == 40

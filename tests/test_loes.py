@@ -16,8 +16,9 @@ def test_text_that_is_not_three_numbers_is_bad_input(text):
         Loes.parse(text)
 
 
-@pytest.mark.parametrize("text", ["0,3,0.1", "-1,0,0.1", "-1,-3,0.1", "-1,3,-0.1", "-1,nan,0.1",
-                                  "inf,3,0.1"])
+@pytest.mark.parametrize(
+    "text", ["0,3,0.1", "-1,0,0.1", "-1,-3,0.1", "-1,3,-0.1", "-1,nan,0.1", "inf,3,0.1"]
+)
 def test_a_loes_that_is_no_pendulum_is_bad_input(text):
     with pytest.raises(InputError, match="K != 0, wn > 0 and zeta >= 0"):
         Loes.parse(text)
@@ -25,5 +26,5 @@ def test_a_loes_that_is_no_pendulum_is_bad_input(text):
 
 def test_the_state_space_is_eq_9():
     A, B = PAPER_LOES.A, PAPER_LOES.B
-    assert A[3, 2] == -PAPER_LOES.wn ** 2 and A[3, 3] == -2 * PAPER_LOES.zeta * PAPER_LOES.wn
+    assert A[3, 2] == -(PAPER_LOES.wn**2) and A[3, 3] == -2 * PAPER_LOES.zeta * PAPER_LOES.wn
     assert B[1, 0] == 1.0 and B[3, 0] == PAPER_LOES.K

@@ -18,8 +18,11 @@ INFEASIBLE = {
     "x_F outside bounds": lambda tmp: ["--spec", spec_file(tmp, {"xf": "[1.2, 2.0, 0.8, 0.0]"})],
     "|u|<=0.5": lambda tmp: ["--spec", spec_file(tmp, {"u_min": -0.5, "u_max": 0.5})],
     "Eq 7 on a 0.72 m cable, |u|<=1.8": lambda tmp: [
-        "--model", "pendulum",
-        "--spec", spec_file(tmp, {"cable_length": 0.72, "u_min": -1.8, "u_max": 1.8})],
+        "--model",
+        "pendulum",
+        "--spec",
+        spec_file(tmp, {"cable_length": 0.72, "u_min": -1.8, "u_max": 1.8}),
+    ],
 }
 
 
@@ -28,8 +31,18 @@ def test_infeasible_spec_is_one_line_exit_2_and_nothing_written(tmp_path, capsys
     out = tmp_path / "out"
     out.mkdir()
     args = INFEASIBLE[name](tmp_path)
-    code = main(["plan", *args, "--json", str(out / "p.json"), "--csv", str(out / "p.csv"),
-                 "--plot", str(out / "p.png")])
+    code = main(
+        [
+            "plan",
+            *args,
+            "--json",
+            str(out / "p.json"),
+            "--csv",
+            str(out / "p.csv"),
+            "--plot",
+            str(out / "p.png"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2
     assert len(err.strip().splitlines()) == 1
@@ -50,18 +63,55 @@ def test_unknown_spec_key_is_named(tmp_path, capsys):
 
 def test_an_infinite_cable_is_bad_input_not_a_plan_of_nan(tmp_path, capsys):
     csv = tmp_path / "p.csv"
-    assert main(["plan", "--model", "pendulum", "--spec", spec_file(tmp_path, {"cable_length": ".inf"}),
-                 "--csv", str(csv)]) == 2
+    assert (
+        main(
+            [
+                "plan",
+                "--model",
+                "pendulum",
+                "--spec",
+                spec_file(tmp_path, {"cable_length": ".inf"}),
+                "--csv",
+                str(csv),
+            ]
+        )
+        == 2
+    )
     assert "cable_length" in capsys.readouterr().err and not csv.exists()
 
 
 def test_plan_writes_json_csv_and_plot(tmp_path):
     paths = [tmp_path / n for n in ("p.json", "p.csv", "p.png")]
-    assert main(["plan", "--preset", "paper", "--y0", "-1", "--tf", "3", "--json", str(paths[0]),
-                 "--csv", str(paths[1]), "--plot", str(paths[2])]) == 0
+    assert (
+        main(
+            [
+                "plan",
+                "--preset",
+                "paper",
+                "--y0",
+                "-1",
+                "--tf",
+                "3",
+                "--json",
+                str(paths[0]),
+                "--csv",
+                str(paths[1]),
+                "--plot",
+                str(paths[2]),
+            ]
+        )
+        == 0
+    )
     summary = json.loads(paths[0].read_text())
-    for key in ("success", "cost", "tf", "solver", "solve_time_s", "terminal_error",
-                "max_bound_violation"):
+    for key in (
+        "success",
+        "cost",
+        "tf",
+        "solver",
+        "solve_time_s",
+        "terminal_error",
+        "max_bound_violation",
+    ):
         assert key in summary
     assert summary["success"] and summary["tf"] == 3.0 and summary["solver"] == "closed form"
     assert paths[1].read_text().startswith("t,y_r,yd_r,ydd_r,y_e_pred\n")
@@ -95,4 +145,8 @@ def test_a_swing_up_beyond_the_stated_longest_is_bad_input_at_once(tf, capsys):
 def test_the_pendulum_plan_reports_its_convex_solver(capsys):
     assert main(["plan", "--model", "pendulum", "--json", "-"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert (summary["solver"], summary["method"], summary["converged"]) == ("closed form", "SCP", True)
+    assert (summary["solver"], summary["method"], summary["converged"]) == (
+        "closed form",
+        "SCP",
+        True,
+    )

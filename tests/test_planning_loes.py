@@ -35,8 +35,10 @@ def drake_simulation(loes, plan):
     builder.Connect(source.get_output_port(), system.get_input_port())
     logger = LogVectorOutput(system.get_output_port(), builder, 1e-3)
     simulator = Simulator(builder.Build())
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-11,
-                                         max_step_size=1e-3), simulator)
+    ApplySimulatorConfig(
+        SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-11, max_step_size=1e-3),
+        simulator,
+    )
     context = simulator.get_mutable_context()
     system.GetMyMutableContextFromRoot(context).SetContinuousState(plan.spec.x0)
     simulator.AdvanceTo(plan.tf)
@@ -79,8 +81,10 @@ def test_cost_is_the_continuous_optimum_within_0p1_percent_where_no_bound_is_act
     spec = dict(CASES)[(0.0, 7.0)]
     J_star, lam = gramian_optimum(PAPER_LOES, spec, 7.0)
     # the unconstrained optimum u*(t) = Bᵀe^{Aᵀ(t_F−t)}W⁻¹d stays inside |u| <= 6: no active bound
-    u_star = [(PAPER_LOES.B.T @ scipy.linalg.expm(PAPER_LOES.A.T * (7.0 - t)) @ lam)[0]
-              for t in np.linspace(0, 7, 141)]
+    u_star = [
+        (PAPER_LOES.B.T @ scipy.linalg.expm(PAPER_LOES.A.T * (7.0 - t)) @ lam)[0]
+        for t in np.linspace(0, 7, 141)
+    ]
     assert max(abs(np.array(u_star))) < spec.u_max
     assert plans[(0.0, 7.0)].cost == pytest.approx(J_star, rel=1e-3)
 
@@ -109,17 +113,20 @@ def test_the_default_plan_is_the_qps_optimum_an_independent_convex_solver_finds(
 
 def clarabel_to(tolerance):
     """Clarabel's options with its gap, feasibility and KKT-ratio tolerances at ``tolerance``."""
+
     def options(equilibrate=False):
         option = SolverOptions()
         for key in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio"):
             option.SetOption(ClarabelSolver.id(), key, tolerance)
         option.SetOption(ClarabelSolver.id(), "max_iter", 400)
         return [option]
+
     return options
 
 
 def test_the_default_plan_is_the_closed_form_certified_by_kkt_and_equal_to_clarabels(
-        plans, monkeypatch):
+    plans, monkeypatch
+):
     """Where no input bound is active (the nine Fig 7 cases, four with cuts), the plan is the
     QP's closed form, its status the KKT certificate; Clarabel on the same program, its
     tolerances at 1e-14 (1e-13 where it cannot reach that: "AlmostSolved"; at its defaults it
@@ -135,8 +142,7 @@ def test_the_default_plan_is_the_closed_form_certified_by_kkt_and_equal_to_clara
                 break
         assert clarabel.status.endswith("(Solved)")
         assert clarabel.solver == "Clarabel" and clarabel.cuts == plan.cuts
-        np.testing.assert_allclose(plan.knot_points[3], clarabel.knot_points[3], rtol=0,
-                                   atol=1e-9)
+        np.testing.assert_allclose(plan.knot_points[3], clarabel.knot_points[3], rtol=0, atol=1e-9)
         assert plan.cost == pytest.approx(clarabel.cost, rel=1e-12)
 
 
@@ -177,8 +183,9 @@ def test_setpoints_are_the_plan_at_50_hz(plans):
     rows = np.loadtxt(plan.setpoints_csv().splitlines(), delimiter=",", skiprows=1)
     assert rows.shape == (251, 5)
     np.testing.assert_allclose(np.diff(rows[:, 0]), 0.02)
-    np.testing.assert_allclose(rows[-1, 1:4], [1.2, 2.0, plan.input_trajectory.value(5.0)[0, 0]],
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        rows[-1, 1:4], [1.2, 2.0, plan.input_trajectory.value(5.0)[0, 0]], atol=1e-6
+    )
     np.testing.assert_allclose(rows[-1, 4], 0.6, atol=1e-3)
 
 
@@ -199,9 +206,11 @@ def test_an_input_on_its_bound_is_found_when_the_rounds_of_cuts_come_back_to_it(
     uniform first-order-hold steps, the LOES discretised exactly, bounds at every step (agreeing
     within 1e-7)."""
     loes = Loes(K=-1.8774939439661802, wn=5.18706065044514, zeta=0.09012602444372109)
-    spec = dataclasses.replace(SwingSpec(), x0=[0.3244294766769076, 0.0, 0.0, 0.0],
-                               xf=[-1.105152552575083, 1.7253716043727643, 0.5339378053739755,
-                                   0.8078335763918536]).with_tf(7.37)
+    spec = dataclasses.replace(
+        SwingSpec(),
+        x0=[0.3244294766769076, 0.0, 0.0, 0.0],
+        xf=[-1.105152552575083, 1.7253716043727643, 0.5339378053739755, 0.8078335763918536],
+    ).with_tf(7.37)
     plan = plan_swing(loes, spec, verify=False)
     assert "AlmostSolved" not in plan.status
     assert plan.cost == pytest.approx(20.096685, rel=1e-4)
@@ -215,11 +224,16 @@ def test_a_bound_on_the_load_position_holds_between_knots_and_costs_what_it_bind
     the cost rises."""
     spec = SwingSpec().with_y0(0.0).with_tf(5.0)
     free = plan_swing(PAPER_LOES, spec, model=model)
-    _, X = free.eq7_response if model == "pendulum" else (None, drake_simulation(PAPER_LOES, free)[1])
+    _, X = (
+        free.eq7_response if model == "pendulum" else (None, drake_simulation(PAPER_LOES, free)[1])
+    )
     lowest = float(np.min(X[0] + X[2]))
     bounded = plan_swing(PAPER_LOES, dataclasses.replace(spec, load_min=lowest + 0.1), model=model)
-    _, X = (bounded.eq7_response if model == "pendulum"
-            else (None, drake_simulation(PAPER_LOES, bounded)[1]))
+    _, X = (
+        bounded.eq7_response
+        if model == "pendulum"
+        else (None, drake_simulation(PAPER_LOES, bounded)[1])
+    )
     assert np.min(X[0] + X[2]) >= lowest + 0.1 - 1e-4
     assert np.min(X[0] + X[2]) <= lowest + 0.1 + 1e-3
     assert bounded.cost > free.cost * (1 + 1e-3)
@@ -233,6 +247,7 @@ def test_a_load_bound_above_its_upper_bound_is_bad_input():
 
 def test_the_first_order_hold_cost_is_one_integral_as_a_sum_and_as_a_quadratic_form():
     from quadload_drake.planning.transcription import foh_square_form, foh_square_integral
+
     rng = np.random.default_rng(1)
     h, u = rng.uniform(0.05, 0.2, 9), rng.standard_normal(10)
     t = np.concatenate([[0.0], np.cumsum(h)])

@@ -14,9 +14,14 @@ from quadload_drake.identification.loes import PAPER_LOES, Loes
 from quadload_drake.planning import transcription
 from quadload_drake.planning.collocation import available_solvers, plan_swing
 from quadload_drake.planning.condensed_scp import CondensedQP
+from quadload_drake.planning.pendulum import (
+    Pendulum,
+    load_acceleration_for,
+    load_acceleration_jacobian,
+    pendulum_for,
+    swing_acceleration,
+)
 from quadload_drake.planning.solvers import INFEASIBLE_RESULTS, solver_for
-from quadload_drake.planning.pendulum import Pendulum, load_acceleration_for, \
-    load_acceleration_jacobian, pendulum_for, swing_acceleration
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.world import GRAVITY
 
@@ -32,8 +37,12 @@ def test_pendulum_linearises_to_the_loes_for_any_cable_length():
     system = pendulum_for(PAPER_LOES, length=L)
     context = system.CreateDefaultContext()
     system.get_input_port().FixValue(context, [0.0])
-    linear = Linearize(system, context, input_port_index=system.get_input_port().get_index(),
-                       output_port_index=system.GetOutputPort("state").get_index())
+    linear = Linearize(
+        system,
+        context,
+        input_port_index=system.get_input_port().get_index(),
+        output_port_index=system.GetOutputPort("state").get_index(),
+    )
     T = np.diag([1.0, 1.0, L, L])  # (y_Q, ẏ_Q, θ, θ̇) → (y_Q, ẏ_Q, y_e, ẏ_e) near hover
     np.testing.assert_allclose(T @ linear.A() @ np.linalg.inv(T), PAPER_LOES.A, atol=1e-12)
     np.testing.assert_allclose(T @ linear.B(), PAPER_LOES.B, atol=1e-12)
@@ -58,13 +67,19 @@ def integrate_eq7(plan, loes, L):
         u = plan.input_trajectory.value(t)[0, 0]
         y_e, y_e_dot = x[2], x[3]
         # the input enters as −K·ÿ_Q (K = −1: Eq 7), damping as −2ζω_n ẏ_e
-        return [x[1], u, y_e_dot, eq7_y_e_ddot(y_e, y_e_dot, -K * u, L, g) - 2 * zeta * wn * y_e_dot]
+        return [
+            x[1],
+            u,
+            y_e_dot,
+            eq7_y_e_ddot(y_e, y_e_dot, -K * u, L, g) - 2 * zeta * wn * y_e_dot,
+        ]
 
     knots = plan.input_trajectory.get_segment_times()
     x = np.array(plan.spec.x0, float)
     for a, b in zip(knots[:-1], knots[1:]):  # piecewise, so the FOH kinks are met exactly
-        x = scipy.integrate.solve_ivp(f, (a, b), x, method="DOP853", rtol=1e-11,
-                                      atol=1e-12).y[:, -1]
+        x = scipy.integrate.solve_ivp(f, (a, b), x, method="DOP853", rtol=1e-11, atol=1e-12).y[
+            :, -1
+        ]
     return x
 
 
@@ -125,13 +140,18 @@ def test_the_condensed_qp_is_the_program_clarabel_solves():
     the region holds no linearised swing both say so (None; Clarabel: infeasible)."""
     spec = SwingSpec().with_y0(1.0).with_tf(3.0)  # bounds active between knots: cuts
     plan = plan_swing(PAPER_LOES, spec, model="pendulum", verify=False)
-    trans = transcription.transcription(PAPER_LOES, "pendulum", spec.cable_length, plan.knots,
-                                        "clarabel")
+    trans = transcription.transcription(
+        PAPER_LOES, "pendulum", spec.cable_length, plan.knots, "clarabel"
+    )
     assert trans.cuts
     _, X, _, U = plan.knot_points
     lo, hi = trans.box
-    z = np.clip(np.r_[trans.model.from_loes(X).T.ravel(), U]
-                + 0.05 * np.random.default_rng(3).normal(size=5 * trans.knots), lo, hi)
+    z = np.clip(
+        np.r_[trans.model.from_loes(X).T.ravel(), U]
+        + 0.05 * np.random.default_rng(3).normal(size=5 * trans.knots),
+        lo,
+        hi,
+    )
     qp = CondensedQP(trans, z)
     trans.linearise(z)
     solver, options = solver_for("clarabel")
@@ -161,34 +181,45 @@ def test_where_the_condensed_qp_declines_clarabel_solves_the_same_plan(monkeypat
     assert clarabel.converged and clarabel.cuts == condensed.cuts
     assert clarabel.cost == pytest.approx(condensed.cost, rel=1e-9)
     t = np.array(clarabel.input_trajectory.get_segment_times())
-    np.testing.assert_allclose(clarabel.input_trajectory.vector_values(t),
-                               condensed.input_trajectory.vector_values(t), atol=1e-6)
+    np.testing.assert_allclose(
+        clarabel.input_trajectory.vector_values(t),
+        condensed.input_trajectory.vector_values(t),
+        atol=1e-6,
+    )
 
 
 def test_the_hull_bounds_every_sample_of_the_pendulum_trajectory():
     """``_hull_excess`` on Eq 7 (interval arithmetic on the Bézier hull of the θ-form cubic)
     is never below the excess of the trajectory's samples in y_e, ẏ_e, y_P: the intervals it
     leaves unsampled cannot break a bound."""
-    trans = transcription.Transcription(transcription.make_model(PAPER_LOES, "pendulum", 1.0),
-                                        12, "scp")
+    trans = transcription.Transcription(
+        transcription.make_model(PAPER_LOES, "pendulum", 1.0), 12, "scp"
+    )
     trans.set_problem(SwingSpec())
     trans.set_mesh(0.15)
     rng = np.random.default_rng(5)
-    m = 200   # samples at j/200 of each interval
+    m = 200  # samples at j/200 of each interval
     for _ in range(20):
-        X = np.vstack([rng.normal(scale=1.5, size=(2, 12)), rng.uniform(-1.3, 1.3, size=12),
-                       rng.normal(scale=3.0, size=12)])
+        X = np.vstack(
+            [
+                rng.normal(scale=1.5, size=(2, 12)),
+                rng.uniform(-1.3, 1.3, size=12),
+                rng.normal(scale=3.0, size=12),
+            ]
+        )
         U = rng.normal(scale=4.0, size=12)
         values = trans.interpolant(X, U, m)
-        sampled = np.maximum(values - trans.hi[:, None, None],
-                             trans.lo[:, None, None] - values).max(axis=(0, 2))
+        sampled = np.maximum(
+            values - trans.hi[:, None, None], trans.lo[:, None, None] - values
+        ).max(axis=(0, 2))
         bound = trans._hull_excess(X, U)
         assert np.all(bound >= sampled - 1e-12)
         assert np.any(bound < sampled + 0.5)  # a bound, not just large
 
 
-needs_snopt = pytest.mark.skipif("snopt" not in available_solvers(),
-                                 reason="SNOPT is not available in this Drake build")
+needs_snopt = pytest.mark.skipif(
+    "snopt" not in available_solvers(), reason="SNOPT is not available in this Drake build"
+)
 AGAINST_SNOPT = {(0.0, 5.0): "the flown case", (1.0, 3.0): "bounds active between knots"}
 
 
@@ -197,9 +228,11 @@ def scp_and_snopt():
     plans = {}
     for y0, tf in AGAINST_SNOPT:
         spec = SwingSpec().with_y0(y0).with_tf(tf)
-        plans[y0, tf] = (plan_swing(PAPER_LOES, spec, model="pendulum"),
-                         plan_swing(PAPER_LOES, spec, model="pendulum", solver="snopt"),
-                         plan_swing(PAPER_LOES, spec))
+        plans[y0, tf] = (
+            plan_swing(PAPER_LOES, spec, model="pendulum"),
+            plan_swing(PAPER_LOES, spec, model="pendulum", solver="snopt"),
+            plan_swing(PAPER_LOES, spec),
+        )
     return plans
 
 
@@ -214,7 +247,8 @@ def test_sequential_convex_programming_reaches_the_snopt_optimum(scp_and_snopt, 
 @needs_snopt
 @pytest.mark.parametrize("case", list(AGAINST_SNOPT), ids=lambda c: f"y0={c[0]:g},tF={c[1]:g}")
 def test_its_plan_meets_x_F_and_the_bounds_on_eq7_as_the_loes_plan_does_on_the_loes(
-        scp_and_snopt, case):
+    scp_and_snopt, case
+):
     scp, _, loes = scp_and_snopt[case]
     assert np.max(np.abs(scp.terminal_error)) <= np.max(np.abs(loes.terminal_error))
     assert scp.max_bound_violation <= max(loes.max_bound_violation, 1e-6)
@@ -248,14 +282,19 @@ def test_eq7_jacobians_are_drakes_autodiff_ones_and_the_y_e_form_is_the_theta_fo
         x = np.array([rng.normal(), rng.normal(), theta, theta_dot])
         z = InitializeAutoDiff(np.r_[x, u]).ravel()
         x_dot = system.derivatives(z[:4], z[4])
-        np.testing.assert_allclose(system.jacobian(x, u)[0], ExtractGradient(x_dot),
-                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            system.jacobian(x, u)[0], ExtractGradient(x_dot), rtol=1e-12, atol=1e-12
+        )
         y_e, y_e_dot = L * np.sin(theta), L * np.cos(theta) * theta_dot
         w = InitializeAutoDiff(np.array([y_e, y_e_dot, u])).ravel()
         y_e_ddot = load_acceleration_for(*eq7)(*w)
-        np.testing.assert_allclose(load_acceleration_jacobian(y_e, y_e_dot, u, *eq7),
-                                   y_e_ddot.derivatives(), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            load_acceleration_jacobian(y_e, y_e_dot, u, *eq7),
+            y_e_ddot.derivatives(),
+            rtol=1e-12,
+            atol=1e-12,
+        )
         theta_ddot = swing_acceleration(theta, theta_dot, u, *eq7)
         assert y_e_ddot.value() == pytest.approx(
-            L * np.cos(theta) * theta_ddot - L * np.sin(theta) * theta_dot ** 2, rel=1e-12,
-            abs=1e-12)
+            L * np.cos(theta) * theta_ddot - L * np.sin(theta) * theta_dot**2, rel=1e-12, abs=1e-12
+        )

@@ -1,6 +1,5 @@
 """The hybrid plant against physics: energy, momentum, linearisation, slack flight."""
 
-
 import itertools
 import math
 
@@ -17,8 +16,9 @@ G = 9.81
 
 
 def frictionless_world(**load_drag):
-    return World(quadrotor=Quadrotor(linear_drag=0.0),
-                 load=Load(drag_coefficient=load_drag.get("cd", 0.0)))
+    return World(
+        quadrotor=Quadrotor(linear_drag=0.0), load=Load(drag_coefficient=load_drag.get("cd", 0.0))
+    )
 
 
 def plant_with_power(world, thrust, torque_amplitude, wobble=0.1):
@@ -36,11 +36,17 @@ def plant_with_power(world, thrust, torque_amplitude, wobble=0.1):
     return builder.Build(), plant, work
 
 
-def run_recording(diagram, plant, x0, duration, accuracy=1e-8, mode=TAUT, extra=None, max_step=0.01):
+def run_recording(
+    diagram, plant, x0, duration, accuracy=1e-8, mode=TAUT, extra=None, max_step=0.01
+):
     """Simulate, recording (t, plant state, mode, extra system state) after every step."""
     simulator = Simulator(diagram)
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta3", accuracy=accuracy,
-                                         max_step_size=max_step), simulator)
+    ApplySimulatorConfig(
+        SimulatorConfig(
+            integration_scheme="runge_kutta3", accuracy=accuracy, max_step_size=max_step
+        ),
+        simulator,
+    )
     context = simulator.get_mutable_context()
     context.SetAccuracy(accuracy)
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -50,17 +56,33 @@ def run_recording(diagram, plant, x0, duration, accuracy=1e-8, mode=TAUT, extra=
 
     def monitor(root):
         pc = plant.GetMyContextFromRoot(root)
-        w = extra.GetMyContextFromRoot(root).get_continuous_state_vector().GetAtIndex(0) if extra else 0.0
-        rows.append((root.get_time(), pc.get_continuous_state_vector().CopyToVector(),
-                     plant.mode(pc), plant.tension(pc), w))
+        w = (
+            extra.GetMyContextFromRoot(root).get_continuous_state_vector().GetAtIndex(0)
+            if extra
+            else 0.0
+        )
+        rows.append(
+            (
+                root.get_time(),
+                pc.get_continuous_state_vector().CopyToVector(),
+                plant.mode(pc),
+                plant.tension(pc),
+                w,
+            )
+        )
         return None
 
     simulator.set_monitor(monitor)
     simulator.Initialize()
     simulator.AdvanceTo(duration)
     t = np.array([r[0] for r in rows])
-    return (t, np.array([r[1] for r in rows]), np.array([r[2] for r in rows]),
-            np.array([r[3] for r in rows]), np.array([r[4] for r in rows]))
+    return (
+        t,
+        np.array([r[1] for r in rows]),
+        np.array([r[2] for r in rows]),
+        np.array([r[3] for r in rows]),
+        np.array([r[4] for r in rows]),
+    )
 
 
 def swinging_state(world, theta=0.4):
@@ -97,8 +119,13 @@ def test_linearisation_at_hover_matches_the_small_angle_model():
     world = World()
     plant = PlanarQuadrotorLoad(world, taut_only=True)
     context = plant.CreateDefaultContext()
-    M, m, J, L, c = (world.quadrotor.mass, world.load.mass, world.quadrotor.roll_inertia,
-                     world.cable.length, world.quadrotor.linear_drag)
+    M, m, J, L, c = (
+        world.quadrotor.mass,
+        world.load.mass,
+        world.quadrotor.roll_inertia,
+        world.cable.length,
+        world.quadrotor.linear_drag,
+    )
     F0 = (M + m) * G
     plant.get_input_port().FixValue(context, [F0, 0.0])
     linear = Linearize(plant, context, equilibrium_check_tolerance=1e-9)
@@ -132,15 +159,17 @@ def test_a_taut_cable_at_rest_slackens_only_when_the_thrust_leans_past_its_perpe
     M, m = world.quadrotor.mass, world.load.mass
     plant = PlanarQuadrotorLoad(world)
     context = plant.CreateDefaultContext()
-    for theta, lean, thrust in itertools.product((30.0, 44.4, 60.0, 65.0), (0.0, 25.0, 40.0, 50.0),
-                                                 (5.0, 14.0)):
+    for theta, lean, thrust in itertools.product(
+        (30.0, 44.4, 60.0, 65.0), (0.0, 25.0, 40.0, 50.0), (5.0, 14.0)
+    ):
         x = hover_state(world)
         x[3], x[2] = math.radians(theta), -math.radians(lean)
         context.SetContinuousState(x)
         plant.get_input_port().FixValue(context, [thrust, 0.0])
         tension = plant.tension(context)
-        assert tension == pytest.approx(m * M / (m + M) * thrust / M
-                                        * math.cos(math.radians(theta + lean)), abs=1e-9)
+        assert tension == pytest.approx(
+            m * M / (m + M) * thrust / M * math.cos(math.radians(theta + lean)), abs=1e-9
+        )
         assert (tension > 0.0) == (theta + lean < 90.0)
 
 
@@ -169,10 +198,11 @@ def test_slack_load_flies_a_parabola(thrown_load):
     segment = slack[: np.argmax(np.diff(slack) > 1)] if np.any(np.diff(slack) > 1) else slack
     p = np.array([plant.load_position(xi) for xi in x[segment]])
     th, r, yd, zd, thd, rd = (x[first, i] for i in (3, 4, 5, 6, 8, 9))
-    v0 = np.array([yd + rd * np.sin(th) + r * thd * np.cos(th),
-                   zd - rd * np.cos(th) + r * thd * np.sin(th)])
+    v0 = np.array(
+        [yd + rd * np.sin(th) + r * thd * np.cos(th), zd - rd * np.cos(th) + r * thd * np.sin(th)]
+    )
     dt = t[segment] - t[first]
-    expected = p[0] + np.outer(dt, v0) - 0.5 * G * np.outer(dt ** 2, [0.0, 1.0])
+    expected = p[0] + np.outer(dt, v0) - 0.5 * G * np.outer(dt**2, [0.0, 1.0])
     assert dt[-1] > 0.1
     np.testing.assert_allclose(p, expected, atol=1e-6)
 
@@ -183,8 +213,12 @@ def test_cable_jerk_conserves_momentum_and_never_gains_energy(thrown_load):
 
     def momentum(xi):
         th, r, yd, zd, thd, rd = (xi[i] for i in (3, 4, 5, 6, 8, 9))
-        vp = np.array([yd + rd * np.sin(th) + r * thd * np.cos(th),
-                       zd - rd * np.cos(th) + r * thd * np.sin(th)])
+        vp = np.array(
+            [
+                yd + rd * np.sin(th) + r * thd * np.cos(th),
+                zd - rd * np.cos(th) + r * thd * np.sin(th),
+            ]
+        )
         return M * np.array([yd, zd]) + m * vp
 
     # Thrust Mg+mg balances gravity and φ stays 0: total momentum is constant, jerk included.

@@ -61,9 +61,13 @@ def test_step_responds_as_the_gains_imply_through_the_loop_delay():
     t, y = step_response(world)
     y = y / 0.2
     a = world.attitude_loop
-    delay = (0.5 / world.command_link.rate_hz + world.command_link.delay_s
-             + 2 * a.damping_ratio / a.natural_frequency + a.motor_time_constant
-             + world.motion_capture.latency_s)
+    delay = (
+        0.5 / world.command_link.rate_hz
+        + world.command_link.delay_s
+        + 2 * a.damping_ratio / a.natural_frequency
+        + a.motor_time_constant
+        + world.motion_capture.latency_s
+    )
     model = delayed_second_order(world.gains.kp_y, world.gains.kd_y, delay, t)
     assert t[np.argmax(y)] == pytest.approx(t[np.argmax(model)], rel=0.15)
     assert y.max() - 1.0 == pytest.approx(model.max() - 1.0, abs=0.03)

@@ -47,16 +47,16 @@ def test_the_readme_pipeline_identifies_the_pendulum_and_passes_the_window(capsy
     values = printed_values(printed)
     truth = load_scenario("hummingbird").truth
     K, wn, zeta = float(values["K"]), float(values["wn"]), float(values["zeta"])
-    assert abs(K + 1) < 0.05                                         # K ≈ −1 (the sign convention)
+    assert abs(K + 1) < 0.05  # K ≈ −1 (the sign convention)
     assert abs(wn / math.sqrt(truth.gravity / truth.cable.length) - 1) < 0.03  # ω_n ≈ √(g/L)
-    assert 0 < zeta < 0.05                                           # a lightly damped pendulum
+    assert 0 < zeta < 0.05  # a lightly damped pendulum
     assert values["passed"] == "True"
-    assert float(values["least_clearance_m"]) >= 0.02                # every body 2 cm clear
+    assert float(values["least_clearance_m"]) >= 0.02  # every body 2 cm clear
 
 
 def test_the_scripted_identification_flight_logs_25_s_and_swings_near_20_degrees(capsys):
     printed, promised = run(SCRIPTING_EXAMPLES[0], "docs/scripting.md example", capsys)
     assert printed == promised and promised
     samples, peak = re.fullmatch(r"(\d+) samples, peak swing ([\d.]+) rad", printed[0]).groups()
-    assert int(samples) == 25 * 100 + 1                               # 0 … 25 s at 100 Hz
+    assert int(samples) == 25 * 100 + 1  # 0 … 25 s at 100 Hz
     assert 15 < math.degrees(float(peak)) < 25

@@ -44,10 +44,13 @@ def simulate(replanner, xi, k, commands):
     pendulum = Pendulum(L, LOES.wn, LOES.zeta, LOES.K)
     z = np.r_[from_loes_state(xi[:4], L), xi[4]]
     for i, c in zip(range(k, replanner.num_ticks), commands):
+
         def f(t, z, c=c):
             return np.r_[pendulum.derivatives(z[:4], z[4]), (c - z[4]) / LAG]
-        z = scipy.integrate.solve_ivp(f, replanner.grid[i:i + 2], z, method="DOP853",
-                                      rtol=1e-11, atol=1e-12).y[:, -1]
+
+        z = scipy.integrate.solve_ivp(
+            f, replanner.grid[i : i + 2], z, method="DOP853", rtol=1e-11, atol=1e-12
+        ).y[:, -1]
     return np.r_[to_loes_state(z[:4], L), z[4]]
 
 
@@ -67,8 +70,7 @@ def test_in_place_resolve_equals_a_fresh_build(pendulum_plan, replanner):
 
 
 @pytest.mark.parametrize("model", ["pendulum", "loes"])
-def test_the_nominal_is_a_fixed_point_and_near_the_plan(pendulum_plan, loes_plan, replanner,
-                                                        model):
+def test_the_nominal_is_a_fixed_point_and_near_the_plan(pendulum_plan, loes_plan, replanner, model):
     # Nominal = the re-solve's own optimum from the plan's start (SCP from the plan), so the
     # re-solve from the nominal state returns the nominal commands: at tick 0 to the SCP's
     # convergence (1e-7 m/s²), at a later tick to Clarabel's accuracy (its gap tolerance 1e-8
@@ -91,8 +93,9 @@ def test_the_nominal_is_a_fixed_point_and_near_the_plan(pendulum_plan, loes_plan
     early = r.grid[:-1] < r.tf - 1.0
     assert np.max(np.abs(r.nominal_commands - r.plan_commands)[early]) < 0.35
     if model == "loes":
-        short = SwingReplanner(loes_plan, LOES, L, 0.01, x_min=SPEC.x_min, x_max=SPEC.x_max,
-                               u_max=8.0, model="loes")
+        short = SwingReplanner(
+            loes_plan, LOES, L, 0.01, x_min=SPEC.x_min, x_max=SPEC.x_max, u_max=8.0, model="loes"
+        )
         dx_short = np.max(np.abs(short.nominal_states - short.plan_states), axis=0)
         assert dx_short[0] < 0.3 * dx[0] and dx_short[2] < 0.3 * dx[2]
     # a true trajectory of the model that ends at x_F
@@ -108,8 +111,9 @@ def test_resolved_commands_land_at_xf_from_a_perturbed_state(replanner):
         result = replanner.solve(k, xi)
         assert result.success
         miss = np.max(np.abs(simulate(replanner, xi, k, result.commands)[:4] - replanner.xf))
-        unchanged = np.max(np.abs(simulate(replanner, xi, k, replanner.nominal_commands[k:])[:4]
-                                  - replanner.xf))
+        unchanged = np.max(
+            np.abs(simulate(replanner, xi, k, replanner.nominal_commands[k:])[:4] - replanner.xf)
+        )
         misses.append(miss)
         # measured 1.2e-3 (in ẏ_e) against 5.9e-2 with the nominal commands
         assert miss < 3e-3 and miss < unchanged / 20
@@ -119,8 +123,11 @@ def test_resolved_commands_land_at_xf_from_a_perturbed_state(replanner):
     xi = replanner.nominal_state(k) + np.array([0, 0, 0.05, 0, 0])
     result = replanner.solve(k, xi)
     schedule = np.r_[np.zeros(k), result.commands]
-    np.testing.assert_allclose(replanner.predict(xi, replanner.grid[k], replanner.tf, schedule),
-                               simulate(replanner, xi, k, result.commands), atol=1e-6)
+    np.testing.assert_allclose(
+        replanner.predict(xi, replanner.grid[k], replanner.tf, schedule),
+        simulate(replanner, xi, k, result.commands),
+        atol=1e-6,
+    )
 
 
 def test_load_row_is_the_pendulum_of_eq7(replanner, loes_plan):
@@ -139,17 +146,20 @@ def test_load_row_is_the_pendulum_of_eq7(replanner, loes_plan):
         return pendulum.derivatives(np.r_[0.0, 0.0, z], a(t))[2:]
 
     t = np.linspace(0, 4, 81)
-    ye = scipy.integrate.solve_ivp(f_ye, (0, 4), [0.0, 0.0], t_eval=t, method="DOP853",
-                                   rtol=1e-11, atol=1e-12).y
-    th = scipy.integrate.solve_ivp(f_theta, (0, 4), [0.0, 0.0], t_eval=t, method="DOP853",
-                                   rtol=1e-11, atol=1e-12).y
+    ye = scipy.integrate.solve_ivp(
+        f_ye, (0, 4), [0.0, 0.0], t_eval=t, method="DOP853", rtol=1e-11, atol=1e-12
+    ).y
+    th = scipy.integrate.solve_ivp(
+        f_theta, (0, 4), [0.0, 0.0], t_eval=t, method="DOP853", rtol=1e-11, atol=1e-12
+    ).y
     assert np.max(np.abs(ye[0])) > 0.7 * L
     np.testing.assert_allclose(ye, [L * np.sin(th[0]), L * np.cos(th[0]) * th[1]], atol=1e-7)
     # the "loes" row is Eq 9, and the lag row is (c − a)/τ_a
     linear = make(loes_plan, model="loes")
     xi = np.array([0.3, -1.0, 0.6, 0.8, 2.0])
-    np.testing.assert_allclose(linear.derivatives(xi, 3.0)[:4],
-                               LOES.A @ xi[:4] + LOES.B[:, 0] * xi[4], atol=1e-12)
+    np.testing.assert_allclose(
+        linear.derivatives(xi, 3.0)[:4], LOES.A @ xi[:4] + LOES.B[:, 0] * xi[4], atol=1e-12
+    )
     assert linear.derivatives(xi, 3.0)[4] == pytest.approx((3.0 - 2.0) / LAG)
 
 
@@ -217,14 +227,17 @@ def test_a_prediction_that_carries_the_load_past_the_cable_is_no_state_to_solve_
 
 
 def test_the_closed_form_re_solve_is_the_convex_solvers_where_no_bound_is_active(
-        pendulum_plan, monkeypatch):
+    pendulum_plan, monkeypatch
+):
     """Without an active bound the re-solve is the equality-constrained QP, solved in closed
     form on the terminal rows' 4×4 system: the same commands as Clarabel's to 1e-9, and the
     solver is used again as soon as a bound breaks."""
     free = make(pendulum_plan, x_min=None, x_max=None, u_max=np.inf)
     rng = np.random.default_rng(3)
-    cases = [(k, free.nominal_state(k) + rng.normal(0, 1, 5) * [2e-3, 5e-3, 2e-3, 5e-3, 5e-2])
-             for k in range(0, free.num_ticks - 100, 17)]   # (re-solved until 2 s before t_F,
+    cases = [
+        (k, free.nominal_state(k) + rng.normal(0, 1, 5) * [2e-3, 5e-3, 2e-3, 5e-3, 5e-2])
+        for k in range(0, free.num_ticks - 100, 17)
+    ]  # (re-solved until 2 s before t_F,
     # as the replan tracker does: nearer t_F the commands are O(100) m/s² and Clarabel's own
     # tolerance shows, relative 4e-9)
     closed = [free.solve(k, xi) for k, xi in cases]
@@ -234,6 +247,6 @@ def test_the_closed_form_re_solve_is_the_convex_solvers_where_no_bound_is_active
         assert a.success and b.success and "closed form" in a.status and "closed" not in b.status
         np.testing.assert_allclose(a.commands, b.commands, rtol=0, atol=1e-9)
         np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
-    bounded = make(pendulum_plan)   # the spec's bounds bind on this plan: Clarabel's rounds
+    bounded = make(pendulum_plan)  # the spec's bounds bind on this plan: Clarabel's rounds
     result = bounded.solve(0, bounded.nominal_state(0))
     assert result.success and "closed" not in result.status and result.cuts > 0

@@ -12,15 +12,30 @@ import pytest
 from quadload_drake.common.errors import InputError
 from quadload_drake.mission import run_mission
 from quadload_drake.report.mission_report import (
-    FIGURE_CAPTIONS, report_json, report_markdown, reported_tracker, write_mission_outputs,
+    FIGURE_CAPTIONS,
+    report_json,
+    report_markdown,
+    reported_tracker,
+    write_mission_outputs,
 )
 from quadload_drake.world import World
 
 pytestmark = pytest.mark.slow  # a sweep or a whole mission
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-OUTPUTS = ("report.json", "report.md", "fig3.png", "fig7.png", "fig8.png", "pass.png", "idflight.csv",
-           "window_flight.csv", "plan.csv", "replay.html", "diagrams/identification_flight.dot")
+OUTPUTS = (
+    "report.json",
+    "report.md",
+    "fig3.png",
+    "fig7.png",
+    "fig8.png",
+    "pass.png",
+    "idflight.csv",
+    "window_flight.csv",
+    "plan.csv",
+    "replay.html",
+    "diagrams/identification_flight.dot",
+)
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +52,9 @@ def out(result, tmp_path_factory):
 def _with_outcome(result, **changes):
     """``result`` with the reported tracker's outcome changed."""
     tracker = reported_tracker(result)
-    outcomes = dict(result.outcomes,
-                    **{tracker: dataclasses.replace(result.outcomes[tracker], **changes)})
+    outcomes = dict(
+        result.outcomes, **{tracker: dataclasses.replace(result.outcomes[tracker], **changes)}
+    )
     return dataclasses.replace(result, outcomes=outcomes)
 
 
@@ -53,8 +69,20 @@ def test_report_json_is_strict_json(result):
 
 def test_report_json_has_the_keys_a_reader_looks_up(result):
     report = report_json(result)
-    assert {"tracker", "passed", "refused", "cause", "min_clearance_m", "contacts", "identified",
-            "plan", "solve_times_s", "trackers", "timings", "world"} <= set(report)
+    assert {
+        "tracker",
+        "passed",
+        "refused",
+        "cause",
+        "min_clearance_m",
+        "contacts",
+        "identified",
+        "plan",
+        "solve_times_s",
+        "trackers",
+        "timings",
+        "world",
+    } <= set(report)
     assert set(report["min_clearance_m"]) == {"quad", "cable", "load"}
     assert {"K", "wn", "zeta", "fit_percent", "warnings"} <= set(report["identified"])
 
@@ -69,7 +97,10 @@ def test_report_json_reports_the_flights_own_verdict_and_clearances(result):
 
 def test_report_json_reports_the_identified_loes_and_the_plan(result):
     report, plan = report_json(result), result.mission_plan.plan
-    assert (report["identified"]["K"], report["identified"]["wn"]) == (result.estimate.K, result.estimate.wn)
+    assert (report["identified"]["K"], report["identified"]["wn"]) == (
+        result.estimate.K,
+        result.estimate.wn,
+    )
     assert (report["plan"]["cost"], report["plan"]["tf"]) == (plan.cost, plan.tf)
     assert report["solve_times_s"]["plan_solve"] == plan.solve_time_s > 0
 
@@ -82,8 +113,9 @@ def test_the_default_mission_plans_without_snopt_or_ipopt_and_says_so(result):
 
 def test_nan_and_inf_become_null(result):
     mission_plan = dataclasses.replace(result.mission_plan, predicted_clearance_m=math.nan)
-    report = report_json(dataclasses.replace(_with_outcome(result, y_e_at_tf=math.inf),
-                                             mission_plan=mission_plan))
+    report = report_json(
+        dataclasses.replace(_with_outcome(result, y_e_at_tf=math.inf), mission_plan=mission_plan)
+    )
     assert report["plan"]["predicted_clearance_m"] is None
     assert report["trackers"]["tvlqr"]["y_e_at_tf"] is None
 

@@ -8,17 +8,34 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from sweep_doubles import InlineExecutor
 
 from quadload_drake import cli
 from quadload_drake.sweep import runner as sweep_module
-from quadload_drake.sweep.runner import (MEASUREMENT_ERRORS, PERTURBATIONS, missing_seeds, perturbed_scenario, run_trial,
-                                  summarise, sweep, trial_seeds, wilson_interval)
+from quadload_drake.sweep.runner import (
+    MEASUREMENT_ERRORS,
+    PERTURBATIONS,
+    missing_seeds,
+    perturbed_scenario,
+    run_trial,
+    summarise,
+    sweep,
+    trial_seeds,
+    wilson_interval,
+)
 from quadload_drake.world import World
-from sweep_doubles import InlineExecutor
 
 BASE = World()
-UNPERTURBED = ("quadrotor", "attitude_loop", "hover", "chirp", "gains", "window", "mission",
-               "simulation")
+UNPERTURBED = (
+    "quadrotor",
+    "attitude_loop",
+    "hover",
+    "chirp",
+    "gains",
+    "window",
+    "mission",
+    "simulation",
+)
 
 
 @settings(max_examples=10)
@@ -36,7 +53,11 @@ def test_perturbed_scenario_stays_within_the_stated_ranges(seed):
     world = scenario.truth
     assert 0.95 * BASE.cable.length <= world.cable.length <= 1.05 * BASE.cable.length
     assert 0.7 * BASE.load.mass <= world.load.mass <= 1.3 * BASE.load.mass
-    assert 0.5 * BASE.load.drag_coefficient <= world.load.drag_coefficient <= 1.5 * BASE.load.drag_coefficient
+    assert (
+        0.5 * BASE.load.drag_coefficient
+        <= world.load.drag_coefficient
+        <= 1.5 * BASE.load.drag_coefficient
+    )
     assert 0.0005 <= world.motion_capture.noise_std <= 0.002
     assert 0.0 <= world.motion_capture.latency_s <= 0.020
     assert 0.0 <= world.command_link.delay_s <= 0.040
@@ -44,8 +65,9 @@ def test_perturbed_scenario_stays_within_the_stated_ranges(seed):
     assert 0.5 <= world.gust.duration <= 2.0
     m = BASE.mission
     assert m.start <= world.gust.start <= m.start + m.tf + 1.0
-    assert set(draws) == (set(PERTURBATIONS) | {"gust.start"}
-                          | {f"lab.{path}" for path in MEASUREMENT_ERRORS})
+    assert set(draws) == (
+        set(PERTURBATIONS) | {"gust.start"} | {f"lab.{path}" for path in MEASUREMENT_ERRORS}
+    )
     assert draws["cable.length"] == world.cable.length and draws["gust.start"] == world.gust.start
     for name in UNPERTURBED:
         assert getattr(world, name) == getattr(BASE, name), name
@@ -78,27 +100,55 @@ def test_trial_seeds_extend_and_differ():
 def flown(passed, clearance, cause=None, aborted=False):
     """A record's flight; an aborted one (that touched nothing) has no clearance, as the real."""
     least = None if aborted else clearance
-    return {"passed": passed, "cause": cause, "aborted": aborted, "y_e_at_tf": 0.6,
-            "min_clearance_m": None if aborted else {"quad": clearance, "cable": 0.5, "load": 0.5},
-            "least_clearance_m": least}
+    return {
+        "passed": passed,
+        "cause": cause,
+        "aborted": aborted,
+        "y_e_at_tf": 0.6,
+        "min_clearance_m": None if aborted else {"quad": clearance, "cable": 0.5, "load": 0.5},
+        "least_clearance_m": least,
+    }
 
 
 def delays(link, latency):
     return {"command_link.delay_s": link, "motion_capture.latency_s": latency}
 
 
-REFUSED = {"passed": False, "refused": True, "aborted": False, "contacts": 0, "y_e_at_tf": None,
-           "cause": "refused: predicted least clearance 1.2 cm (load) is under the 2 cm pass margin",
-           "min_clearance_m": None, "least_clearance_m": None}
+REFUSED = {
+    "passed": False,
+    "refused": True,
+    "aborted": False,
+    "contacts": 0,
+    "y_e_at_tf": None,
+    "cause": "refused: predicted least clearance 1.2 cm (load) is under the 2 cm pass margin",
+    "min_clearance_m": None,
+    "least_clearance_m": None,
+}
 RECORDS = [
-    {"seed": 1, "draws": delays(0.01, 0.0), "trackers": {"paper": flown(True, 0.05),
-                                                         "tvlqr": flown(True, 0.03)}},
-    {"seed": 2, "draws": delays(0.02, 0.01), "trackers": {
-        "paper": {**flown(False, -0.01, "quad hit the upper edge at t = 8.21 s"), "contacts": 1},
-        "tvlqr": flown(True, 0.04)}},
-    {"seed": 3, "draws": delays(0.03, 0.01), "trackers": {
-        "paper": flown(False, 0.01, "load cleared by only 1.0 cm"),
-        "tvlqr": flown(False, 0.4, "aborted before the wall", aborted=True)}},
+    {
+        "seed": 1,
+        "draws": delays(0.01, 0.0),
+        "trackers": {"paper": flown(True, 0.05), "tvlqr": flown(True, 0.03)},
+    },
+    {
+        "seed": 2,
+        "draws": delays(0.02, 0.01),
+        "trackers": {
+            "paper": {
+                **flown(False, -0.01, "quad hit the upper edge at t = 8.21 s"),
+                "contacts": 1,
+            },
+            "tvlqr": flown(True, 0.04),
+        },
+    },
+    {
+        "seed": 3,
+        "draws": delays(0.03, 0.01),
+        "trackers": {
+            "paper": flown(False, 0.01, "load cleared by only 1.0 cm"),
+            "tvlqr": flown(False, 0.4, "aborted before the wall", aborted=True),
+        },
+    },
     {"seed": 4, "draws": delays(0.04, 0.02), "error": "RuntimeError: the QP is infeasible"},
     {"seed": 5, "draws": delays(0.0, 0.0), "trackers": {"paper": REFUSED, "tvlqr": REFUSED}},
 ]
@@ -109,10 +159,17 @@ def test_summary_counts_passes_over_all_trials_and_names_the_causes():
     assert (s["paper"]["passed"], s["paper"]["trials"], s["paper"]["pass_rate"]) == (1, 5, 0.2)
     assert (s["tvlqr"]["passed"], s["tvlqr"]["pass_rate"]) == (2, 0.4)
     refused = "refused: predicted least clearance … (load) is under the … pass margin"
-    assert s["paper"]["causes"] == {"quad hit the upper edge": 1, "load cleared by < 2 cm": 1,
-                                    "mission error: RuntimeError": 1, refused: 1}
-    assert s["tvlqr"]["causes"] == {"aborted before the wall": 1, "mission error: RuntimeError": 1,
-                                    refused: 1}
+    assert s["paper"]["causes"] == {
+        "quad hit the upper edge": 1,
+        "load cleared by < 2 cm": 1,
+        "mission error: RuntimeError": 1,
+        refused: 1,
+    }
+    assert s["tvlqr"]["causes"] == {
+        "aborted before the wall": 1,
+        "mission error: RuntimeError": 1,
+        refused: 1,
+    }
     assert (s["paper"]["refused"], s["paper"]["aborted"], s["paper"]["touched_wall"]) == (1, 0, 1)
     assert (s["tvlqr"]["refused"], s["tvlqr"]["aborted"], s["tvlqr"]["touched_wall"]) == (1, 1, 0)
 
@@ -126,8 +183,17 @@ def test_summary_bins_the_pass_rate_by_the_total_delay():
 def test_summary_clearance_distribution_is_over_the_crossings():
     s = summarise(RECORDS, ("paper", "tvlqr"))
     paper, tvlqr = s["paper"]["least_clearance_m"], s["tvlqr"]["least_clearance_m"]
-    assert (paper["crossings"], paper["min"], paper["median"], paper["max"]) == (3, -0.01, 0.01, 0.05)
-    assert (tvlqr["crossings"], tvlqr["min"], tvlqr["max"]) == (2, 0.03, 0.04)  # the abort is left out
+    assert (paper["crossings"], paper["min"], paper["median"], paper["max"]) == (
+        3,
+        -0.01,
+        0.01,
+        0.05,
+    )
+    assert (tvlqr["crossings"], tvlqr["min"], tvlqr["max"]) == (
+        2,
+        0.03,
+        0.04,
+    )  # the abort is left out
 
 
 def test_wilson_interval_brackets_the_rate():
@@ -148,12 +214,22 @@ def test_sweep_runs_the_derived_seeds_on_the_given_executor(monkeypatch):
         calls.append(seed)
         passed = seed % 2 == 0
         verdict = flown(passed, 0.05, None if passed else "did not come to hover beyond the wall")
-        return {"seed": seed, "draws": delays(0.02, 0.01), "trackers": {t: verdict for t in trackers}}
+        return {
+            "seed": seed,
+            "draws": delays(0.02, 0.01),
+            "trackers": {t: verdict for t in trackers},
+        }
 
     monkeypatch.setattr(sweep_module, "run_trial", fake_trial)
     progress = []
-    result = sweep(BASE, 6, seed=3, executor=InlineExecutor(), trackers=("paper",),
-                   progress=lambda i, r: progress.append(i))
+    result = sweep(
+        BASE,
+        6,
+        seed=3,
+        executor=InlineExecutor(),
+        trackers=("paper",),
+        progress=lambda i, r: progress.append(i),
+    )
     assert calls == trial_seeds(3, 6) and progress == [1, 2, 3, 4, 5, 6]
     assert [r["seed"] for r in result["records"]] == calls  # in trial order
     assert result["trackers"] == summarise(result["records"], ("paper",))
@@ -164,8 +240,14 @@ def test_sweep_runs_the_derived_seeds_on_the_given_executor(monkeypatch):
 def test_a_resumed_sweep_runs_only_the_missing_trials(monkeypatch):
     """Records already run are kept, not rerun; a seed drawn twice needs two records."""
     calls = []
-    monkeypatch.setattr(sweep_module, "run_trial", lambda world, seed, **kw: calls.append(seed) or {
-        "seed": seed, "draws": delays(0.0, 0.0), "trackers": {"paper": flown(True, 0.05)}})
+    monkeypatch.setattr(
+        sweep_module,
+        "run_trial",
+        lambda world, seed, **kw: (
+            calls.append(seed)
+            or {"seed": seed, "draws": delays(0.0, 0.0), "trackers": {"paper": flown(True, 0.05)}}
+        ),
+    )
     seeds = trial_seeds(3, 5)
     done = [{"seed": seeds[3], "draws": delays(0.0, 0.0), "trackers": {"paper": flown(True, 0.05)}}]
     result = sweep(BASE, 5, seed=3, executor=InlineExecutor(), trackers=("paper",), done=done)
@@ -196,8 +278,11 @@ def test_a_trial_is_a_pure_function_of_world_and_seed(two_trials):
 @pytest.mark.slow
 def test_a_trial_names_the_solver_of_its_plan_and_it_is_convex(two_trials):
     planner = two_trials[0]["planner"]
-    assert (planner["model"], planner["solver"], planner["method"]) == ("pendulum",
-                                                                        "closed form", "SCP")
+    assert (planner["model"], planner["solver"], planner["method"]) == (
+        "pendulum",
+        "closed form",
+        "SCP",
+    )
 
 
 def bad_world(tmp_path):

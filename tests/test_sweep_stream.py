@@ -13,34 +13,43 @@ import time
 from pathlib import Path
 
 import pytest
+import sweep_doubles
+from sweep_doubles import InlineExecutor, cheap_trial
 
 from quadload_drake import cli
 from quadload_drake.common import progress
-from quadload_drake.sweep import executors, runner as sweep_module
 from quadload_drake.common.outputs import json_text
+from quadload_drake.sweep import executors
+from quadload_drake.sweep import runner as sweep_module
 from quadload_drake.sweep.folder import PARTS, RECORDS
 from quadload_drake.sweep.report import FIGURES
 from quadload_drake.world import World
-import sweep_doubles
-from sweep_doubles import InlineExecutor, cheap_trial
 
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
 # The verb in a child process with the cheap trial, on the real process pool.
 # The sweep verb in a child process with the cheap trial. Ctrl-C reaches it as at a terminal: a
 # test run started in the background has SIGINT ignored, and its children would inherit that.
-CHILD = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-         "sys.path.insert(0, sys.argv.pop(1)); import sweep_doubles, quadload_drake.sweep.runner as s; "
-         "s.run_trial = sweep_doubles.cheap_trial; from quadload_drake import cli; sys.exit(cli.main(sys.argv[1:]))")
+CHILD = (
+    "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "sys.path.insert(0, sys.argv.pop(1)); import sweep_doubles, quadload_drake.sweep.runner as s; "
+    "s.run_trial = sweep_doubles.cheap_trial; from quadload_drake import cli; "
+    "sys.exit(cli.main(sys.argv[1:]))"
+)
 
 
 @pytest.fixture
 def inline(monkeypatch):
     """The verb in this process: the cheap trial, run inline instead of on a pool."""
     import contextlib
+
     monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.0)
     monkeypatch.setattr(sweep_module, "run_trial", cheap_trial)
-    monkeypatch.setattr(executors, "trial_executor", lambda jobs, dask=None: contextlib.nullcontext(InlineExecutor()))
+    monkeypatch.setattr(
+        executors,
+        "trial_executor",
+        lambda jobs, dask=None: contextlib.nullcontext(InlineExecutor()),
+    )
 
 
 def records_of(folder):
@@ -56,9 +65,15 @@ def sweep_args(*extra, trials=6):
 def child(argv, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     env.pop("COLUMNS", None)
-    return subprocess.Popen([sys.executable, "-c", CHILD, str(TESTS), *argv], cwd=tmp_path, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # (its own process group: its workers go with it)
+    return subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(TESTS), *argv],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )  # (its own process group: its workers go with it)
 
 
 def wait_for_lines(path, n, process, timeout=120):
@@ -75,7 +90,9 @@ def wait_for_lines(path, n, process, timeout=120):
 def test_each_record_is_one_line_fsynced_as_it_lands(inline, tmp_path, monkeypatch):
     """At every fsync the file ends on a line boundary, one line longer than at the one before."""
     sizes, real_fsync = [], os.fsync
-    monkeypatch.setattr(os, "fsync", lambda fd: sizes.append(os.fstat(fd).st_size) or real_fsync(fd))
+    monkeypatch.setattr(
+        os, "fsync", lambda fd: sizes.append(os.fstat(fd).st_size) or real_fsync(fd)
+    )
     out = tmp_path / "A"
     assert cli.main(sweep_args("--out", str(out))) == 0
     data = (out / RECORDS).read_bytes()
@@ -88,12 +105,23 @@ def test_the_folder_holds_parameters_records_summary_report_and_figures(inline, 
     out = tmp_path / "A"
     assert cli.main(sweep_args("--out", str(out), "--json", str(tmp_path / "s.json"))) == 0
     names = {p.name for p in out.iterdir()}
-    assert names == {"sweep.json", "world.yaml", RECORDS, PARTS, "summary.json", "sweep.md",
-                     *FIGURES}
+    assert names == {
+        "sweep.json",
+        "world.yaml",
+        RECORDS,
+        PARTS,
+        "summary.json",
+        "sweep.md",
+        *FIGURES,
+    }
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["trackers"] == json.loads(json_text(sweep_module.summarise(records_of(out), ("paper", "replan"))))
+    assert summary["trackers"] == json.loads(
+        json_text(sweep_module.summarise(records_of(out), ("paper", "replan")))
+    )
     every = json.loads((tmp_path / "s.json").read_text())  # --json: the summary and the records
-    assert every["records"] == sorted(every["records"], key=lambda r: sweep_module.trial_seeds(4, 6).index(r["seed"]))
+    assert every["records"] == sorted(
+        every["records"], key=lambda r: sweep_module.trial_seeds(4, 6).index(r["seed"])
+    )
     assert sorted(every["records"], key=lambda r: r["seed"]) == records_of(out)
     report = (out / "sweep.md").read_text()
     assert all(f"]({name})" in report for name in FIGURES)
@@ -103,10 +131,12 @@ def test_the_folder_holds_parameters_records_summary_report_and_figures(inline, 
 def test_the_draw_figure_names_the_draw_the_clearance_follows(monkeypatch):
     """The cheap trial's clearance falls with the link delay alone: rho = -1 for 'link'."""
     from quadload_drake.sweep.report import clearance_vs_draw_figure
+
     monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.0)
     records = [cheap_trial(World(), s, ("paper",), None) for s in sweep_module.trial_seeds(0, 8)]
-    (ax,) = clearance_vs_draw_figure({"records": records, "trackers": {"paper": {}},
-                                      "pass_clearance_m": 0.02}).axes
+    (ax,) = clearance_vs_draw_figure(
+        {"records": records, "trackers": {"paper": {}}, "pass_clearance_m": 0.02}
+    ).axes
     assert "link" in ax.get_title() and "-1.00" in ax.get_title()
 
 
@@ -114,10 +144,26 @@ def test_the_delay_figure_draws_bins_that_all_passed():
     """Six of six in a bin: its point at 100 %, its interval from Wilson's n / (n + z²) for n of
     n (61.0 %) to 100 % exactly, never an error bar below zero length."""
     from scipy.stats import norm
+
     from quadload_drake.sweep.report import pass_rate_by_delay_figure
-    records = [{"seed": s, "draws": {"command_link.delay_s": 0.01}, "trackers": {"paper": {
-        "passed": True, "refused": False, "aborted": False, "contacts": 0, "cause": None,
-        "least_clearance_m": 0.05}}} for s in range(6)]
+
+    records = [
+        {
+            "seed": s,
+            "draws": {"command_link.delay_s": 0.01},
+            "trackers": {
+                "paper": {
+                    "passed": True,
+                    "refused": False,
+                    "aborted": False,
+                    "contacts": 0,
+                    "cause": None,
+                    "least_clearance_m": 0.05,
+                }
+            },
+        }
+        for s in range(6)
+    ]
     summary = sweep_module.summarise(records, ("paper",))
     (ax,) = pass_rate_by_delay_figure({"trials": 6, "trackers": summary}).axes
     (bars,) = ax.containers
@@ -146,8 +192,10 @@ def test_a_killed_sweep_resumed_has_the_records_of_one_that_ran_through(inline, 
         f.write(b'{"seed": 12, "dra')  # the line being written when it was killed
     assert cli.main(["sweep", "--resume", str(killed)]) == 0
     assert records_of(killed) == records_of(through)
-    assert json.loads((killed / "summary.json").read_text())["trackers"] == \
-        json.loads((through / "summary.json").read_text())["trackers"]
+    assert (
+        json.loads((killed / "summary.json").read_text())["trackers"]
+        == json.loads((through / "summary.json").read_text())["trackers"]
+    )
 
 
 @pytest.mark.slow
@@ -193,26 +241,36 @@ def test_out_on_a_folder_with_something_in_it_is_refused_not_overwritten(tmp_pat
     (folder / "records.jsonl").write_text("mine\n")
     assert cli.main(sweep_args("--out", str(folder))) == 2
     assert "not empty" in one_line_error(capsys)
-    assert [p.name for p in folder.iterdir()] == ["records.jsonl"] and (folder / RECORDS).read_text() == "mine\n"
+    assert [p.name for p in folder.iterdir()] == ["records.jsonl"] and (
+        folder / RECORDS
+    ).read_text() == "mine\n"
 
 
 @pytest.mark.slow
 def test_resume_on_records_of_another_sweep_is_bad_input(inline, tmp_path, capsys):
     out = tmp_path / "A"
     assert cli.main(sweep_args("--out", str(out), trials=2)) == 0
-    (out / "sweep.json").write_text((out / "sweep.json").read_text().replace('"seed": 4', '"seed": 5'))
+    (out / "sweep.json").write_text(
+        (out / "sweep.json").read_text().replace('"seed": 4', '"seed": 5')
+    )
     capsys.readouterr()
     before = (out / RECORDS).read_bytes()
     assert cli.main(["sweep", "--resume", str(out)]) == 2
-    assert "not trials of this sweep" in one_line_error(capsys) and (out / RECORDS).read_bytes() == before
+    assert (
+        "not trials of this sweep" in one_line_error(capsys)
+        and (out / RECORDS).read_bytes() == before
+    )
 
 
-@pytest.mark.parametrize("argv, why", [
-    (["--trials", "3"], "--out DIR, --json FILE"),
-    (["--out", "X"], "--trials N is required"),
-    (["--resume", "X", "--trials", "3"], "--trials cannot be given"),
-    (["--resume", "X", "--out", "Y"], "not allowed with"),
-])
+@pytest.mark.parametrize(
+    "argv, why",
+    [
+        (["--trials", "3"], "--out DIR, --json FILE"),
+        (["--out", "X"], "--trials N is required"),
+        (["--resume", "X", "--trials", "3"], "--trials cannot be given"),
+        (["--resume", "X", "--out", "Y"], "not allowed with"),
+    ],
+)
 def test_a_sweep_needs_its_records_place_and_its_parameters_once(tmp_path, capsys, argv, why):
     try:
         code = cli.main(["sweep", *[str(tmp_path / a) if a in ("X", "Y") else a for a in argv]])
@@ -243,8 +301,11 @@ def test_the_bar_shows_count_pass_rate_and_eta_on_a_terminal_only(monkeypatch):
         bar.update(record)
         bar.close()
         text = stream.getvalue()
-        assert (("2/4" in text and "paper 100%" in text and "replan 0%" in text and "<" in text)
-                if shown else text == ""), text
+        assert (
+            ("2/4" in text and "paper 100%" in text and "replan 0%" in text and "<" in text)
+            if shown
+            else text == ""
+        ), text
 
 
 def test_stage_lines_go_to_a_terminal_only(monkeypatch):

@@ -38,14 +38,17 @@ def test_an_empty_cell_is_nan_only_where_allowed(tmp_path):
         read_table(path, WANTED)
 
 
-@pytest.mark.parametrize("text, problem", [
-    ("t,y\n0,1,2\n", "line 2 has 3 fields, the header has 2"),
-    ("t,y\n0,x\n", "line 2, column 'y': 'x' is not a number"),
-    ("t,y\n0,inf\n", "line 2, column 'y': inf is not finite"),
-    ("t,t,y\n0,0,1\n", "column 't' appears twice"),
-    ("t\n0\n", "column 'y' is missing"),
-    ("t,y\n", "has a header but no data rows"),
-])
+@pytest.mark.parametrize(
+    "text, problem",
+    [
+        ("t,y\n0,1,2\n", "line 2 has 3 fields, the header has 2"),
+        ("t,y\n0,x\n", "line 2, column 'y': 'x' is not a number"),
+        ("t,y\n0,inf\n", "line 2, column 'y': inf is not finite"),
+        ("t,t,y\n0,0,1\n", "column 't' appears twice"),
+        ("t\n0\n", "column 'y' is missing"),
+        ("t,y\n", "has a header but no data rows"),
+    ],
+)
 def test_a_malformed_table_is_one_input_error_naming_the_place(tmp_path, text, problem):
     with pytest.raises(InputError, match=problem):
         read_table(write(tmp_path, text), WANTED)
@@ -58,5 +61,6 @@ def test_an_optional_column_may_be_absent(tmp_path):
 def test_a_rounded_column_is_written_as_its_shortest_text():
     """replay's t: 0.03 s is written 0.03, not 0.029999999999999999 (17 digits)."""
     from quadload_drake.common.tables import table_csv
+
     text = table_csv({"t": [0.03, 0.1 + 0.2, 1 / 3], "x": [0.03, 1.0, 2.0]}, rounded={"t": 9})
     assert text.splitlines() == ["t,x", "0.03,0.029999999999999999", "0.3,1", "0.333333333,2"]

@@ -10,18 +10,22 @@ terminal or not.
 import time
 from pathlib import Path
 
-from quadload_drake.common.outputs import check_folder, reserve_folder
 from quadload_drake.common.errors import EXIT_FAILED, EXIT_OK, EXIT_REFUSED
+from quadload_drake.common.outputs import check_folder, reserve_folder
+from quadload_drake.common.progress import stage_printer
 from quadload_drake.mission.judging import outcome_line
 from quadload_drake.mission.run import run_mission
-from quadload_drake.common.progress import stage_printer
-from quadload_drake.world import TRACKERS, load_scenario
 from quadload_drake.report.mission_report import write_mission_outputs
+from quadload_drake.world import TRACKERS, load_scenario
 
 
 def add_arguments(parser):
-    parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
-    parser.add_argument("--out", type=Path, help="output folder (default: out/<timestamp>/; never overwritten)")
+    parser.add_argument(
+        "--world", default="hummingbird", help="world YAML file (default: hummingbird)"
+    )
+    parser.add_argument(
+        "--out", type=Path, help="output folder (default: out/<timestamp>/; never overwritten)"
+    )
     parser.add_argument("--quiet", action="store_true", help="no stage lines on stderr")
 
 
@@ -32,8 +36,9 @@ def run(args):
     else:  # a fresh folder, reserved now: two demos started in the same second get two
         out = reserve_folder(Path("out") / time.strftime("%Y%m%d-%H%M%S"), "out")
     try:
-        result = run_mission(scenario, trackers=TRACKERS, progress=stage_printer(args.quiet),
-                             paper_baseline=True)
+        result = run_mission(
+            scenario, trackers=TRACKERS, progress=stage_printer(args.quiet), paper_baseline=True
+        )
         written = write_mission_outputs(result, out)
     except BaseException:
         if args.out is None and not any(out.iterdir()):
@@ -44,8 +49,10 @@ def run(args):
         for name, flown in result.outcomes.items():
             print(f"  {name}: {outcome_line(flown)}")
     outcome = result.default
-    print(f"tracker '{scenario.lab.mission.tracker}': {outcome_line(outcome)} "
-          f"({result.timings['total_s']:.1f} s)")
+    print(
+        f"tracker '{scenario.lab.mission.tracker}': {outcome_line(outcome)} "
+        f"({result.timings['total_s']:.1f} s)"
+    )
     if outcome.refused:
         return EXIT_REFUSED
     return EXIT_OK if outcome.passed else EXIT_FAILED

@@ -2,9 +2,9 @@
 with no flag, all of them."""
 
 from quadload_drake.common.errors import InputError
-from quadload_drake.report.figures import fig7_figure, fig8_figure, figure_png
 from quadload_drake.common.outputs import check_folder, write_all
 from quadload_drake.mission.run import run_mission
+from quadload_drake.report.figures import fig7_figure, fig8_figure, figure_png
 from quadload_drake.world import load_scenario
 
 __all__ = ["add_arguments", "run", "FIGURES"]
@@ -20,20 +20,30 @@ def _fig8(scenario):
     """
     result = run_mission(scenario)
     if not result.flights:
-        raise InputError(f"no Fig 8: the pass was refused before take-off ({result.mission_plan.refusal})")
+        raise InputError(
+            f"no Fig 8: the pass was refused before take-off ({result.mission_plan.refusal})"
+        )
     return fig8_figure(result, result.lab.mission.tracker)
 
 
-FIGURES = {"fig7": ("Fig 7: nine planned swing-ups, load path, y_Q, ẏ_Q, ÿ_Q", _fig7),
-           "fig8": ("Fig 8: the mission's desired vs flown y_Q, ẏ_Q, ÿ_Q, y_e", _fig8)}
+FIGURES = {
+    "fig7": ("Fig 7: nine planned swing-ups, load path, y_Q, ẏ_Q, ÿ_Q", _fig7),
+    "fig8": ("Fig 8: the mission's desired vs flown y_Q, ẏ_Q, ÿ_Q, y_e", _fig8),
+}
 
 
 def add_arguments(parser):
-    parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
+    parser.add_argument(
+        "--world", default="hummingbird", help="world YAML file (default: hummingbird)"
+    )
     for name, (help_text, _) in FIGURES.items():
         parser.add_argument(f"--{name}", action="store_true", help=f"{help_text} (no flag: all)")
-    parser.add_argument("--out", default="figures", metavar="DIR",
-                        help="directory for the PNG files (default: figures)")
+    parser.add_argument(
+        "--out",
+        default="figures",
+        metavar="DIR",
+        help="directory for the PNG files (default: figures)",
+    )
 
 
 def run(args) -> int:

@@ -19,20 +19,31 @@ from quadload_drake.commands.identify import LOG_HELP, add_reading_arguments, re
 from quadload_drake.common.errors import EXIT_OK, EXIT_REFUSED, InputError, Refusal
 from quadload_drake.common.outputs import check_apart, check_file, write_all
 from quadload_drake.common.tables import table_csv
-from quadload_drake.world import TRACKERS
 from quadload_drake.desktop import DesktopController
+from quadload_drake.world import TRACKERS
 
 __all__ = ["add_arguments", "run", "replay"]
 
 
 def add_arguments(parser):
     parser.add_argument("log", metavar="LOG", help=LOG_HELP)
-    parser.add_argument("--mission", required=True, metavar="FILE",
-                        help="the mission.json that `plan --mission` wrote")
-    parser.add_argument("--tracker", choices=TRACKERS,
-                        help="fly the mission's plan with this tracker (default: the mission's)")
-    parser.add_argument("--csv", required=True, metavar="OUT",
-                        help="the commands, one row per frame: t,F_des,phi_des,stage,abort")
+    parser.add_argument(
+        "--mission",
+        required=True,
+        metavar="FILE",
+        help="the mission.json that `plan --mission` wrote",
+    )
+    parser.add_argument(
+        "--tracker",
+        choices=TRACKERS,
+        help="fly the mission's plan with this tracker (default: the mission's)",
+    )
+    parser.add_argument(
+        "--csv",
+        required=True,
+        metavar="OUT",
+        help="the commands, one row per frame: t,F_des,phi_des,stage,abort",
+    )
     add_reading_arguments(parser, bridge=False)
 
 
@@ -45,23 +56,31 @@ def replay(controller, log):
     first = int(np.argmax(whole))
     t, frames, whole = log.t[first:] - log.t[first], frames[first:], whole[first:]
     rows = [controller.step(s, frame if ok else None) for s, frame, ok in zip(t, frames, whole)]
-    return {"t": t, "F_des": np.array([r.F_des for r in rows]),
-            "phi_des": np.array([r.phi_des for r in rows]),
-            "stage": np.array([r.stage for r in rows]), "abort": np.array([r.abort for r in rows])}
+    return {
+        "t": t,
+        "F_des": np.array([r.F_des for r in rows]),
+        "phi_des": np.array([r.phi_des for r in rows]),
+        "stage": np.array([r.stage for r in rows]),
+        "abort": np.array([r.abort for r in rows]),
+    }
 
 
 def run(args) -> int:
     check_file(args.csv, "--csv")
     check_apart({"--csv": args.csv}, {"the log": args.log, "the mission": args.mission})
     if args.max_gap is not None:
-        raise InputError("--max-gap does not apply to replay: a missing frame goes to the "
-                         "controller as None, as in a live loop, however long the gap")
+        raise InputError(
+            "--max-gap does not apply to replay: a missing frame goes to the "
+            "controller as None, as in a live loop, however long the gap"
+        )
     log = read_any(args, repair=False)
     try:
         controller = DesktopController.from_mission(args.mission, args.tracker)
     except Refusal as refusal:
-        print(f"quadload-drake replay: the mission was refused before take-off: {refusal}",
-              file=sys.stderr)
+        print(
+            f"quadload-drake replay: the mission was refused before take-off: {refusal}",
+            file=sys.stderr,
+        )
         return EXIT_REFUSED
     if log.source:
         print(log.source)

@@ -8,7 +8,9 @@ from quadload_drake.world import load_scenario, scenario_to_yaml
 
 
 def add_arguments(parser):
-    parser.add_argument("--world", default="hummingbird", help="world YAML file (default: hummingbird)")
+    parser.add_argument(
+        "--world", default="hummingbird", help="world YAML file (default: hummingbird)"
+    )
 
 
 def run(args):

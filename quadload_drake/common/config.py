@@ -21,8 +21,9 @@ def _mapping_once(loader, node):
     for key_node, _ in node.value:
         key = loader.construct_object(key_node)
         if key in seen:
-            raise yaml.constructor.ConstructorError(None, None, f"the key {key!r} is given twice",
-                                                    key_node.start_mark)
+            raise yaml.constructor.ConstructorError(
+                None, None, f"the key {key!r} is given twice", key_node.start_mark
+            )
         seen.add(key)
     return loader.construct_mapping(node)
 
@@ -30,8 +31,10 @@ def _mapping_once(loader, node):
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping_once)
 # YAML 1.1 reads 1e-3 (no point) as text; YAML 1.2, which Drake's own reader follows, as a number.
 _StrictLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"))
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
 
 
 def read_yaml(text):
@@ -45,7 +48,9 @@ def check_keys(data, schema, prefix="", document="world"):
     nested dataclasses too), named by their dotted path (Drake's own message lacks it);
     ``document`` names the whole when it is not a mapping."""
     if not isinstance(data, dict):
-        raise InputError(f"'{prefix.rstrip('.') or document}' must be a mapping, got {type(data).__name__}")
+        raise InputError(
+            f"'{prefix.rstrip('.') or document}' must be a mapping, got {type(data).__name__}"
+        )
     fields = {f.name: f for f in dataclasses.fields(schema)}
     for key, value in data.items():
         path = f"{prefix}{key}"

@@ -3,15 +3,28 @@
 See docs/conventions.md#exit-status.
 """
 
-__all__ = ["InputError", "Infeasible", "Refusal", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_REFUSED",
-           "EXIT_INTERRUPTED", "EXIT_INTERNAL", "EXIT_STATUS", "read_problem"]
+__all__ = [
+    "InputError",
+    "Infeasible",
+    "Refusal",
+    "EXIT_OK",
+    "EXIT_FAILED",
+    "EXIT_BAD_INPUT",
+    "EXIT_REFUSED",
+    "EXIT_INTERRUPTED",
+    "EXIT_INTERNAL",
+    "EXIT_STATUS",
+    "read_problem",
+]
 
 # Exit status, the same for every verb. An internal error (a bug) is not a failed flight: 70.
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_REFUSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 EXIT_INTERNAL = 70  # EX_SOFTWARE of sysexits.h
-EXIT_STATUS = ("exit status, the same for every verb: 0 ok/passed, 1 flown and failed (a safe abort "
-               "included), 2 bad input, 3 refused before take-off, 130 interrupted "
-               "(70: an internal error, with its traceback)")
+EXIT_STATUS = (
+    "exit status, the same for every verb: 0 ok/passed, 1 flown and failed (a safe abort "
+    "included), 2 bad input, 3 refused before take-off, 130 interrupted "
+    "(70: an internal error, with its traceback)"
+)
 
 
 class InputError(Exception):

@@ -23,9 +23,22 @@ import numpy as np
 
 from quadload_drake.common.errors import InputError
 
-__all__ = ["write_text_atomically", "write_bytes_atomically", "write_all", "check_file",
-           "check_png", "check_folder", "check_apart", "reserve_folder", "jsonable", "json_text",
-           "json_number", "STDOUT", "is_stdout", "json_to_stdout"]
+__all__ = [
+    "write_text_atomically",
+    "write_bytes_atomically",
+    "write_all",
+    "check_file",
+    "check_png",
+    "check_folder",
+    "check_apart",
+    "reserve_folder",
+    "jsonable",
+    "json_text",
+    "json_number",
+    "STDOUT",
+    "is_stdout",
+    "json_to_stdout",
+]
 
 STDOUT = "-"  # an output path meaning stdout
 _stdout = [None]  # the stream that a "-" output goes to while json_to_stdout runs
@@ -133,8 +146,9 @@ def check_file(path, option):
     if path.is_dir():
         raise InputError(f"{what}: is a folder, not a file")
     if path.exists() and not path.is_file():
-        raise InputError(f"{what}: is not a regular file (a device, a pipe or a socket); "
-                         f"give the path of a file")
+        raise InputError(
+            f"{what}: is not a regular file (a device, a pipe or a socket); give the path of a file"
+        )
     _probe(path.resolve().parent, what)
     return path
 
@@ -153,15 +167,20 @@ def check_apart(outputs, inputs=None):
     """Refuse an output that is one of the run's inputs or another of its outputs (a run never
     writes over what it reads, nor two results into one file): :class:`InputError`.
     ``outputs``: {option: path or None}; ``inputs``: {what it is: path or None}."""
-    taken = {_identity(path): what for what, path in (inputs or {}).items()
-             if path is not None and Path(path).is_file()}  # (a world by name is no file)
+    taken = {
+        _identity(path): what
+        for what, path in (inputs or {}).items()
+        if path is not None and Path(path).is_file()
+    }  # (a world by name is no file)
     for option, path in outputs.items():
         if path is None or is_stdout(path):
             continue
         key = _identity(path)
         if key in taken:
-            raise InputError(f"{option} {path}: is also {taken[key]}; each output needs a file "
-                             f"of its own, apart from the inputs")
+            raise InputError(
+                f"{option} {path}: is also {taken[key]}; each output needs a file "
+                f"of its own, apart from the inputs"
+            )
         taken[key] = option
 
 
@@ -181,7 +200,9 @@ def check_folder(path, option, empty=True):
     if path.exists() and not path.is_dir():
         raise InputError(f"{what}: is a file, not a folder")
     if empty and path.is_dir() and any(path.iterdir()):
-        raise InputError(f"{what}: the folder exists and is not empty (outputs are never overwritten)")
+        raise InputError(
+            f"{what}: the folder exists and is not empty (outputs are never overwritten)"
+        )
     _probe(path if path.is_dir() else path.absolute().parent, what)
     return path
 

@@ -28,12 +28,20 @@ class TrialBar:
 
     def __init__(self, total, trackers, done=(), quiet=False):
         from tqdm import tqdm
+
         self._passed = dict.fromkeys(trackers, 0)
         self._count = 0
         for record in done:
             self._add(record)
-        self._bar = tqdm(total=total, initial=len(done), unit="trial", file=sys.stderr,
-                         disable=not shown(quiet), dynamic_ncols=True, smoothing=0.1)
+        self._bar = tqdm(
+            total=total,
+            initial=len(done),
+            unit="trial",
+            file=sys.stderr,
+            disable=not shown(quiet),
+            dynamic_ncols=True,
+            smoothing=0.1,
+        )
         self._bar.set_postfix_str(self._rates(), refresh=False)
 
     def _add(self, record):
@@ -44,7 +52,9 @@ class TrialBar:
     def _rates(self):
         if not self._count:
             return ""
-        return "passed " + ", ".join(f"{name} {n / self._count:.0%}" for name, n in self._passed.items())
+        return "passed " + ", ".join(
+            f"{name} {n / self._count:.0%}" for name, n in self._passed.items()
+        )
 
     def update(self, record):
         """One more trial done: ``record``."""

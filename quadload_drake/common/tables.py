@@ -34,19 +34,29 @@ def read_table(path, wanted, blank=(), optional=(), hint=None) -> dict:
     if not rows:
         raise InputError(f"{path} is empty: expected a header row {','.join(wanted.values())}")
     header = [h.strip() for h in rows[0]]
-    separator = next((name for sep, name in ((";", "semicolons"), ("\t", "tabs"))
-                      if len(header) == 1 and sep in header[0]), None)
+    separator = next(
+        (
+            name
+            for sep, name in ((";", "semicolons"), ("\t", "tabs"))
+            if len(header) == 1 and sep in header[0]
+        ),
+        None,
+    )
     if separator:
-        raise InputError(f"{path}: the header {rows[0][0]!r} is separated by {separator}, not "
-                         "commas: save the table as comma-separated CSV")
+        raise InputError(
+            f"{path}: the header {rows[0][0]!r} is separated by {separator}, not "
+            "commas: save the table as comma-separated CSV"
+        )
     index = {}
     for name, head in wanted.items():
         if name in optional and head not in header:
             continue
         if header.count(head) != 1:
             problem = "appears twice in" if header.count(head) else "is missing from"
-            raise InputError(f"{path}: column {head!r} {problem} the header "
-                             f"[{', '.join(header)}]{hint(name) if hint else ''}")
+            raise InputError(
+                f"{path}: column {head!r} {problem} the header "
+                f"[{', '.join(header)}]{hint(name) if hint else ''}"
+            )
         index[name] = header.index(head)
     data = rows[1:]
     if not data:
@@ -54,7 +64,9 @@ def read_table(path, wanted, blank=(), optional=(), hint=None) -> dict:
     values = {name: np.empty(len(data)) for name in index}
     for line, row in enumerate(data, start=2):
         if len(row) != len(header):
-            raise InputError(f"{path}: line {line} has {len(row)} fields, the header has {len(header)}")
+            raise InputError(
+                f"{path}: line {line} has {len(row)} fields, the header has {len(header)}"
+            )
         for name, i in index.items():
             cell = row[i].strip()
             where = f"{path}: line {line}, column {wanted[name]!r}"
@@ -77,9 +89,14 @@ def table_csv(columns, digits=17, integers=(), rounded=None) -> str:
     (``repr``: 0.03, not 0.029999999999999999)."""
     names, rounded = list(columns), rounded or {}
     number = f"{{:.{digits}g}}".format
-    formats = [(lambda v: str(int(v))) if name in integers else
-               (lambda v, d=rounded[name]: repr(round(v, d))) if name in rounded else number
-               for name in names]
+    formats = [
+        (lambda v: str(int(v)))
+        if name in integers
+        else (lambda v, d=rounded[name]: repr(round(v, d)))
+        if name in rounded
+        else number
+        for name in names
+    ]
     table = zip(*(np.asarray(columns[name]).tolist() for name in names))
     lines = [",".join(names)]
     lines += [",".join(f(v) for f, v in zip(formats, row)) for row in table]

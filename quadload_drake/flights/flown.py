@@ -18,9 +18,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import TriggerType
 from pydrake.systems.primitives import LogVectorOutput
 
+from quadload_drake.flights.vehicle import configure
 from quadload_drake.geometry.clearance import flown_clearance
 from quadload_drake.systems.plant import SLACK
-from quadload_drake.flights.vehicle import configure
 
 __all__ = ["add_step_log", "FlownTrajectory", "FlownReferee"]
 
@@ -29,9 +29,11 @@ def add_step_log(builder, plant, thrust_port):
     """Per-step loggers of the plant's state, its input ``thrust_port`` and its cable mode:
     ``(state_log, input_log, mode_log)``."""
     logs = []
-    for port, name in ((plant.GetOutputPort("state"), "step_state_log"),
-                       (thrust_port, "step_input_log"),
-                       (plant.GetOutputPort("cable_mode"), "step_mode_log")):
+    for port, name in (
+        (plant.GetOutputPort("state"), "step_state_log"),
+        (thrust_port, "step_input_log"),
+        (plant.GetOutputPort("cable_mode"), "step_mode_log"),
+    ):
         logger = LogVectorOutput(port, builder, {TriggerType.kPerStep})
         logger.set_name(name)
         logs.append(logger)

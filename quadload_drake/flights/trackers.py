@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 from pydrake.systems.controllers import (
-    FiniteHorizonLinearQuadraticRegulator, FiniteHorizonLinearQuadraticRegulatorOptions,
+    FiniteHorizonLinearQuadraticRegulator,
+    FiniteHorizonLinearQuadraticRegulatorOptions,
     LinearQuadraticRegulator,
 )
 
@@ -28,8 +29,16 @@ from quadload_drake.systems.mode_switcher import COMPUTE_OFFSET_S
 from quadload_drake.systems.motion_capture import DELAY_TICK
 from quadload_drake.world import TRACKERS
 
-__all__ = ["Tracker", "tracker_named", "tvlqr_gains", "stop_gains", "ReplanTracker",
-           "onboard_lag", "pipeline_timing", "actuation_latency"]
+__all__ = [
+    "Tracker",
+    "tracker_named",
+    "tvlqr_gains",
+    "stop_gains",
+    "ReplanTracker",
+    "onboard_lag",
+    "pipeline_timing",
+    "actuation_latency",
+]
 
 # LQR weights on (y_Q, ẏ_Q, y_e, ẏ_e) and ÿ_Q: position weight as the PD's K_p² (so the LQR's
 # position loop matches Eq 18's), the swing weighted to correct a 5 cm load error about as hard
@@ -47,6 +56,7 @@ class Tracker:
     in the plan (``leads``), whether stage II's gains are the finite-horizon LQR's
     (``swing_feedback``), and whether it re-solves at every tick (``replans``:
     :class:`ReplanTracker`, the LQR's gains after its commit)."""
+
     name: str
     cable_feedforward: bool = True
     leads: bool = False
@@ -72,11 +82,15 @@ class Tracker:
         return lambda tau: constant
 
 
-_TRACKERS = {tracker.name: tracker for tracker in (
-    Tracker("paper", cable_feedforward=False),
-    Tracker("feedforward", leads=True),
-    Tracker("tvlqr", leads=True, swing_feedback=True),
-    Tracker("replan", replans=True))}
+_TRACKERS = {
+    tracker.name: tracker
+    for tracker in (
+        Tracker("paper", cable_feedforward=False),
+        Tracker("feedforward", leads=True),
+        Tracker("tvlqr", leads=True, swing_feedback=True),
+        Tracker("replan", replans=True),
+    )
+}
 
 
 def tracker_named(name):
@@ -102,13 +116,12 @@ def _tvlqr_gains(loes, tf):
     system.get_input_port().FixValue(context, [0.0])
     options = FiniteHorizonLinearQuadraticRegulatorOptions()
     options.Qf = LQR_QF
-    return FiniteHorizonLinearQuadraticRegulator(system, context, 0.0, tf, LQR_Q, LQR_R,
-                                                 options).K
+    return FiniteHorizonLinearQuadraticRegulator(system, context, 0.0, tf, LQR_Q, LQR_R, options).K
 
 
 STOP_R = np.array([[4.0]])  # the stop's input weight: four times the tracker's, so that its loop
-                            # stays damped (ζ ≥ 0.24 on the LOES with the onboard lag) up to 60 ms
-                            # of delay, where R = 1 falls to ζ = 0.11
+# stays damped (ζ ≥ 0.24 on the LOES with the onboard lag) up to 60 ms
+# of delay, where R = 1 falls to ζ = 0.11
 
 
 def stop_gains(loes):
@@ -119,13 +132,13 @@ def stop_gains(loes):
     return K[0]
 
 
-REPLAN_COMMIT_S = 2.0   # s: the last re-solve is this long before t_F; then its trajectory is
-                        # tracked with the tvlqr gains (a shorter horizon meets x_F only with
-                        # commands that swing from bound to bound, and not at all near the end)
-REPLAN_FAILURES = 3     # consecutive failed re-solves before the commit: abort
+REPLAN_COMMIT_S = 2.0  # s: the last re-solve is this long before t_F; then its trajectory is
+# tracked with the tvlqr gains (a shorter horizon meets x_F only with
+# commands that swing from bound to bound, and not at all near the end)
+REPLAN_FAILURES = 3  # consecutive failed re-solves before the commit: abort
 BOUND_MARGIN = np.array([0.05, 0.2, 0.05, 0.2])  # the re-solve's state bounds: the plan's, this
-                        # much wider (m, m/s), so that noise on a state the plan holds at a bound
-                        # does not make the re-solve infeasible
+# much wider (m, m/s), so that noise on a state the plan holds at a bound
+# does not make the re-solve infeasible
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,6 +147,7 @@ class _ReplanMemory:
     the command sent at each tick (NaN: not yet), the last solution (commands, and the predicted
     states ξ at the grid points from its tick on) and its tick, and the count of consecutive failed
     re-solves."""
+
     sent: np.ndarray
     solution: np.ndarray = None
     states: np.ndarray = None
@@ -141,7 +155,7 @@ class _ReplanMemory:
     failures: int = 0
 
     def __deepcopy__(self, memo):
-        return self   # immutable: ``update`` makes a new memory (and a new ``sent``) each tick
+        return self  # immutable: ``update`` makes a new memory (and a new ``sent``) each tick
 
 
 class ReplanTracker:
@@ -163,10 +177,18 @@ class ReplanTracker:
         self.lag = onboard_lag(lab)
         spec = plan.spec
         self.replanner = SwingReplanner(
-            plan, loes, plan.pendulum_length, self.lag, period=self.period, lead_s=self.lead,
+            plan,
+            loes,
+            plan.pendulum_length,
+            self.lag,
+            period=self.period,
+            lead_s=self.lead,
             u_max=0.9 * lab.gravity * math.tan(lab.quadrotor.tilt_max),
-            x_min=np.array(spec.x_min) - BOUND_MARGIN, x_max=np.array(spec.x_max) + BOUND_MARGIN,
-            xf=spec.xf, model="pendulum" if plan.model == "pendulum" else "loes")
+            x_min=np.array(spec.x_min) - BOUND_MARGIN,
+            x_max=np.array(spec.x_max) + BOUND_MARGIN,
+            xf=spec.xf,
+            model="pendulum" if plan.model == "pendulum" else "loes",
+        )
         self.commit_tick = int(math.floor((plan.tf - REPLAN_COMMIT_S - self.lead) / self.period))
         self.plan = plan
         self.gains = tvlqr_gains(loes, plan.tf)
@@ -186,7 +208,7 @@ class ReplanTracker:
     def _acceleration(self, memory, t):
         """a(t) of the lag model under the commands sent (a = 0 in the hover before)."""
         a, decay = 0.0, math.exp(-self.period / self.lag)
-        for k, c in enumerate(memory.sent.tolist()):   # (floats: numpy's scalars cost)
+        for k, c in enumerate(memory.sent.tolist()):  # (floats: numpy's scalars cost)
             s = self.lead + k * self.period
             if not math.isfinite(c) or s + self.period > t:
                 c = c if math.isfinite(c) else 0.0
@@ -206,8 +228,9 @@ class ReplanTracker:
             t_est = tau - self.age
             xi = np.r_[x, self._acceleration(memory, t_est)]
             try:
-                xi = self.replanner.predict(xi, t_est, self.replanner.grid[k],
-                                            lambda t: self._sent(memory, t))
+                xi = self.replanner.predict(
+                    xi, t_est, self.replanner.grid[k], lambda t: self._sent(memory, t)
+                )
                 result = self.replanner.solve(k, xi)
             except InputError:  # the estimate beyond the model (|y_e| ≥ L): a failed re-solve
                 result = None
@@ -229,14 +252,16 @@ class ReplanTracker:
 
     def _predicted(self, memory, tau):
         """The last solution's (y_Q, ẏ_Q, y_e, ẏ_e) at the time the estimate of ``tau`` is of."""
-        times = self.replanner.grid[memory.solved_at:]
-        return np.array([np.interp(tau - self.age, times, column) for column in memory.states[:, :4].T])
+        times = self.replanner.grid[memory.solved_at :]
+        return np.array(
+            [np.interp(tau - self.age, times, column) for column in memory.states[:, :4].T]
+        )
 
     def reference(self, memory, tau):
         """(y_r, ẏ_r, ÿ_r): the last command sent (hover before the first) and the position and
         velocity it is tracked about (after the commit; the plan's before, where no gain acts)."""
         k = min(self._tick(tau), memory.sent.size - 1)
-        while k >= 0 and not math.isfinite(memory.sent[k]):   # the last command sent
+        while k >= 0 and not math.isfinite(memory.sent[k]):  # the last command sent
             k -= 1
         command = float(memory.sent[k]) if k >= 0 else 0.0
         if self._committed(memory, tau):

@@ -16,26 +16,57 @@ Design notes: docs/method.md#the-simulated-vehicle.
 import dataclasses
 import math
 import time
-from typing import Optional
 
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.primitives import (ConstantVectorSource, DiscreteTimeDelay, LinearSystem,
-                                        LogVectorOutput, Multiplexer, VectorLogSink, ZeroOrderHold)
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    DiscreteTimeDelay,
+    LinearSystem,
+    LogVectorOutput,
+    Multiplexer,
+    VectorLogSink,
+    ZeroOrderHold,
+)
 
 from quadload_drake.identification.logs import FlightLog
 from quadload_drake.systems.attitude_loop import HummingbirdAttitudeLoop
-from quadload_drake.systems.motion_capture import (add_delay, add_estimator, add_markers,
-                                                   hold_delay, start_estimate, start_markers)
+from quadload_drake.systems.motion_capture import (
+    add_delay,
+    add_estimator,
+    add_markers,
+    hold_delay,
+    start_estimate,
+    start_markers,
+)
 from quadload_drake.systems.plant import PlanarQuadrotorLoad, PlantState, hover_state
 from quadload_drake.systems.position_pd import PositionPD
 from quadload_drake.world import World, as_scenario
 
-__all__ = ["VehicleHandles", "VehicleHalf", "FlightRecord", "add_vehicle", "add_vehicle_half",
-           "add_outer_loop", "vehicle_handles", "vehicle_parts", "add_log", "log_port",
-           "connect_reference", "initialize", "start_vehicle", "simulate", "start_simulation",
-           "configure", "end_time", "frames_of", "vehicle_record", "logged", "record_of"]
+__all__ = [
+    "VehicleHandles",
+    "VehicleHalf",
+    "FlightRecord",
+    "add_vehicle",
+    "add_vehicle_half",
+    "add_outer_loop",
+    "vehicle_handles",
+    "vehicle_parts",
+    "add_log",
+    "log_port",
+    "connect_reference",
+    "initialize",
+    "start_vehicle",
+    "simulate",
+    "start_simulation",
+    "configure",
+    "end_time",
+    "frames_of",
+    "vehicle_record",
+    "logged",
+    "record_of",
+]
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -45,20 +76,21 @@ class VehicleHandles:
     ``connect_reference`` adds the reference's log; a flight's builder makes its own handles,
     these and its systems (``IdentificationFlightHandles``, ``WindowFlightHandles``), whose
     ``record_parts`` add what those systems leave to the flight's record."""
+
     world: World
     lab: World
     plant: PlanarQuadrotorLoad
     attitude_loop: HummingbirdAttitudeLoop
     controller: PositionPD
     mocap: ZeroOrderHold
-    mocap_latency: Optional[DiscreteTimeDelay]   # None: no capture latency
-    link_delay: Optional[DiscreteTimeDelay]      # None: no link delay
+    mocap_latency: DiscreteTimeDelay | None  # None: no capture latency
+    link_delay: DiscreteTimeDelay | None  # None: no link delay
     estimator: LinearSystem
     markers_log: VectorLogSink
     state_log: VectorLogSink
     tension_log: VectorLogSink
     mode_log: VectorLogSink
-    reference_log: Optional[VectorLogSink] = None  # (y_r, ẏ_r, ÿ_r, z_r) at the capture rate
+    reference_log: VectorLogSink | None = None  # (y_r, ẏ_r, ÿ_r, z_r) at the capture rate
 
     def record_parts(self, context, data):
         """The :class:`FlightRecord` fields this flight's own systems fill (none here)."""
@@ -67,39 +99,52 @@ class VehicleHandles:
 
 def vehicle_parts(handles):
     """The fields of :class:`VehicleHandles` of ``handles``, for a flight's own handles."""
-    return {field.name: getattr(handles, field.name) for field in dataclasses.fields(VehicleHandles)}
+    return {
+        field.name: getattr(handles, field.name) for field in dataclasses.fields(VehicleHandles)
+    }
 
 
 @dataclasses.dataclass
 class FlightRecord:
     """What a flight leaves behind, sampled at the capture rate (rows = time)."""
-    t: np.ndarray            # s
-    markers: np.ndarray      # (n, 4) captured y_Q, z_Q, y_P, z_P (m), noise included
-    state: np.ndarray        # (n, 10) true plant state (see systems/plant.py)
-    tension: np.ndarray      # (n,) N
-    taut: np.ndarray         # (n,) bool
-    reference: np.ndarray    # (n, 4) y_r, ẏ_r, ÿ_r, z_r
+
+    t: np.ndarray  # s
+    markers: np.ndarray  # (n, 4) captured y_Q, z_Q, y_P, z_P (m), noise included
+    state: np.ndarray  # (n, 10) true plant state (see systems/plant.py)
+    tension: np.ndarray  # (n,) N
+    taut: np.ndarray  # (n,) bool
+    reference: np.ndarray  # (n, 4) y_r, ẏ_r, ÿ_r, z_r
     wall_time_s: float = 0.0
     stage: np.ndarray = None  # (n,) the mode switcher's stage, when there is one
-    clearance: dict = None    # the clearance monitor's report, when there is one
+    clearance: dict = None  # the clearance monitor's report, when there is one
     online_estimate: np.ndarray = None  # the online identifier's final (K, ω_n, ζ), when flown
-    abort_reason: int = 0     # the mode switcher's (systems/mode_switcher.py), when there is one
+    abort_reason: int = 0  # the mode switcher's (systems/mode_switcher.py), when there is one
     slack_window_s: tuple = None  # (s, s): stage III's planned slack cable, when one was planned
 
     def flight_log(self):
         """The mocap log as an identification :class:`FlightLog` (with the reference y_r)."""
         y_r = None if self.reference is None else self.reference[:, 0]
-        return FlightLog.from_arrays(t=self.t, y_Q=self.markers[:, 0], z_Q=self.markers[:, 1],
-                                     y_P=self.markers[:, 2], z_P=self.markers[:, 3], y_r=y_r)
+        return FlightLog.from_arrays(
+            t=self.t,
+            y_Q=self.markers[:, 0],
+            z_Q=self.markers[:, 1],
+            y_P=self.markers[:, 2],
+            z_P=self.markers[:, 3],
+            y_r=y_r,
+        )
 
     def summary(self) -> dict:
         """The flight in numbers (JSON-ready): duration, samples, peak swing, least tension,
         slack samples, wall time and real-time factor."""
-        return {"duration_s": float(self.t[-1]), "samples": int(self.t.size),
-                "peak_swing_deg": float(math.degrees(self.peak_swing_rad)),
-                "min_tension_n": self.min_tension_n, "slack_samples": self.slack_samples,
-                "wall_time_s": self.wall_time_s,
-                "real_time_factor": float(self.t[-1] / self.wall_time_s)}
+        return {
+            "duration_s": float(self.t[-1]),
+            "samples": int(self.t.size),
+            "peak_swing_deg": float(math.degrees(self.peak_swing_rad)),
+            "min_tension_n": self.min_tension_n,
+            "slack_samples": self.slack_samples,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": float(self.t[-1] / self.wall_time_s),
+        }
 
     @property
     def peak_swing_rad(self) -> float:
@@ -126,12 +171,13 @@ class VehicleHalf:
     """The vehicle's half of a flight (all the truth's): plant, onboard loop, link and cameras,
     with their loggers; ``command`` is the input port the desktop's (F_des, φ_des) go to and
     ``frame`` the port of the captured frames (y_Q, z_Q, y_P, z_P) as they reach the desktop."""
+
     world: World
     plant: PlanarQuadrotorLoad
     attitude_loop: HummingbirdAttitudeLoop
     mocap: ZeroOrderHold
-    mocap_latency: Optional[DiscreteTimeDelay]
-    link_delay: Optional[DiscreteTimeDelay]
+    mocap_latency: DiscreteTimeDelay | None
+    link_delay: DiscreteTimeDelay | None
     command: object
     frame: object
     markers_log: VectorLogSink
@@ -156,14 +202,21 @@ def add_vehicle_half(builder, world):
     _, mocap, latency, frame = add_markers(builder, plant.GetOutputPort("positions"), world)
     period = 1.0 / world.motion_capture.rate_hz
     return VehicleHalf(
-        world=world, plant=plant, attitude_loop=attitude, mocap=mocap, mocap_latency=latency,
-        link_delay=link, command=command, frame=frame,
+        world=world,
+        plant=plant,
+        attitude_loop=attitude,
+        mocap=mocap,
+        mocap_latency=latency,
+        link_delay=link,
+        command=command,
+        frame=frame,
         # The captured frames as held: a log publishes before the same instant's updates, so
         # the entry at t_(k+1) is the frame captured at t_k (simulate() shifts it back).
         markers_log=add_log(builder, mocap.get_output_port(0), period, "markers_log"),
         state_log=add_log(builder, plant.GetOutputPort("state"), period, "state_log"),
         tension_log=add_log(builder, plant.GetOutputPort("tension"), period, "tension_log"),
-        mode_log=add_log(builder, plant.GetOutputPort("cable_mode"), period, "mode_log"))
+        mode_log=add_log(builder, plant.GetOutputPort("cable_mode"), period, "mode_log"),
+    )
 
 
 def add_outer_loop(builder, lab, frame_port, cable_feedforward=False):
@@ -178,8 +231,11 @@ def add_outer_loop(builder, lab, frame_port, cable_feedforward=False):
 
 def vehicle_handles(half, lab, estimator, controller):
     """The :class:`VehicleHandles` of a vehicle half and the desktop's estimator and PD."""
-    parts = {field.name: getattr(half, field.name) for field in dataclasses.fields(VehicleHalf)
-             if field.name not in ("command", "frame")}
+    parts = {
+        field.name: getattr(half, field.name)
+        for field in dataclasses.fields(VehicleHalf)
+        if field.name not in ("command", "frame")
+    }
     return VehicleHandles(**parts, lab=lab, estimator=estimator, controller=controller)
 
 
@@ -209,8 +265,9 @@ def connect_reference(builder, handles, y_reference_port, z_r):
     builder.Connect(y_reference_port, mux.get_input_port(0))
     builder.Connect(altitude.get_output_port(), mux.get_input_port(1))
     builder.Connect(mux.get_output_port(), handles.controller.GetInputPort("reference"))
-    return dataclasses.replace(handles, reference_log=log_port(builder, handles, mux.get_output_port(),
-                                                               "reference_log"))
+    return dataclasses.replace(
+        handles, reference_log=log_port(builder, handles, mux.get_output_port(), "reference_log")
+    )
 
 
 def start_vehicle(diagram, context, vehicle, x0, command):
@@ -247,10 +304,16 @@ def start_simulation(diagram, handles, x0=None):
 def configure(simulator, world):
     """The world's integrator, step and accuracy on ``simulator`` (and its context, whose time
     stays: a config's start time is applied too)."""
-    ApplySimulatorConfig(SimulatorConfig(
-        integration_scheme=world.simulation.integrator, max_step_size=world.simulation.max_step,
-        accuracy=world.simulation.accuracy, use_error_control=True,
-        start_time=simulator.get_context().get_time()), simulator)
+    ApplySimulatorConfig(
+        SimulatorConfig(
+            integration_scheme=world.simulation.integrator,
+            max_step_size=world.simulation.max_step,
+            accuracy=world.simulation.accuracy,
+            use_error_control=True,
+            start_time=simulator.get_context().get_time(),
+        ),
+        simulator,
+    )
     simulator.get_mutable_context().SetAccuracy(world.simulation.accuracy)  # witness isolation
 
 
@@ -260,7 +323,8 @@ def frames_of(world, duration):
 
 
 def end_time(world, duration):
-    """Where a flight of ``duration`` s stops: one frame more, so that the last capture is logged."""
+    """Where a flight of ``duration`` s stops: one frame more, so that the last capture is
+    logged."""
     return (frames_of(world, duration) + 1) / world.motion_capture.rate_hz
 
 
@@ -270,15 +334,18 @@ def vehicle_record(vehicle, context, duration):
     taut."""
     frames = frames_of(vehicle.world, duration)
     captured, data = vehicle.markers_log.FindLog(context), logged(context, frames)
-    return {"t": captured.sample_times()[:frames + 1].copy(),
-            "markers": captured.data().T[1:frames + 2].copy(),
-            "state": data(vehicle.state_log), "tension": data(vehicle.tension_log)[:, 0],
-            "taut": data(vehicle.mode_log)[:, 0] > 0.5}
+    return {
+        "t": captured.sample_times()[: frames + 1].copy(),
+        "markers": captured.data().T[1 : frames + 2].copy(),
+        "state": data(vehicle.state_log),
+        "tension": data(vehicle.tension_log)[:, 0],
+        "taut": data(vehicle.mode_log)[:, 0] > 0.5,
+    }
 
 
 def logged(context, frames):
     """A reader of a logger's first ``frames`` + 1 rows (rows = time) in ``context``."""
-    return lambda logger: logger.FindLog(context).data().T[:frames + 1]
+    return lambda logger: logger.FindLog(context).data().T[: frames + 1]
 
 
 def record_of(handles, context, duration, wall):
@@ -286,8 +353,12 @@ def record_of(handles, context, duration, wall):
     ``wall`` s."""
     data = logged(context, frames_of(handles.world, duration))
     reference = data(handles.reference_log) if handles.reference_log is not None else None
-    return FlightRecord(**vehicle_record(handles, context, duration), reference=reference,
-                        wall_time_s=wall, **handles.record_parts(context, data))
+    return FlightRecord(
+        **vehicle_record(handles, context, duration),
+        reference=reference,
+        wall_time_s=wall,
+        **handles.record_parts(context, data),
+    )
 
 
 def simulate(diagram, handles, duration, x0=None):

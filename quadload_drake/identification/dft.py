@@ -11,8 +11,16 @@ import numpy as np
 
 from quadload_drake.common.errors import InputError
 
-__all__ = ["band", "dft_direct", "dft", "recursive_dft_step", "recursive_dft_block",
-           "rotation_powers", "recursive_dft", "recursive_dft_spectrum"]
+__all__ = [
+    "band",
+    "dft_direct",
+    "dft",
+    "recursive_dft_step",
+    "recursive_dft_block",
+    "rotation_powers",
+    "recursive_dft",
+    "recursive_dft_spectrum",
+]
 
 
 def band(n, rate_hz, f_max):
@@ -25,8 +33,10 @@ def band(n, rate_hz, f_max):
     """
     m = int(np.floor(f_max * n / rate_hz * (1.0 + 1e-12)))
     if m < 1:
-        raise InputError(f"the band is empty: f_max = {f_max:g} Hz is below Δf = Fs/N = "
-                         f"{rate_hz / n:.4g} Hz (fewer samples than one period at f_max)")
+        raise InputError(
+            f"the band is empty: f_max = {f_max:g} Hz is below Δf = Fs/N = "
+            f"{rate_hz / n:.4g} Hz (fewer samples than one period at f_max)"
+        )
     k = np.arange(1, m + 1)
     return k, 2.0 * np.pi * k * rate_hz / n
 
@@ -69,7 +79,7 @@ def recursive_dft_block(state, x, powers):
     least B steps.
     """
     b = x.shape[-1]
-    return powers[b] * state + x @ powers[b - 1::-1]
+    return powers[b] * state + x @ powers[b - 1 :: -1]
 
 
 def recursive_dft_spectrum(state, rotation):

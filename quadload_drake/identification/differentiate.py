@@ -16,9 +16,9 @@ from scipy.signal import savgol_coeffs
 
 __all__ = ["POLYORDER", "GAIN_TOLERANCE", "half_width", "coefficients", "gain_error", "derivative"]
 
-POLYORDER = 4            # exact for quartics; the 2nd-derivative gain error grows as (ωMh)⁴
-GAIN_TOLERANCE = 1e-3    # largest relative gain error of ÿ_Q tolerated at f_max
-MIN_HALF_WIDTH = 3       # 7 samples: the shortest window a quartic fit allows
+POLYORDER = 4  # exact for quartics; the 2nd-derivative gain error grows as (ωMh)⁴
+GAIN_TOLERANCE = 1e-3  # largest relative gain error of ÿ_Q tolerated at f_max
+MIN_HALF_WIDTH = 3  # 7 samples: the shortest window a quartic fit allows
 MAX_HALF_WIDTH_S = 0.25  # s: longer windows only cost samples at the ends
 
 

@@ -24,7 +24,9 @@ __all__ = ["Loes", "PAPER_LOES", "positive_gain"]
 
 @dataclasses.dataclass(frozen=True)
 class Loes:
-    """Identified LOES parameters: gain K (numerator constant, 1), ω_n (rad/s), ζ (-), zero b1 (s)."""
+    """Identified LOES parameters: gain K (numerator constant, 1), ω_n (rad/s), ζ (-), zero b1
+    (s)."""
+
     K: float
     wn: float
     zeta: float
@@ -45,8 +47,10 @@ class Loes:
         an :class:`InputError` naming ``where``."""
         values = (self.K, self.wn, self.zeta, self.b1)
         if not (all(map(math.isfinite, values)) and self.K != 0 and self.wn > 0 and self.zeta >= 0):
-            raise InputError(f"{where}: need finite K != 0, wn > 0 and zeta >= 0, got "
-                             f"K = {self.K:g}, wn = {self.wn:g}, zeta = {self.zeta:g}, b1 = {self.b1:g}")
+            raise InputError(
+                f"{where}: need finite K != 0, wn > 0 and zeta >= 0, got "
+                f"K = {self.K:g}, wn = {self.wn:g}, zeta = {self.zeta:g}, b1 = {self.b1:g}"
+            )
         if self.K > 0:
             raise InputError(f"{where}: {positive_gain(self.K, self.wn)}")
         return self
@@ -54,16 +58,19 @@ class Loes:
     @property
     def A(self) -> np.ndarray:
         """State matrix of Eq 9."""
-        return np.array([[0.0, 1.0, 0.0, 0.0],
-                         [0.0, 0.0, 0.0, 0.0],
-                         [0.0, 0.0, 0.0, 1.0],
-                         [0.0, 0.0, -self.wn ** 2, -2.0 * self.zeta * self.wn]])
+        return np.array(
+            [
+                [0.0, 1.0, 0.0, 0.0],
+                [0.0, 0.0, 0.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+                [0.0, 0.0, -(self.wn**2), -2.0 * self.zeta * self.wn],
+            ]
+        )
 
     @property
     def B(self) -> np.ndarray:
         """Input matrix of Eq 9 (column); with a zero b1 it enters both load rows."""
-        return np.array([[0.0], [1.0], [self.b1],
-                         [self.K - 2.0 * self.zeta * self.wn * self.b1]])
+        return np.array([[0.0], [1.0], [self.b1], [self.K - 2.0 * self.zeta * self.wn * self.b1]])
 
     def linear_system(self) -> LinearSystem:
         """Eq 9 as a Drake ``LinearSystem`` whose output is the whole state."""
@@ -74,16 +81,18 @@ class Loes:
     @property
     def pendulum_length(self) -> float:
         """Equivalent cable length g/ω_n² (paper Eq 7 linearised) in m."""
-        return GRAVITY / self.wn ** 2
+        return GRAVITY / self.wn**2
 
 
 def positive_gain(K, wn):
     """Why K > 0 is no suspended load (paper Eq 8): the load lags the quad's acceleration, so
     K < 0 (about −1) in the sign convention of ``systems/plant.py``, ω_n near √(g/L)."""
-    return (f"K = {K:+.3g} > 0 (with ω_n = {wn:.3g} rad/s, a pendulum of "
-            f"{GRAVITY / wn ** 2:.3g} m) is no load hanging under the quad, which has K < 0: the "
-            "quad and the load are likely swapped (the log's y_Q/y_P columns, "
-            "--quad-body/--load-body, --quad-topic/--load-topic)")
+    return (
+        f"K = {K:+.3g} > 0 (with ω_n = {wn:.3g} rad/s, a pendulum of "
+        f"{GRAVITY / wn**2:.3g} m) is no load hanging under the quad, which has K < 0: the "
+        "quad and the load are likely swapped (the log's y_Q/y_P columns, "
+        "--quad-body/--load-body, --quad-topic/--load-topic)"
+    )
 
 
 PAPER_LOES = Loes(K=-1.3477, wn=4.1268, zeta=0.0634)  # paper Eq 24

@@ -17,7 +17,6 @@ Design notes: docs/identification.md#imperfect-logs.
 
 import dataclasses
 from pathlib import Path
-from typing import Optional, Tuple
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -27,23 +26,34 @@ from quadload_drake.common.errors import InputError
 from quadload_drake.common.outputs import write_text_atomically
 from quadload_drake.common.tables import read_table, table_csv
 
-__all__ = ["COLUMNS", "UNIFORM_JITTER", "MAX_GAP_S", "MAX_OUTLIER_SHARE", "TIME_UNITS",
-           "LENGTH_UNITS", "FlightLog", "parse_columns", "read_log", "log_csv", "write_log"]
+__all__ = [
+    "COLUMNS",
+    "UNIFORM_JITTER",
+    "MAX_GAP_S",
+    "MAX_OUTLIER_SHARE",
+    "TIME_UNITS",
+    "LENGTH_UNITS",
+    "FlightLog",
+    "parse_columns",
+    "read_log",
+    "log_csv",
+    "write_log",
+]
 
-COLUMNS = ("t", "y_Q", "z_Q", "y_P", "z_P")   # required, in file order
+COLUMNS = ("t", "y_Q", "z_Q", "y_P", "z_P")  # required, in file order
 OPTIONAL_COLUMNS = ("y_r",)
 POSITIONS = ("y_Q", "z_Q", "y_P", "z_P")
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
-UNIFORM_JITTER = 0.01       # steps within 1 % of the median count as uniform
-LOST_FRAME_STEP = 1.5       # a step over 1.5 median steps has lost a frame
-MAX_GAP_S = 0.35            # the longest step between measured samples that is bridged (s)
+UNIFORM_JITTER = 0.01  # steps within 1 % of the median count as uniform
+LOST_FRAME_STEP = 1.5  # a step over 1.5 median steps has lost a frame
+MAX_GAP_S = 0.35  # the longest step between measured samples that is bridged (s)
 RATE_RANGE_HZ = (5.0, 20000.0)  # what capture systems and pose streams run at
 CAPTURE_RATE_HZ = (20.0, 2000.0)  # the usual ones: a guessed time unit must land here
-MAX_POSITION_M = 100.0      # no capture volume is larger
+MAX_POSITION_M = 100.0  # no capture volume is larger
 OUTLIER_ACCELERATION = 6.0 * 9.81  # m/s²: more than a pendulum (or the quad) can make
-OUTLIER_NOISE = 8.0         # robust σ of the noise added to the bound
-MAX_OUTLIER_SHARE = 0.01    # more rejected frames than this is refused
+OUTLIER_NOISE = 8.0  # robust σ of the noise added to the bound
+MAX_OUTLIER_SHARE = 0.01  # more rejected frames than this is refused
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,14 +63,15 @@ class FlightLog:
     Build it with :meth:`from_arrays` or :meth:`from_samples`, which check, repair and resample;
     ``repairs`` says what they repaired, ``source`` where the samples came from (when not a CSV).
     """
+
     t: np.ndarray
     y_Q: np.ndarray
     z_Q: np.ndarray
     y_P: np.ndarray
     z_P: np.ndarray
-    y_r: Optional[np.ndarray] = None
+    y_r: np.ndarray | None = None
     resampled: bool = False
-    repairs: Tuple[str, ...] = ()
+    repairs: tuple[str, ...] = ()
     source: str = ""
 
     @property
@@ -85,15 +96,31 @@ class FlightLog:
 
     @classmethod
     def from_samples(cls, t, positions, y_r=None, **options):
-        """From Drake's layout: ``positions`` (4, N) rows y_Q, z_Q, y_P, z_P (``VectorLog.data()``)."""
+        """From Drake's layout: ``positions`` (4, N) rows y_Q, z_Q, y_P, z_P
+        (``VectorLog.data()``)."""
         positions = np.asarray(positions, dtype=float)
         if positions.ndim != 2 or positions.shape[0] != 4:
-            raise InputError(f"positions must have 4 rows (y_Q, z_Q, y_P, z_P), got shape {positions.shape}")
+            raise InputError(
+                f"positions must have 4 rows (y_Q, z_Q, y_P, z_P), got shape {positions.shape}"
+            )
         return cls.from_arrays(t, *positions, y_r=y_r, **options)
 
     @classmethod
-    def from_arrays(cls, t, y_Q, z_Q, y_P, z_P, y_r=None, *, time_unit="s", length_unit="m",
-                    max_gap_s=MAX_GAP_S, source="", repair=True):
+    def from_arrays(
+        cls,
+        t,
+        y_Q,
+        z_Q,
+        y_P,
+        z_P,
+        y_r=None,
+        *,
+        time_unit="s",
+        length_unit="m",
+        max_gap_s=MAX_GAP_S,
+        source="",
+        repair=True,
+    ):
         """Check the samples, repair them and put them on a uniform grid (the module's pipeline).
 
         NaN positions are missing samples; ``time_unit`` and ``length_unit`` are the arrays'.
@@ -101,16 +128,22 @@ class FlightLog:
         frames left missing (what a live loop sees; ``max_gap_s`` unused).
         """
         if time_unit not in TIME_UNITS or length_unit not in LENGTH_UNITS:
-            raise InputError(f"unknown unit {time_unit!r} or {length_unit!r}: time in "
-                             f"{'|'.join(TIME_UNITS)}, length in {'|'.join(LENGTH_UNITS)}")
+            raise InputError(
+                f"unknown unit {time_unit!r} or {length_unit!r}: time in "
+                f"{'|'.join(TIME_UNITS)}, length in {'|'.join(LENGTH_UNITS)}"
+            )
         if repair and not max_gap_s >= 0.0:
-            raise InputError(f"the longest gap to bridge must be a number of seconds ≥ 0, got {max_gap_s}")
+            raise InputError(
+                f"the longest gap to bridge must be a number of seconds ≥ 0, got {max_gap_s}"
+            )
         signals = {"y_Q": y_Q, "z_Q": z_Q, "y_P": y_P, "z_P": z_P}
         if y_r is not None:
             signals["y_r"] = y_r
         t = np.asarray(t, dtype=float).ravel() * TIME_UNITS[time_unit]
-        signals = {name: np.asarray(v, dtype=float).ravel() * LENGTH_UNITS[length_unit]
-                   for name, v in signals.items()}
+        signals = {
+            name: np.asarray(v, dtype=float).ravel() * LENGTH_UNITS[length_unit]
+            for name, v in signals.items()
+        }
         for name, v in [("t", t), *signals.items()]:
             if v.size != t.size:
                 raise InputError(f"column {name} has {v.size} samples, t has {t.size}")
@@ -122,8 +155,10 @@ class FlightLog:
         step = np.diff(t)
         if np.any(step <= 0.0):
             i = int(np.flatnonzero(step <= 0.0)[0])
-            raise InputError(f"time is not strictly increasing at sample index {i + 1} "
-                             f"(t = {t[i]:.6g} s then {t[i + 1]:.6g} s)")
+            raise InputError(
+                f"time is not strictly increasing at sample index {i + 1} "
+                f"(t = {t[i]:.6g} s then {t[i + 1]:.6g} s)"
+            )
         h = float(np.median(step))
         check_units(h, signals, time_unit, length_unit)
         if not repair:
@@ -135,18 +170,30 @@ class FlightLog:
         step = np.diff(t)
         uniform = np.max(np.abs(step - h)) <= UNIFORM_JITTER * h
         if uniform and not bridge:
-            return cls(t, y_r=signals.pop("y_r", None), repairs=tuple(repairs), source=source, **signals)
-        grid = t if uniform else t[0] + h * np.arange(int(np.floor((t[-1] - t[0]) / h * (1.0 + 1e-12))) + 1)
+            return cls(
+                t, y_r=signals.pop("y_r", None), repairs=tuple(repairs), source=source, **signals
+            )
+        grid = (
+            t
+            if uniform
+            else t[0] + h * np.arange(int(np.floor((t[-1] - t[0]) / h * (1.0 + 1e-12))) + 1)
+        )
         filled = {}
         for name, v in signals.items():
             ok = np.isfinite(v)
             filled[name] = v if uniform and ok.all() else CubicSpline(t[ok], v[ok])(grid)
-        return cls(grid, y_r=filled.pop("y_r", None), resampled=not uniform, repairs=tuple(repairs),
-                   source=source, **filled)
+        return cls(
+            grid,
+            y_r=filled.pop("y_r", None),
+            resampled=not uniform,
+            repairs=tuple(repairs),
+            source=source,
+            **filled,
+        )
 
 
 def plural(count, noun):
-    """"1 gap", "2 gaps"."""
+    """ "1 gap", "2 gaps"."""
     return f"{count} {noun}{'' if count == 1 else 's'}"
 
 
@@ -154,23 +201,37 @@ def check_units(h, signals, time_unit, length_unit):
     """Refuse a time step or positions no capture system has, naming the likely unit."""
     if not RATE_RANGE_HZ[0] <= 1.0 / h <= RATE_RANGE_HZ[1]:
         raw = h / TIME_UNITS[time_unit]
-        likely = [u for u, scale in TIME_UNITS.items()
-                  if CAPTURE_RATE_HZ[0] <= 1.0 / (raw * scale) <= CAPTURE_RATE_HZ[1]]
-        hint = (f": t is likely in {likely[0]} ({1.0 / (raw * TIME_UNITS[likely[0]]):.4g} Hz), "
-                f"pass --time-unit {likely[0]}" if likely else ": check the time unit (--time-unit)")
-        raise InputError(f"the median time step is {raw:.4g} {time_unit} ({1.0 / h:.4g} Hz), "
-                         f"outside any capture rate ({RATE_RANGE_HZ[0]:g} Hz–{RATE_RANGE_HZ[1] / 1e3:g} kHz)"
-                         f"{hint}")
+        likely = [
+            u
+            for u, scale in TIME_UNITS.items()
+            if CAPTURE_RATE_HZ[0] <= 1.0 / (raw * scale) <= CAPTURE_RATE_HZ[1]
+        ]
+        hint = (
+            f": t is likely in {likely[0]} ({1.0 / (raw * TIME_UNITS[likely[0]]):.4g} Hz), "
+            f"pass --time-unit {likely[0]}"
+            if likely
+            else ": check the time unit (--time-unit)"
+        )
+        raise InputError(
+            f"the median time step is {raw:.4g} {time_unit} ({1.0 / h:.4g} Hz), "
+            f"outside any capture rate ({RATE_RANGE_HZ[0]:g} Hz–{RATE_RANGE_HZ[1] / 1e3:g} kHz)"
+            f"{hint}"
+        )
     for name in POSITIONS:
         if not np.any(np.isfinite(signals[name])):
             raise InputError(f"{name} holds no measured value (every entry empty, NaN or infinite)")
     size = {name: float(np.nanmedian(np.abs(signals[name]))) for name in POSITIONS}
     name = max(size, key=size.get)
     if size[name] > MAX_POSITION_M:
-        hint = ("it is likely in mm: pass --length-unit mm" if length_unit == "m"
-                else "check the length unit (--length-unit)")
-        raise InputError(f"{name} is {size[name]:.4g} m from the origin (median), larger than any "
-                         f"capture volume ({MAX_POSITION_M:g} m): {hint}")
+        hint = (
+            "it is likely in mm: pass --length-unit mm"
+            if length_unit == "m"
+            else "check the length unit (--length-unit)"
+        )
+        raise InputError(
+            f"{name} is {size[name]:.4g} m from the origin (median), larger than any "
+            f"capture volume ({MAX_POSITION_M:g} m): {hint}"
+        )
 
 
 def trim_ends(t, signals, repairs):
@@ -180,8 +241,10 @@ def trim_ends(t, signals, repairs):
         raise InputError(f"only {np.count_nonzero(whole)} frames have every position measured")
     first, last = np.flatnonzero(whole)[[0, -1]]
     if first > 0 or last < t.size - 1:
-        repairs.append(f"cut {first} frames at the start and {t.size - 1 - last} at the end of the "
-                       f"log where a marker was not yet or no longer seen")
+        repairs.append(
+            f"cut {first} frames at the start and {t.size - 1 - last} at the end of the "
+            f"log where a marker was not yet or no longer seen"
+        )
     keep = slice(first, last + 1)
     return t[keep], {name: v[keep] for name, v in signals.items()}
 
@@ -212,13 +275,17 @@ def reject_outliers(t, signals, h, repairs):
             v[bad] = np.nan
     count = int(np.count_nonzero(rejected))
     if count > MAX_OUTLIER_SHARE * t.size:
-        raise InputError(f"{count} of {t.size} frames ({count / t.size:.1%}) jump farther than a "
-                         f"pendulum can (the largest {worst[0] * 1e3:.3g} mm in {worst[1]} at "
-                         f"t = {worst[2]:.6g} s): over the {MAX_OUTLIER_SHARE:.0%} that is rejected")
+        raise InputError(
+            f"{count} of {t.size} frames ({count / t.size:.1%}) jump farther than a "
+            f"pendulum can (the largest {worst[0] * 1e3:.3g} mm in {worst[1]} at "
+            f"t = {worst[2]:.6g} s): over the {MAX_OUTLIER_SHARE:.0%} that is rejected"
+        )
     if count:
-        repairs.append(f"rejected {plural(count, 'outlier frame')} (jumps no pendulum makes; the largest "
-                       f"{worst[0] * 1e3:.3g} mm in {worst[1]} at t = {worst[2]:.6g} s) and "
-                       f"interpolated them")
+        repairs.append(
+            f"rejected {plural(count, 'outlier frame')} (jumps no pendulum makes; the largest "
+            f"{worst[0] * 1e3:.3g} mm in {worst[1]} at t = {worst[2]:.6g} s) and "
+            f"interpolated them"
+        )
 
 
 def check_gaps(t, signals, h, max_gap_s, repairs):
@@ -231,19 +298,23 @@ def check_gaps(t, signals, h, max_gap_s, repairs):
         if step[i] > longest[0]:
             longest = (float(step[i]), name, float(tv[i]))
         if step[i] > max_gap_s:
-            raise InputError(f"a {step[i] * 1e3:.4g} ms gap in {name} from t = {tv[i]:.6g} s "
-                             f"({round(step[i] / h) - 1} frames without it) is longer than the "
-                             f"{max_gap_s:g} s that is bridged (--max-gap)")
+            raise InputError(
+                f"a {step[i] * 1e3:.4g} ms gap in {name} from t = {tv[i]:.6g} s "
+                f"({round(step[i] / h) - 1} frames without it) is longer than the "
+                f"{max_gap_s:g} s that is bridged (--max-gap)"
+            )
     measured = t[np.all([np.isfinite(v) for v in signals.values()], axis=0)]
     step = np.diff(measured)
     lost = step > LOST_FRAME_STEP * h
     if not lost.any():
         return measured.size < t.size
     frames = int(np.sum(np.round(step[lost] / h) - 1))
-    repairs.append(f"bridged {plural(frames, 'missing frame')} (occluded, dropped or rejected) in "
-                   f"{plural(np.count_nonzero(lost), 'gap')} by cubic spline; the longest "
-                   f"{longest[0] * 1e3:.4g} ms in {longest[1]} from t = {longest[2]:.6g} s "
-                   f"(bridged up to {max_gap_s:g} s)")
+    repairs.append(
+        f"bridged {plural(frames, 'missing frame')} (occluded, dropped or rejected) in "
+        f"{plural(np.count_nonzero(lost), 'gap')} by cubic spline; the longest "
+        f"{longest[0] * 1e3:.4g} ms in {longest[1]} from t = {longest[2]:.6g} s "
+        f"(bridged up to {max_gap_s:g} s)"
+    )
     return True
 
 
@@ -255,8 +326,10 @@ def parse_columns(text):
         if not sep or not header:
             raise InputError(f"bad column mapping {item!r}: expected NAME=HEADER, e.g. y_Q=quad_y")
         if name not in COLUMNS + OPTIONAL_COLUMNS:
-            raise InputError(f"bad column mapping {item!r}: {name!r} is not one of "
-                             f"{', '.join(COLUMNS + OPTIONAL_COLUMNS)}")
+            raise InputError(
+                f"bad column mapping {item!r}: {name!r} is not one of "
+                f"{', '.join(COLUMNS + OPTIONAL_COLUMNS)}"
+            )
         mapping[name] = header
     return mapping
 
@@ -272,11 +345,17 @@ def read_log(path, columns=None, **options) -> FlightLog:
     for header in set(wanted.values()):
         names = [name for name in wanted if wanted[name] == header]
         if len(names) > 1:
-            raise InputError(f"--columns: {' and '.join(names)} would both be read from the "
-                             f"column {header!r}: each needs a column of its own")
-    values = read_table(path, wanted, blank=POSITIONS + OPTIONAL_COLUMNS,  # empty: an occlusion
-                        optional=[name for name in OPTIONAL_COLUMNS if name not in columns],
-                        hint=lambda name: "" if name in columns else f" (map it with --columns {name}=HEADER)")
+            raise InputError(
+                f"--columns: {' and '.join(names)} would both be read from the "
+                f"column {header!r}: each needs a column of its own"
+            )
+    values = read_table(
+        path,
+        wanted,
+        blank=POSITIONS + OPTIONAL_COLUMNS,  # empty: an occlusion
+        optional=[name for name in OPTIONAL_COLUMNS if name not in columns],
+        hint=lambda name: "" if name in columns else f" (map it with --columns {name}=HEADER)",
+    )
     try:
         return FlightLog.from_arrays(**values, **options)
     except InputError as e:

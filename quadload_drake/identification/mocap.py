@@ -44,18 +44,27 @@ def swing_plane(quad, load, up, axis=None):
     relative -= relative.mean(axis=0)
     if axis is not None:
         if AXES.index(axis) == up:
-            raise InputError(f"--axis {axis} is the vertical here ({AXES[up]} up): use one of {names}")
-        _check_axis(axis, horizontal, np.sum(relative ** 2, axis=0))
+            raise InputError(
+                f"--axis {axis} is the vertical here ({AXES[up]} up): use one of {names}"
+            )
+        _check_axis(axis, horizontal, np.sum(relative**2, axis=0))
         direction = np.array([float(i == AXES.index(axis)) for i in horizontal])
         said = f"swing plane along +{axis} (--axis)"
     else:
         share, vectors = np.linalg.eigh(relative.T @ relative)
         direction = vectors[:, -1] * np.sign(vectors[np.argmax(np.abs(vectors[:, -1])), -1])
-        said = (f"swing plane along ({', '.join(f'{v:+.3f}' for v in direction)}) in {names}: the "
-                f"principal direction of the load's motion relative to the quad "
-                f"({share[-1] / max(share.sum(), 1e-300):.1%} of it; --axis to choose)")
-    return (quad[:, horizontal] @ direction, quad[:, up], load[:, horizontal] @ direction,
-            load[:, up], said)
+        said = (
+            f"swing plane along ({', '.join(f'{v:+.3f}' for v in direction)}) in {names}: the "
+            f"principal direction of the load's motion relative to the quad "
+            f"({share[-1] / max(share.sum(), 1e-300):.1%} of it; --axis to choose)"
+        )
+    return (
+        quad[:, horizontal] @ direction,
+        quad[:, up],
+        load[:, horizontal] @ direction,
+        load[:, up],
+        said,
+    )
 
 
 def _check_axis(axis, horizontal, power):
@@ -64,9 +73,11 @@ def _check_axis(axis, horizontal, power):
     along, across = power[[AXES[i] == axis for i in horizontal]][0], power.max()
     if along < AXIS_SHARE * across:
         other = AXES[horizontal[int(np.argmax(power))]]
-        raise InputError(f"--axis {axis}: the load swings along {other}, not {axis} (its motion "
-                         f"relative to the quad along {axis} is {along / across:.1%} of that "
-                         f"along {other}): give --axis {other}, or leave --axis out")
+        raise InputError(
+            f"--axis {axis}: the load swings along {other}, not {axis} (its motion "
+            f"relative to the quad along {axis} is {along / across:.1%} of that "
+            f"along {other}): give --axis {other}, or leave --axis out"
+        )
 
 
 def _rows(path):
@@ -90,24 +101,31 @@ def is_motive(path) -> bool:
 def read_motive(path, quad_body, load_body, axis=None, length_unit=None, **options) -> FlightLog:
     """A Motive CSV export (module doc) as a FlightLog; ``options`` go to ``from_arrays``."""
     if not quad_body or not load_body:
-        raise InputError(f"{path} is a Motive export: name its bodies with --quad-body NAME "
-                         f"--load-body NAME")
+        raise InputError(
+            f"{path} is a Motive export: name its bodies with --quad-body NAME --load-body NAME"
+        )
     rows = _rows(path)
     meta = dict(zip(rows[0][::2], rows[0][1::2]))
     axes_row = next((i for i, r in enumerate(rows) if r[:1] == ["Frame"]), None)
-    labels = {r[1]: r for r in rows[:axes_row or 0] if len(r) > 1 and r[1] in ("Type", "Name")}
+    labels = {r[1]: r for r in rows[: axes_row or 0] if len(r) > 1 and r[1] in ("Type", "Name")}
     if axes_row is None or set(labels) != {"Type", "Name"}:
-        raise InputError(f"{path}: not a Motive export with header information (no Type, Name "
-                         f"and 'Frame,Time' rows)")
+        raise InputError(
+            f"{path}: not a Motive export with header information (no Type, Name "
+            f"and 'Frame,Time' rows)"
+        )
     kinds, names, what, axes = labels["Type"], labels["Name"], rows[axes_row - 1], rows[axes_row]
     unit = MOTIVE_UNITS.get(meta.get("Length Units", "").strip().lower())
     if meta.get("Length Units") and unit is None:
-        raise InputError(f"{path}: Length Units {meta['Length Units']!r}: export in Meters or Millimeters")
+        raise InputError(
+            f"{path}: Length Units {meta['Length Units']!r}: export in Meters or Millimeters"
+        )
     if unit and length_unit and unit != length_unit:
-        raise InputError(f"{path}: the header says Length Units {meta['Length Units']}, "
-                         f"not --length-unit {length_unit}")
+        raise InputError(
+            f"{path}: the header says Length Units {meta['Length Units']}, "
+            f"not --length-unit {length_unit}"
+        )
     unit = unit or length_unit or "m"
-    data = rows[axes_row + 1:]
+    data = rows[axes_row + 1 :]
     if not data:
         raise InputError(f"{path} has a header but no data rows")
 
@@ -116,31 +134,44 @@ def read_motive(path, quad_body, load_body, axis=None, length_unit=None, **optio
         for k, row in enumerate(data):
             cell = row[j].strip() if j < len(row) else ""
             try:
-                out[k] = float(cell) if cell else np.nan    # blank: occluded
+                out[k] = float(cell) if cell else np.nan  # blank: occluded
             except ValueError:
-                raise InputError(f"{path}: line {axes_row + 2 + k}, {name}: {cell!r}, not a number") from None
+                raise InputError(
+                    f"{path}: line {axes_row + 2 + k}, {name}: {cell!r}, not a number"
+                ) from None
         return out
 
     def position(body):
         for kind in ("Rigid Body", "Marker", "Rigid Body Marker"):
-            columns = {axes[j].strip().upper(): j for j in range(len(names))
-                       if names[j] == body and kinds[j] == kind and what[j] == "Position"}
+            columns = {
+                axes[j].strip().upper(): j
+                for j in range(len(names))
+                if names[j] == body and kinds[j] == kind and what[j] == "Position"
+            }
             if set(columns) >= {"X", "Y", "Z"}:
                 return np.column_stack([cells(columns[a], f"{body} {a}") for a in "XYZ"])
         known = sorted({f"{n} ({k})" for n, k in zip(names[2:], kinds[2:]) if n})
-        raise InputError(f"{path}: no rigid body or marker {body!r} with X, Y, Z positions "
-                         f"(the export has {', '.join(known) or 'none'})")
+        raise InputError(
+            f"{path}: no rigid body or marker {body!r} with X, Y, Z positions "
+            f"(the export has {', '.join(known) or 'none'})"
+        )
 
     if quad_body == load_body:
-        raise InputError(f"--quad-body and --load-body are both {quad_body!r}: give each body "
-                         "its own rigid body (or marker)")
+        raise InputError(
+            f"--quad-body and --load-body are both {quad_body!r}: give each body "
+            "its own rigid body (or marker)"
+        )
     quad, load = position(quad_body), position(load_body)
     y_Q, z_Q, y_P, z_P, plane = swing_plane(quad, load, up=1, axis=axis)
     t = cells(1, "Time (Seconds)")
-    source = (f"Motive export {path}: {quad_body} and {load_body}, {len(data)} frames in "
-              f"{unit}, Y up; {plane}")
+    source = (
+        f"Motive export {path}: {quad_body} and {load_body}, {len(data)} frames in "
+        f"{unit}, Y up; {plane}"
+    )
     try:
-        return FlightLog.from_arrays(t, y_Q, z_Q, y_P, z_P, length_unit=unit, source=source, **options)
+        return FlightLog.from_arrays(
+            t, y_Q, z_Q, y_P, z_P, length_unit=unit, source=source, **options
+        )
     except InputError as e:
         raise InputError(f"{path}: {e}") from None
 
@@ -150,19 +181,25 @@ def motive_take(log: FlightLog, name="flight") -> str:
     writes them): rigid bodies ``quad`` and ``load``, each a quaternion rotation (level), a
     position and a mean marker error; in millimetres, Y up, the swing along X."""
     bodies = ("quad", "load")
-    header = (f"Format Version,1.23,Take Name,{name},Take Notes,,Capture Frame Rate,"
-              f"{log.rate_hz:.6f},Export Frame Rate,{log.rate_hz:.6f},Total Frames in Take,"
-              f"{log.n},Total Exported Frames,{log.n},Rotation Type,Quaternion,Length Units,"
-              "Millimeters,Coordinate Space,Global")
+    header = (
+        f"Format Version,1.23,Take Name,{name},Take Notes,,Capture Frame Rate,"
+        f"{log.rate_hz:.6f},Export Frame Rate,{log.rate_hz:.6f},Total Frames in Take,"
+        f"{log.n},Total Exported Frames,{log.n},Rotation Type,Quaternion,Length Units,"
+        "Millimeters,Coordinate Space,Global"
+    )
     kinds = ["Rotation"] * 4 + ["Position"] * 3 + ["Mean Marker Error"]
-    rows = [header, "",
-            ",Type," + ",".join(["Rigid Body"] * 16),
-            ",Name," + ",".join(b for b in bodies for _ in range(8)),
-            ",ID," + ",".join(str(k) for k in (1, 2) for _ in range(8)),
-            ",," + ",".join(kinds * 2),
-            "Frame,Time (Seconds)," + ",".join(["X", "Y", "Z", "W", "X", "Y", "Z", ""] * 2)]
-    for i, (t, y_Q, z_Q, y_P, z_P) in enumerate(zip(log.t - log.t[0], log.y_Q, log.z_Q,
-                                                     log.y_P, log.z_P)):
+    rows = [
+        header,
+        "",
+        ",Type," + ",".join(["Rigid Body"] * 16),
+        ",Name," + ",".join(b for b in bodies for _ in range(8)),
+        ",ID," + ",".join(str(k) for k in (1, 2) for _ in range(8)),
+        ",," + ",".join(kinds * 2),
+        "Frame,Time (Seconds)," + ",".join(["X", "Y", "Z", "W", "X", "Y", "Z", ""] * 2),
+    ]
+    for i, (t, y_Q, z_Q, y_P, z_P) in enumerate(
+        zip(log.t - log.t[0], log.y_Q, log.z_Q, log.y_P, log.z_P)
+    ):
         cells = [f"{i}", f"{t:.6f}"]
         for y, z in ((y_Q, z_Q), (y_P, z_P)):
             cells += ["0", "0", "0", "1", f"{1e3 * y:.17g}", f"{1e3 * z:.17g}", "0", "0.0002"]

@@ -20,8 +20,12 @@ from numpy.lib.stride_tricks import sliding_window_view
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from quadload_drake.identification import differentiate
-from quadload_drake.identification.dft import (band, recursive_dft_block, recursive_dft_spectrum,
-                                               rotation_powers)
+from quadload_drake.identification.dft import (
+    band,
+    recursive_dft_block,
+    recursive_dft_spectrum,
+    rotation_powers,
+)
 from quadload_drake.identification.estimator import DEFAULT_F_MAX, fit_spectra
 
 __all__ = ["OnlineLoesIdentifier"]
@@ -46,15 +50,24 @@ class OnlineLoesIdentifier(LeafSystem):
         them (each such pair cuts an integrator step shorter than a microsecond).
     """
 
-    def __init__(self, rate_hz, n_samples, f_max=DEFAULT_F_MAX, numerator="k", method="transient",
-                 refresh_period=0.5, offset=0.0, grid=None):
+    def __init__(
+        self,
+        rate_hz,
+        n_samples,
+        f_max=DEFAULT_F_MAX,
+        numerator="k",
+        method="transient",
+        refresh_period=0.5,
+        offset=0.0,
+        grid=None,
+    ):
         super().__init__()
         self.rate_hz = float(rate_hz)
         self.half_width = differentiate.half_width(self.rate_hz, f_max)
         self.N = int(n_samples) - 2 * self.half_width
         self._k, self._omega = band(self.N, self.rate_hz, f_max)
         self.band_hz = (self._omega[0] / (2 * np.pi), self._omega[-1] / (2 * np.pi))
-        self._rotation = np.exp(2j * np.pi * self._k / self.N)        # W_N^{−k}
+        self._rotation = np.exp(2j * np.pi * self._k / self.N)  # W_N^{−k}
         self._weights = differentiate.coefficients(self.rate_hz, self.half_width, 2)
         self._options = (numerator, method)
         self._refresh = max(1, int(round(refresh_period * self.rate_hz)))
@@ -75,12 +88,13 @@ class OnlineLoesIdentifier(LeafSystem):
         self._state = self.DeclareDiscreteState(initial)
         self._positions = self.DeclareVectorInputPort("positions", 4)
         period = 1.0 / self.rate_hz
-        ticks = (None if grid is None else (round(period / grid), round(offset / grid)))
-        if ticks is None or not np.allclose(np.array(ticks) * grid, (period, offset),
-                                            rtol=0.0, atol=1e-12):
+        ticks = None if grid is None else (round(period / grid), round(offset / grid))
+        if ticks is None or not np.allclose(
+            np.array(ticks) * grid, (period, offset), rtol=0.0, atol=1e-12
+        ):
             self._grid = None
             self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._update)
-        else:   # every ticks[0]-th instant of the grid, from the ticks[1]-th
+        else:  # every ticks[0]-th instant of the grid, from the ticks[1]-th
             self._grid, self._every, self._first = grid, *ticks
             self.DeclarePeriodicDiscreteUpdateEvent(grid, 0.0, self._update)
         self.DeclareVectorOutputPort("estimate", 3, self._calc_estimate, {self.xd_ticket()})
@@ -100,9 +114,10 @@ class OnlineLoesIdentifier(LeafSystem):
         start = self._buffer.start
         x[start + held], x[start + self._held + held] = y_Q, y_P - y_Q
         x[-1], x[-2] = received + 1, held + 1
-        absorbed = received + 2 - self._width             # DFT samples after this update
-        estimate = absorbed == self.N or (absorbed >= self._first_estimate
-                                          and absorbed % self._refresh == 0)
+        absorbed = received + 2 - self._width  # DFT samples after this update
+        estimate = absorbed == self.N or (
+            absorbed >= self._first_estimate and absorbed % self._refresh == 0
+        )
         if absorbed > 0 and (estimate or held + 1 == self._held):
             spectra = x[self._spectra].view(complex).reshape(2, self._m)
             spectra[:] = self._absorb(x[self._buffer].reshape(2, self._held), held + 1, spectra)
@@ -118,10 +133,11 @@ class OnlineLoesIdentifier(LeafSystem):
         keeps its last 2M samples for the next block."""
         block = held - (self._width - 1)
         windows = sliding_window_view(buffer[0, :held], self._width)
-        centre = buffer[1, self.half_width:self.half_width + block]
-        spectra = recursive_dft_block(spectra, np.array([centre, windows @ self._weights]),
-                                      self._powers)
-        buffer[:, :self._width - 1] = buffer[:, block:held]
+        centre = buffer[1, self.half_width : self.half_width + block]
+        spectra = recursive_dft_block(
+            spectra, np.array([centre, windows @ self._weights]), self._powers
+        )
+        buffer[:, : self._width - 1] = buffer[:, block:held]
         return spectra
 
     def _calc_estimate(self, context, output):

@@ -22,18 +22,27 @@ from pathlib import Path
 import numpy as np
 
 from quadload_drake.common.errors import InputError
-from quadload_drake.identification.loes import Loes
 from quadload_drake.common.outputs import json_number
+from quadload_drake.identification.loes import Loes
 
-__all__ = ["Evidence", "evidence_of", "read_loes", "identified_length", "belief_checks",
-           "CABLE_TOLERANCE", "MASS_TOLERANCE", "MASS_IMPLAUSIBLE", "HOVER_SETTLE_S"]
+__all__ = [
+    "Evidence",
+    "evidence_of",
+    "read_loes",
+    "identified_length",
+    "belief_checks",
+    "CABLE_TOLERANCE",
+    "MASS_TOLERANCE",
+    "MASS_IMPLAUSIBLE",
+    "HOVER_SETTLE_S",
+]
 
 CABLE_TOLERANCE = 0.04  # of the identified length: the sweep's lab (±1 cm of 0.95–1.05 m) and
-                        # the correction's own error (under 0.6 % on 0.5–1.2 m cables) are inside
-MASS_TOLERANCE = 0.04   # of the weighed quad and load: the sweep's ±3 g each (±1 %) is inside
+# the correction's own error (under 0.6 % on 0.5–1.2 m cables) are inside
+MASS_TOLERANCE = 0.04  # of the weighed quad and load: the sweep's ±3 g each (±1 %) is inside
 MASS_IMPLAUSIBLE = 0.3  # of the weighed quad and load: a sag implying more is not the mass
-                        # (twice the load forgotten on the default vehicle, 0.07 of 0.57 kg)
-HOVER_SETTLE_S = 1.0    # s: the start of a log left out of its hover level (the sag's transient)
+# (twice the load forgotten on the default vehicle, 0.07 of 0.57 kg)
+HOVER_SETTLE_S = 1.0  # s: the start of a log left out of its hover level (the sag's transient)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +51,7 @@ class Evidence:
     hover, its median z_Q from HOVER_SETTLE_S to the chirp's end (m) and the hover.z of the world
     ``identify`` was given (m; the check compares with the planned world's). NaN: not known (a
     LOES given as numbers)."""
+
     wn_std: float = math.nan
     hover_z_m: float = math.nan
     hover_reference_z_m: float = math.nan
@@ -56,8 +66,9 @@ def evidence_of(estimate, log, world) -> Evidence:
     the log's hover from HOVER_SETTLE_S to the chirp's end (module docstring)."""
     t = log.t - log.t[0]
     hover = log.z_Q[(t >= HOVER_SETTLE_S) & (t < world.chirp.start + world.chirp.duration)]
-    return Evidence(estimate.wn_std, float(np.median(hover)) if hover.size else math.nan,
-                    world.hover.z)
+    return Evidence(
+        estimate.wn_std, float(np.median(hover)) if hover.size else math.nan, world.hover.z
+    )
 
 
 def _number(data, key, where):
@@ -72,26 +83,30 @@ def read_loes(text, where="--loes"):
     if "," in str(text) and not path.is_file():
         return Loes.parse(text, where), Evidence()
     if not path.is_file():
-        raise InputError(f"{where} wants K,wn,zeta or the JSON file identify --json wrote; "
-                         f"{text!r} is neither (no such file)")
+        raise InputError(
+            f"{where} wants K,wn,zeta or the JSON file identify --json wrote; "
+            f"{text!r} is neither (no such file)"
+        )
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise InputError(f"{where} {path}: cannot read it as JSON ({e})") from None
     if not isinstance(data, dict) or not all(key in data for key in ("K", "wn", "zeta")):
-        raise InputError(f"{where} {path}: not an identification (identify --json writes K, wn "
-                         "and zeta)")
+        raise InputError(
+            f"{where} {path}: not an identification (identify --json writes K, wn and zeta)"
+        )
     where = f"{where} {path}"
     values = [_number(data, key, where) for key in ("K", "wn", "zeta")]
     loes = Loes(*values, b1=0.0 if data.get("b1") is None else _number(data, "b1", where))
-    evidence = Evidence(*(_number(data, key, where)
-                          for key in ("wn_std", "hover_z_m", "hover_reference_z_m")))
+    evidence = Evidence(
+        *(_number(data, key, where) for key in ("wn_std", "hover_z_m", "hover_reference_z_m"))
+    )
     return loes.validated(where), evidence
 
 
 def identified_length(loes, gravity):
     """The cable length (m) of the identified pendulum, g·(1 + |K|)/(2ω_n²) (module docstring)."""
-    return gravity * (1.0 + abs(loes.K)) / (2.0 * loes.wn ** 2)
+    return gravity * (1.0 + abs(loes.K)) / (2.0 * loes.wn**2)
 
 
 def belief_checks(lab, loes, evidence=None) -> dict:
@@ -106,11 +121,17 @@ def belief_checks(lab, loes, evidence=None) -> dict:
     sigma = 0.0 if math.isnan(sigma) else sigma
     off, tolerance = abs(lab.cable.length - length), CABLE_TOLERANCE * length + 3.0 * sigma
     spread = f" ± {sigma * 100:.1f} cm" if sigma else " (its uncertainty unknown)"
-    checks["cable"] = (off, tolerance, off <= tolerance, (
-        f"the lab's cable is {lab.cable.length:.3f} m but the identified pendulum is "
-        f"{length:.3f} m{spread} (g(1 + |K|)/(2 wn^2), wn = {loes.wn:.3f} rad/s, K = "
-        f"{loes.K:.3f}): {off * 100:.1f} cm apart, beyond the {tolerance * 100:.1f} cm "
-        "tolerance; re-measure the cable (quad centre to load centre), or identify again"))
+    checks["cable"] = (
+        off,
+        tolerance,
+        off <= tolerance,
+        (
+            f"the lab's cable is {lab.cable.length:.3f} m but the identified pendulum is "
+            f"{length:.3f} m{spread} (g(1 + |K|)/(2 wn^2), wn = {loes.wn:.3f} rad/s, K = "
+            f"{loes.K:.3f}): {off * 100:.1f} cm apart, beyond the {tolerance * 100:.1f} cm "
+            "tolerance; re-measure the cable (quad centre to load centre), or identify again"
+        ),
+    )
     reference = lab.hover.z
     sag = reference - evidence.hover_z_m
     if not math.isnan(sag):
@@ -118,21 +139,35 @@ def belief_checks(lab, loes, evidence=None) -> dict:
         lifted = weighed * (1.0 + lab.gains.kp_z * sag / g)
         off, tolerance = abs(lifted - weighed), MASS_TOLERANCE * weighed
         where = "below" if sag >= 0 else "above"
-        hovered = (f"the identification flight hovered {abs(sag) * 100:.1f} cm {where} the "
-                   f"planned world's {reference:g} m hover.z")
+        hovered = (
+            f"the identification flight hovered {abs(sag) * 100:.1f} cm {where} the "
+            f"planned world's {reference:g} m hover.z"
+        )
         told = evidence.hover_reference_z_m
         if not (math.isnan(told) or told == reference):
             hovered += f" (identify was given a world whose hover.z is {told:g} m)"
         if lifted < lab.quadrotor.mass - tolerance or off > MASS_IMPLAUSIBLE * weighed:
-            checks["mass"] = (off, tolerance, False, (
-                f"{hovered}, which no plausible mass explains (it would lift {lifted:.3f} kg, "
-                f"the lab weighed {weighed:.3f} kg): an altitude or frame mismatch; check the "
-                "hover.z of the world the log flew and the one planned on, and the capture "
-                "frame's origin (z up from the ground)"))
+            checks["mass"] = (
+                off,
+                tolerance,
+                False,
+                (
+                    f"{hovered}, which no plausible mass explains (it would lift {lifted:.3f} kg, "
+                    f"the lab weighed {weighed:.3f} kg): an altitude or frame mismatch; check the "
+                    "hover.z of the world the log flew and the one planned on, and the capture "
+                    "frame's origin (z up from the ground)"
+                ),
+            )
             return checks
-        checks["mass"] = (off, tolerance, off <= tolerance, (
-            f"{hovered}, so the vehicle lifts {lifted:.3f} kg "
-            f"(the outer PD has no integral action: sag = g(m/m_lab - 1)/kp_z), but the lab's "
-            f"weighed quad and load are {weighed:.3f} kg: {off * 1e3:.0f} g apart, beyond the "
-            f"{tolerance * 1e3:.0f} g tolerance; re-weigh the load and the quad"))
+        checks["mass"] = (
+            off,
+            tolerance,
+            off <= tolerance,
+            (
+                f"{hovered}, so the vehicle lifts {lifted:.3f} kg "
+                f"(the outer PD has no integral action: sag = g(m/m_lab - 1)/kp_z), but the lab's "
+                f"weighed quad and load are {weighed:.3f} kg: {off * 1e3:.0f} g apart, beyond the "
+                f"{tolerance * 1e3:.0f} g tolerance; re-weigh the load and the quad"
+            ),
+        )
     return checks

@@ -9,14 +9,17 @@ import typing
 import numpy as np
 
 from quadload_drake.flights.window_flight import fly_window
-from quadload_drake.mission.verdict import PASS_CLEARANCE_M, RefusedOutcome, Verdict
 from quadload_drake.geometry.clearance import wall_faces
+from quadload_drake.mission.verdict import PASS_CLEARANCE_M, RefusedOutcome, Verdict
 from quadload_drake.systems.mode_switcher import Abort, Stage
 from quadload_drake.systems.plant import PlantState, swing_offset
 from quadload_drake.world import as_scenario
 
-ABORT_CAUSES = {Abort.TRACKING: "tracking error", Abort.SWING: "swing predicted off the plan",
-                Abort.REPLAN: "no feasible re-plan to x_F"}
+ABORT_CAUSES = {
+    Abort.TRACKING: "tracking error",
+    Abort.SWING: "swing predicted off the plan",
+    Abort.REPLAN: "no feasible re-plan to x_F",
+}
 REST_SPEED = 0.1  # m/s: the vehicle has come to rest when its speed is under this at the end
 
 
@@ -27,6 +30,7 @@ class AfterPass:
     beyond the wall, the stopping distance beyond the far face (m), the peak speed (m/s), the
     largest swing (deg), the time the swing last exceeded the settle bound (None: it settled by
     the end), whether it came to rest and whether its swing settled in time."""
+
     t_pass: float | None
     beyond_wall: bool
     stopping_distance_m: float | None = None
@@ -45,6 +49,7 @@ class AfterPass:
 @dataclasses.dataclass(frozen=True)
 class HoverAfter:
     """Where the flight ended: y_Q (m), the speed (m/s), and whether beyond the wall."""
+
     y: float
     speed: float
     beyond_wall: bool
@@ -52,6 +57,7 @@ class HoverAfter:
 
 class CableEvent(typing.NamedTuple):
     """The cable went ``to`` "taut" or "slack" at ``t`` (s)."""
+
     t: float
     to: str
 
@@ -62,6 +68,7 @@ class FlightOutcome:
     (quad, cable, load) to its least clearance (m) and its time (s), None for an abort that met
     no wall; ``contacts`` are the clearance monitor's (body, edge, t, y, z); ``verdict`` is set
     only for a flight judged apart from the mission's plan (the paper's baseline)."""
+
     refused: typing.ClassVar[bool] = False
     reason: typing.ClassVar[None] = None
     passed: bool
@@ -85,16 +92,23 @@ class FlightOutcome:
     def to_json(self) -> dict:
         """The outcome as the verbs write it (``fly --json``, report.json)."""
         return {
-            "passed": self.passed, "refused": False, "cause": self.cause,
+            "passed": self.passed,
+            "refused": False,
+            "cause": self.cause,
             "min_clearance_m": self.min_clearance_m,
             "min_clearance_time_s": self.min_clearance_time_s,
-            "contacts": self.contacts, "aborted": self.aborted, "abort_time_s": self.abort_time_s,
-            "passed_wall_time_s": self.passed_wall_time_s, "after_pass": self.after_pass.to_json(),
+            "contacts": self.contacts,
+            "aborted": self.aborted,
+            "abort_time_s": self.abort_time_s,
+            "passed_wall_time_s": self.passed_wall_time_s,
+            "after_pass": self.after_pass.to_json(),
             "hover_after": dataclasses.asdict(self.hover_after),
             "cable_events": [event._asdict() for event in self.cable_events],
             "planned_slack_s": None if self.planned_slack_s is None else list(self.planned_slack_s),
-            "y_e_at_tf": self.y_e_at_tf, "y_q_at_tf": self.y_q_at_tf,
-            "wall_time_s": self.wall_time_s, "real_time_factor": self.real_time_factor,
+            "y_e_at_tf": self.y_e_at_tf,
+            "y_q_at_tf": self.y_q_at_tf,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": self.real_time_factor,
             **({} if self.verdict is None else {"verdict": self.verdict.summary()}),
         }
 
@@ -116,14 +130,16 @@ def _after_the_pass(world, record) -> AfterPass:
     t_swing = float(record.t[i + over[-1]]) if over.size else float(record.t[i])
     t_pass = float(record.t[i])
     return AfterPass(
-        t_pass=t_pass, beyond_wall=bool(past[-1]),
+        t_pass=t_pass,
+        beyond_wall=bool(past[-1]),
         stopping_distance_m=float(np.max(x.y_Q[i:]) - far),
         peak_speed_after_pass=float(np.max(speed[i:])),
         largest_swing_deg_after_pass=float(np.max(swing)),
         swing_settled_at_s=t_swing if t_swing < record.t[-1] else None,
         at_rest=bool(speed[-1] < REST_SPEED),
-        swing_settled=bool(t_swing - t_pass <= m.settle_time_s
-                           and record.t[-1] - t_pass >= m.settle_time_s),
+        swing_settled=bool(
+            t_swing - t_pass <= m.settle_time_s and record.t[-1] - t_pass >= m.settle_time_s
+        ),
     )
 
 
@@ -149,10 +165,18 @@ def evaluate_flight(world, record, plan) -> FlightOutcome:
     after = _after_the_pass(world, record)
     room = world.mission.stop_room_m
     reported = not aborted or clearance["collided"]  # an abort's clearance is to no wall it met
-    stopped = (after.beyond_wall and after.at_rest and after.swing_settled
-               and after.stopping_distance_m <= room)
-    passed = (not clearance["collided"] and not aborted and stopped
-              and min(least.values()) >= PASS_CLEARANCE_M)
+    stopped = (
+        after.beyond_wall
+        and after.at_rest
+        and after.swing_settled
+        and after.stopping_distance_m <= room
+    )
+    passed = (
+        not clearance["collided"]
+        and not aborted
+        and stopped
+        and min(least.values()) >= PASS_CLEARANCE_M
+    )
     if clearance["collided"]:  # (an aborted flight too: its contacts are never hidden)
         first = clearance["contacts"][0]
         cause = f"{first['body']} hit the {first['edge']} edge at t = {first['t']:.2f} s"
@@ -164,30 +188,41 @@ def evaluate_flight(world, record, plan) -> FlightOutcome:
     elif not after.beyond_wall:
         cause = "did not settle: not beyond the wall at the end"
     elif after.stopping_distance_m > room:
-        cause = (f"did not settle: ran {after.stopping_distance_m:.2f} m past the wall "
-                 f"(room {room:g} m)")
+        cause = (
+            f"did not settle: ran {after.stopping_distance_m:.2f} m past the wall (room {room:g} m)"
+        )
     elif not after.at_rest:
         cause = "did not settle: still moving at the end"
     elif not after.swing_settled:
-        cause = (f"did not settle: swing over {world.mission.settle_swing_deg:g} deg "
-                 f"{world.mission.settle_time_s:g} s after the pass")
+        cause = (
+            f"did not settle: swing over {world.mission.settle_swing_deg:g} deg "
+            f"{world.mission.settle_time_s:g} s after the pass"
+        )
     else:
         cause = None
     times = clearance["min_clearance_time_s"]
     return FlightOutcome(
-        passed=bool(passed), cause=cause,
+        passed=bool(passed),
+        cause=cause,
         min_clearance_m={k: float(v) for k, v in least.items()} if reported else None,
         min_clearance_time_s={k: float(v) for k, v in times.items()} if reported else None,
-        contacts=clearance["contacts"], aborted=aborted,
+        contacts=clearance["contacts"],
+        aborted=aborted,
         abort_time_s=float(record.t[np.argmax(stage == Stage.ABORT)]) if aborted else None,
         passed_wall_time_s=after.t_pass,
         after_pass=after,
-        hover_after=HoverAfter(y=float(last.y_Q), speed=float(np.hypot(last.yd_Q, last.zd_Q)),
-                               beyond_wall=after.beyond_wall),
-        cable_events=tuple(CableEvent(float(record.t[i + 1]),
-                                      "taut" if record.taut[i + 1] else "slack") for i in slack),
+        hover_after=HoverAfter(
+            y=float(last.y_Q),
+            speed=float(np.hypot(last.yd_Q, last.zd_Q)),
+            beyond_wall=after.beyond_wall,
+        ),
+        cable_events=tuple(
+            CableEvent(float(record.t[i + 1]), "taut" if record.taut[i + 1] else "slack")
+            for i in slack
+        ),
         planned_slack_s=None if record.slack_window_s is None else tuple(record.slack_window_s),
-        y_e_at_tf=float(swing_offset(x_f)), y_q_at_tf=float(x_f[0]),
+        y_e_at_tf=float(swing_offset(x_f)),
+        y_q_at_tf=float(x_f[0]),
         wall_time_s=record.wall_time_s,
         real_time_factor=float(record.t[-1] / record.wall_time_s),
     )
@@ -200,10 +235,16 @@ def fly_pass(scenario, loes, mission_plan, *, tracker=None):
     scenario = as_scenario(scenario)
     if mission_plan.refused:
         return None, RefusedOutcome(mission_plan.refusal, mission_plan.verdict)
-    record = fly_window(scenario, mission_plan.plan, loes, z_cruise=mission_plan.z_cruise,
-                        tracker=tracker or scenario.lab.mission.tracker,
-                        replanner=mission_plan.replanner, dive=mission_plan.dive_m,
-                        slack=mission_plan.slack)
+    record = fly_window(
+        scenario,
+        mission_plan.plan,
+        loes,
+        z_cruise=mission_plan.z_cruise,
+        tracker=tracker or scenario.lab.mission.tracker,
+        replanner=mission_plan.replanner,
+        dive=mission_plan.dive_m,
+        slack=mission_plan.slack,
+    )
     return record, evaluate_flight(scenario.truth, record, mission_plan.plan)
 
 
@@ -213,12 +254,17 @@ def outcome_line(outcome):
         return f"REFUSED before take-off: {outcome.reason}"
     verdict = "PASSED" if outcome.passed else "FAILED"
     least = outcome.min_clearance_m
-    text = verdict + (f": clearance quad {least['quad'] * 100:.1f} cm, cable "
-                      f"{least['cable'] * 100:.1f} cm, load {least['load'] * 100:.1f} cm"
-                      if least else "")
+    text = verdict + (
+        f": clearance quad {least['quad'] * 100:.1f} cm, cable "
+        f"{least['cable'] * 100:.1f} cm, load {least['load'] * 100:.1f} cm"
+        if least
+        else ""
+    )
     after = outcome.after_pass
     if after.t_pass is not None:
-        text += (f"; stopped {after.stopping_distance_m:.2f} m past the wall, peak speed "
-                 f"{after.peak_speed_after_pass:.2f} m/s, largest swing "
-                 f"{after.largest_swing_deg_after_pass:.0f} deg")
+        text += (
+            f"; stopped {after.stopping_distance_m:.2f} m past the wall, peak speed "
+            f"{after.peak_speed_after_pass:.2f} m/s, largest swing "
+            f"{after.largest_swing_deg_after_pass:.0f} deg"
+        )
     return text + (f" ({outcome.cause})" if outcome.cause else "")

@@ -16,15 +16,17 @@ from quadload_drake.mission.planning_step import MissionPlan, plan_mission, plan
 from quadload_drake.planning.terminal import PAPER_XF, centred_altitude
 from quadload_drake.world import TRACKERS, World, as_scenario
 
+
 @dataclasses.dataclass
 class MissionResult:
     """The whole mission: identification, plan, and one evaluated flight per tracker.
     ``world`` is the simulated truth, ``lab`` what the desktop believed."""
+
     world: World
     lab: World
     identification: FlightRecord  # the chirp flight
     estimate: LoesEstimate
-    evidence: Evidence            # what the identification says beyond the LOES
+    evidence: Evidence  # what the identification says beyond the LOES
     mission_plan: MissionPlan
     flights: dict[str, FlightRecord]
     outcomes: dict[str, Outcome]  # tracker -> its judged flight (or refusal)
@@ -66,43 +68,66 @@ def run_mission(scenario, *, trackers=None, progress=None, terminal=None, paper_
     estimate = identify(log, f_max=lab.chirp.f_max)
     evidence = evidence_of(estimate, log, lab)
     timings["identify_s"] = time.perf_counter() - start - timings["identification_flight_s"]
-    say(f"identified LOES: K = {estimate.K:.4f}, wn = {estimate.wn:.4f} rad/s, "
-        f"zeta = {estimate.zeta:.4f}, fit {estimate.fit_percent:.1f} %")
+    say(
+        f"identified LOES: K = {estimate.K:.4f}, wn = {estimate.wn:.4f} rad/s, "
+        f"zeta = {estimate.zeta:.4f}, fit {estimate.fit_percent:.1f} %"
+    )
     for warning in estimate.warnings:
         say(f"  warning: {warning}")
-    say(f"planning the swing-up ({lab.mission.planning_model} model, "
-        f"x_F from the {terminal or lab.mission.terminal}) ...")
+    say(
+        f"planning the swing-up ({lab.mission.planning_model} model, "
+        f"x_F from the {terminal or lab.mission.terminal}) ..."
+    )
     mission_plan = plan_mission(lab, estimate.loes, terminal=terminal, evidence=evidence)
     timings["planning_s"] = mission_plan.planning_time_s
     plan = mission_plan.plan
     if plan is not None:
-        say(f"  x_F = ({', '.join(f'{v:.2f}' for v in mission_plan.spec.xf)}), cruise z = "
+        say(
+            f"  x_F = ({', '.join(f'{v:.2f}' for v in mission_plan.spec.xf)}), cruise z = "
             f"{mission_plan.z_cruise:.3f} m, cost {plan.cost:.3f}, t_F {plan.tf:.1f} s, "
             f"{planner_text(plan)} in {plan.solve_time_s * 1e3:.1f} ms; predicted least "
-            f"clearance {mission_plan.predicted_clearance_m * 100:.1f} cm")
-    say("verdict before stage II: " + ("GO" if not mission_plan.refused
-                                       else f"REFUSED — {mission_plan.refusal}"))
+            f"clearance {mission_plan.predicted_clearance_m * 100:.1f} cm"
+        )
+    say(
+        "verdict before stage II: "
+        + ("GO" if not mission_plan.refused else f"REFUSED — {mission_plan.refusal}")
+    )
     flights, outcomes = {}, {}
     for tracker in trackers:
         if not mission_plan.refused:
             say(f"window flight, tracker '{tracker}' ...")
-        flown, outcomes[tracker] = fly_pass(scenario, estimate.loes, mission_plan,
-                                            tracker=tracker)
+        flown, outcomes[tracker] = fly_pass(scenario, estimate.loes, mission_plan, tracker=tracker)
         if flown is not None:
             flights[tracker] = flown
             say("  " + outcome_line(outcomes[tracker]))
     if paper_baseline and not mission_plan.refused:  # the paper had no verdict: its experiment
         # is flown as it was, where the mission itself is not refused
         say(f"the paper's experiment: its PD on its x_F = {PAPER_XF} ...")
-        baseline = plan_mission(lab, estimate.loes, terminal="paper", tracker="paper", dive=0.0,
-                                z_cruise=centred_altitude(lab, PAPER_XF[2]), evidence=evidence)
-        flights[PAPER_BASELINE] = fly_window(scenario, baseline.plan, estimate.loes,
-                                             z_cruise=baseline.z_cruise, tracker="paper")
+        baseline = plan_mission(
+            lab,
+            estimate.loes,
+            terminal="paper",
+            tracker="paper",
+            dive=0.0,
+            z_cruise=centred_altitude(lab, PAPER_XF[2]),
+            evidence=evidence,
+        )
+        flights[PAPER_BASELINE] = fly_window(
+            scenario, baseline.plan, estimate.loes, z_cruise=baseline.z_cruise, tracker="paper"
+        )
         judged = evaluate_flight(world, flights[PAPER_BASELINE], baseline.plan)
         outcomes[PAPER_BASELINE] = dataclasses.replace(judged, verdict=baseline.verdict)
         say("  " + outcome_line(outcomes[PAPER_BASELINE]))
     timings["window_flights_s"] = sum(f.wall_time_s for f in flights.values())
     timings["total_s"] = time.perf_counter() - start
-    return MissionResult(world=world, lab=lab, identification=record, estimate=estimate,
-                         evidence=evidence, mission_plan=mission_plan, flights=flights,
-                         outcomes=outcomes, timings=timings)
+    return MissionResult(
+        world=world,
+        lab=lab,
+        identification=record,
+        estimate=estimate,
+        evidence=evidence,
+        mission_plan=mission_plan,
+        flights=flights,
+        outcomes=outcomes,
+        timings=timings,
+    )

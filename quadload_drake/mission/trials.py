@@ -14,6 +14,7 @@ from quadload_drake.mission.planning_step import planner, rehearsed_clearance
 from quadload_drake.mission.run import run_mission
 from quadload_drake.world import TRACKERS, as_scenario
 
+
 def _first_line(error):
     return f"{type(error).__name__}: {(str(error).splitlines() or [''])[0]}"
 
@@ -28,6 +29,7 @@ class TrackerTrial:
     """One tracker's flight in a trial: ``Outcome``'s verdict, its contacts counted, its least
     clearances (m; None when not flown to the wall), y_e at t_F (m) and the stop after the
     pass (None when it never passed)."""
+
     passed: bool
     refused: bool
     cause: str | None
@@ -43,15 +45,21 @@ class TrackerTrial:
     @classmethod
     def of(cls, outcome: Outcome) -> "TrackerTrial":
         least, after = outcome.min_clearance_m, outcome.after_pass
-        return cls(passed=outcome.passed, refused=outcome.refused, cause=outcome.cause,
-                   aborted=outcome.aborted, contacts=len(outcome.contacts),
-                   min_clearance_m=least,
-                   least_clearance_m=None if least is None else min(least.values()),
-                   y_e_at_tf=outcome.y_e_at_tf,
-                   stopping_distance_m=None if after is None else after.stopping_distance_m,
-                   peak_speed_after_pass=None if after is None else after.peak_speed_after_pass,
-                   largest_swing_deg_after_pass=(None if after is None
-                                                 else after.largest_swing_deg_after_pass))
+        return cls(
+            passed=outcome.passed,
+            refused=outcome.refused,
+            cause=outcome.cause,
+            aborted=outcome.aborted,
+            contacts=len(outcome.contacts),
+            min_clearance_m=least,
+            least_clearance_m=None if least is None else min(least.values()),
+            y_e_at_tf=outcome.y_e_at_tf,
+            stopping_distance_m=None if after is None else after.stopping_distance_m,
+            peak_speed_after_pass=None if after is None else after.peak_speed_after_pass,
+            largest_swing_deg_after_pass=(
+                None if after is None else after.largest_swing_deg_after_pass
+            ),
+        )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -62,6 +70,7 @@ class TrialRecord:
     search's predicted and the rehearsal's least clearance (m; None when not predicted or not
     rehearsed), the ``refusal`` (None: go), the ``planner`` of the plan (``planner``; None when
     refused while planning) and each tracker's flight."""
+
     seed: int
     draws: dict[str, float] = dataclasses.field(default_factory=dict)
     K: float
@@ -87,6 +96,7 @@ class TrialRecord:
 class FailedTrial:
     """A trial whose mission raised: ``error`` is its first line, ``traceback`` (a bug's; None
     for an :class:`InputError`) where it happened."""
+
     seed: int
     draws: dict[str, float] = dataclasses.field(default_factory=dict)
     error: str
@@ -94,8 +104,11 @@ class FailedTrial:
 
     def to_json(self) -> dict:
         data = dataclasses.asdict(self)
-        return data if self.traceback is not None else {k: v for k, v in data.items()
-                                                        if k != "traceback"}
+        return (
+            data
+            if self.traceback is not None
+            else {k: v for k, v in data.items() if k != "traceback"}
+        )
 
 
 def trial(scenario, seed, trackers=TRACKERS) -> TrialRecord | FailedTrial:
@@ -116,12 +129,17 @@ def trial(scenario, seed, trackers=TRACKERS) -> TrialRecord | FailedTrial:
         return FailedTrial(seed=int(seed), error=_first_line(e), traceback=traceback.format_exc())
     est, mp = result.estimate, result.mission_plan
     return TrialRecord(
-        seed=int(seed), K=float(est.K), wn=float(est.wn), zeta=float(est.zeta),
+        seed=int(seed),
+        K=float(est.K),
+        wn=float(est.wn),
+        zeta=float(est.zeta),
         z_cruise=_finite(mp.z_cruise),
         xf=None if mp.spec is None else tuple(float(v) for v in mp.spec.xf),
-        dive_m=float(mp.dive_m), slack=bool(mp.slack),
-        predicted_clearance_m=_finite(mp.predicted_clearance_m), refusal=mp.refusal,
+        dive_m=float(mp.dive_m),
+        slack=bool(mp.slack),
+        predicted_clearance_m=_finite(mp.predicted_clearance_m),
+        refusal=mp.refusal,
         rehearsed_clearance_m=_finite(rehearsed_clearance(mp)),
         planner=None if mp.plan is None else planner(mp.plan),
-        trackers={name: TrackerTrial.of(o) for name, o in result.outcomes.items()})
-
+        trackers={name: TrackerTrial.of(o) for name, o in result.outcomes.items()},
+    )

@@ -22,21 +22,39 @@ import scipy.optimize
 from pydrake.solvers import GetProgramType
 
 from quadload_drake.common.errors import Infeasible, InputError
-from quadload_drake.planning.solvers import SOLVERS, available_solvers, drake_notes_muted, \
-    solution_status, solver_for
+from quadload_drake.planning.solvers import (
+    SOLVERS,
+    available_solvers,
+    drake_notes_muted,
+    solution_status,
+    solver_for,
+)
 from quadload_drake.planning.spec import SwingSpec
 from quadload_drake.planning.swing_plan import SwingPlan, knot_trajectories
-from quadload_drake.planning.transcription import foh_square_form, foh_square_integral, transcription
+from quadload_drake.planning.transcription import (
+    foh_square_form,
+    foh_square_integral,
+    transcription,
+)
 from quadload_drake.planning.verify import bound_violation, simulate_loes
 from quadload_drake.world import PLANNING_MODELS
 
-__all__ = ["plan_swing", "sweep_tf", "cost_bound", "SwingPlan", "SOLVERS", "available_solvers",
-           "MODELS", "foh_square_integral", "foh_square_form"]
+__all__ = [
+    "plan_swing",
+    "sweep_tf",
+    "cost_bound",
+    "SwingPlan",
+    "SOLVERS",
+    "available_solvers",
+    "MODELS",
+    "foh_square_integral",
+    "foh_square_form",
+]
 
 MODELS = PLANNING_MODELS
-PHASE_STEP = 0.3    # rad: ω_n·h per knot interval; Hermite–Simpson then lands within ~2e-4 of x_F
-FREE_TF_GRID = 5    # t_F values tried before the bounded Brent search of a free t_F
-MESH_SPLIT = 4      # a saturated input's mesh: the intervals about its corners split in four
+PHASE_STEP = 0.3  # rad: ω_n·h per knot interval; Hermite–Simpson then lands within ~2e-4 of x_F
+FREE_TF_GRID = 5  # t_F values tried before the bounded Brent search of a free t_F
+MESH_SPLIT = 4  # a saturated input's mesh: the intervals about its corners split in four
 BOUND_MARGIN = 1e-2  # ``cost_bound``'s allowance for a refined mesh's optimum below a uniform one
 
 
@@ -50,8 +68,9 @@ def _refined_steps(tf, knots, corners):
     for t in corners:
         j = min(int(t / h), n - 1)
         near.update(range(max(j - 1, 0), min(j + 2, n)))
-    return np.concatenate([np.full(MESH_SPLIT, h / MESH_SPLIT) if j in near else [h]
-                           for j in range(n)])
+    return np.concatenate(
+        [np.full(MESH_SPLIT, h / MESH_SPLIT) if j in near else [h] for j in range(n)]
+    )
 
 
 def _knots(loes, tf):
@@ -62,7 +81,8 @@ def _infeasible(spec, tf, solver_name, result):
     return Infeasible(
         f"infeasible: no swing from x0={list(spec.x0)} to x_F={list(spec.xf)} in t_F={tf:g} s "
         f"within the bounds (|u| in [{spec.u_min:g}, {spec.u_max:g}]); "
-        f"{solver_name} reports {solution_status(result)}")
+        f"{solver_name} reports {solution_status(result)}"
+    )
 
 
 def sweep_tf(loes, spec, tfs, solver="clarabel", knots=None):
@@ -94,8 +114,9 @@ def cost_bound(loes, spec: SwingSpec):
     return -math.inf if z is None else trans.cost(trans.split(z)[1]) * (1.0 - BOUND_MARGIN)
 
 
-def plan_swing(loes, spec: SwingSpec, *, model="loes", solver=None, knots=None, verify=True,
-               closed_form=False) -> SwingPlan:
+def plan_swing(
+    loes, spec: SwingSpec, *, model="loes", solver=None, knots=None, verify=True, closed_form=False
+) -> SwingPlan:
     """Plan the minimum-∫ÿ_Q² swing-up (Eq 21–22) from x0 to x_F (Eq 25–29) on ``loes``.
 
     model: "loes" (Eq 9) or "pendulum" (Eq 7, started from the LOES plan);
@@ -149,16 +170,21 @@ def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
         guess = None
         if warm is not None:
             source = warm if previous is None else previous
-            guess = knot_guess(source.loes_state,
-                               lambda t: source.input_trajectory.vector_values(t)[0])
-        result, t_solve, scp_iterations, outcome = trans.solve(solver_obj, options, guess,
-                                                               answer, closed_form)
+            guess = knot_guess(
+                source.loes_state, lambda t: source.input_trajectory.vector_values(t)[0]
+            )
+        result, t_solve, scp_iterations, outcome = trans.solve(
+            solver_obj, options, guess, answer, closed_form
+        )
         if scp_iterations is not None:
             iterations += scp_iterations
         solve_time += t_solve
         build_time += time.perf_counter() - start - t_solve
-        value = (trans.cost(trans.split(trans.knot_values(result))[1]) + spec.time_cost * tf
-                 if result.is_success() and outcome != "stalled" else math.inf)
+        value = (
+            trans.cost(trans.split(trans.knot_values(result))[1]) + spec.time_cost * tf
+            if result.is_success() and outcome != "stalled"
+            else math.inf
+        )
         if steps is None:
             sweep.append((tf, value))
         return value, result
@@ -169,17 +195,30 @@ def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
         knots = trans.knots_of(z)
         state, u = knot_trajectories(*knots)
         return SwingPlan(
-            loes=loes, spec=spec.with_tf(tf), model=model, tf=tf, knots=trans.knots,
-            solver=result.get_solver_id().name(), status=status,
-            program_type=GetProgramType(trans.prog).name.lstrip("k"), cost=cost,
-            objective=cost + spec.time_cost * tf, solve_time_s=solve_time,
-            build_time_s=build_time, state_trajectory=state, input_trajectory=u,
-            pendulum_length=trans.model.length if model == "pendulum"
+            loes=loes,
+            spec=spec.with_tf(tf),
+            model=model,
+            tf=tf,
+            knots=trans.knots,
+            solver=result.get_solver_id().name(),
+            status=status,
+            program_type=GetProgramType(trans.prog).name.lstrip("k"),
+            cost=cost,
+            objective=cost + spec.time_cost * tf,
+            solve_time_s=solve_time,
+            build_time_s=build_time,
+            state_trajectory=state,
+            input_trajectory=u,
+            pendulum_length=trans.model.length
+            if model == "pendulum"
             else (spec.cable_length or loes.pendulum_length),
-            cuts=len(trans.cuts), tf_sweep=sweep,
+            cuts=len(trans.cuts),
+            tf_sweep=sweep,
             method="NLP" if trans.kind == "nlp" else trans.kind.upper(),
             iterations=iterations if trans.kind == "scp" else None,
-            converged=outcome == "converged", knot_points=knots)
+            converged=outcome == "converged",
+            knot_points=knots,
+        )
 
     def refine(tf, result):
         """A saturated input is planned again on ``_refined_steps`` (its own transcription);
@@ -210,8 +249,12 @@ def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
         if math.isfinite(best_value):
             j = int(np.argmin([v for _, v in sweep]))
             lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]
-            found = scipy.optimize.minimize_scalar(lambda tf: evaluate(tf)[0], bounds=(lo, hi),
-                                                   method="bounded", options={"xatol": 5e-3})
+            found = scipy.optimize.minimize_scalar(
+                lambda tf: evaluate(tf)[0],
+                bounds=(lo, hi),
+                method="bounded",
+                options={"xatol": 5e-3},
+            )
             if found.fun < best_value:
                 best_value, best = evaluate(found.x)
                 best_tf = found.x
@@ -227,12 +270,16 @@ def _plan(loes, spec, model, solver, knots, verify, closed_form=False):
             f"infeasible: no swing from x0={list(spec.x0)} to x_F={list(spec.xf)} in "
             f"t_F={best_tf:g} s within the bounds on Eq 7: sequential convex programming "
             f"stalls with collocation defects up to "
-            f"{np.max(np.abs(trans.defects(trans.knot_values(best)))):.2g}")
+            f"{np.max(np.abs(trans.defects(trans.knot_values(best)))):.2g}"
+        )
     status = solution_status(best)
     if trans.kind == "scp":
-        status += (f"; SCP converged in {iterations} iterations" if outcome == "converged" else
-                   f"; SCP NOT converged after {iterations} iterations (largest defect "
-                   f"{np.max(np.abs(trans.defects(trans.knot_values(best)))):.2g})")
+        status += (
+            f"; SCP converged in {iterations} iterations"
+            if outcome == "converged"
+            else f"; SCP NOT converged after {iterations} iterations (largest defect "
+            f"{np.max(np.abs(trans.defects(trans.knot_values(best)))):.2g})"
+        )
     plan = plan_of(best, status)
     if verify:
         _verify(plan)
@@ -251,4 +298,3 @@ def _verify(plan):
         t, X = plan.eq7_response
     plan.terminal_error = X[:, -1] - np.array(spec.xf)
     plan.max_bound_violation = bound_violation(X, np.interp(t, knot_times, Uk), spec)
-

@@ -45,17 +45,18 @@ class CondensedQP:
         W = np.einsum("kab,kbc->kac", P_inv, B)
         W_now, W_next = np.zeros((4, n)), np.zeros((4, n))  # the columns of u_i and of u_{i+1}
         W_now[:, :-1], W_next[:, 1:] = W[:, :, 0].T, W[:, :, 1].T
-        G = np.tri(n - 1, n, 0)[:, None, :] * W_now         # row k−1: the knot k (i < k)
+        G = np.tri(n - 1, n, 0)[:, None, :] * W_now  # row k−1: the knot k (i < k)
         G += np.tri(n - 1, n, 1)[:, None, :] * W_next
         x0 = trans._x0_box.evaluator().lower_bound()
         c, Z = np.zeros(5 * n), np.zeros((5 * n, n))
-        c[:4], Z[4 * n:] = x0, np.eye(n)
-        c[4:4 * n] = np.einsum("kab,kb->ka", P,
-                               x0 + np.cumsum(np.einsum("kab,kb->ka", P_inv, r), axis=0)).ravel()
-        Z[4:4 * n] = (P @ G).reshape(4 * (n - 1), n)
+        c[:4], Z[4 * n :] = x0, np.eye(n)
+        c[4 : 4 * n] = np.einsum(
+            "kab,kb->ka", P, x0 + np.cumsum(np.einsum("kab,kb->ka", P_inv, r), axis=0)
+        ).ravel()
+        Z[4 : 4 * n] = (P @ G).reshape(4 * (n - 1), n)
         self.c, self.Z = c, Z
         self.end = slice(4 * (n - 1), 4 * n)
-        self.free = np.r_[4:4 * (n - 1), 4 * n:5 * n]           # the knot values not fixed
+        self.free = np.r_[4 : 4 * (n - 1), 4 * n : 5 * n]  # the knot values not fixed
         h = trans.h
         self.Q = 2 * np.vstack([np.r_[0.0, h / 6], (np.r_[h, 0.0] + np.r_[0.0, h]) / 3])
         self.cut_rows = self.cut_shift = None
@@ -63,8 +64,9 @@ class CondensedQP:
             values, rows = trans._cut_linearisation(z)
             ks = trans._columns(np.array([k for k, _, _ in trans.cuts]))
             self.cut_rows = np.einsum("cj,cjn->cn", rows, Z[ks])
-            self.cut_shift = values - np.einsum("cj,cj->c", rows, z[ks]) \
-                + np.einsum("cj,cj->c", rows, c[ks])
+            self.cut_shift = (
+                values - np.einsum("cj,cj->c", rows, z[ks]) + np.einsum("cj,cj->c", rows, c[ks])
+            )
         self.xf = np.asarray(trans._xf_box.evaluator().lower_bound())
 
     def _rows(self, rows):
@@ -94,9 +96,15 @@ class CondensedQP:
         seen, active = sorted({row for row, _ in start}), list(start)
         for _ in range(tr.ACTIVE_SET_ITERATIONS):
             at = {row: j for j, row in enumerate(seen)}
-            u, found, _ = tr.active_set_qp(self.Q, self.Z[self.end], self.xf - c[self.end],
-                                        self._rows(seen), lo_rows[seen], hi_rows[seen],
-                                        [(at[row], side) for row, side in active])
+            u, found, _ = tr.active_set_qp(
+                self.Q,
+                self.Z[self.end],
+                self.xf - c[self.end],
+                self._rows(seen),
+                lo_rows[seen],
+                hi_rows[seen],
+                [(at[row], side) for row, side in active],
+            )
             if u is None:
                 return None, None
             active = [(seen[j], side) for j, side in found]
@@ -116,8 +124,7 @@ class CondensedQP:
     def _multipliers(self, u, active, rows):
         """The multipliers of the active ``rows`` from stationarity Qu + Aᵀλ = 0."""
         A = np.vstack([self.Z[self.end], self._rows([row for row, _ in active])])
-        Qu = (self.Q[1] * u + np.r_[self.Q[0, 1:] * u[1:], 0.0]
-              + np.r_[0.0, self.Q[0, 1:] * u[:-1]])
+        Qu = self.Q[1] * u + np.r_[self.Q[0, 1:] * u[1:], 0.0] + np.r_[0.0, self.Q[0, 1:] * u[:-1]]
         lam = np.linalg.lstsq(A.T, -Qu, rcond=None)[0]
         at = {row: j for j, (row, _) in enumerate(active)}
         return lam[[4 + at[row] for row in rows]]

@@ -18,22 +18,31 @@ import math
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
+from pydrake.symbolic import MakeVectorContinuousVariable, Variable
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, LeafSystem_
-from pydrake.symbolic import MakeVectorContinuousVariable, Variable
 from pydrake.systems.primitives import SymbolicVectorSystem, TrajectorySource
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from quadload_drake.common.errors import Infeasible, InputError
 
-__all__ = ["Pendulum", "Pendulum_", "pendulum_for", "simulate_pendulum", "swing_acceleration",
-           "load_acceleration_for", "load_acceleration_jacobian", "to_loes_state", "from_loes_state"]
+__all__ = [
+    "Pendulum",
+    "Pendulum_",
+    "pendulum_for",
+    "simulate_pendulum",
+    "swing_acceleration",
+    "load_acceleration_for",
+    "load_acceleration_jacobian",
+    "to_loes_state",
+    "from_loes_state",
+]
 
 
 def swing_acceleration(theta, theta_dot, u, length, wn, zeta, K, sin=np.sin, cos=np.cos):
     """θ̈ of Eq 7 matched to a LOES: (−ω_n² L sin θ − 2ζω_n L θ̇ + K u cos θ) / L, for float,
     AutoDiffXd or symbolic arguments (``sin``, ``cos``: the scalar type's)."""
-    return -wn ** 2 * sin(theta) - 2 * zeta * wn * theta_dot + K / length * cos(theta) * u
+    return -(wn**2) * sin(theta) - 2 * zeta * wn * theta_dot + K / length * cos(theta) * u
 
 
 def load_acceleration_for(length, wn, zeta, K, sqrt=np.sqrt):
@@ -45,30 +54,36 @@ def load_acceleration_for(length, wn, zeta, K, sqrt=np.sqrt):
 
     for float, array or AutoDiffXd arguments (``sqrt``: the scalar type's); NaN (numpy) or
     ValueError/ZeroDivisionError (``math.sqrt``) where |y_e| ≥ L, beyond the cable."""
-    wn2, damp, L2 = wn ** 2, 2 * zeta * wn, length ** 2
+    wn2, damp, L2 = wn**2, 2 * zeta * wn, length**2
 
     def load_acceleration(y_e, y_e_dot, u):
-        q = 1.0 - y_e * y_e / L2                      # cos²θ
-        return (-wn2 * y_e * sqrt(q) - damp * y_e_dot + K * u * q
-                - y_e * y_e_dot * y_e_dot / (L2 * q))
+        q = 1.0 - y_e * y_e / L2  # cos²θ
+        return (
+            -wn2 * y_e * sqrt(q) - damp * y_e_dot + K * u * q - y_e * y_e_dot * y_e_dot / (L2 * q)
+        )
 
     return load_acceleration
 
 
 def load_acceleration_jacobian(y_e, y_e_dot, u, length, wn, zeta, K):
     """(∂ÿ_e/∂y_e, ∂ÿ_e/∂ẏ_e, ∂ÿ_e/∂u) of ``load_acceleration_for``'s ÿ_e (floats or arrays)."""
-    L2 = length ** 2
+    L2 = length**2
     q = 1.0 - y_e * y_e / L2
     r = np.sqrt(q)
-    return ((-wn ** 2 * (r - y_e * y_e / (L2 * r)) - 2 * K * u * y_e / L2
-             - y_e_dot * y_e_dot * (q + 2 * y_e * y_e / L2) / (L2 * q * q)),
-            -(2 * zeta * wn) - 2 * y_e * y_e_dot / (L2 * q),
-            K * q)
+    return (
+        (
+            -(wn**2) * (r - y_e * y_e / (L2 * r))
+            - 2 * K * u * y_e / L2
+            - y_e_dot * y_e_dot * (q + 2 * y_e * y_e / L2) / (L2 * q * q)
+        ),
+        -(2 * zeta * wn) - 2 * y_e * y_e_dot / (L2 * q),
+        K * q,
+    )
 
 
 def to_loes_state(x, length):
     """(y_Q, ẏ_Q, θ, θ̇) → (y_Q, ẏ_Q, y_e, ẏ_e); works on columns of a 4×n array too."""
-    x = np.array(x)   # (a copy, filled in place: cheaper than stacking four new rows)
+    x = np.array(x)  # (a copy, filled in place: cheaper than stacking four new rows)
     x[2], x[3] = length * np.sin(x[2]), length * np.cos(x[2]) * x[3]
     return x
 
@@ -78,8 +93,10 @@ def from_loes_state(x, length):
     cable)."""
     ratio = np.asarray(x[2], dtype=float) / length
     if np.any(np.abs(ratio) >= 1):
-        raise Infeasible(f"infeasible: a load offset y_e = {np.max(np.abs(x[2])):.3g} m is beyond "
-                         f"the pendulum's reach L = {length:.3g} m (Eq 7)")
+        raise Infeasible(
+            f"infeasible: a load offset y_e = {np.max(np.abs(x[2])):.3g} m is beyond "
+            f"the pendulum's reach L = {length:.3g} m (Eq 7)"
+        )
     theta = np.arcsin(ratio)
     return np.array([x[0], x[1], theta, x[3] / (length * np.cos(theta))])
 
@@ -97,12 +114,14 @@ def Pendulum_(T):
             state = self.DeclareContinuousState(4)
             self.DeclareStateOutputPort("state", state)
             self.DeclareVectorOutputPort(
-                "loes_state", 4, self._calc_loes_state,
-                prerequisites_of_calc={self.all_state_ticket()})
+                "loes_state",
+                4,
+                self._calc_loes_state,
+                prerequisites_of_calc={self.all_state_ticket()},
+            )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.length, other.wn, other.zeta, other.K,
-                            converter=converter)
+            Impl._construct(self, other.length, other.wn, other.zeta, other.K, converter=converter)
 
         def derivatives(self, x, u):
             """ẋ of the state x for the input u (float or AutoDiffXd)."""
@@ -114,7 +133,7 @@ def Pendulum_(T):
             x, u = np.asarray(x, float).reshape(4, -1), np.asarray(u, float).ravel()
             J = np.zeros((u.size, 4, 5))
             J[:, 0, 1] = J[:, 1, 4] = J[:, 2, 3] = 1.0
-            J[:, 3, 2] = -self.wn ** 2 * np.cos(x[2]) - self.K / self.length * np.sin(x[2]) * u
+            J[:, 3, 2] = -(self.wn**2) * np.cos(x[2]) - self.K / self.length * np.sin(x[2]) * u
             J[:, 3, 3] = -2 * self.zeta * self.wn
             J[:, 3, 4] = self.K / self.length * np.cos(x[2])
             return J
@@ -144,8 +163,7 @@ def pendulum_for(loes, length=None):
     return system
 
 
-def simulate_pendulum(loes, input_trajectory, x0_loes, length=None, max_step=1e-3,
-                      accuracy=1e-10):
+def simulate_pendulum(loes, input_trajectory, x0_loes, length=None, max_step=1e-3, accuracy=1e-10):
     """Integrate Eq 7 (``pendulum_for(loes, length)``) under ``input_trajectory`` from the
     LOES-coordinate state ``x0_loes``, with Drake's error-controlled RK5 on the same ẋ as a
     ``SymbolicVectorSystem`` (evaluated in C++).
@@ -159,12 +177,15 @@ def simulate_pendulum(loes, input_trajectory, x0_loes, length=None, max_step=1e-
         dynamics = pendulum.derivatives(x, u)
     builder = DiagramBuilder()
     source = builder.AddSystem(TrajectorySource(input_trajectory))
-    plant = builder.AddSystem(SymbolicVectorSystem(state=x, input=[u], output=x,
-                                                   dynamics=dynamics))
+    plant = builder.AddSystem(SymbolicVectorSystem(state=x, input=[u], output=x, dynamics=dynamics))
     builder.Connect(source.get_output_port(), plant.get_input_port())
     simulator = Simulator(builder.Build())
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=accuracy,
-                                         use_error_control=True), simulator)
+    ApplySimulatorConfig(
+        SimulatorConfig(
+            integration_scheme="runge_kutta5", accuracy=accuracy, use_error_control=True
+        ),
+        simulator,
+    )
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant_context.SetContinuousState(from_loes_state(np.asarray(x0_loes, float), pendulum.length))

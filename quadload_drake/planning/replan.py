@@ -17,28 +17,32 @@ import contextlib
 import dataclasses
 import math
 import time
-from typing import Callable, Sequence, Union
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
 
 from quadload_drake.common.errors import InputError
-from quadload_drake.planning.pendulum import load_acceleration_for, \
-    load_acceleration_jacobian
-from quadload_drake.planning.solvers import SOLVERS, clarabel_options, drake_notes_muted, \
-    osqp_options, solution_status
+from quadload_drake.planning.pendulum import load_acceleration_for, load_acceleration_jacobian
+from quadload_drake.planning.solvers import (
+    SOLVERS,
+    clarabel_options,
+    drake_notes_muted,
+    osqp_options,
+    solution_status,
+)
 
 __all__ = ["SwingReplanner", "ReplanResult", "REPLAN_MODELS", "REPLAN_SOLVERS"]
 
 REPLAN_MODELS = ("pendulum", "loes")
 REPLAN_SOLVERS = ("clarabel", "osqp")
-MAX_CUTS = 48          # rows in the pool of state-bound cuts
-MAX_ROUNDS = 12        # solves per call (the first and its bound refinements)
+MAX_CUTS = 48  # rows in the pool of state-bound cuts
+MAX_ROUNDS = 12  # solves per call (the first and its bound refinements)
 BOUND_TOLERANCE = 1e-6  # m, m/s: excess over a state bound that adds a cut
-SLACK_DROP = 1e-2      # m, m/s: a cut this far inside its bound at the optimum leaves the pool
-SLACK_DROP_U = 0.1     # a command below (1 − this)·u_max at the optimum leaves the box
-SCP_ITERATIONS = 8     # linearisations of the nominal (sequential convex programming)
-SCP_TOLERANCE = 1e-7   # m/s²: change of the nominal commands that ends them
+SLACK_DROP = 1e-2  # m, m/s: a cut this far inside its bound at the optimum leaves the pool
+SLACK_DROP_U = 0.1  # a command below (1 − this)·u_max at the optimum leaves the box
+SCP_ITERATIONS = 8  # linearisations of the nominal (sequential convex programming)
+SCP_TOLERANCE = 1e-7  # m/s²: change of the nominal commands that ends them
 _SUBSTEP_PHASE = 0.02  # rad of ω_n per RK4 substep (and at most τ_a/5 per substep)
 
 
@@ -54,6 +58,7 @@ class ReplanResult:
     solve_time_s: wall time of the whole call (updates, every round, read-back);
     status: the solver's word ("Solved", "PrimalInfeasible", …) and the rounds and cuts used.
     """
+
     success: bool
     commands: np.ndarray
     states: np.ndarray
@@ -80,12 +85,14 @@ def _vector(value, n, name, finite=True):
         v = np.array(value, dtype=float).ravel()
     except (TypeError, ValueError):
         raise InputError(f"replanner '{name}' must be {n} numbers, got {value!r}") from None
-    total = float(v.sum())   # (one reduction tells the common case: finite numbers)
+    total = float(v.sum())  # (one reduction tells the common case: finite numbers)
     if v.size == n and (math.isfinite(total) or not (finite or math.isnan(total))):
         return v
     if v.size != n or np.any(np.isnan(v)) or (finite and not np.all(np.isfinite(v))):
-        raise InputError(f"replanner '{name}' must be {n} {'finite ' if finite else ''}numbers, "
-                         f"got {np.array2string(v, separator=', ')}")
+        raise InputError(
+            f"replanner '{name}' must be {n} {'finite ' if finite else ''}numbers, "
+            f"got {np.array2string(v, separator=', ')}"
+        )
     return v
 
 
@@ -98,8 +105,10 @@ def _rk4(f, y, dt, steps):
         k2 = f([a + h * b for a, h, b in zip(y, half, k1)])
         k3 = f([a + h * b for a, h, b in zip(y, half, k2)])
         k4 = f([a + h * b for a, h, b in zip(y, dt, k3)])
-        y = [a + h * (b1 + 2 * b2 + 2 * b3 + b4)
-             for a, h, b1, b2, b3, b4 in zip(y, sixth, k1, k2, k3, k4)]
+        y = [
+            a + h * (b1 + 2 * b2 + 2 * b3 + b4)
+            for a, h, b1, b2, b3, b4 in zip(y, sixth, k1, k2, k3, k4)
+        ]
     return y
 
 
@@ -108,7 +117,7 @@ class _Dynamics:
     the load row is Eq 7 in y_e (``pendulum.load_acceleration_for``) or Eq 9."""
 
     def __init__(self, loes, length, lag, model):
-        self.wn2, self.damp, self.K = loes.wn ** 2, 2 * loes.zeta * loes.wn, loes.K
+        self.wn2, self.damp, self.K = loes.wn**2, 2 * loes.zeta * loes.wn, loes.K
         self.lag, self.pendulum = lag, model == "pendulum"
         self.eq7 = (length, loes.wn, loes.zeta, loes.K)
         self._floats = tuple(float(v) for v in (self.wn2, self.damp, self.K, lag))
@@ -132,7 +141,7 @@ class _Dynamics:
         else:
             try:
                 ydd = self._float_load(y, v, a)
-            except (ValueError, ZeroDivisionError):   # |y_e| ≥ L
+            except (ValueError, ZeroDivisionError):  # |y_e| ≥ L
                 ydd = math.nan
         return v_q, a, v, ydd, (c - a) / lag
 
@@ -147,8 +156,9 @@ class _Dynamics:
         J[..., 2, 3] = 1.0
         J[..., 4, 4] = -1.0 / self.lag
         if self.pendulum:
-            J[..., 3, 2], J[..., 3, 3], J[..., 3, 4] = load_acceleration_jacobian(y, v, a,
-                                                                                  *self.eq7)
+            J[..., 3, 2], J[..., 3, 3], J[..., 3, 4] = load_acceleration_jacobian(
+                y, v, a, *self.eq7
+            )
         else:
             J[..., 3, 2] = -self.wn2
             J[..., 3, 3] = -self.damp
@@ -171,25 +181,42 @@ class SwingReplanner:
     Bad arguments raise InputError. Memory ~ 280·(N+1)² bytes (N = 250: 18 MB).
     """
 
-    def __init__(self, plan, loes, length, lag_s, period=0.02, lead_s=0.0, u_max=math.inf,
-                 x_min=None, x_max=None, xf=None, model="pendulum", solver="clarabel"):
+    def __init__(
+        self,
+        plan,
+        loes,
+        length,
+        lag_s,
+        period=0.02,
+        lead_s=0.0,
+        u_max=math.inf,
+        x_min=None,
+        x_max=None,
+        xf=None,
+        model="pendulum",
+        solver="clarabel",
+    ):
         start = time.perf_counter()
         if model not in REPLAN_MODELS:
-            raise InputError(f"unknown replanner model '{model}' "
-                             f"(known: {', '.join(REPLAN_MODELS)})")
+            raise InputError(
+                f"unknown replanner model '{model}' (known: {', '.join(REPLAN_MODELS)})"
+            )
         solver = str(solver).lower()
         if solver not in REPLAN_SOLVERS:
-            raise InputError(f"unknown replanner solver '{solver}' "
-                             f"(known: {', '.join(REPLAN_SOLVERS)})")
+            raise InputError(
+                f"unknown replanner solver '{solver}' (known: {', '.join(REPLAN_SOLVERS)})"
+            )
         for attribute in ("tf", "reference", "loes_state"):
             if not hasattr(plan, attribute):
                 raise InputError(f"the replanner's plan has no '{attribute}' (give a SwingPlan)")
         if not (loes.wn > 0 and loes.zeta >= 0 and loes.K != 0):
-            raise InputError(f"the replanner needs a LOES with wn > 0, zeta >= 0, K != 0, "
-                             f"got {loes}")
+            raise InputError(
+                f"the replanner needs a LOES with wn > 0, zeta >= 0, K != 0, got {loes}"
+            )
         if loes.b1 != 0:
-            raise InputError(f"the replanner's model has no numerator zero; "
-                             f"the LOES has b1 = {loes.b1}")
+            raise InputError(
+                f"the replanner's model has no numerator zero; the LOES has b1 = {loes.b1}"
+            )
         self.tf = _float(plan.tf, "plan.tf")
         self.length = _float(length, "length")
         self.lag = _float(lag_s, "lag_s")
@@ -205,17 +232,22 @@ class SwingReplanner:
         if not (math.isfinite(self.period) and self.period > 0):
             raise InputError(f"replanner 'period' must be positive, got {self.period}")
         if not (math.isfinite(self.lead) and 0 <= self.lead < self.tf):
-            raise InputError(f"replanner 'lead_s' = {self.lead} must be in "
-                             f"[0, t_F = {self.tf:g}) s")
+            raise InputError(
+                f"replanner 'lead_s' = {self.lead} must be in [0, t_F = {self.tf:g}) s"
+            )
         if not self.u_max > 0:
             raise InputError(f"replanner 'u_max' must be positive, got {self.u_max}")
-        self.x_min = (np.full(4, -np.inf) if x_min is None
-                      else _vector(x_min, 4, "x_min", finite=False))
-        self.x_max = (np.full(4, np.inf) if x_max is None
-                      else _vector(x_max, 4, "x_max", finite=False))
+        self.x_min = (
+            np.full(4, -np.inf) if x_min is None else _vector(x_min, 4, "x_min", finite=False)
+        )
+        self.x_max = (
+            np.full(4, np.inf) if x_max is None else _vector(x_max, 4, "x_max", finite=False)
+        )
         if not np.all(self.x_min <= self.x_max):
-            raise InputError(f"replanner 'x_min' {self.x_min.tolist()} must not exceed "
-                             f"'x_max' {self.x_max.tolist()}")
+            raise InputError(
+                f"replanner 'x_min' {self.x_min.tolist()} must not exceed "
+                f"'x_max' {self.x_max.tolist()}"
+            )
         plan_end = np.asarray(plan.loes_state(self.tf), float).reshape(4)
         self.xf = plan_end if xf is None else _vector(xf, 4, "xf")
         self.model = model
@@ -231,8 +263,10 @@ class SwingReplanner:
         if model == "pendulum":
             reach = np.max(np.abs(np.asarray(plan.loes_state(s), float)[2]))
             if max(reach, abs(self.xf[2])) >= self.length:
-                raise InputError(f"the plan's load offset {max(reach, abs(self.xf[2])):.3g} m is "
-                                 f"beyond the cable length L = {self.length:.3g} m (Eq 7)")
+                raise InputError(
+                    f"the plan's load offset {max(reach, abs(self.xf[2])):.3g} m is "
+                    f"beyond the cable length L = {self.length:.3g} m (Eq 7)"
+                )
 
         # the plan's reference points ξ̄_i and its commands (the lag inverted over each interval)
         ydd = np.asarray(plan.reference(s)[2], float)
@@ -250,20 +284,22 @@ class SwingReplanner:
         prog = self.prog = MathematicalProgram()
         self._c = prog.NewContinuousVariables(n, "c")
         weight = self._weight = self.durations / self.period  # Σ Δ_i c_i² scaled by 1/h
-        self._kkt = None                                          # (the same minimiser)
+        self._kkt = None  # (the same minimiser)
         prog.AddQuadraticCost(np.diag(2 * weight), np.zeros(n), self._c, is_convex=True)
         self._terminal = prog.AddLinearEqualityConstraint(np.zeros((4, n)), np.zeros(4), self._c)
-        self._box = prog.AddBoundingBoxConstraint(np.full(n, -np.inf), np.full(n, np.inf),
-                                                  self._c)
+        self._box = prog.AddBoundingBoxConstraint(np.full(n, -np.inf), np.full(n, np.inf), self._c)
         self._cut_binding = prog.AddLinearConstraint(
-            np.zeros((MAX_CUTS, n)), np.full(MAX_CUTS, -np.inf), np.full(MAX_CUTS, np.inf),
-            self._c)
+            np.zeros((MAX_CUTS, n)), np.full(MAX_CUTS, -np.inf), np.full(MAX_CUTS, np.inf), self._c
+        )
         self._cuts = []  # (j, component) of the pool's rows, in row order
         self._limited = np.zeros(n, bool)  # commands whose bound |c_i| ≤ u_max is in the box
         self._box_set = None
         self._solver = SOLVERS[self.solver_name]()
-        self._options = (clarabel_options(equilibrate=True) if self.solver_name == "clarabel"
-                         else osqp_options(1e-7, 4000, polish=True))
+        self._options = (
+            clarabel_options(equilibrate=True)
+            if self.solver_name == "clarabel"
+            else osqp_options(1e-7, 4000, polish=True)
+        )
         self._result = MathematicalProgramResult()
 
     def _nominal(self, plan_states):
@@ -276,7 +312,7 @@ class SwingReplanner:
         If a QP fails, the last linearisation that solved (or the plan's) is kept and
         ``nominal_status`` says why.
         """
-        try:   # (the iterates solve from tick 0 alone: the last one's maps completed at the end)
+        try:  # (the iterates solve from tick 0 alone: the last one's maps completed at the end)
             self._iterate_nominal(plan_states)
         finally:
             if self._Psi.shape[1] <= self.num_ticks:
@@ -294,8 +330,10 @@ class SwingReplanner:
             if not result.success:  # the nominal (and linearisation) of the last iterate stays
                 self.nominal_status = (
                     f"plan's lag-inverted commands (the nominal re-solve failed: {result.status})"
-                    if iteration == 1 else f"re-solved, unconverged ({iteration - 1} "
-                    f"iterations; then {result.status})")
+                    if iteration == 1
+                    else f"re-solved, unconverged ({iteration - 1} "
+                    f"iterations; then {result.status})"
+                )
                 return
             commands = result.commands
             states = np.empty_like(plan_states)
@@ -316,8 +354,7 @@ class SwingReplanner:
         f(j,k) for j ≥ k, k < ``columns`` (default all N+1)."""
         n = self.num_ticks
         xi_end, Phi, Gam = self._flow(ref_states[:-1], ref_commands, self.durations)
-        d = (xi_end - np.einsum("nij,nj->ni", Phi, ref_states[:-1])
-             - Gam * ref_commands[:, None])
+        d = xi_end - np.einsum("nij,nj->ni", Phi, ref_states[:-1]) - Gam * ref_commands[:, None]
         self.Phi, self.Gamma, self.offsets = Phi, Gam, d
         G = np.zeros((n + 1, 5, n))
         for j in range(n):
@@ -330,15 +367,15 @@ class SwingReplanner:
         """Ψ(j,k) (N+1, columns, 5, 5) and f(j,k) (N+1, columns, 5) for k < ``columns`` from the
         flow maps: a solve from tick k needs column k (the nominal's iterates column 0 alone)."""
         n, Phi, d = self.num_ticks, self.Phi, self.offsets
-        rows = np.zeros((n + 1, 5, 5 * columns))   # Ψ(j,k) in rows[j, :, 5k:5k+5]: one product
-        Fd = np.zeros((n + 1, columns, 5))         # a step (the same numbers as one per k)
+        rows = np.zeros((n + 1, 5, 5 * columns))  # Ψ(j,k) in rows[j, :, 5k:5k+5]: one product
+        Fd = np.zeros((n + 1, columns, 5))  # a step (the same numbers as one per k)
         eye = np.eye(5)
         rows[0, :, :5] = eye
         for j in range(n):
             k = min(j + 1, columns)
-            rows[j + 1, :, :5 * k] = Phi[j] @ rows[j, :, :5 * k]
+            rows[j + 1, :, : 5 * k] = Phi[j] @ rows[j, :, : 5 * k]
             if j + 1 < columns:
-                rows[j + 1, :, 5 * k:5 * k + 5] = eye
+                rows[j + 1, :, 5 * k : 5 * k + 5] = eye
             Fd[j + 1, :k] = Fd[j, :k] @ Phi[j].T + d[j]
         self._Psi = rows.reshape(n + 1, 5, columns, 5).transpose(0, 2, 1, 3)
         self._Fd = Fd
@@ -367,7 +404,7 @@ class SwingReplanner:
 
         return tuple(_rk4(rates, [x, Phi, Gam], [dt, dt[..., None], dt], m))
 
-    def predict(self, xi, s0, s1, commands: Union[Sequence[float], Callable[[float], float]]):
+    def predict(self, xi, s0, s1, commands: Sequence[float] | Callable[[float], float]):
         """Propagate the nonlinear augmented model from time s0 to s1 ≥ s0 (s, swing-up time).
 
         xi: ξ(s0) = (y_Q, ẏ_Q, y_e, ẏ_e, a); commands: either a sequence indexed by tick
@@ -381,8 +418,10 @@ class SwingReplanner:
         if not (math.isfinite(s0) and math.isfinite(s1) and s1 >= s0):
             raise InputError(f"predict needs finite s0 <= s1, got s0 = {s0}, s1 = {s1}")
         if self.model == "pendulum" and abs(x[2]) >= self.length:
-            raise InputError(f"predict: y_e = {x[2]:.3g} m is beyond the cable length "
-                             f"L = {self.length:.3g} m (Eq 7)")
+            raise InputError(
+                f"predict: y_e = {x[2]:.3g} m is beyond the cable length "
+                f"L = {self.length:.3g} m (Eq 7)"
+            )
         table = None if callable(commands) else np.asarray(commands, float).ravel()
         h, D = self.period, self.lead
         t = s0
@@ -393,8 +432,10 @@ class SwingReplanner:
                 c = float(commands(t))
             else:
                 if not 0 <= k < table.size:
-                    raise InputError(f"predict: no command for tick {k} (t = {t:.4g} s); the "
-                                     f"schedule covers ticks 0 to {table.size - 1}")
+                    raise InputError(
+                        f"predict: no command for tick {k} (t = {t:.4g} s); the "
+                        f"schedule covers ticks 0 to {table.size - 1}"
+                    )
                 c = table[k]
             x = self._propagate(x, c, end - t)
             t = end
@@ -460,17 +501,16 @@ class SwingReplanner:
         if not excess.size or excess.max() <= BOUND_TOLERANCE:
             return []
         padded = np.pad(excess, ((1, 1), (0, 0)), constant_values=-np.inf)
-        peak = ((excess > BOUND_TOLERANCE) & (excess >= padded[:-2]) & (excess > padded[2:]))
+        peak = (excess > BOUND_TOLERANCE) & (excess >= padded[:-2]) & (excess > padded[2:])
         have = set(self._cuts)
         rows, components = np.nonzero(peak)
-        return [cut for cut in zip((k + 1 + rows).tolist(), components.tolist())
-                if cut not in have]
+        return [cut for cut in zip((k + 1 + rows).tolist(), components.tolist()) if cut not in have]
 
     def _response(self, k, commands):
         """Σ_{k≤i<j} G(j,i) c_i for j = k … N (rows): one matrix-vector product, G(j, a, i)
         read as the matrix of rows (j, a)."""
         n = self.num_ticks
-        return (self._G.reshape(-1, n)[5 * k:, k:] @ commands).reshape(-1, 5)
+        return (self._G.reshape(-1, n)[5 * k :, k:] @ commands).reshape(-1, 5)
 
     def _set_terminal(self):
         """The terminal rows of this call (``solve``) in the program, once it goes to the solver."""
@@ -488,30 +528,36 @@ class SwingReplanner:
         ticks come in order: one column less each)."""
         kkt = self._kkt
         if kkt is None or kkt["G"] is not self._G:
-            columns = self._G[-1, :4].T                              # a_i, rows i = 0 … N−1
+            columns = self._G[-1, :4].T  # a_i, rows i = 0 … N−1
             scaled = columns / self._weight[:, None]
             outer = np.einsum("ia,ib->iab", scaled, columns)
             gram = np.cumsum(outer[::-1], axis=0)[::-1]
-            try:   # (the last few ticks have fewer than four commands left: singular)
+            try:  # (the last few ticks have fewer than four commands left: singular)
                 inverse = np.linalg.inv(gram[:-4])
             except np.linalg.LinAlgError:
                 inverse = None
-            kkt = self._kkt = {"G": self._G, "scaled": scaled, "k": None, "H": None,
-                               "gram": gram, "inverse": inverse}
+            kkt = self._kkt = {
+                "G": self._G,
+                "scaled": scaled,
+                "k": None,
+                "H": None,
+                "gram": gram,
+                "inverse": inverse,
+            }
         if kkt["inverse"] is not None and k < len(kkt["inverse"]):
             multipliers = kkt["inverse"][k] @ target
         else:
             try:
                 multipliers = np.linalg.solve(kkt["gram"][k], target)
-            except np.linalg.LinAlgError:   # fewer than four independent rows: the solver's
-                return None                 # word
+            except np.linalg.LinAlgError:  # fewer than four independent rows: the solver's
+                return None  # word
         scaled, G = kkt["scaled"], self._G.reshape(-1, self.num_ticks)
         if kkt["k"] is None or k < kkt["k"]:
             kkt["H"] = G[:, k:] @ scaled[k:]
         elif k > kkt["k"]:
-            kkt["H"] -= G[:, kkt["k"]:k] @ scaled[kkt["k"]:k]
+            kkt["H"] -= G[:, kkt["k"] : k] @ scaled[kkt["k"] : k]
         kkt["k"] = k
-        return scaled[k:] @ multipliers, (kkt["H"][5 * k:] @ multipliers).reshape(-1, 5)
+        return scaled[k:] @ multipliers, (kkt["H"][5 * k :] @ multipliers).reshape(-1, 5)
 
     def _set_box(self):
         """|c_i| ≤ u_max on the commands in the box's active set, ±inf (not passed) elsewhere."""
@@ -541,7 +587,7 @@ class SwingReplanner:
         n = self.num_ticks
         free, G = self._affine(k, xi)
         target = self.xf - free[-1, :4]
-        self._terminal_rows = (k, G[-1, :4], target)   # set when Clarabel runs
+        self._terminal_rows = (k, G[-1, :4], target)  # set when Clarabel runs
         self._cuts = [cut for cut in self._cuts if cut[0] > k]
         self._limited[:k] = False
         status, success, rounds = "not solved", False, 0
@@ -549,8 +595,11 @@ class SwingReplanner:
         muted, solver_ran = contextlib.ExitStack(), False  # Drake's notes muted once it runs
         try:
             for rounds in range(1, MAX_ROUNDS + 1):
-                closed = (self._closed_form(k, target) if rounds == 1
-                          and not self._cuts and not self._limited[k:].any() else None)
+                closed = (
+                    self._closed_form(k, target)
+                    if rounds == 1 and not self._cuts and not self._limited[k:].any()
+                    else None
+                )
                 if closed is not None:
                     (commands, response), status = closed, "Solved (closed form)"
                 else:
@@ -584,20 +633,28 @@ class SwingReplanner:
                 else:
                     self._cuts += new
             else:
-                excess = np.max(np.maximum(states[1:-1, :4] - self.x_max,
-                                           self.x_min - states[1:-1, :4]), initial=0.0)
-                status = f"{status}; a state bound is still broken by {excess:.3g} after " \
-                         f"{MAX_ROUNDS} rounds"
+                excess = np.max(
+                    np.maximum(states[1:-1, :4] - self.x_max, self.x_min - states[1:-1, :4]),
+                    initial=0.0,
+                )
+                status = (
+                    f"{status}; a state bound is still broken by {excess:.3g} after "
+                    f"{MAX_ROUNDS} rounds"
+                )
         except RuntimeError as e:  # a solver refusing the numbers: report, do not raise
             status = f"solver error: {str(e).splitlines()[0] if str(e) else type(e).__name__}"
             success = False
         finally:
             muted.close()
-        cost = float(np.sum(self.durations[k:] * commands ** 2))
-        return ReplanResult(success=success, commands=commands, states=states,
-                            times=self.grid[k:].copy(), cost=cost,
-                            solve_time_s=time.perf_counter() - start,
-                            status=f"{status} ({rounds} round{'s' if rounds != 1 else ''}, "
-                                   f"{len(self._cuts)} cuts)",
-                            rounds=rounds, cuts=len(self._cuts))
-
+        cost = float(np.sum(self.durations[k:] * commands**2))
+        return ReplanResult(
+            success=success,
+            commands=commands,
+            states=states,
+            times=self.grid[k:].copy(),
+            cost=cost,
+            solve_time_s=time.perf_counter() - start,
+            status=f"{status} ({rounds} round{'s' if rounds != 1 else ''}, {len(self._cuts)} cuts)",
+            rounds=rounds,
+            cuts=len(self._cuts),
+        )

@@ -15,7 +15,7 @@ from quadload_drake.common.tables import read_table
 __all__ = ["Plan", "SetpointPlan", "read_setpoints", "COLUMNS"]
 
 COLUMNS = ("t", "y_r", "yd_r", "ydd_r", "y_e_pred")
-MAX_STEP_S = 0.1     # s: setpoints further apart than this cannot describe a swing (ω_n·h > 0.3)
+MAX_STEP_S = 0.1  # s: setpoints further apart than this cannot describe a swing (ω_n·h > 0.3)
 MIN_DURATION_S = 1.0  # s: a swing-up shorter than this is not one (half a pendulum period)
 
 
@@ -23,6 +23,7 @@ class Plan(Protocol):
     """What a flight reads of a swing-up plan, whoever made it (a ``SwingPlan`` planned here, a
     ``SetpointPlan`` read from a file): its final time t_F (s) and, at times ``t`` clamped to
     [0, t_F], arrays of the set-points, the load offset it predicts and its LOES state."""
+
     tf: float
 
     def reference(self, t):
@@ -39,6 +40,7 @@ class Plan(Protocol):
 class SetpointPlan:
     """Setpoints linearly interpolated in time, t from 0 to ``tf`` (s): a :class:`Plan`; ``y_e``
     holds the column y_e_pred of the file."""
+
     t: np.ndarray
     y_r: np.ndarray
     yd_r: np.ndarray
@@ -62,8 +64,14 @@ class SetpointPlan:
 
     def loes_state(self, t):
         """(y_Q, ẏ_Q, y_e, ẏ_e) rows at t; ẏ_e by differentiating the predicted y_e."""
-        return np.array([self._at(self.y_r, t), self._at(self.yd_r, t), self._at(self.y_e, t),
-                         self._at(np.gradient(self.y_e, self.t), t)])
+        return np.array(
+            [
+                self._at(self.y_r, t),
+                self._at(self.yd_r, t),
+                self._at(self.y_e, t),
+                self._at(np.gradient(self.y_e, self.t), t),
+            ]
+        )
 
 
 def read_setpoints(path) -> SetpointPlan:
@@ -77,8 +85,12 @@ def read_setpoints(path) -> SetpointPlan:
     if t[0] != 0.0 or np.any(np.diff(t) <= 0):
         raise InputError(f"{path}: t must start at 0 and increase strictly")
     if t[-1] < MIN_DURATION_S:
-        raise InputError(f"{path}: the plan lasts {t[-1]:g} s; a swing-up takes at least {MIN_DURATION_S:g} s")
+        raise InputError(
+            f"{path}: the plan lasts {t[-1]:g} s; a swing-up takes at least {MIN_DURATION_S:g} s"
+        )
     if np.max(np.diff(t)) > MAX_STEP_S * (1.0 + 1e-9):  # (0.8 − 0.7 is 0.1 + 1e-16 in floats)
-        raise InputError(f"{path}: setpoints {np.max(np.diff(t)):g} s apart; a swing needs them at most "
-                         f"{MAX_STEP_S:g} s apart (plan --csv writes them at 50 Hz)")
+        raise InputError(
+            f"{path}: setpoints {np.max(np.diff(t)):g} s apart; a swing needs them at most "
+            f"{MAX_STEP_S:g} s apart (plan --csv writes them at 50 Hz)"
+        )
     return SetpointPlan(*table.T)

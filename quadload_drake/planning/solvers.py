@@ -7,16 +7,37 @@ import functools
 import logging
 
 import numpy as np
-from pydrake.solvers import (ClarabelSolver, IpoptSolver, NloptSolver, OsqpSolver, SnoptSolver,
-                             SolutionResult, SolverOptions)
+from pydrake.solvers import (
+    ClarabelSolver,
+    IpoptSolver,
+    NloptSolver,
+    OsqpSolver,
+    SnoptSolver,
+    SolutionResult,
+    SolverOptions,
+)
 
 from quadload_drake.common.errors import InputError
 
-__all__ = ["SOLVERS", "CONVEX_SOLVERS", "INFEASIBLE_RESULTS", "available_solvers", "solver_for",
-           "clarabel_options", "osqp_options", "solution_status", "drake_notes_muted"]
+__all__ = [
+    "SOLVERS",
+    "CONVEX_SOLVERS",
+    "INFEASIBLE_RESULTS",
+    "available_solvers",
+    "solver_for",
+    "clarabel_options",
+    "osqp_options",
+    "solution_status",
+    "drake_notes_muted",
+]
 
-SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver,
-           "snopt": SnoptSolver, "ipopt": IpoptSolver, "nlopt": NloptSolver}
+SOLVERS = {
+    "clarabel": ClarabelSolver,
+    "osqp": OsqpSolver,
+    "snopt": SnoptSolver,
+    "ipopt": IpoptSolver,
+    "nlopt": NloptSolver,
+}
 CONVEX_SOLVERS = ("clarabel", "osqp")
 INFEASIBLE_RESULTS = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
 
@@ -33,12 +54,14 @@ def available_solvers():
 
 
 def solver_for(name):
-    """The solver called ``name`` and the options to try in turn; InputError if this build lacks it."""
+    """The solver called ``name`` and the options to try in turn; InputError if this build lacks
+    it."""
     name = name.lower()
     available = available_solvers()
     if name not in available:
-        raise InputError(f"unknown or unavailable solver '{name}' "
-                         f"(available: {', '.join(available)})")
+        raise InputError(
+            f"unknown or unavailable solver '{name}' (available: {', '.join(available)})"
+        )
     if name == "clarabel":
         return SOLVERS[name](), clarabel_options()
     if name == "osqp":  # OSQP's defaults (1e-3) are far looser than the accuracy asked here
@@ -80,7 +103,6 @@ def solution_status(result):
     elif own is not None and not isinstance(own, str):
         own = str(own)
     return f"{text} ({own})" if own else text
-
 
 
 @contextlib.contextmanager

@@ -12,10 +12,10 @@ import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
 from quadload_drake.common.errors import InputError
+from quadload_drake.common.tables import table_csv
 from quadload_drake.planning.pendulum import simulate_pendulum, to_loes_state
 from quadload_drake.planning.setpoints import COLUMNS as SETPOINT_COLUMNS
 from quadload_drake.planning.spec import SwingSpec
-from quadload_drake.common.tables import table_csv
 
 __all__ = ["SwingPlan", "knot_trajectories"]
 
@@ -25,9 +25,12 @@ def knot_trajectories(times, states, derivatives, inputs):
     and ``ReconstructInputTrajectory`` give it: the cubic Hermite state through (x_k, ẋ_k) and
     the first-order-hold input (the same numbers give the same trajectories, bit for bit)."""
     times, inputs = np.asarray(times, float), np.asarray(inputs, float)
-    return (PiecewisePolynomial.CubicHermite(times, np.asarray(states, float),
-                                             np.asarray(derivatives, float)),
-            PiecewisePolynomial.FirstOrderHold(times, inputs[None]))
+    return (
+        PiecewisePolynomial.CubicHermite(
+            times, np.asarray(states, float), np.asarray(derivatives, float)
+        ),
+        PiecewisePolynomial.FirstOrderHold(times, inputs[None]),
+    )
 
 
 @dataclasses.dataclass
@@ -45,6 +48,7 @@ class SwingPlan:
     asked for on a LOES plan). ``knot_points`` are the trajectories' knots (times, states,
     state derivatives, inputs: ``knot_trajectories``), what a mission file keeps.
     """
+
     loes: object
     spec: SwingSpec
     model: str
@@ -74,8 +78,9 @@ class SwingPlan:
         """(t, X): the plan's input through Eq 7 (``simulate_pendulum``); None if x0 is beyond
         the cable."""
         try:
-            return simulate_pendulum(self.loes, self.input_trajectory, self.spec.x0,
-                                     self.pendulum_length)
+            return simulate_pendulum(
+                self.loes, self.input_trajectory, self.spec.x0, self.pendulum_length
+            )
         except InputError:
             return None
 
@@ -104,8 +109,11 @@ class SwingPlan:
     def reference(self, t):
         """(y_r, ẏ_r, ÿ_r) at t (clamped to [0, t_F]): the quadrotor setpoints of Eq 18."""
         t, x = self._loes_state(t)
-        u = (self.input_trajectory.value(t) if np.ndim(t) == 0 else
-             self.input_trajectory.vector_values(t))
+        u = (
+            self.input_trajectory.value(t)
+            if np.ndim(t) == 0
+            else self.input_trajectory.vector_values(t)
+        )
         return x[0], x[1], u[0]
 
     def y_e_pred(self, t):
@@ -125,28 +133,44 @@ class SwingPlan:
         cruise altitude) a column ``z_r`` after ``ydd_r``."""
         columns = dict(zip(SETPOINT_COLUMNS, self.setpoints(rate_hz).T))
         if z_r is not None:
-            columns = {**dict(list(columns.items())[:4]), "z_r": np.full(len(columns["t"]), z_r),
-                       "y_e_pred": columns["y_e_pred"]}
+            columns = {
+                **dict(list(columns.items())[:4]),
+                "z_r": np.full(len(columns["t"]), z_r),
+                "y_e_pred": columns["y_e_pred"],
+            }
         return table_csv(columns, digits=9)
 
     def summary(self) -> dict:
         """JSON-ready numbers of the plan."""
+
         def floats(v):
             return None if v is None else [float(a) for a in v]
+
         return {
-            "success": True, "model": self.model, "solver": self.solver, "method": self.method,
-            "scp_iterations": self.iterations, "converged": self.converged,
-            "status": self.status, "program_type": self.program_type, "y0": float(self.spec.x0[0]), "tf": self.tf,
-            "knots": self.knots, "cost": self.cost, "objective": self.objective,
-            "solve_time_s": self.solve_time_s, "build_time_s": self.build_time_s,
+            "success": True,
+            "model": self.model,
+            "solver": self.solver,
+            "method": self.method,
+            "scp_iterations": self.iterations,
+            "converged": self.converged,
+            "status": self.status,
+            "program_type": self.program_type,
+            "y0": float(self.spec.x0[0]),
+            "tf": self.tf,
+            "knots": self.knots,
+            "cost": self.cost,
+            "objective": self.objective,
+            "solve_time_s": self.solve_time_s,
+            "build_time_s": self.build_time_s,
             "refinement_cuts": self.cuts,
-            "terminal_error": None if self.terminal_error is None
+            "terminal_error": None
+            if self.terminal_error is None
             else float(np.max(np.abs(self.terminal_error))),
             "terminal_error_vector": floats(self.terminal_error),
             "max_bound_violation": self.max_bound_violation,
             "pendulum_length": self.pendulum_length,
-            "pendulum_miss": floats(self.pendulum_miss) if self.terminal_error is not None
+            "pendulum_miss": floats(self.pendulum_miss)
+            if self.terminal_error is not None
             else None,
             "tf_sweep": [[float(t), float(j)] for t, j in self.tf_sweep],
         }
-

@@ -18,39 +18,50 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from quadload_drake.geometry.clearance import BODIES, EDGES, clearance_table, wall_faces
 from quadload_drake.common.errors import Infeasible, Refusal
+from quadload_drake.geometry.clearance import BODIES, EDGES, clearance_table, wall_faces
 from quadload_drake.geometry.passage import balancing_shift, beyond_the_wall, past_the_wall
 from quadload_drake.planning.collocation import plan_swing
 from quadload_drake.planning.pendulum import swing_acceleration, to_loes_state
 from quadload_drake.planning.spec import SwingSpec
 
-__all__ = ["TerminalChoice", "Passage", "choose_terminal", "centred_altitude", "swing_bound",
-           "predict_passage", "stop_spec", "plan_stop", "stop_accel", "PAPER_XF",
-           "SWING_LIMIT_RAD"]
+__all__ = [
+    "TerminalChoice",
+    "Passage",
+    "choose_terminal",
+    "centred_altitude",
+    "swing_bound",
+    "predict_passage",
+    "stop_spec",
+    "plan_stop",
+    "stop_accel",
+    "PAPER_XF",
+    "SWING_LIMIT_RAD",
+]
 
 PAPER_XF = (1.2, 2.0, 0.6, 0.0)  # paper Eq 26
 SWING_LIMIT_RAD = math.radians(65.0)  # the largest cable angle a plan may ask for: at rest
-                                      # there the cable still carries 42 % of the load's weight
+# there the cable still carries 42 % of the load's weight
 SWING_FRACTIONS = (0.5, 0.6, 0.7, 0.8, math.sin(math.radians(60.0)), math.sin(SWING_LIMIT_RAD))
 APEX_OFFSETS = (-0.2, -0.1, -0.05, 0.0, 0.05, 0.1)  # load at apex relative to the wall, m
-SPEEDS = (2.0, 2.5, 3.0)                            # ẏ_QF, m/s
-ALTITUDE_SPAN = 0.25                                # m: z searched ± this around the centred one
-ALTITUDE_STEP = 0.05                                # m: the move when only one edge is ever near
-BALANCE_ROUNDS = 4                                  # altitude balancing rounds at most
-TIME_STEP = 0.01                                    # s: prediction sampling
-CLEARANCE_ENOUGH = 0.10                             # m: of the candidates predicted to clear by
-                                                    # this much, the gentlest (least ∫ÿ²) is flown
-STOP_TIME = 3.0                                     # s: the stop's duration (1.5 pendulum periods)
-STOP_ACCEL_SHARE = 0.8                              # the stop plans with this share of g·tan φ_max
-STOP_ROOM_MARGIN = 0.3                              # m: the stop plan stays this far inside the room
-STOP_LOAD_GIVES = (0.01, 0.02, 0.04, 0.08, 0.16)    # m: an in-flight stop's eased load bounds
+SPEEDS = (2.0, 2.5, 3.0)  # ẏ_QF, m/s
+ALTITUDE_SPAN = 0.25  # m: z searched ± this around the centred one
+ALTITUDE_STEP = 0.05  # m: the move when only one edge is ever near
+BALANCE_ROUNDS = 4  # altitude balancing rounds at most
+TIME_STEP = 0.01  # s: prediction sampling
+CLEARANCE_ENOUGH = 0.10  # m: of the candidates predicted to clear by
+# this much, the gentlest (least ∫ÿ²) is flown
+STOP_TIME = 3.0  # s: the stop's duration (1.5 pendulum periods)
+STOP_ACCEL_SHARE = 0.8  # the stop plans with this share of g·tan φ_max
+STOP_ROOM_MARGIN = 0.3  # m: the stop plan stays this far inside the room
+STOP_LOAD_GIVES = (0.01, 0.02, 0.04, 0.08, 0.16)  # m: an in-flight stop's eased load bounds
 
 
 @dataclasses.dataclass(frozen=True)
 class TerminalChoice:
     """The chosen x_F (LOES state), cruise altitude z (m) and predicted least clearance (m), and
     how many candidate plans the search made."""
+
     xf: tuple
     z_cruise: float
     predicted_clearance_m: float
@@ -60,10 +71,13 @@ class TerminalChoice:
 def centred_altitude(world, y_e):
     """Cruise altitude (m) that centres the quad's top and the load's bottom in the gap for a
     load offset y_e (cable taut)."""
-    z_e = math.sqrt(max(world.cable.length ** 2 - y_e ** 2, 0.0))
+    z_e = math.sqrt(max(world.cable.length**2 - y_e**2, 0.0))
     w = world.window
-    return (w.gap_bottom + 0.5 * w.gap_height
-            + 0.5 * (z_e + world.load.radius - 0.5 * world.quadrotor.body_height))
+    return (
+        w.gap_bottom
+        + 0.5 * w.gap_height
+        + 0.5 * (z_e + world.load.radius - 0.5 * world.quadrotor.body_height)
+    )
 
 
 def swing_bound(length):
@@ -86,11 +100,18 @@ def stop_spec(world, entry, margin=STOP_ROOM_MARGIN, share=STOP_ACCEL_SHARE, loa
     m, far = world.mission, wall_faces(world.window)[1]
     a = stop_accel(world, share)
     bound = swing_bound(world.cable.length)
-    return SwingSpec(x0=[float(v) for v in entry], xf=[world.window.wall_y + m.hover_beyond_m, 0.0, 0.0, 0.0],
-                     x_min=[far + world.quadrotor.arm_length, -10.0, -bound, -10.0],
-                     x_max=[far + m.stop_room_m - margin, 10.0, bound, 10.0],
-                     u_min=-a, u_max=a, tf_min=STOP_TIME, tf_max=STOP_TIME,
-                     cable_length=world.cable.length, load_min=far + world.load.radius - load_give)
+    return SwingSpec(
+        x0=[float(v) for v in entry],
+        xf=[world.window.wall_y + m.hover_beyond_m, 0.0, 0.0, 0.0],
+        x_min=[far + world.quadrotor.arm_length, -10.0, -bound, -10.0],
+        x_max=[far + m.stop_room_m - margin, 10.0, bound, 10.0],
+        u_min=-a,
+        u_max=a,
+        tf_min=STOP_TIME,
+        tf_max=STOP_TIME,
+        cable_length=world.cable.length,
+        load_min=far + world.load.radius - load_give,
+    )
 
 
 def _plant_states(world, y_q, ydd_q, y_e, yd_q, yd_e, z):
@@ -98,7 +119,13 @@ def _plant_states(world, y_q, ydd_q, y_e, yd_q, yd_e, z):
     L = world.cable.length
     theta = np.arcsin(np.clip(y_e / L, -1.0, 1.0))
     x = np.zeros((y_q.size, 10))
-    x[:, 0], x[:, 1], x[:, 2], x[:, 3], x[:, 4] = y_q, z, -np.arctan(ydd_q / world.gravity), theta, L
+    x[:, 0], x[:, 1], x[:, 2], x[:, 3], x[:, 4] = (
+        y_q,
+        z,
+        -np.arctan(ydd_q / world.gravity),
+        theta,
+        L,
+    )
     x[:, 5], x[:, 8] = yd_q, yd_e / (L * np.cos(theta))
     return x
 
@@ -118,8 +145,12 @@ def _stage_three(world, loes, xf, u_max):
     def rhs(x, returning):  # Eq 7 with the LOES's coefficients
         y, yd, th, thd = x
         u = ydd(x, returning)
-        return [yd, u, thd, swing_acceleration(th, thd, u, L, loes.wn, loes.zeta, loes.K,
-                                               math.sin, math.cos)]
+        return [
+            yd,
+            u,
+            thd,
+            swing_acceleration(th, thd, u, L, loes.wn, loes.zeta, loes.K, math.sin, math.cos),
+        ]
 
     def passed(_, x):
         return beyond_the_wall(world, x[0], x[0] + L * math.sin(x[2]))
@@ -133,10 +164,17 @@ def _stage_three(world, loes, xf, u_max):
     t0, x0 = 0.0, [xf[0], xf[1], theta, xf[3] / (L * math.cos(theta))]
     returning = swung_back(t0, x0) <= 0.0
     times, columns, accels = [], [], []
-    while True:   # following the load, then (once it swings back) closing on it undamped
-        sol = solve_ivp(lambda _, x: rhs(x, returning), (t0, 2.0), x0, max_step=TIME_STEP,
-                        events=[passed] if returning else [passed, swung_back],
-                        t_eval=np.arange(t0, 2.0, TIME_STEP), rtol=1e-6, atol=1e-8)
+    while True:  # following the load, then (once it swings back) closing on it undamped
+        sol = solve_ivp(
+            lambda _, x, returning=returning: rhs(x, returning),
+            (t0, 2.0),
+            x0,
+            max_step=TIME_STEP,
+            events=[passed] if returning else [passed, swung_back],
+            t_eval=np.arange(t0, 2.0, TIME_STEP),
+            rtol=1e-6,
+            atol=1e-8,
+        )
         t, states = sol.t, sol.y
         if sol.t_events[0].size:  # end on the event itself: the stop's entry state
             t = np.append(t, sol.t_events[0][0])
@@ -161,13 +199,19 @@ def _predicted_states(world, loes, plan, xf):
     ydd_q = plan.reference(t)[2]
     u_max = world.gravity * math.tan(world.quadrotor.tilt_max)  # the onboard loop's roll limit
     _, y3, u3, e3, yd3, ed3 = _stage_three(world, loes, xf, u_max)
-    entry = ((y3[-1], yd3[-1], e3[-1], ed3[-1])
-             if past_the_wall(world, y3[-1] + 1e-9, y3[-1] + e3[-1] + 1e-9) else None)
-    y, ydd, e, yd, ed = (np.concatenate(pair) for pair in
-                         ((y_q, y3), (ydd_q, u3), (y_e, e3), (yd_q, yd3), (yd_e, ed3)))
+    entry = (
+        (y3[-1], yd3[-1], e3[-1], ed3[-1])
+        if past_the_wall(world, y3[-1] + 1e-9, y3[-1] + e3[-1] + 1e-9)
+        else None
+    )
+    y, ydd, e, yd, ed = (
+        np.concatenate(pair)
+        for pair in ((y_q, y3), (ydd_q, u3), (y_e, e3), (yd_q, yd3), (yd_e, ed3))
+    )
     reach = world.quadrotor.arm_length + 0.3
-    near = ((np.minimum(y, y + e) - reach < world.window.wall_y)
-            & (np.maximum(y, y + e) + reach > world.window.wall_y))
+    near = (np.minimum(y, y + e) - reach < world.window.wall_y) & (
+        np.maximum(y, y + e) + reach > world.window.wall_y
+    )
     return (y[near], ydd[near], e[near], yd[near], ed[near]), entry
 
 
@@ -175,6 +219,7 @@ def _predicted_states(world, loes, plan, xf):
 class Passage:
     """The lab's prediction of a pass at one altitude: the least clearance (m) and its body, the
     stop's entry state (y_Q, ẏ_Q, y_e, ẏ_e) or None, and the stop plan or None (it does not fit)."""
+
     least_clearance_m: float
     body: str
     entry: tuple
@@ -223,9 +268,10 @@ def plan_stop(world, loes, entry, in_flight=False):
     back towards the wall), before giving up (then the hover's gains brake as they can)."""
     if entry is None:
         return None
-    whole = {"margin": 0.05, "share": 1.0}   # (the whole room, the whole braking)
-    tries = [{}] + ([whole] + [{**whole, "load_give": give} for give in STOP_LOAD_GIVES]
-                    if in_flight else [])
+    whole = {"margin": 0.05, "share": 1.0}  # (the whole room, the whole braking)
+    tries = [{}] + (
+        [whole] + [{**whole, "load_give": give} for give in STOP_LOAD_GIVES] if in_flight else []
+    )
     for relaxed in tries:
         try:
             return plan_swing(loes, stop_spec(world, entry, **relaxed), verify=False)
@@ -274,13 +320,17 @@ class _Candidates:
         when its cost does (none left can be cheaper); :class:`_NotABound` if a plan is cheaper
         than its bound."""
         if cost_bound is None:
-            ranked = sorted((plan.cost, index) for index in range(len(self.candidates))
-                            if (plan := self.plan(index)) is not None)
+            ranked = sorted(
+                (plan.cost, index)
+                for index in range(len(self.candidates))
+                if (plan := self.plan(index)) is not None
+            )
             for _, index in ranked:
                 yield (self.plans[index], *self.candidates[index])
             return
-        heap = [(cost_bound(spec), index, False)
-                for index, (_, spec, _) in enumerate(self.candidates)]
+        heap = [
+            (cost_bound(spec), index, False) for index, (_, spec, _) in enumerate(self.candidates)
+        ]
         heapq.heapify(heap)
         while heap:
             key, index, exact = heapq.heappop(heap)
@@ -337,11 +387,12 @@ def _ranked(world, loes, candidates, by_cost, count):
         z, score = _best_altitude(world, predicted, z_mid)
         scored.append((score, xf, z, candidate, plan, entry))
         if score >= CLEARANCE_ENOUGH and plan_stop(world, loes, entry) is not None:
-            chosen.append((TerminalChoice(xf, float(z), float(score), candidates.planned),
-                           candidate, plan))
+            chosen.append(
+                (TerminalChoice(xf, float(z), float(score), candidates.planned), candidate, plan)
+            )
             if len(chosen) == count:
                 return chosen
-    tried = candidates.planned   # (every candidate planned by now)
+    tried = candidates.planned  # (every candidate planned by now)
     # fewer than ``count`` clear by CLEARANCE_ENOUGH: those, then the largest predicted clearance
     scored.sort(key=lambda item: (-min(item[0], CLEARANCE_ENOUGH), item[4].cost))
     chosen = []
@@ -353,10 +404,14 @@ def _ranked(world, loes, candidates, by_cost, count):
     if chosen:
         return chosen
     if not tried:
-        raise Refusal("no swing-up to the window can be planned within the bounds (every terminal "
-                      "state tried is infeasible for this LOES and spec)")
+        raise Refusal(
+            "no swing-up to the window can be planned within the bounds (every terminal "
+            "state tried is infeasible for this LOES and spec)"
+        )
     if not scored:
         raise Refusal(f"of {tried} planned swing-ups none gets quad and load past the wall")
-    raise Refusal(f"of {tried} planned swing-ups, {len(scored)} get quad and load past the wall and "
-                  f"none of them can stop within {world.mission.stop_room_m:g} m of the wall's far "
-                  f"face at {stop_accel(world):.1f} m/s²")
+    raise Refusal(
+        f"of {tried} planned swing-ups, {len(scored)} get quad and load past the wall and "
+        f"none of them can stop within {world.mission.stop_room_m:g} m of the wall's far "
+        f"face at {stop_accel(world):.1f} m/s²"
+    )

@@ -14,7 +14,7 @@ import functools
 import math
 import time
 import types
-from typing import Callable, Optional
+from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg
@@ -31,25 +31,25 @@ from quadload_drake.planning.verify import GRID_STEP
 __all__ = ["Transcription", "transcription", "make_model", "foh_square_integral", "foh_square_form"]
 
 CUT_TOLERANCE = 1e-6  # m, m/s, m/s²: bound excess of the trajectory that triggers a cut
-NLP_ROUNDS = 4      # the same on Eq 7 (NLP or SCP): there the interpolant's peaks drift between
-                    # rounds and the cuts need not settle (docs/results/2026-12-20-docstrings.md);
-                    # the verification's simulated violation is what the plan reports
+NLP_ROUNDS = 4  # the same on Eq 7 (NLP or SCP): there the interpolant's peaks drift between
+# rounds and the cuts need not settle (docs/results/2026-12-20-docstrings.md);
+# the verification's simulated violation is what the plan reports
 NEAR_ACTIVE = 1e-3  # m, m/s, m/s²: how close to a bound a local maximum is cut along with it
-MAX_ROUNDS = 30     # solves per t_F (the first one and its refinements)
+MAX_ROUNDS = 30  # solves per t_F (the first one and its refinements)
 HULL_MARGIN = 1e-9  # m, m/s, m/s²: round-off allowed between a cubic's samples and its hull
 KINK_TOLERANCE = 1e-6  # m/s² (m, m/s): an input (a state) this close to its bound is on it
-CACHE_SIZE = 16     # transcriptions kept (one per model, LOES, cable, knot count and program)
+CACHE_SIZE = 16  # transcriptions kept (one per model, LOES, cable, knot count and program)
 # Sequential convex programming on Eq 7 (the pendulum with a convex solver):
-SCP_PENALTY = 100.0     # μ of the ℓ1 merit ∫u² + μ‖defects‖₁ (above any collocation multiplier)
-SCP_RADIUS = 0.5        # initial trust region on every knot value (m, m/s, rad, rad/s, m/s²)
+SCP_PENALTY = 100.0  # μ of the ℓ1 merit ∫u² + μ‖defects‖₁ (above any collocation multiplier)
+SCP_RADIUS = 0.5  # initial trust region on every knot value (m, m/s, rad, rad/s, m/s²)
 SCP_RADIUS_MIN, SCP_RADIUS_MAX = 1e-8, 4.0
-SCP_ACCEPT = 0.1        # a step is kept if the true merit falls by ≥ 10 % of the predicted fall,
-SCP_MEMORY = 4          # from the largest of the last merits kept (non-monotone: curved defects
-                        # and cuts otherwise reject the full steps near the optimum)
-SCP_TOL = 1e-5          # converged: the predicted fall of the merit, relative, and
-SCP_DEFECT_TOL = 1e-6   # the largest collocation defect (rad/s, rad/s², as Drake's)
+SCP_ACCEPT = 0.1  # a step is kept if the true merit falls by ≥ 10 % of the predicted fall,
+SCP_MEMORY = 4  # from the largest of the last merits kept (non-monotone: curved defects
+# and cuts otherwise reject the full steps near the optimum)
+SCP_TOL = 1e-5  # converged: the predicted fall of the merit, relative, and
+SCP_DEFECT_TOL = 1e-6  # the largest collocation defect (rad/s, rad/s², as Drake's)
 SCP_ITERATIONS = 60
-SCP_CUT_SLACK = 64      # cuts whose linearisation may be broken, at the merit's price
+SCP_CUT_SLACK = 64  # cuts whose linearisation may be broken, at the merit's price
 # The bounded components of the trajectory from (y_Q, ẏ_Q, y_e, ẏ_e, u): those five and the
 # load's position y_P = y_Q + y_e (SwingSpec.load_range).
 COMPONENTS = np.vstack([np.eye(5), [1.0, 0.0, 1.0, 0.0, 0.0]])
@@ -61,34 +61,50 @@ class _Model:
     """What the transcription needs of a model: its system, ẋ = f(x, u) and ∂f/∂(x, u) on
     columns, the map to LOES coordinates (y_Q, ẏ_Q, y_e, ẏ_e) and back, and [A B] if f is
     linear (else None)."""
+
     name: str
     system: object
     derivatives: Callable
     jacobian: Callable
     to_loes: Callable
     from_loes: Callable
-    AB: Optional[np.ndarray]
+    AB: np.ndarray | None
     length: float
 
 
 def make_model(loes, model, length):
     if model == "loes":
         A, b = loes.A, loes.B[:, 0]
-        return _Model("loes", loes.linear_system(),
-                      lambda x, u: A @ x + np.multiply.outer(b, u),
-                      lambda x, u: np.broadcast_to(np.hstack([A, loes.B]), (np.size(u), 4, 5)),
-                      lambda x: x, lambda x: x, np.hstack([A, loes.B]), length)
+        return _Model(
+            "loes",
+            loes.linear_system(),
+            lambda x, u: A @ x + np.multiply.outer(b, u),
+            lambda x, u: np.broadcast_to(np.hstack([A, loes.B]), (np.size(u), 4, 5)),
+            lambda x: x,
+            lambda x: x,
+            np.hstack([A, loes.B]),
+            length,
+        )
     system = pendulum_for(loes, length)
     L = system.length
-    return _Model("pendulum", system, system.derivatives, system.jacobian,
-                  lambda x: to_loes_state(x, L), lambda x: from_loes_state(x, L), None, L)
+    return _Model(
+        "pendulum",
+        system,
+        system.derivatives,
+        system.jacobian,
+        lambda x: to_loes_state(x, L),
+        lambda x: from_loes_state(x, L),
+        None,
+        L,
+    )
 
 
 def _hermite_basis(s):
     """Cubic Hermite weights of (x_k, h·ẋ_k, x_{k+1}, h·ẋ_{k+1}) at s = τ/h (rows: s)."""
     s = np.atleast_1d(s)
-    return np.column_stack([2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s,
-                            -2 * s**3 + 3 * s**2, s**3 - s**2])
+    return np.column_stack(
+        [2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2]
+    )
 
 
 @functools.lru_cache(maxsize=32)
@@ -116,8 +132,7 @@ def _hermite_simpson(model, h, Xk, Uk, jacobian=False):
     ends = []
     for G_end, sign in ((G[:-1], -1.0), (G[1:], 1.0)):
         dxc = 0.5 * E - sign * hh / 8 * G_end
-        ends.append(sign * 1.5 / hh * E - 0.25 * G_end - Gc[:, :, :4] @ dxc
-                    - Gc[:, :, 4:] * du_c)
+        ends.append(sign * 1.5 / hh * E - 0.25 * G_end - Gc[:, :, :4] @ dxc - Gc[:, :, 4:] * du_c)
     return d, np.concatenate(ends, axis=2)
 
 
@@ -125,8 +140,11 @@ def _time_step_bounds(dc, knots):
     """The binding of DirectCollocation's own h_min ≤ h_k ≤ h_max, found by its variables (the
     time steps), not by its place among the program's bounding boxes."""
     steps = {dc.time_step(k)[0].get_id() for k in range(knots - 1)}
-    found = [b for b in dc.prog().bounding_box_constraints()
-             if {v.get_id() for v in b.variables()} == steps]
+    found = [
+        b
+        for b in dc.prog().bounding_box_constraints()
+        if {v.get_id() for v in b.variables()} == steps
+    ]
     if len(found) != 1:
         raise RuntimeError(f"DirectCollocation has {len(found)} bounds on its time steps, not one")
     return found[0]
@@ -171,13 +189,16 @@ class Transcription:
         self.X = np.column_stack([self.dc.state(k) for k in range(knots)])
         self.U = np.array([self.dc.input(k)[0] for k in range(knots)])
         self._xu = np.concatenate([self.X.T.ravel(), self.U])  # x_0, x_1, ..., u_0, u_1, ...
-        self._x0_box = prog.AddBoundingBoxConstraint(np.zeros(4), np.zeros(4),
-                                                     self.dc.initial_state())
-        self._xf_box = prog.AddBoundingBoxConstraint(np.zeros(4), np.zeros(4),
-                                                     self.dc.final_state())
+        self._x0_box = prog.AddBoundingBoxConstraint(
+            np.zeros(4), np.zeros(4), self.dc.initial_state()
+        )
+        self._xf_box = prog.AddBoundingBoxConstraint(
+            np.zeros(4), np.zeros(4), self.dc.final_state()
+        )
         inf = np.full(len(self._xu), np.inf)
-        self._knot_box = (None if kind == "qp" else
-                          prog.AddBoundingBoxConstraint(-inf, inf, self._xu))
+        self._knot_box = (
+            None if kind == "qp" else prog.AddBoundingBoxConstraint(-inf, inf, self._xu)
+        )
         self._cost = prog.AddQuadraticCost(np.eye(knots), np.zeros(knots), self.U, is_convex=True)
         self._dynamics = None
         if kind != "nlp":
@@ -186,19 +207,25 @@ class Transcription:
             m, columns = 4 * (knots - 1), self._columns(np.arange(knots - 1))
             rows = np.repeat(np.arange(m).reshape(-1, 4, 1), 10, axis=2).ravel()
             cols = np.repeat(columns[:, None, :], 4, axis=1).ravel()
-            pattern = scipy.sparse.csc_matrix((np.arange(1.0, rows.size + 1), (rows, cols)),
-                                              shape=(m, len(self._xu)))
-            self._pattern = (pattern.data.astype(int) - 1, pattern.indices, pattern.indptr,
-                             pattern.shape)  # the rows' entries in CSC order, and its structure
+            pattern = scipy.sparse.csc_matrix(
+                (np.arange(1.0, rows.size + 1), (rows, cols)), shape=(m, len(self._xu))
+            )
+            self._pattern = (
+                pattern.data.astype(int) - 1,
+                pattern.indices,
+                pattern.indptr,
+                pattern.shape,
+            )  # the rows' entries in CSC order, and its structure
             self._dynamics = prog.AddLinearEqualityConstraint(
-                scipy.sparse.csc_matrix((m, len(self._xu))), np.zeros(m), self._xu)
+                scipy.sparse.csc_matrix((m, len(self._xu))), np.zeros(m), self._xu
+            )
         if kind == "scp":  # elastic cuts: s⁺, s⁻ ≥ 0 per row, priced as the merit prices them
             self._slack = prog.NewContinuousVariables(2 * SCP_CUT_SLACK, "cut_slack")
             self._slack_box = prog.AddBoundingBoxConstraint(0.0, 0.0, self._slack)
             prog.AddLinearCost(np.full(2 * SCP_CUT_SLACK, SCP_PENALTY), 0.0, self._slack)
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
         self._cuts_pending = []  # linear cuts not yet given to the program
-        self._active = []        # the closed form's active cuts: (row, side)
+        self._active = []  # the closed form's active cuts: (row, side)
         self.certificate = None  # the closed form's last optimum: (active cuts, KKT residual)
         self._condensed = None
         self.h = self.times = self.spec = None
@@ -217,8 +244,10 @@ class Transcription:
         self.hi = np.array([*spec.x_max, spec.u_max, spec.load_range[1]], float)
         if self._knot_box is not None:
             lo, hi = self._knot_bounds()
-            self.box = (np.r_[np.tile(lo, n), np.full(n, spec.u_min)],
-                        np.r_[np.tile(hi, n), np.full(n, spec.u_max)])
+            self.box = (
+                np.r_[np.tile(lo, n), np.full(n, spec.u_min)],
+                np.r_[np.tile(hi, n), np.full(n, spec.u_max)],
+            )
             self._knot_box.evaluator().set_bounds(*self.box)
         self._clear_cuts()
 
@@ -229,8 +258,10 @@ class Transcription:
             return lo, hi
         L = self.model.length
         theta = np.arcsin(np.clip([lo[2] / L, hi[2] / L], -1, 1))  # y_e = L sin θ
-        return (np.array([lo[0], lo[1], theta[0], -np.inf]),
-                np.array([hi[0], hi[1], theta[1], np.inf]))
+        return (
+            np.array([lo[0], lo[1], theta[0], -np.inf]),
+            np.array([hi[0], hi[1], theta[1], np.inf]),
+        )
 
     def set_mesh(self, steps):
         """Fix the time steps (one, or one per interval): the exact FOH cost, the collocation
@@ -274,7 +305,7 @@ class Transcription:
     def split(self, z):
         """Knot values (X 4 × N, U N) of z in the (x, u) ordering."""
         n = self.knots
-        return z[:4 * n].reshape(n, 4).T, z[4 * n:]
+        return z[: 4 * n].reshape(n, 4).T, z[4 * n :]
 
     def linearise(self, z):
         """The collocation rows linearised at z: D z' = D z − d(z)."""
@@ -324,15 +355,19 @@ class Transcription:
         if i == INPUT:
             return np.array([(1 - s) * z[4] + s * z[9]])
         w, h = _hermite_basis(s)[0], self.h[k]
-        x = (w[0] * z[0:4] + w[1] * h * self.model.derivatives(z[0:4], z[4])
-             + w[2] * z[5:9] + w[3] * h * self.model.derivatives(z[5:9], z[9]))
+        x = (
+            w[0] * z[0:4]
+            + w[1] * h * self.model.derivatives(z[0:4], z[4])
+            + w[2] * z[5:9]
+            + w[3] * h * self.model.derivatives(z[5:9], z[9])
+        )
         return np.array([COMPONENTS[i, :4] @ self.model.to_loes(x)])
 
     def _cut_rows(self, cuts):
         """Rows over (x_k, u_k, x_{k+1}, u_{k+1}) of linear-model cuts (Hermite weights × [A B])."""
         k, s, i = (np.array(v) for v in zip(*cuts))
         w = _hermite_basis(s)
-        eye = COMPONENTS[i]                         # (c, 5) picks the component
+        eye = COMPONENTS[i]  # (c, 5) picks the component
         ab = (COMPONENTS[:, :4] @ self.model.AB)[i] * self.h[k][:, None]  # h × its rate
         state = np.hstack([w[:, :1] * eye + w[:, 1:2] * ab, w[:, 2:3] * eye + w[:, 3:4] * ab])
         foh = np.hstack([(1 - s)[:, None] * eye, s[:, None] * eye])
@@ -342,7 +377,8 @@ class Transcription:
         cols = self._columns(np.array([k for k, _, _ in cuts]))
         return scipy.sparse.csc_matrix(
             (rows.ravel(), (np.repeat(np.arange(len(cuts)), 10), cols.ravel())),
-            shape=(len(cuts), len(self._xu)))
+            shape=(len(cuts), len(self._xu)),
+        )
 
     def _cut_linearisation(self, z):
         """The cuts' values at z and their gradients over (x_k, u_k, x_{k+1}, u_{k+1})."""
@@ -362,19 +398,25 @@ class Transcription:
         i_s = [i for _, _, i in self.cuts]
         c, pool = len(self.cuts), SCP_CUT_SLACK
         elastic = np.arange(min(c, pool))  # rows with slack: row − s⁺ + s⁻ within the bounds
-        S = scipy.sparse.csc_matrix((np.r_[-np.ones(elastic.size), np.ones(elastic.size)],
-                                     (np.r_[elastic, elastic], np.r_[elastic, pool + elastic])),
-                                    shape=(c, 2 * pool))
+        S = scipy.sparse.csc_matrix(
+            (
+                np.r_[-np.ones(elastic.size), np.ones(elastic.size)],
+                (np.r_[elastic, elastic], np.r_[elastic, pool + elastic]),
+            ),
+            shape=(c, 2 * pool),
+        )
         A = scipy.sparse.hstack([A, S], format="csc")
         upper = np.zeros(2 * pool)
         upper[elastic], upper[pool + elastic] = np.inf, np.inf
         self._slack_box.evaluator().set_bounds(np.zeros(2 * pool), upper)
         if self._cut_linear is None:
             self._cut_linear = self.prog.AddLinearConstraint(
-                A, self.lo[i_s] + shift, self.hi[i_s] + shift, np.r_[self._xu, self._slack])
+                A, self.lo[i_s] + shift, self.hi[i_s] + shift, np.r_[self._xu, self._slack]
+            )
         else:
-            self._cut_linear.evaluator().UpdateCoefficients(A, self.lo[i_s] + shift,
-                                                            self.hi[i_s] + shift)
+            self._cut_linear.evaluator().UpdateCoefficients(
+                A, self.lo[i_s] + shift, self.hi[i_s] + shift
+            )
 
     def _clear_cuts(self):
         for binding in self._cut_bindings + ([self._cut_linear] if self._cut_linear else []):
@@ -382,8 +424,9 @@ class Transcription:
         self.cuts, self._cut_bindings, self._cut_linear = [], [], None
         self._cuts_pending, self._active = [], []
         if self.kind == "scp":
-            self._slack_box.evaluator().set_bounds(np.zeros(2 * SCP_CUT_SLACK),
-                                                   np.zeros(2 * SCP_CUT_SLACK))
+            self._slack_box.evaluator().set_bounds(
+                np.zeros(2 * SCP_CUT_SLACK), np.zeros(2 * SCP_CUT_SLACK)
+            )
 
     def add_cuts(self, cuts):
         """Bound the trajectory at each cut: a linear row each on the LOES, linearised rows for
@@ -400,10 +443,15 @@ class Transcription:
                 self._cut_linear = None
             return
         for k, s, i in cuts:
-            self._cut_bindings.append(self.prog.AddConstraint(
-                lambda z, k=k, s=s, i=i: self._cut_value(z, k, s, i), self.lo[i:i + 1],
-                self.hi[i:i + 1], self._xu[self._columns(k)],
-                description=f"bound_{i}_interval_{k}"))
+            self._cut_bindings.append(
+                self.prog.AddConstraint(
+                    lambda z, k=k, s=s, i=i: self._cut_value(z, k, s, i),
+                    self.lo[i : i + 1],
+                    self.hi[i : i + 1],
+                    self._xu[self._columns(k)],
+                    description=f"bound_{i}_interval_{k}",
+                )
+            )
 
     def new_cuts(self, Xk, Uk):
         """Cuts for the trajectory through the knot values (Xk, Uk) sampled every ≤ 1 ms: none
@@ -430,13 +478,17 @@ class Transcription:
         excess = np.full((len(COMPONENTS), n, m), -np.inf)
         excess[:, near] = outside[..., :-1]
         last = COMPONENTS @ np.append(self.model.to_loes(Xk[:, -1]), Uk[-1])
-        excess = np.concatenate([excess.reshape(len(COMPONENTS), -1),
-                                 np.maximum(last - self.hi, self.lo - last)[:, None]], 1)
+        excess = np.concatenate(
+            [
+                excess.reshape(len(COMPONENTS), -1),
+                np.maximum(last - self.hi, self.lo - last)[:, None],
+            ],
+            1,
+        )
         if excess.max() <= CUT_TOLERANCE:
             return []
         padded = np.pad(excess, ((0, 0), (1, 1)), constant_values=-np.inf)
-        peak = ((excess >= padded[:, :-2]) & (excess > padded[:, 2:])
-                & (excess > -NEAR_ACTIVE))
+        peak = (excess >= padded[:, :-2]) & (excess > padded[:, 2:]) & (excess > -NEAR_ACTIVE)
         i_s, j_s = np.nonzero(peak)
         k_s = np.minimum(j_s // m, self.knots - 2)
         have = set(self.cuts)  # a cut the solver already holds to its tolerance is not a new one
@@ -450,14 +502,17 @@ class Transcription:
         (to round-off, HULL_MARGIN). On Eq 7 the hull is of (y_Q, ẏ_Q, θ, θ̇), and y_e = L sin θ,
         ẏ_e = L cos θ θ̇ are bounded from it by interval arithmetic (inf where |θ| may pass π/2)."""
         F, h = self.model.derivatives(Xk, Uk), self.h
-        points = np.stack([Xk[:, :-1], Xk[:, :-1] + h * F[:, :-1] / 3,
-                           Xk[:, 1:] - h * F[:, 1:] / 3, Xk[:, 1:]], axis=-1)  # (4, N−1, 4)
+        points = np.stack(
+            [Xk[:, :-1], Xk[:, :-1] + h * F[:, :-1] / 3, Xk[:, 1:] - h * F[:, 1:] / 3, Xk[:, 1:]],
+            axis=-1,
+        )  # (4, N−1, 4)
         u = np.stack([Uk[:-1], Uk[:-1], Uk[1:], Uk[1:]], axis=-1)
         if self.model.AB is None:
             return self._pendulum_hull_excess(points.min(axis=2), points.max(axis=2), u)
         hull = np.tensordot(COMPONENTS, np.concatenate([points, u[None]]), axes=1)
-        return np.maximum(hull.max(axis=2) - self.hi[:, None],
-                          self.lo[:, None] - hull.min(axis=2)).max(axis=0)
+        return np.maximum(
+            hull.max(axis=2) - self.hi[:, None], self.lo[:, None] - hull.min(axis=2)
+        ).max(axis=0)
 
     def _pendulum_hull_excess(self, lo, hi, u):
         """``_hull_excess`` on Eq 7 from the hull lo ≤ (y_Q, ẏ_Q, θ, θ̇) ≤ hi of each interval."""
@@ -466,10 +521,10 @@ class Transcription:
         cos = np.cos(lo[2]), np.cos(hi[2])
         cos = np.minimum(*cos), np.where((lo[2] <= 0) & (hi[2] >= 0), 1.0, np.maximum(*cos))
         rates = [L * c * w for c in cos for w in (lo[3], hi[3])]
-        low = np.stack([lo[0], lo[1], y_e[0], np.min(rates, axis=0), u.min(axis=1),
-                        lo[0] + y_e[0]])
-        high = np.stack([hi[0], hi[1], y_e[1], np.max(rates, axis=0), u.max(axis=1),
-                         hi[0] + y_e[1]])
+        low = np.stack([lo[0], lo[1], y_e[0], np.min(rates, axis=0), u.min(axis=1), lo[0] + y_e[0]])
+        high = np.stack(
+            [hi[0], hi[1], y_e[1], np.max(rates, axis=0), u.max(axis=1), hi[0] + y_e[1]]
+        )
         excess = np.maximum(high - self.hi[:, None], self.lo[:, None] - low).max(axis=0)
         return np.where(np.maximum(-lo[2], hi[2]) < np.pi / 2, excess, np.inf)
 
@@ -487,7 +542,10 @@ class Transcription:
             return []
         for k, s, i in self.cuts:
             value = self._cut_value(z[self._columns(k)], k, s, i)[0]
-            if i != INPUT and min(abs(value - self.lo[i]), abs(value - self.hi[i])) <= KINK_TOLERANCE:
+            if (
+                i != INPUT
+                and min(abs(value - self.lo[i]), abs(value - self.hi[i])) <= KINK_TOLERANCE
+            ):
                 corners.append(float(t[k] + s * self.h[k]))
         return corners
 
@@ -496,9 +554,14 @@ class Transcription:
         if self._cuts_pending:  # the linear cuts added since the last solve, in one binding
             cuts = self._cuts_pending
             i_s = [i for _, _, i in cuts]
-            self._cut_bindings.append(self.prog.AddLinearConstraint(
-                self._cut_matrix(self._cut_rows(cuts), cuts), self.lo[i_s], self.hi[i_s],
-                self._xu))
+            self._cut_bindings.append(
+                self.prog.AddLinearConstraint(
+                    self._cut_matrix(self._cut_rows(cuts), cuts),
+                    self.lo[i_s],
+                    self.hi[i_s],
+                    self._xu,
+                )
+            )
             self._cuts_pending = []
         for option in options:
             result = solver.Solve(self.prog, guess, option)
@@ -509,7 +572,8 @@ class Transcription:
     def solve(self, solver, options, guess=None, closed_form=False, inputs_on_bounds=False):
         """Solve, add cuts where bounds break, solve again until none do.
 
-        Returns (result, solve time, SCP iterations or None, outcome: see ``_scp``). ``options``: solver
+        Returns (result, solve time, SCP iterations or None, outcome: see ``_scp``). ``options``:
+        solver
         options to try in turn while a round fails; ``guess``: all decision variables (the SCP
         starts from its knot values). The QP's rounds are found first by its closed form
         (``closed_form_rounds``, with ``inputs_on_bounds`` as there), then solved by ``solver``
@@ -547,13 +611,13 @@ class Transcription:
         if self._condensed is None:
             n, D = self.knots, self._dynamics_blocks
             Z0, Zu = np.zeros((5 * n, 4)), np.zeros((5 * n, n))
-            Z0[:4], Zu[4 * n:] = np.eye(4), np.eye(n)
+            Z0[:4], Zu[4 * n :] = np.eye(4), np.eye(n)
             for k in range(n - 1):
                 step = -np.linalg.solve(D[k, :, 5:9], np.column_stack([D[k, :, :5], D[k, :, 9]]))
-                Z0[4 * k + 4:4 * k + 8] = step[:, :4] @ Z0[4 * k:4 * k + 4]
-                Zu[4 * k + 4:4 * k + 8] = step[:, :4] @ Zu[4 * k:4 * k + 4]
-                Zu[4 * k + 4:4 * k + 8, k] += step[:, 4]
-                Zu[4 * k + 4:4 * k + 8, k + 1] += step[:, 5]
+                Z0[4 * k + 4 : 4 * k + 8] = step[:, :4] @ Z0[4 * k : 4 * k + 4]
+                Zu[4 * k + 4 : 4 * k + 8] = step[:, :4] @ Zu[4 * k : 4 * k + 4]
+                Zu[4 * k + 4 : 4 * k + 8, k] += step[:, 4]
+                Zu[4 * k + 4 : 4 * k + 8, k + 1] += step[:, 5]
             h = self.h  # 2 × the FOH cost's tridiagonal form, banded (upper)
             Q = 2 * np.vstack([np.r_[0.0, h / 6], (np.r_[h, 0.0] + np.r_[0.0, h]) / 3])
             self._condensed = Z0, Zu, Q
@@ -581,16 +645,22 @@ class Transcription:
             shift = np.einsum("cj,cj->c", rows, (Z0 @ x0)[cols])
             i_s = [i for _, _, i in self.cuts]
             lo, hi = self.lo[i_s] - shift, self.hi[i_s] - shift
-        u, active, residual = active_set_qp(Q, Zu[end], xf - Z0[end] @ x0, C, lo, hi,
-                                            self._active)
-        if u is None or not inputs_on_bounds and any(self.cuts[row][2] == INPUT
-                                                     for row, _ in active):
+        u, active, residual = active_set_qp(Q, Zu[end], xf - Z0[end] @ x0, C, lo, hi, self._active)
+        if (
+            u is None
+            or not inputs_on_bounds
+            and any(self.cuts[row][2] == INPUT for row, _ in active)
+        ):
             return None
         z = Z0 @ x0 + Zu @ u
         A, rhs = self._dynamics_rows
         Xk = self.split(z)[0]
-        residual = max(residual, np.max(np.abs(A @ z - rhs)), np.max(np.abs(Xk[:, 0] - x0)),
-                       np.max(np.abs(Xk[:, -1] - xf)))
+        residual = max(
+            residual,
+            np.max(np.abs(A @ z - rhs)),
+            np.max(np.abs(Xk[:, 0] - x0)),
+            np.max(np.abs(Xk[:, -1] - xf)),
+        )
         if residual > FEASIBILITY:
             return None
         self._active, self.certificate = active, (len(active), residual)
@@ -615,8 +685,7 @@ class Transcription:
         for k, s, i in self.cuts:
             value = self._cut_value(z[self._columns(k)], k, s, i)[0]
             excess += max(0.0, value - self.hi[i], self.lo[i] - value)
-        return (self.cost(self.split(z)[1])
-                + SCP_PENALTY * (np.abs(self.defects(z)).sum() + excess))
+        return self.cost(self.split(z)[1]) + SCP_PENALTY * (np.abs(self.defects(z)).sum() + excess)
 
     def _scp(self, solver, options, guess):
         """Sequential convex programming on Eq 7: linearise the collocation defects (and the
@@ -639,8 +708,10 @@ class Transcription:
         recent, rounds = [merit], 0
         qp, active, drake_at_z = None, [], False  # the condensed QP at z; Drake's program too?
         for iteration in range(1, SCP_ITERATIONS + 1):
-            start, region = time.perf_counter(), (np.maximum(lo, z - radius),
-                                                  np.minimum(hi, z + radius))
+            start, region = (
+                time.perf_counter(),
+                (np.maximum(lo, z - radius), np.minimum(hi, z + radius)),
+            )
             qp = qp or condensed_scp.CondensedQP(self, z)
             z_qp, found = qp.solve(*region, active)
             if z_qp is not None:
@@ -661,8 +732,10 @@ class Transcription:
                 radius = min(4 * radius, SCP_RADIUS_MAX)
                 continue
             z_new = self.knot_values(result)
-            predicted = merit - (self.cost(self.split(z_new)[1])
-                                 + SCP_PENALTY * result.get_x_val()[self._slack_index].sum())
+            predicted = merit - (
+                self.cost(self.split(z_new)[1])
+                + SCP_PENALTY * result.get_x_val()[self._slack_index].sum()
+            )
             merit_new, step = self._merit(z_new), np.max(np.abs(z_new - z))
             kept = max(recent) - merit_new >= SCP_ACCEPT * predicted
             if kept:
@@ -689,8 +762,8 @@ class Transcription:
 
 
 ACTIVE_SET_ITERATIONS = 60  # changes of the active set before the closed form gives up
-FEASIBILITY = 1e-9          # m, m/s, m/s²: a row this far beyond its bound is broken
-DUAL_TOLERANCE = 1e-12      # a multiplier of the wrong sign beyond this leaves the active set
+FEASIBILITY = 1e-9  # m, m/s, m/s²: a row this far beyond its bound is broken
+DUAL_TOLERANCE = 1e-12  # a multiplier of the wrong sign beyond this leaves the active set
 
 
 def active_set_qp(Q, E, e, C, lo, hi, start=()):
@@ -710,8 +783,9 @@ def active_set_qp(Q, E, e, C, lo, hi, start=()):
     active, sides = [row for row, _ in start], [side for _, side in start]
     for _ in range(ACTIVE_SET_ITERATIONS):
         rows = list(range(m)) + [m + row for row in active]
-        b = np.array(list(e) + [hi[row] if side > 0 else lo[row]
-                                for row, side in zip(active, sides)])
+        b = np.array(
+            list(e) + [hi[row] if side > 0 else lo[row] for row, side in zip(active, sides)]
+        )
         try:
             lam = np.linalg.solve(A[rows] @ Y[:, rows], -b)
         except np.linalg.LinAlgError:
@@ -729,8 +803,11 @@ def active_set_qp(Q, E, e, C, lo, hi, start=()):
             Qu = Q[1] * u
             Qu[:-1] += Q[0, 1:] * u[1:]
             Qu[1:] += Q[0, 1:] * u[:-1]
-            residual = max(np.max(excess, initial=0.0), np.max(np.abs(A[rows] @ u - b)),
-                           np.max(np.abs(Qu + A[rows].T @ lam)))
+            residual = max(
+                np.max(excess, initial=0.0),
+                np.max(np.abs(A[rows] @ u - b)),
+                np.max(np.abs(Qu + A[rows].T @ lam)),
+            )
             if residual > FEASIBILITY:
                 return None, None, None
             return u, list(zip(active, sides)), residual
@@ -771,7 +848,6 @@ class ClosedFormResult:
 _TRANSCRIPTIONS = {}
 
 
-
 def transcription(loes, model, length, knots, solver):
     """The transcription of (model, LOES, cable, knot count) for ``solver``, built once."""
     kind = ("qp" if model == "loes" else "scp") if solver in CONVEX_SOLVERS else "nlp"
@@ -780,7 +856,5 @@ def transcription(loes, model, length, knots, solver):
     if trans is None:
         if len(_TRANSCRIPTIONS) >= CACHE_SIZE:
             _TRANSCRIPTIONS.pop(next(iter(_TRANSCRIPTIONS)))
-        trans = _TRANSCRIPTIONS[key] = Transcription(make_model(loes, model, length), knots,
-                                                      kind)
+        trans = _TRANSCRIPTIONS[key] = Transcription(make_model(loes, model, length), knots, kind)
     return trans
-

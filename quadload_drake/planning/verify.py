@@ -28,8 +28,14 @@ def _augmented(A, B):
 def _foh_columns(Phi, h):
     """Rows of e^{Mτ} acting on (x_k, u_k, (u_{k+1} − u_k)/h) → acting on (x_k, u_k, u_{k+1})."""
     n = Phi.shape[-1] - 2
-    return np.concatenate([Phi[..., :n], (Phi[..., n] - Phi[..., n + 1] / h)[..., None],
-                           (Phi[..., n + 1] / h)[..., None]], axis=-1)
+    return np.concatenate(
+        [
+            Phi[..., :n],
+            (Phi[..., n] - Phi[..., n + 1] / h)[..., None],
+            (Phi[..., n + 1] / h)[..., None],
+        ],
+        axis=-1,
+    )
 
 
 def _exponential(M, tau):
@@ -62,14 +68,13 @@ def _mesh_maps(loes, steps, m):
     steps = np.frombuffer(steps)
     n, knots = loes.A.shape[0], len(steps) + 1
     keys = np.round(steps / steps.max(), 9)
-    maps = {key: _substep_maps(loes, float(steps[np.argmax(keys == key)]), m)
-            for key in set(keys)}
+    maps = {key: _substep_maps(loes, float(steps[np.argmax(keys == key)]), m) for key in set(keys)}
     K0, KU = np.zeros((knots - 1, n, n)), np.zeros((knots - 1, n, knots))
     K0[0] = np.eye(n)
     for k, key in enumerate(keys[:-1].tolist()):
         E = maps[key][-1]
         K0[k + 1], KU[k + 1] = E[:, :n] @ K0[k], E[:, :n] @ KU[k]
-        KU[k + 1, :, k:k + 2] += E[:, n:]
+        KU[k + 1, :, k : k + 2] += E[:, n:]
     return keys, maps, K0.reshape(-1, n), KU.reshape(-1, knots)
 
 
@@ -105,9 +110,12 @@ def bound_violation(X, U, spec) -> float:
     x_max = np.asarray(spec.x_max)[:, None]
     U = np.asarray(U)
     load_min, load_max = spec.load_range
-    excess = [np.max(X.max(axis=1, keepdims=True) - x_max),
-              np.max(x_min - X.min(axis=1, keepdims=True)),
-              np.max(U - spec.u_max), np.max(spec.u_min - U)]
+    excess = [
+        np.max(X.max(axis=1, keepdims=True) - x_max),
+        np.max(x_min - X.min(axis=1, keepdims=True)),
+        np.max(U - spec.u_max),
+        np.max(spec.u_min - U),
+    ]
     if math.isfinite(load_min) or math.isfinite(load_max):
         excess += [np.max(X[0] + X[2] - load_max), np.max(load_min - X[0] - X[2])]
     return float(max(0.0, *excess))

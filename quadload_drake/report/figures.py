@@ -23,19 +23,31 @@ from quadload_drake.planning.spec import paper_cases
 from quadload_drake.systems.mode_switcher import Stage
 from quadload_drake.systems.plant import PlantState, load_position, swing_offset
 
-__all__ = ["identification_figure", "swing_figure", "fig7_figure", "fig8_figure", "pass_figure",
-           "figure_png", "FIG3_DPI", "FIGURE_DPI"]
+__all__ = [
+    "identification_figure",
+    "swing_figure",
+    "fig7_figure",
+    "fig8_figure",
+    "pass_figure",
+    "figure_png",
+    "FIG3_DPI",
+    "FIGURE_DPI",
+]
 
-FIGURE_DPI = 120        # dots per inch of the PNGs
-FIG3_DPI = 100          # of Fig 3's
+FIGURE_DPI = 120  # dots per inch of the PNGs
+FIG3_DPI = 100  # of Fig 3's
 DISPLAY_HALF_WIDTH_S = 0.25  # s: a wider Savitzky–Golay window, only to show ÿ_Q under the noise
-Y0_COLOURS = {1.0: "red", 0.0: "green", -1.0: "blue"}       # Fig 7 caption
-TF_STYLES = {3.0: "dotted", 5.0: "dashed", 7.0: "solid"}     # Fig 7 caption
-STAGE_NAMES = {Stage.HOVER: "I hover", Stage.SWING: "II swing-up",
-               Stage.FOLLOW: "III follow the load", Stage.PASSED: "IV stop beyond",
-               Stage.ABORT: "abort"}
-SNAPSHOTS = 7           # body outlines drawn around the crossing in the pass picture
-NEAR_WALL_M = 0.6       # m: the crossing is while quad or load is this close to the wall (in y)
+Y0_COLOURS = {1.0: "red", 0.0: "green", -1.0: "blue"}  # Fig 7 caption
+TF_STYLES = {3.0: "dotted", 5.0: "dashed", 7.0: "solid"}  # Fig 7 caption
+STAGE_NAMES = {
+    Stage.HOVER: "I hover",
+    Stage.SWING: "II swing-up",
+    Stage.FOLLOW: "III follow the load",
+    Stage.PASSED: "IV stop beyond",
+    Stage.ABORT: "abort",
+}
+SNAPSHOTS = 7  # body outlines drawn around the crossing in the pass picture
+NEAR_WALL_M = 0.6  # m: the crossing is while quad or load is this close to the wall (in y)
 
 
 def figure_png(fig) -> bytes:
@@ -64,13 +76,23 @@ def identification_figure(log, estimate):
     axes[2].plot(t, estimate.u, color="r", alpha=0.35, lw=0.8, label="used (in-band exact)")
     wide = int(DISPLAY_HALF_WIDTH_S * fs)
     if log.n > 2 * wide + 1:
-        axes[2].plot(log.t[wide:log.n - wide], differentiate.derivative(log.y_Q, fs, wide, 2), "r",
-                     lw=1.2, label=f"smoothed over {2 * DISPLAY_HALF_WIDTH_S:g} s (display)")
+        axes[2].plot(
+            log.t[wide : log.n - wide],
+            differentiate.derivative(log.y_Q, fs, wide, 2),
+            "r",
+            lw=1.2,
+            label=f"smoothed over {2 * DISPLAY_HALF_WIDTH_S:g} s (display)",
+        )
         axes[2].legend(loc="upper left")
     axes[2].set_ylabel(r"$\ddot y_Q$ (m/s$^2$)")
     axes[3].plot(t, estimate.y_e, "r", lw=1.0, label="measured")
-    axes[3].plot(t, estimate.y_e_model, "b--", lw=1.0,
-                 label=f"LOES K={estimate.K:.4g}, ω_n={estimate.wn:.4g}, ζ={estimate.zeta:.3g}")
+    axes[3].plot(
+        t,
+        estimate.y_e_model,
+        "b--",
+        lw=1.0,
+        label=f"LOES K={estimate.K:.4g}, ω_n={estimate.wn:.4g}, ζ={estimate.zeta:.3g}",
+    )
     axes[3].set_ylabel("$y_e$ (m)")
     axes[3].set_xlabel("t (s)")
     axes[3].legend(loc="upper left")
@@ -94,9 +116,12 @@ def swing_figure(plans_and_styles, hover_z=1.5):
         axes[0, 0].plot(y + y_e, hover_z - np.sqrt(np.maximum(L**2 - y_e**2, 0.0)), **style)
         for ax, v in zip((axes[0, 1], axes[1, 0], axes[1, 1]), (y, yd, ydd)):
             ax.plot(t, v, **style)
-    labels = [("(a) load path", "y_P (m)", "z_P (m)"), ("(b) quadrotor position", "t (s)",
-              "y_Q (m)"), ("(c) quadrotor velocity", "t (s)", "ẏ_Q (m/s)"),
-              ("(d) quadrotor acceleration", "t (s)", "ÿ_Q (m/s²)")]
+    labels = [
+        ("(a) load path", "y_P (m)", "z_P (m)"),
+        ("(b) quadrotor position", "t (s)", "y_Q (m)"),
+        ("(c) quadrotor velocity", "t (s)", "ẏ_Q (m/s)"),
+        ("(d) quadrotor acceleration", "t (s)", "ÿ_Q (m/s²)"),
+    ]
     for ax, (title, xlabel, ylabel) in zip(axes.ravel(), labels):
         ax.set(title=title, xlabel=xlabel, ylabel=ylabel)
         ax.grid(True, alpha=0.3)
@@ -110,8 +135,16 @@ def fig7_figure(hover_z):
     pairs = []
     for (y0, tf), spec in paper_cases():
         plan = plan_swing(PAPER_LOES, spec, verify=False)
-        pairs.append((plan, {"color": Y0_COLOURS[y0], "linestyle": TF_STYLES[tf],
-                             "label": f"y0={y0:g} m, tF={tf:g} s"}))
+        pairs.append(
+            (
+                plan,
+                {
+                    "color": Y0_COLOURS[y0],
+                    "linestyle": TF_STYLES[tf],
+                    "label": f"y0={y0:g} m, tF={tf:g} s",
+                },
+            )
+        )
     fig = swing_figure(pairs, hover_z)
     fig.legend(*fig.axes[1].get_legend_handles_labels(), loc="lower center", ncol=5, fontsize=7)
     fig.tight_layout(rect=(0.0, 0.07, 1.0, 1.0))  # the legend below the panels, hiding no curve
@@ -143,7 +176,12 @@ def fig8_figure(result, tracker):
         desired[3] = np.where((tau >= 0.0) & (tau <= plan.tf), plan.y_e_pred(tau), np.nan)
     fig = Figure(figsize=(8.0, 9.0), dpi=FIGURE_DPI, layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
-    labels = ("(a) $y_Q$ (m)", r"(b) $\dot y_Q$ (m/s)", r"(c) $\ddot y_Q$ (m/s$^2$)", "(d) $y_e$ (m)")
+    labels = (
+        "(a) $y_Q$ (m)",
+        r"(b) $\dot y_Q$ (m/s)",
+        r"(c) $\ddot y_Q$ (m/s$^2$)",
+        "(d) $y_e$ (m)",
+    )
     for ax, want, got, label in zip(axes, desired, flown, labels):
         if want is not None:
             ax.plot(t, want, "r-", lw=1.2, label="desired")
@@ -151,14 +189,25 @@ def fig8_figure(result, tracker):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     changes = _stage_changes(record)
-    spans = [(t0, t1, stage) for (t0, stage), (t1, _) in zip(changes, changes[1:] + [(float(t[-1]), None)])]
+    spans = [
+        (t0, t1, stage)
+        for (t0, stage), (t1, _) in zip(changes, changes[1:] + [(float(t[-1]), None)])
+    ]
     for k, (t0, t1, stage) in enumerate(spans):  # each stage a band, named above the top panel
         for ax in axes:
             ax.axvspan(t0, t1, color="0.5" if k % 2 else "1.0", alpha=0.08, lw=0)
         short = t1 - t0 < 1.5  # a short stage's name goes one row higher, clear of its neighbours
-        axes[0].annotate(STAGE_NAMES[stage], (0.5 * (t0 + t1), 1.0),
-                         xycoords=("data", "axes fraction"), xytext=(0, 3 + 11 * (short and k % 2)),
-                         textcoords="offset points", ha="center", va="bottom", fontsize=8, color="0.25")
+        axes[0].annotate(
+            STAGE_NAMES[stage],
+            (0.5 * (t0 + t1), 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(0, 3 + 11 * (short and k % 2)),
+            textcoords="offset points",
+            ha="center",
+            va="bottom",
+            fontsize=8,
+            color="0.25",
+        )
     axes[0].legend(loc="lower right", fontsize=8)
     axes[-1].set_xlabel("t (s)")
     fig.suptitle(f"Fig 8 — window flight, tracker '{tracker}'", fontsize=10)
@@ -186,8 +235,11 @@ def _draw_bodies(ax, world, x, alpha, colour="k"):
     shapes = body_geometry(world, x)
     ax.add_patch(Polygon(shapes.quad, closed=True, fc="tab:blue", ec=colour, alpha=alpha, lw=0.8))
     ax.plot(*shapes.cable.T, color=colour, alpha=alpha, lw=0.8)
-    ax.add_patch(Circle(shapes.load.centre, shapes.load.radius, fc="tab:green", ec=colour,
-                        alpha=alpha, lw=0.8))
+    ax.add_patch(
+        Circle(
+            shapes.load.centre, shapes.load.radius, fc="tab:green", ec=colour, alpha=alpha, lw=0.8
+        )
+    )
     return shapes
 
 
@@ -209,8 +261,10 @@ def _crossing(world, x, load):
     if not ahead.any():
         return 0, len(x) - 1
     first = int(np.argmax(ahead))
-    past = (np.minimum(x[:, 0] - world.quadrotor.arm_length, load[:, 0] - world.load.radius)
-            > wall_faces(w)[1])
+    past = (
+        np.minimum(x[:, 0] - world.quadrotor.arm_length, load[:, 0] - world.load.radius)
+        > wall_faces(w)[1]
+    )
     past[:first] = False
     return first, int(np.argmax(past)) if past.any() else len(x) - 1
 
@@ -242,27 +296,55 @@ def pass_figure(result, tracker):
             continue
         shapes = _draw_bodies(ax, world, _interpolated_state(record, t_min), 0.9, colour)
         wall_point = np.asarray(clearance["min_clearance_point_m"][body], float)
-        ax.plot(*np.column_stack([wall_point, _body_point(shapes, body, wall_point)]), "-",
-                color="m", lw=1.5)
+        ax.plot(
+            *np.column_stack([wall_point, _body_point(shapes, body, wall_point)]),
+            "-",
+            color="m",
+            lw=1.5,
+        )
         ax.plot(*wall_point, "o", color="m", ms=4)
-        ax.annotate(f"{body} {d * 100:.1f} cm at {t_min:.2f} s", wall_point,  # left of the wall,
-                    xytext=(-12, 14 - 14 * k), textcoords="offset points", ha="right",  # clear of
-                    fontsize=8, color="m", bbox={"fc": "white", "alpha": 0.85, "lw": 0})  # bodies
+        ax.annotate(
+            f"{body} {d * 100:.1f} cm at {t_min:.2f} s",
+            wall_point,  # left of the wall,
+            xytext=(-12, 14 - 14 * k),
+            textcoords="offset points",
+            ha="right",  # clear of
+            fontsize=8,
+            color="m",
+            bbox={"fc": "white", "alpha": 0.85, "lw": 0},
+        )  # bodies
     for contact in clearance["contacts"]:
         ax.plot(contact["y"], contact["z"], "rX", ms=10)
     if clearance["contacts"]:  # listed in a corner: contacts and closest approaches coincide
-        ax.text(0.98, 0.02, "\n".join(f"{c['body']} hit the {c['edge']} edge at {c['t']:.2f} s"
-                                      for c in clearance["contacts"]),
-                transform=ax.transAxes, ha="right", va="bottom", fontsize=8, color="r")
-    ax.set(xlim=(w.wall_y - 1.6, w.wall_y + 1.6), ylim=(0.0, top + 0.8), aspect="equal",
-           xlabel="y (m)", ylabel="z (m)")
+        ax.text(
+            0.98,
+            0.02,
+            "\n".join(
+                f"{c['body']} hit the {c['edge']} edge at {c['t']:.2f} s"
+                for c in clearance["contacts"]
+            ),
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color="r",
+        )
+    ax.set(
+        xlim=(w.wall_y - 1.6, w.wall_y + 1.6),
+        ylim=(0.0, top + 0.8),
+        aspect="equal",
+        xlabel="y (m)",
+        ylabel="z (m)",
+    )
     verdict = "passed" if outcome.passed else f"failed: {outcome.cause}"
     ax.set_title(f"The pass, tracker '{tracker}' — {verdict}", fontsize=10)
     handles, _ = ax.get_legend_handles_labels()
-    handles += [Patch(fc="sienna", ec="k", alpha=0.7, label="wall"),
-                Patch(fc="tab:blue", ec="0.3", alpha=0.3, label="bodies around the crossing"),
-                Patch(fc="tab:blue", ec="k", alpha=0.9, label="each body at its closest approach"),
-                Line2D([], [], color="m", lw=1.5, marker="o", ms=4, label="least clearance")]
+    handles += [
+        Patch(fc="sienna", ec="k", alpha=0.7, label="wall"),
+        Patch(fc="tab:blue", ec="0.3", alpha=0.3, label="bodies around the crossing"),
+        Patch(fc="tab:blue", ec="k", alpha=0.9, label="each body at its closest approach"),
+        Line2D([], [], color="m", lw=1.5, marker="o", ms=4, label="least clearance"),
+    ]
     ax.legend(handles=handles, loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
     return fig

@@ -1,6 +1,7 @@
 """Where a sweep's trials run: a pool of spawned processes (the default) or a Dask cluster.
 
-Both are :class:`concurrent.futures.Executor`\\ s, so :func:`quadload_drake.sweep.runner.sweep` submits
+Both are :class:`concurrent.futures.Executor`\\ s, so :func:`quadload_drake.sweep.runner.sweep`
+submits
 the trials and takes the records as they complete, whichever runs them. Dask is the optional
 ``[cluster]`` extra: ``"local"`` starts a :class:`distributed.LocalCluster` of worker processes
 with one thread each; any other address is a running scheduler (``tcp://host:8786``).
@@ -25,9 +26,9 @@ __all__ = ["trial_executor", "executor_name", "CLUSTER_EXTRA"]
 
 CLUSTER_EXTRA = 'pip install ".[cluster]"'
 CONNECT_TIMEOUT_S = 10
-DRIVER_POLL_S = 0.5   # how often a pool worker checks that its driver is alive
+DRIVER_POLL_S = 0.5  # how often a pool worker checks that its driver is alive
 PR_SET_PDEATHSIG = 1  # prctl(2) option (linux/prctl.h)
-ORPHANED = 1          # a worker's exit status when its driver is gone
+ORPHANED = 1  # a worker's exit status when its driver is gone
 
 
 def _die_with(driver):
@@ -57,8 +58,11 @@ def _worker_start(driver):
 @contextlib.contextmanager
 def _process_pool(jobs):
     pool = concurrent.futures.ProcessPoolExecutor(
-        max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-        initializer=_worker_start, initargs=(os.getpid(),))
+        max_workers=jobs,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_worker_start,
+        initargs=(os.getpid(),),
+    )
     try:
         yield pool
     except BaseException:
@@ -75,7 +79,9 @@ def _distributed():
     try:
         import distributed
     except ImportError:
-        raise InputError(f"--dask needs Dask, the optional cluster extra: {CLUSTER_EXTRA}") from None
+        raise InputError(
+            f"--dask needs Dask, the optional cluster extra: {CLUSTER_EXTRA}"
+        ) from None
     return distributed
 
 
@@ -99,15 +105,26 @@ def _dask(address, jobs):
     with contextlib.ExitStack() as stack:
         if address == "local":
             with _interrupts_ignored():  # (its workers' warnings about cancelled trials: silenced)
-                cluster = stack.enter_context(distributed.LocalCluster(
-                    n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                    silence_logs=logging.ERROR))
+                cluster = stack.enter_context(
+                    distributed.LocalCluster(
+                        n_workers=jobs,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=None,
+                        silence_logs=logging.ERROR,
+                    )
+                )
             address = cluster.scheduler_address
         try:
             client = stack.enter_context(distributed.Client(address, timeout=CONNECT_TIMEOUT_S))
-        except (OSError, ValueError) as e:  # (an unreachable scheduler is a TimeoutError, an OSError)
-            raise InputError(f"--dask {address}: cannot reach the Dask scheduler "
-                             f"({(str(e).splitlines() or [type(e).__name__])[0]})") from None
+        except (
+            OSError,
+            ValueError,
+        ) as e:  # (an unreachable scheduler is a TimeoutError, an OSError)
+            raise InputError(
+                f"--dask {address}: cannot reach the Dask scheduler "
+                f"({(str(e).splitlines() or [type(e).__name__])[0]})"
+            ) from None
         yield client.get_executor()
 
 

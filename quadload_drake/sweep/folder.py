@@ -23,8 +23,17 @@ from quadload_drake.common.errors import InputError
 from quadload_drake.common.outputs import json_text, jsonable, write_all
 from quadload_drake.world import load_scenario, world_to_yaml
 
-__all__ = ["SweepParameters", "start", "read", "read_parts", "RecordStream", "PARAMETERS", "WORLD",
-           "RECORDS", "PARTS"]
+__all__ = [
+    "SweepParameters",
+    "start",
+    "read",
+    "read_parts",
+    "RecordStream",
+    "PARAMETERS",
+    "WORLD",
+    "RECORDS",
+    "PARTS",
+]
 
 PARAMETERS, WORLD, RECORDS, PARTS = "sweep.json", "world.yaml", "records.jsonl", "parts.json"
 
@@ -33,10 +42,13 @@ PARAMETERS, WORLD, RECORDS, PARTS = "sweep.json", "world.yaml", "records.jsonl",
 class SweepParameters:
     """What fixes a sweep's records (with its base world): the trials are the first ``trials``
     seeds of ``seed`` (``quadload_drake.sweep.runner.trial_seeds``)."""
+
     trials: int
     seed: int
     trackers: tuple
-    perturbations: dict  # dotted field -> (kind, low, high), as quadload_drake.sweep.runner.PERTURBATIONS
+    perturbations: (
+        dict  # dotted field -> (kind, low, high), as quadload_drake.sweep.runner.PERTURBATIONS
+    )
 
 
 def _fsync_folder(folder):
@@ -59,18 +71,27 @@ def start(folder, parameters, world):
 def _parameters(folder):
     path = Path(folder) / PARAMETERS
     if not path.is_file():
-        raise InputError(f"--resume {folder}: no {PARAMETERS} there (not a folder written by sweep --out)")
+        raise InputError(
+            f"--resume {folder}: no {PARAMETERS} there (not a folder written by sweep --out)"
+        )
     try:
         data = json.loads(path.read_text())
         parameters = SweepParameters(**data)
         trackers = tuple(parameters.trackers)
         perturbations = {k: tuple(v) for k, v in parameters.perturbations.items()}
-        valid = (isinstance(parameters.trials, int) and parameters.trials >= 1
-                 and isinstance(parameters.seed, int) and parameters.seed >= 0 and trackers
-                 and all(len(v) == 3 for v in perturbations.values()))
+        valid = (
+            isinstance(parameters.trials, int)
+            and parameters.trials >= 1
+            and isinstance(parameters.seed, int)
+            and parameters.seed >= 0
+            and trackers
+            and all(len(v) == 3 for v in perturbations.values())
+        )
     except (OSError, UnicodeDecodeError, ValueError, TypeError, AttributeError) as e:
-        raise InputError(f"--resume {folder}: {PARAMETERS} is not a sweep's parameters "
-                         f"({(str(e).splitlines() or [type(e).__name__])[0]})") from None
+        raise InputError(
+            f"--resume {folder}: {PARAMETERS} is not a sweep's parameters "
+            f"({(str(e).splitlines() or [type(e).__name__])[0]})"
+        ) from None
     if not valid:
         raise InputError(f"--resume {folder}: {PARAMETERS} is not a sweep's parameters")
     return dataclasses.replace(parameters, trackers=trackers, perturbations=perturbations)
@@ -82,7 +103,7 @@ def _records(path):
     if not path.exists():
         return [], 0
     data = path.read_bytes()
-    complete = data[:data.rfind(b"\n") + 1]
+    complete = data[: data.rfind(b"\n") + 1]
     records = []
     for number, line in enumerate(complete.splitlines(), 1):
         try:
@@ -114,8 +135,9 @@ def read_parts(folder):
         return []
     try:
         parts = json.loads(path.read_text())
-        valid = isinstance(parts, list) and all(isinstance(p["wall_time_s"], (int, float))
-                                                for p in parts)
+        valid = isinstance(parts, list) and all(
+            isinstance(p["wall_time_s"], (int, float)) for p in parts
+        )
     except (OSError, UnicodeDecodeError, ValueError, TypeError, KeyError):
         valid = False
     if not valid:
@@ -145,8 +167,14 @@ class RecordStream:
     @property
     def parts(self):
         """The sweep's parts: the folder's earlier ones, then this one so far."""
-        return [*self._earlier, {**self._part, "trials_run": self.written,
-                                 "wall_time_s": time.perf_counter() - self._start}]
+        return [
+            *self._earlier,
+            {
+                **self._part,
+                "trials_run": self.written,
+                "wall_time_s": time.perf_counter() - self._start,
+            },
+        ]
 
     def write(self, record):
         """Append ``record`` as one line, flushed and fsynced before this returns."""

@@ -4,8 +4,10 @@ A trial perturbs the truth (cable length, load mass and drag, motion-capture noi
 link delay, a gust); the lab measures what a lab measures (cable, masses, the window) with
 errors of its instruments and keeps the nominal values of what it cannot measure (delays,
 noise, drag). It then identifies the true world, plans on what it identified and believes, and
-flies every tracker on the same plan (:func:`quadload_drake.mission.trials`). :func:`run_trial` is a pure
-function of (world, seed) returning a small JSON-able record, so any :class:`concurrent.futures.Executor`
+flies every tracker on the same plan (:func:`quadload_drake.mission.trials`). :func:`run_trial` is a
+pure
+function of (world, seed) returning a small JSON-able record, so any
+:class:`concurrent.futures.Executor`
 can run the trials (a process pool or Dask: :mod:`quadload_drake.sweep.executors`; MPI's
 ``MPIPoolExecutor`` would do too) and a stopped sweep can be resumed from the records it kept;
 :func:`summarise` turns the records into pass rates, clearance quantiles and failure causes per
@@ -26,26 +28,46 @@ from collections import Counter
 import numpy as np
 from scipy.stats import binomtest, spearmanr
 
-from quadload_drake.sweep.executors import trial_executor
 from quadload_drake.mission.trials import trial
 from quadload_drake.mission.verdict import PASS_CLEARANCE_M
-from quadload_drake.world import TRACKERS, Scenario, get_field, replace_field, validate, world_to_yaml
+from quadload_drake.sweep.executors import trial_executor
+from quadload_drake.world import (
+    TRACKERS,
+    Scenario,
+    get_field,
+    replace_field,
+    validate,
+    world_to_yaml,
+)
 
-__all__ = ["PERTURBATIONS", "MEASUREMENT_ERRORS", "perturbed_scenario", "run_trial", "trial_seeds", "cause_category",
-           "wilson_interval", "DRAW_LABELS", "rank_correlations", "summarise", "missing_seeds", "sweep", "QUANTILES"]
+__all__ = [
+    "PERTURBATIONS",
+    "MEASUREMENT_ERRORS",
+    "perturbed_scenario",
+    "run_trial",
+    "trial_seeds",
+    "cause_category",
+    "wilson_interval",
+    "DRAW_LABELS",
+    "rank_correlations",
+    "summarise",
+    "missing_seeds",
+    "sweep",
+    "QUANTILES",
+]
 
 # What a flight gets wrong, as (dotted world field, how it is drawn). Relative draws scale the
 # base value, absolute ones replace it. Delays are drawn continuous; the flight rounds them to
 # its 5 ms tick (systems/motion_capture.py DELAY_TICK).
 PERTURBATIONS = {
-    "cable.length": ("relative", 0.95, 1.05),            # ±5 %
-    "load.mass": ("relative", 0.70, 1.30),               # ±30 %
-    "load.drag_coefficient": ("relative", 0.50, 1.50),   # ±50 %
+    "cable.length": ("relative", 0.95, 1.05),  # ±5 %
+    "load.mass": ("relative", 0.70, 1.30),  # ±30 %
+    "load.drag_coefficient": ("relative", 0.50, 1.50),  # ±50 %
     "motion_capture.noise_std": ("absolute", 0.0005, 0.002),  # m: 0.5–2 mm marker noise
-    "motion_capture.latency_s": ("absolute", 0.0, 0.020),     # s: 0–2 mocap frames
-    "command_link.delay_s": ("absolute", 0.0, 0.040),         # s: 0–2 command periods
-    "gust.peak_speed": ("absolute", -1.0, 1.0),               # m/s along ±y, 1−cos profile
-    "gust.duration": ("absolute", 0.5, 2.0),                  # s
+    "motion_capture.latency_s": ("absolute", 0.0, 0.020),  # s: 0–2 mocap frames
+    "command_link.delay_s": ("absolute", 0.0, 0.040),  # s: 0–2 command periods
+    "gust.peak_speed": ("absolute", -1.0, 1.0),  # m/s along ±y, 1−cos profile
+    "gust.duration": ("absolute", 0.5, 2.0),  # s
 }
 # What the lab measures, and how well (± m or kg, uniform): a tape-measured cable, weighed
 # masses, the window's edges and position. Everything else the lab believes at its nominal value.
@@ -55,9 +77,11 @@ MEASUREMENT_ERRORS = {
     "load.mass": 0.003,
     "window.wall_y": 0.005,
     "window.gap_bottom": 0.005,
-    "window.gap_top": 0.005,      # the upper edge: gap_bottom + gap_height
+    "window.gap_top": 0.005,  # the upper edge: gap_bottom + gap_height
 }
-GUST_LATE_S = 1.0   # s: the gust starts in [mission.start, mission.start + t_F + this] (swing-up or pass)
+GUST_LATE_S = (
+    1.0  # s: the gust starts in [mission.start, mission.start + t_F + this] (swing-up or pass)
+)
 QUANTILES = {"q05": 0.05, "q25": 0.25, "median": 0.5, "q75": 0.75, "q95": 0.95}
 
 
@@ -123,7 +147,7 @@ def cause_category(cause):
     cause = re.sub(r" at t = .*$", "", cause)
     cause = re.sub(r"cleared by only .*$", f"cleared by < {PASS_CLEARANCE_M * 100:g} cm", cause)
     if cause.startswith("refused: "):  # the binding check, without its numbers and units
-        check = re.sub(r"[-+]?\d+(\.\d+)?", "…", cause[len("refused: "):])
+        check = re.sub(r"[-+]?\d+(\.\d+)?", "…", cause[len("refused: ") :])
         check = re.sub(r"… ?(cm|m/s²|m/s|m|N|rad|s)(?=[\s,;)]|$)", "…", check)
         return "refused: " + check
     return re.sub(r"^did not settle: (ran) .*$", r"did not settle: ran past the room", cause)
@@ -134,27 +158,40 @@ DELAY_BINS = ((0.0, 0.020), (0.020, 0.035), (0.035, 0.050), (0.050, math.inf))  
 
 def total_delay(record):
     """The trial's true link delay plus capture latency (s)."""
-    return record["draws"].get("command_link.delay_s", 0.0) + record["draws"].get("motion_capture.latency_s", 0.0)
+    return record["draws"].get("command_link.delay_s", 0.0) + record["draws"].get(
+        "motion_capture.latency_s", 0.0
+    )
 
 
 def wilson_interval(passed, n, confidence=0.95):
     """The Wilson score interval (95 %) of a pass rate of ``passed`` out of ``n`` (scipy's)."""
     interval = binomtest(int(passed), int(n)).proportion_ci(confidence, method="wilson")
-    p = passed / n   # (it holds p; rounding alone could put an end a hair inside it, as at 6 of 6)
+    p = passed / n  # (it holds p; rounding alone could put an end a hair inside it, as at 6 of 6)
     return max(0.0, min(float(interval.low), p)), min(1.0, max(float(interval.high), p))
 
 
 # Short names of the draws, for tables and figures.
-DRAW_LABELS = {"cable.length": "L", "load.mass": "m_load", "load.drag_coefficient": "C_d",
-               "motion_capture.noise_std": "noise", "motion_capture.latency_s": "latency",
-               "command_link.delay_s": "link", "gust.peak_speed": "gust v", "gust.duration": "gust T",
-               "gust.start": "gust t0"}
+DRAW_LABELS = {
+    "cable.length": "L",
+    "load.mass": "m_load",
+    "load.drag_coefficient": "C_d",
+    "motion_capture.noise_std": "noise",
+    "motion_capture.latency_s": "latency",
+    "command_link.delay_s": "link",
+    "gust.peak_speed": "gust v",
+    "gust.duration": "gust T",
+    "gust.start": "gust t0",
+}
 
 
 def rank_correlations(records, tracker):
     """Spearman's rho of ``tracker``'s least clearance against each draw, over the flights that
     crossed (``{}`` below three crossings; a draw that did not vary is left out)."""
-    crossed = [r for r in records if "error" not in r and r["trackers"][tracker]["least_clearance_m"] is not None]
+    crossed = [
+        r
+        for r in records
+        if "error" not in r and r["trackers"][tracker]["least_clearance_m"] is not None
+    ]
     if len(crossed) < 3:
         return {}
     least = [r["trackers"][tracker]["least_clearance_m"] for r in crossed]
@@ -185,16 +222,29 @@ def summarise(records, trackers):
             inside = [r for r in records if low <= total_delay(r) < high]
             ok = sum(1 for r in inside if "error" not in r and r["trackers"][name]["passed"])
             bins.append({"delay_s": [low, high], "trials": len(inside), "passed": ok})
-        clearance = ({"crossings": int(least.size), "min": float(least.min()),
-                      **{k: float(np.quantile(least, q)) for k, q in QUANTILES.items()},
-                      "max": float(least.max())} if least.size else {"crossings": 0})
+        clearance = (
+            {
+                "crossings": int(least.size),
+                "min": float(least.min()),
+                **{k: float(np.quantile(least, q)) for k, q in QUANTILES.items()},
+                "max": float(least.max()),
+            }
+            if least.size
+            else {"crossings": 0}
+        )
         low, high = wilson_interval(passed, n)
-        summary[name] = {"trials": n, "passed": int(passed), "pass_rate": passed / n,
-                         "pass_rate_95ci": [low, high], "least_clearance_m": clearance,
-                         "refused": sum(1 for o in flown if o.get("refused")),
-                         "aborted": sum(1 for o in flown if o["aborted"]),
-                         "touched_wall": sum(1 for o in flown if o.get("contacts")),
-                         "by_total_delay": bins, "causes": dict(causes.most_common())}
+        summary[name] = {
+            "trials": n,
+            "passed": int(passed),
+            "pass_rate": passed / n,
+            "pass_rate_95ci": [low, high],
+            "least_clearance_m": clearance,
+            "refused": sum(1 for o in flown if o.get("refused")),
+            "aborted": sum(1 for o in flown if o["aborted"]),
+            "touched_wall": sum(1 for o in flown if o.get("contacts")),
+            "by_total_delay": bins,
+            "causes": dict(causes.most_common()),
+        }
     return summary
 
 
@@ -204,8 +254,10 @@ def missing_seeds(seeds, done):
     left = Counter(r["seed"] for r in done)
     foreign = sorted((left - Counter(seeds)).elements())
     if foreign:
-        raise ValueError(f"{len(foreign)} records (seeds {', '.join(map(str, foreign[:3]))}"
-                         f"{', ...' if len(foreign) > 3 else ''}) are not trials of this sweep")
+        raise ValueError(
+            f"{len(foreign)} records (seeds {', '.join(map(str, foreign[:3]))}"
+            f"{', ...' if len(foreign) > 3 else ''}) are not trials of this sweep"
+        )
     todo = []
     for s in seeds:
         if left[s]:
@@ -215,8 +267,18 @@ def missing_seeds(seeds, done):
     return todo
 
 
-def sweep(base_world, trials, *, seed=0, jobs=1, trackers=TRACKERS, executor=None, progress=None,
-          perturbations=None, done=()):
+def sweep(
+    base_world,
+    trials,
+    *,
+    seed=0,
+    jobs=1,
+    trackers=TRACKERS,
+    executor=None,
+    progress=None,
+    perturbations=None,
+    done=(),
+):
     """Run ``trials`` trials of ``base_world`` and summarise them per tracker.
 
     Trials run on ``executor`` (a :class:`concurrent.futures.Executor`: a Dask client's, see
@@ -230,7 +292,9 @@ def sweep(base_world, trials, *, seed=0, jobs=1, trackers=TRACKERS, executor=Non
         raise ValueError(f"trials and jobs must be at least 1, got {trials} and {jobs}")
     seeds = trial_seeds(seed, trials)
     todo = missing_seeds(seeds, done)
-    one = functools.partial(run_trial, base_world, trackers=tuple(trackers), perturbations=perturbations)
+    one = functools.partial(
+        run_trial, base_world, trackers=tuple(trackers), perturbations=perturbations
+    )
     start = time.perf_counter()
     records = list(done)
     with contextlib.nullcontext(executor) if executor is not None else trial_executor(jobs) as pool:
@@ -245,7 +309,14 @@ def sweep(base_world, trials, *, seed=0, jobs=1, trackers=TRACKERS, executor=Non
                 future.cancel()
     order = {s: i for i, s in reversed(list(enumerate(seeds)))}
     records.sort(key=lambda r: order[r["seed"]])
-    return {"trials": trials, "seed": seed, "jobs": jobs, "pass_clearance_m": PASS_CLEARANCE_M,
-            "perturbations": {k: list(v) for k, v in (perturbations or PERTURBATIONS).items()},
-            "wall_time_s": time.perf_counter() - start, "trackers": summarise(records, trackers),
-            "records": records, "world": world_to_yaml(base_world)}
+    return {
+        "trials": trials,
+        "seed": seed,
+        "jobs": jobs,
+        "pass_clearance_m": PASS_CLEARANCE_M,
+        "perturbations": {k: list(v) for k, v in (perturbations or PERTURBATIONS).items()},
+        "wall_time_s": time.perf_counter() - start,
+        "trackers": summarise(records, trackers),
+        "records": records,
+        "world": world_to_yaml(base_world),
+    }

@@ -26,9 +26,13 @@ class HummingbirdAttitudeLoop(LeafSystem):
         super().__init__()
         q, loop = world.quadrotor, world.attitude_loop
         self.period = 1.0 / loop.rate_hz
-        self._J, self._arm, self._f_max, self._tilt = (q.roll_inertia, q.arm_length,
-                                                      q.rotor_thrust_max, q.tilt_max)
-        self._kp = q.roll_inertia * loop.natural_frequency ** 2
+        self._J, self._arm, self._f_max, self._tilt = (
+            q.roll_inertia,
+            q.arm_length,
+            q.rotor_thrust_max,
+            q.tilt_max,
+        )
+        self._kp = q.roll_inertia * loop.natural_frequency**2
         self._kd = q.roll_inertia * 2.0 * loop.damping_ratio * loop.natural_frequency
         self._lag = math.exp(-self.period / loop.motor_time_constant)
         self._command = self.DeclareVectorInputPort("command", 2)
@@ -48,7 +52,7 @@ class HummingbirdAttitudeLoop(LeafSystem):
         return f1 + f2 + 2.0 * f34, self._arm * (f1 - f2)
 
     def _update(self, context, discrete_state):
-        F_des, phi_des = self._command.Eval(context).tolist()   # (floats: numpy's scalars cost)
+        F_des, phi_des = self._command.Eval(context).tolist()  # (floats: numpy's scalars cost)
         phi, phid = self._attitude.Eval(context).tolist()
         phi_des = min(max(phi_des, -self._tilt), self._tilt)
         F, tau = self.rotor_limited(F_des, self._kp * (phi_des - phi) - self._kd * phid)

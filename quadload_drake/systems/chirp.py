@@ -19,9 +19,16 @@ def chirp(tau, amplitude, f_max, t_max):
     lam = 2.0 * math.pi * f_max / t_max
     phase = 0.5 * lam * tau * tau
     # (a float takes the math module's sin and cos: numpy's cost a microsecond on a scalar)
-    s, c = (math.sin(phase), math.cos(phase)) if isinstance(phase, float) else (np.sin(phase),
-                                                                                np.cos(phase))
-    return amplitude * s, amplitude * lam * tau * c, amplitude * lam * c - amplitude * lam * lam * tau * tau * s
+    s, c = (
+        (math.sin(phase), math.cos(phase))
+        if isinstance(phase, float)
+        else (np.sin(phase), np.cos(phase))
+    )
+    return (
+        amplitude * s,
+        amplitude * lam * tau * c,
+        amplitude * lam * c - amplitude * lam * lam * tau * tau * s,
+    )
 
 
 def chirp_reference(t, y0, amplitude, f_max, t_max, t_start=0.0):

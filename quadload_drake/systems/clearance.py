@@ -10,15 +10,19 @@ Design notes: docs/method.md#clearance.
 
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (
-    EventStatus, LeafSystem, UnrestrictedUpdateEvent, ValueProducer, WitnessFunctionDirection,
+    EventStatus,
+    LeafSystem,
+    UnrestrictedUpdateEvent,
+    ValueProducer,
+    WitnessFunctionDirection,
 )
 
 from quadload_drake.geometry.clearance import BODIES, ClearanceRecord, ClearanceScene
 
 __all__ = ["ClearanceMonitor"]
 
-_WATCH = 0.3          # m: the witnesses run only while some body is this close (no body moves
-                      # 0.3 m in one step; far from the wall the per-step fold suffices).
+_WATCH = 0.3  # m: the witnesses run only while some body is this close (no body moves
+# 0.3 m in one step; far from the wall the per-step fold suffices).
 
 
 class ClearanceMonitor(LeafSystem):
@@ -44,21 +48,30 @@ class ClearanceMonitor(LeafSystem):
         self._evaluation = self.DeclareCacheEntry(
             "clearances and their rates",
             ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_evaluation),
-            {self._state.ticket()})
+            {self._state.ticket()},
+        )
         self._record = self.DeclareAbstractState(AbstractValue.Make(ClearanceRecord()))
-        self.DeclareVectorOutputPort("clearance", len(BODIES), self._calc_clearance,
-                                     {self._state.ticket()})
+        self.DeclareVectorOutputPort(
+            "clearance", len(BODIES), self._calc_clearance, {self._state.ticket()}
+        )
         self.DeclarePerStepUnrestrictedUpdateEvent(self._fold)
         fold = UnrestrictedUpdateEvent(lambda context, event, state: self._fold(context, state))
         self._witnesses = []
         for i, body in enumerate(BODIES):
             self._witnesses += [
                 self.MakeWitnessFunction(
-                    f"{body} contact", WitnessFunctionDirection.kPositiveThenNonPositive,
-                    lambda context, i=i: self._evaluation.Eval(context)[i].clearance, fold),
+                    f"{body} contact",
+                    WitnessFunctionDirection.kPositiveThenNonPositive,
+                    lambda context, i=i: self._evaluation.Eval(context)[i].clearance,
+                    fold,
+                ),
                 self.MakeWitnessFunction(
-                    f"{body} closest approach", WitnessFunctionDirection.kNegativeThenNonNegative,
-                    lambda context, i=i: self._evaluation.Eval(context)[i].rate, fold)]
+                    f"{body} closest approach",
+                    WitnessFunctionDirection.kNegativeThenNonNegative,
+                    lambda context, i=i: self._evaluation.Eval(context)[i].rate,
+                    fold,
+                ),
+            ]
 
     def _calc_evaluation(self, context, value):
         value.set_value(self._scene.evaluate(self._state.Eval(context)))
@@ -84,4 +97,3 @@ class ClearanceMonitor(LeafSystem):
         ``ClearanceRecord.report`` gives them."""
         record = context.get_abstract_state(self._record).get_value()
         return record.folded(context.get_time(), self._evaluation.Eval(context)).report()
-

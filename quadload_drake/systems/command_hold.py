@@ -22,13 +22,15 @@ class CommandHold(LeafSystem):
     def __init__(self, command):
         super().__init__()
         self._held = self.DeclareNumericParameter(BasicVector(np.r_[command, command, 0.0]))
-        self.DeclareVectorOutputPort("command", 2, self._calc_command,
-                                     {self.time_ticket(), self.all_parameters_ticket()})
+        self.DeclareVectorOutputPort(
+            "command", 2, self._calc_command, {self.time_ticket(), self.all_parameters_ticket()}
+        )
 
     def send(self, context, command, since):
         """From ``since`` on (after that instant's updates), ``command`` (this system's context)."""
         context.get_mutable_numeric_parameter(0).SetFromVector(
-            np.r_[self._in_force(context), command[:2], since])
+            np.r_[self._in_force(context), command[:2], since]
+        )
 
     def _in_force(self, context):
         """The command acting now: the one sent, once past its instant, else the one before."""

@@ -33,13 +33,27 @@ from scipy.integrate import solve_ivp
 from quadload_drake.geometry.passage import past_the_wall
 from quadload_drake.systems.motion_capture import Estimate, estimated_loes_state
 
-__all__ = ["ModeSwitcher", "terminal_sensitivity", "Stage", "Abort", "ABORT", "HOVER", "SWING",
-           "FOLLOW", "PASSED", "ABORT_TRACKING", "ABORT_SWING", "ABORT_REPLAN", "COMPUTE_OFFSET_S",
-           "SwitcherPlan"]
+__all__ = [
+    "ModeSwitcher",
+    "terminal_sensitivity",
+    "Stage",
+    "Abort",
+    "ABORT",
+    "HOVER",
+    "SWING",
+    "FOLLOW",
+    "PASSED",
+    "ABORT_TRACKING",
+    "ABORT_SWING",
+    "ABORT_REPLAN",
+    "COMPUTE_OFFSET_S",
+    "SwitcherPlan",
+]
 
 
 class Stage(IntEnum):
     """The flight's stage (paper §IV-B), logged as its value."""
+
     ABORT = 0
     HOVER = 1
     SWING = 2
@@ -49,34 +63,54 @@ class Stage(IntEnum):
 
 class Abort(IntEnum):
     """Why stage II aborted (NONE: it did not), kept as its value."""
+
     NONE = 0
     TRACKING = 1
     SWING = 2
     REPLAN = 3
 
 
-ABORT, HOVER, SWING, FOLLOW, PASSED = (Stage.ABORT, Stage.HOVER, Stage.SWING, Stage.FOLLOW,
-                                       Stage.PASSED)
+ABORT, HOVER, SWING, FOLLOW, PASSED = (
+    Stage.ABORT,
+    Stage.HOVER,
+    Stage.SWING,
+    Stage.FOLLOW,
+    Stage.PASSED,
+)
 ABORT_TRACKING, ABORT_SWING, ABORT_REPLAN = Abort.TRACKING, Abort.SWING, Abort.REPLAN
 ADJOINT_RTOL, ADJOINT_ATOL = 1e-8, 1e-10  # the terminal sensitivity's integration (DOP853): rows
-                                          # within ~1e-8 of exact
+# within ~1e-8 of exact
 COMPUTE_OFFSET_S = 0.001  # s: the desktop decides this long after a capture frame arrives; the
-                          # outer PD sends its command after it (``PositionPD``), in the same tick
+# outer PD sends its command after it (``PositionPD``), in the same tick
 
 
 # The discrete state, by name: why stage 2 aborted (0: it did not), the y the abort hovers at and
 # its time, whether quad and load are past the wall (0/1) and when they were, whether stage 3's
 # slack phase was planned (0/1: tried, once; the plan itself, or None, is the memory's), whether
 # stage 3's load has swung back (0/1).
-Flags = namedview("Flags", ["abort_reason", "abort_y", "abort_time", "passed", "pass_time",
-                            "slack_tried", "load_returning"])
-_ABORT_REASON, _PASSED = Flags.get_fields().index("abort_reason"), Flags.get_fields().index("passed")
+Flags = namedview(
+    "Flags",
+    [
+        "abort_reason",
+        "abort_y",
+        "abort_time",
+        "passed",
+        "pass_time",
+        "slack_tried",
+        "load_returning",
+    ],
+)
+_ABORT_REASON, _PASSED = (
+    Flags.get_fields().index("abort_reason"),
+    Flags.get_fields().index("passed"),
+)
 
 
 @dataclasses.dataclass(frozen=True)
 class _Memory:
     """Abstract state: the stop plan and its start time, a replanning tracker's memory, stage 3's
     slack phase and its start time."""
+
     stop: object = None
     stop_start: float = np.nan
     tracker: object = None
@@ -84,8 +118,8 @@ class _Memory:
     slack_start: float = np.nan
 
     def __deepcopy__(self, memo):
-        return self   # immutable (replaced, never changed): Drake clones abstract state by
-                      # deepcopy at every update, and a stop plan is costly to copy
+        return self  # immutable (replaced, never changed): Drake clones abstract state by
+        # deepcopy at every update, and a stop plan is costly to copy
 
 
 def terminal_sensitivity(loes, gains, tf, period):
@@ -95,9 +129,15 @@ def terminal_sensitivity(loes, gains, tf, period):
     A, B = loes.A, loes.B[:, 0]
     steps = int(round(tf / period))
     taus = np.arange(steps + 1) * (tf / steps)
-    sol = solve_ivp(lambda tau, r: -r @ (A - np.outer(B, gains(tau))), (tf, 0.0),
-                    [0.0, 0.0, 1.0, 0.0], t_eval=taus[::-1], method="DOP853",
-                    rtol=ADJOINT_RTOL, atol=ADJOINT_ATOL)
+    sol = solve_ivp(
+        lambda tau, r: -r @ (A - np.outer(B, gains(tau))),
+        (tf, 0.0),
+        [0.0, 0.0, 1.0, 0.0],
+        t_eval=taus[::-1],
+        method="DOP853",
+        rtol=ADJOINT_RTOL,
+        atol=ADJOINT_ATOL,
+    )
     return sol.y[:, ::-1].T
 
 
@@ -116,6 +156,7 @@ class SwitcherPlan:
     (``planning.slack.SlackPhase`` or None) when ``slack``, stage 3 then beginning
     ``slack_lead`` s before t_F (the actuation latency: the slack is needed at the apex).
     """
+
     plan: object
     loes: object
     gains: object
@@ -145,7 +186,8 @@ class ModeSwitcher(LeafSystem):
         plan, loes, gains, replanner = flight.plan, flight.loes, flight.gains, flight.replanner
         stop_gains, slack_planner = flight.stop_gains, flight.slack_planner
         self._stage_three = self.DeclareNumericParameter(
-            BasicVector([float(flight.dive), float(flight.slack)]))
+            BasicVector([float(flight.dive), float(flight.slack)])
+        )
         self._lead = flight.lead
         m, w, k = world.mission, world.window, world.gains
         self._world = world
@@ -156,30 +198,42 @@ class ModeSwitcher(LeafSystem):
         self._replanner = replanner
         self._t_start, self._tf = m.start, plan.tf
         self._period = 1.0 / world.command_link.rate_hz
-        self._sensitivity = (None if replanner is not None else  # (a replanner predicts itself)
-                             terminal_sensitivity(loes, gains, plan.tf, self._period))
+        self._sensitivity = (
+            None
+            if replanner is not None
+            # (a replanner predicts itself)
+            else terminal_sensitivity(loes, gains, plan.tf, self._period)
+        )
         self._y0, self._z = flight.y0, flight.z_cruise
         self._mission = m
         self._pd_gains = np.array([k.kp_y, k.kd_y, 0.0, 0.0, 0.0, 0.0])
-        self._returning_gains = np.array([k.kp_y, 0.0, 0.0, 0.0, 0.0, 0.0])   # (no damping)
+        self._returning_gains = np.array([k.kp_y, 0.0, 0.0, 0.0, 0.0, 0.0])  # (no damping)
         self._stop_gains = self._pd_gains[:4] if stop_gains is None else np.asarray(stop_gains)
         self._beyond_y = w.wall_y + m.hover_beyond_m
         self._stop_y = w.wall_y - m.abort_stop_m
         self._estimate = self.DeclareVectorInputPort("estimate", 8)
         flags = Flags(np.zeros(len(Flags.get_fields())))
-        flags.abort_time = flags.pass_time = np.nan   # (no abort, not passed)
+        flags.abort_time = flags.pass_time = np.nan  # (no abort, not passed)
         self._flags = self.DeclareDiscreteState(BasicVector(flags[:]))
-        self._memory = self.DeclareAbstractState(AbstractValue.Make(
-            _Memory(tracker=None if replanner is None else replanner.initial_memory())))
+        self._memory = self.DeclareAbstractState(
+            AbstractValue.Make(
+                _Memory(tracker=None if replanner is None else replanner.initial_memory())
+            )
+        )
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, COMPUTE_OFFSET_S, self._update)
-        deps = {self.time_ticket(), self.discrete_state_ticket(self._flags),
-                self.abstract_state_ticket(self._memory), self._estimate.ticket(),
-                self.numeric_parameter_ticket(NumericParameterIndex(self._stage_three))}
+        deps = {
+            self.time_ticket(),
+            self.discrete_state_ticket(self._flags),
+            self.abstract_state_ticket(self._memory),
+            self._estimate.ticket(),
+            self.numeric_parameter_ticket(NumericParameterIndex(self._stage_three)),
+        }
         self.DeclareVectorOutputPort("reference", 4, self._calc_reference, deps)
         self.DeclareVectorOutputPort("feedback", 6, self._calc_feedback, deps)
         self.DeclareVectorOutputPort("stage", 1, self._calc_stage, deps)
-        self.DeclareVectorOutputPort("abort", 1, self._calc_abort,
-                                     {self.discrete_state_ticket(self._flags)})
+        self.DeclareVectorOutputPort(
+            "abort", 1, self._calc_abort, {self.discrete_state_ticket(self._flags)}
+        )
 
     def set_stage_three(self, context, dive, slack=False):
         """Stage 3's dive (m) and slack phase (bool) in ``context`` (this system's)."""
@@ -206,7 +260,7 @@ class ModeSwitcher(LeafSystem):
         return int(self._flags_of(context).abort_reason)
 
     def stage(self, context):
-        flags = context.get_discrete_state(self._flags)   # (by index: read at every output)
+        flags = context.get_discrete_state(self._flags)  # (by index: read at every output)
         t = context.get_time()
         if flags.GetAtIndex(_ABORT_REASON):
             return ABORT
@@ -248,13 +302,25 @@ class ModeSwitcher(LeafSystem):
             else:
                 k = min(int(round(tau / self._period)), len(self._sensitivity) - 1)
                 predicted = self._sensitivity[k] @ (x - (y_r, yd_r, y_e, yd_e))
-                reason = ABORT_SWING if checking and abs(predicted) > self._mission.abort_terminal_m else 0
+                reason = (
+                    ABORT_SWING
+                    if checking and abs(predicted) > self._mission.abort_terminal_m
+                    else 0
+                )
             if self._replanner is None and abs(x[0] - y_r) > self._mission.abort_tracking_m:
                 reason = ABORT_TRACKING  # (a replanning tracker leaves the plan on purpose)
             if reason:
-                flags.abort_reason, flags.abort_y, flags.abort_time = reason, min(x[0], self._stop_y), t
-        elif (stage == FOLLOW and self._slack_planner is not None and not flags.slack_tried
-              and self._dive_and_slack(context)[1]):
+                flags.abort_reason, flags.abort_y, flags.abort_time = (
+                    reason,
+                    min(x[0], self._stop_y),
+                    t,
+                )
+        elif (
+            stage == FOLLOW
+            and self._slack_planner is not None
+            and not flags.slack_tried
+            and self._dive_and_slack(context)[1]
+        ):
             flags.slack_tried = 1.0
             slack = self._slack_planner(estimate[:], t - self._t_start)
             if slack is not None:
@@ -281,11 +347,17 @@ class ModeSwitcher(LeafSystem):
             estimate = Estimate(self._estimate.Eval(context))
             dive, _ = self._dive_and_slack(context)
             memory = self._memory_of(context)
-            if self._in_slack_phase(memory, t):   # closing in, cable slack
+            if self._in_slack_phase(memory, t):  # closing in, cable slack
                 tau = t - memory.slack_start
                 offset, rate = memory.slack.offset(tau)
-                output.SetFromVector([estimate.y_P - offset, estimate.yd_P - rate,
-                                      memory.slack.feedforward(tau), self._z - dive])
+                output.SetFromVector(
+                    [
+                        estimate.y_P - offset,
+                        estimate.yd_P - rate,
+                        memory.slack.feedforward(tau),
+                        self._z - dive,
+                    ]
+                )
                 return
             output.SetFromVector([estimate.y_P, estimate.yd_P, 0.0, self._z - dive])
         elif stage == PASSED and self._memory_of(context).stop is not None:
@@ -296,8 +368,9 @@ class ModeSwitcher(LeafSystem):
                 ydd_r = 0.0
             output.SetFromVector([y_r, yd_r, ydd_r, self._z])
         else:
-            y = {HOVER: self._y0, PASSED: self._beyond_y,
-                 ABORT: self._flags_of(context).abort_y}[stage]
+            y = {HOVER: self._y0, PASSED: self._beyond_y, ABORT: self._flags_of(context).abort_y}[
+                stage
+            ]
             output.SetFromVector([y, 0.0, 0.0, self._z])
 
     @staticmethod
@@ -310,8 +383,10 @@ class ModeSwitcher(LeafSystem):
             memory = self._memory_of(context)
             y_e = yd_e = 0.0
             if stage == PASSED and memory.stop is not None:
-                _, _, y_e, yd_e = (float(v[0]) for v in
-                                   memory.stop.loes_state(context.get_time() - memory.stop_start))
+                _, _, y_e, yd_e = (
+                    float(v[0])
+                    for v in memory.stop.loes_state(context.get_time() - memory.stop_start)
+                )
             output.SetFromVector([*self._stop_gains, y_e, yd_e])
             return
         if stage != SWING:

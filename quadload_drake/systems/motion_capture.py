@@ -14,12 +14,29 @@ import scipy.linalg
 from pydrake.common import RandomDistribution
 from pydrake.common.containers import namedview
 from pydrake.systems.primitives import (
-    Adder, DiscreteTimeDelay, Gain, LinearSystem, RandomSource, ZeroOrderHold,
+    Adder,
+    DiscreteTimeDelay,
+    Gain,
+    LinearSystem,
+    RandomSource,
+    ZeroOrderHold,
 )
 
-__all__ = ["MARKERS", "ESTIMATE_NAMES", "Estimate", "tracking_filter", "add_motion_capture",
-           "add_markers", "add_estimator", "add_delay", "DELAY_TICK", "estimated_loes_state",
-           "hold_delay", "start_markers", "start_estimate"]
+__all__ = [
+    "MARKERS",
+    "ESTIMATE_NAMES",
+    "Estimate",
+    "tracking_filter",
+    "add_motion_capture",
+    "add_markers",
+    "add_estimator",
+    "add_delay",
+    "DELAY_TICK",
+    "estimated_loes_state",
+    "hold_delay",
+    "start_markers",
+    "start_estimate",
+]
 
 MARKERS = ("y_Q", "z_Q", "y_P", "z_P")
 ESTIMATE_NAMES = MARKERS + ("yd_Q", "zd_Q", "yd_P", "zd_P")
@@ -41,11 +58,11 @@ def tracking_filter(period, noise_std, channels=4):
     The state and output are (positions, velocities), the estimate after the latest sample.
     """
     F = np.array([[1.0, period], [0.0, 1.0]])
-    G = np.array([[0.5 * period ** 2], [period]])
+    G = np.array([[0.5 * period**2], [period]])
     H = np.array([[1.0, 0.0]])
-    Q = G @ G.T * ACCELERATION_STD ** 2
+    Q = G @ G.T * ACCELERATION_STD**2
     R = np.array([[max(noise_std, 1e-5) ** 2]])
-    P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)   # prior covariance
+    P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)  # prior covariance
     K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
     A1, B1 = (np.eye(2) - K @ H) @ F, K
     # Interleave to the (positions…, velocities…) layout.
@@ -86,7 +103,8 @@ def start_markers(root_context, sampler, latency):
 def start_estimate(root_context, estimator, markers):
     """Start the estimator at rest at the capture ``markers`` (the first frame)."""
     estimator.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
-        np.concatenate([markers, np.zeros(len(markers))]))
+        np.concatenate([markers, np.zeros(len(markers))])
+    )
 
 
 def add_markers(builder, positions_port, world):
@@ -101,8 +119,9 @@ def add_markers(builder, positions_port, world):
     period = 1.0 / mc.rate_hz
     source = positions_port
     if mc.noise_std > 0.0:
-        noise = builder.AddNamedSystem("marker_noise", RandomSource(
-            RandomDistribution.kGaussian, 4, period))
+        noise = builder.AddNamedSystem(
+            "marker_noise", RandomSource(RandomDistribution.kGaussian, 4, period)
+        )
         scale = builder.AddNamedSystem("noise_std", Gain(mc.noise_std, 4))
         adder = builder.AddNamedSystem("noisy_markers", Adder(2, 4))
         builder.Connect(noise.get_output_port(0), scale.get_input_port(0))
@@ -125,8 +144,9 @@ def add_estimator(builder, frame_port, lab):
     8-vector estimate. (A ``LinearSystem`` draws from
     the random generator: added after the markers' noise, it leaves their realisation alone.)"""
     believed = lab.motion_capture
-    estimator = builder.AddNamedSystem("state_estimate", tracking_filter(1.0 / believed.rate_hz,
-                                                                         believed.noise_std))
+    estimator = builder.AddNamedSystem(
+        "state_estimate", tracking_filter(1.0 / believed.rate_hz, believed.noise_std)
+    )
     if frame_port is not None:
         builder.Connect(frame_port, estimator.get_input_port(0))
     return estimator

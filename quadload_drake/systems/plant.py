@@ -30,16 +30,29 @@ import math
 
 import numpy as np
 import pydrake.math
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import (
-    BasicVector_, ContinuousStateIndex, LeafSystem_, UnrestrictedUpdateEvent_,
+    BasicVector_,
+    ContinuousStateIndex,
+    LeafSystem_,
+    UnrestrictedUpdateEvent_,
     WitnessFunctionDirection,
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
-from pydrake.autodiffutils import AutoDiffXd
-from pydrake.common.containers import namedview
 
-__all__ = ["PlanarQuadrotorLoad", "PlanarQuadrotorLoad_", "STATE_NAMES", "TAUT", "SLACK",
-           "PlantState", "hover_state", "gust_wind", "load_position", "swing_offset"]
+__all__ = [
+    "PlanarQuadrotorLoad",
+    "PlanarQuadrotorLoad_",
+    "STATE_NAMES",
+    "TAUT",
+    "SLACK",
+    "PlantState",
+    "hover_state",
+    "gust_wind",
+    "load_position",
+    "swing_offset",
+]
 
 STATE_NAMES = ("y_Q", "z_Q", "phi", "theta", "r", "yd_Q", "zd_Q", "phid", "thetad", "rd")
 # The state by name: ``PlantState(x).theta`` for one state, ``PlantState(log.T).theta`` for the
@@ -85,8 +98,11 @@ def hover_state(world, y=None, z=None):
 def PlanarQuadrotorLoad_(T):
 
     # Python floats take the math module (cheaper than the overloaded pydrake.math).
-    sin, cos, sqrt = ((math.sin, math.cos, math.sqrt) if T is float else
-                      (pydrake.math.sin, pydrake.math.cos, pydrake.math.sqrt))
+    sin, cos, sqrt = (
+        (math.sin, math.cos, math.sqrt)
+        if T is float
+        else (pydrake.math.sin, pydrake.math.cos, pydrake.math.sqrt)
+    )
 
     def state_of(context):
         """The continuous state as a list (floats read in place; AutoDiffXd must be copied)."""
@@ -118,11 +134,17 @@ def PlanarQuadrotorLoad_(T):
             if not taut_only:
                 self._mode = self.DeclareDiscreteState(np.array([TAUT]))
                 self._slack_witness = self.MakeWitnessFunction(
-                    "tension reaches zero", WitnessFunctionDirection.kPositiveThenNonPositive,
-                    self._tension_witness, UnrestrictedUpdateEvent_[T](self._go_slack))
+                    "tension reaches zero",
+                    WitnessFunctionDirection.kPositiveThenNonPositive,
+                    self._tension_witness,
+                    UnrestrictedUpdateEvent_[T](self._go_slack),
+                )
                 self._taut_witness = self.MakeWitnessFunction(
-                    "cable reaches its length", WitnessFunctionDirection.kPositiveThenNonPositive,
-                    self._length_witness, UnrestrictedUpdateEvent_[T](self._go_taut))
+                    "cable reaches its length",
+                    WitnessFunctionDirection.kPositiveThenNonPositive,
+                    self._length_witness,
+                    UnrestrictedUpdateEvent_[T](self._go_taut),
+                )
             x_ticket = {self.all_state_ticket()}
             xu_ticket = {self.all_state_ticket(), self.all_input_ports_ticket(), self.time_ticket()}
             # The state and the mode are copied out by Drake itself (no Python call per read).
@@ -146,7 +168,7 @@ def PlanarQuadrotorLoad_(T):
             """1.0 (taut) or 0.0 (slack)."""
             if self.taut_only:
                 return TAUT
-            return context.get_discrete_state_vector().GetAtIndex(0)   # (the only group)
+            return context.get_discrete_state_vector().GetAtIndex(0)  # (the only group)
 
         def _accelerations(self, context, x, taut):
             """(ÿ_Q, z̈_Q, φ̈, θ̈, r̈) and the tension T for state x."""
@@ -183,8 +205,7 @@ def PlanarQuadrotorLoad_(T):
 
         def tension(self, context):
             """Cable tension (N); 0 while slack."""
-            return self._accelerations(context, state_of(context),
-                                       self.mode(context) == TAUT)[1]
+            return self._accelerations(context, state_of(context), self.mode(context) == TAUT)[1]
 
         # --- hybrid mode switching (witness functions) ------------------------------------------
         def DoGetWitnessFunctions(self, context):
@@ -252,8 +273,11 @@ def PlanarQuadrotorLoad_(T):
             y, z, phi, th, r, yd, zd, phid, thd, rd = x
             vpy = yd + rd * sin(th) + r * thd * cos(th)
             vpz = zd - rd * cos(th) + r * thd * sin(th)
-            kinetic = 0.5 * (self._M * (yd * yd + zd * zd) + self._J * phid * phid
-                             + self._m * (vpy * vpy + vpz * vpz))
+            kinetic = 0.5 * (
+                self._M * (yd * yd + zd * zd)
+                + self._J * phid * phid
+                + self._m * (vpy * vpy + vpz * vpz)
+            )
             zp = z - r * cos(th)
             return kinetic + self._g * (self._M * z + self._m * zp)
 

@@ -28,7 +28,7 @@ from quadload_drake.systems.motion_capture import Estimate
 __all__ = ["PositionPD", "COMMAND_OFFSET_S"]
 
 COMMAND_OFFSET_S = 0.002  # s: the command is computed and sent this long after a capture frame,
-                          # after the mode switcher's decision of the same tick (1 ms after it)
+# after the mode switcher's decision of the same tick (1 ms after it)
 
 
 class PositionPD(LeafSystem):
@@ -60,8 +60,14 @@ class PositionPD(LeafSystem):
         if feedback is None:
             return ydd_r + k.kp_y * (y_r - y) + k.kd_y * (yd_r - yd), zdd
         k_y, k_yd, k_e, k_ed, y_e_r, yd_e_r = feedback
-        return (ydd_r + k_y * (y_r - y) + k_yd * (yd_r - yd)
-                + k_e * (y_e_r - (y_p - y)) + k_ed * (yd_e_r - (yd_p - yd)), zdd)
+        return (
+            ydd_r
+            + k_y * (y_r - y)
+            + k_yd * (yd_r - yd)
+            + k_e * (y_e_r - (y_p - y))
+            + k_ed * (yd_e_r - (yd_p - yd)),
+            zdd,
+        )
 
     def command(self, ydd_des, zdd_des, estimate=None):
         """(F_des, φ_des): Eq 20, or the exact thrust vector with the cable's pull cancelled."""
@@ -75,8 +81,8 @@ class PositionPD(LeafSystem):
             dy, dz = e.y_P - e.y_Q, e.z_P - e.z_Q
             yd, zd, yd_p, zd_p = e.yd_Q, e.zd_Q, e.yd_P, e.zd_P
             length = math.sqrt(dy * dy + dz * dz)
-            e_y, e_z = dy / length, dz / length                  # unit vector quad → load
-            v_t = (yd_p - yd) * e_z - (zd_p - zd) * e_y            # relative swing speed
+            e_y, e_z = dy / length, dz / length  # unit vector quad → load
+            v_t = (yd_p - yd) * e_z - (zd_p - zd) * e_y  # relative swing speed
             tension = self._m_load * max(self._g * -e_z + v_t * v_t / length, 0.0)
             f_y -= tension * e_y
             f_z -= tension * e_z
