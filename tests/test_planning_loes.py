@@ -14,7 +14,7 @@ from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 
 from quadload_drake.common.errors import InputError
 from quadload_drake.identification.loes import PAPER_LOES, Loes
-from quadload_drake.planning import solvers, transcription
+from quadload_drake.planning import active_set, solvers
 from quadload_drake.planning.collocation import plan_swing, sweep_tf
 from quadload_drake.planning.solvers import drake_notes_muted
 from quadload_drake.planning.spec import SwingSpec, paper_cases
@@ -154,7 +154,7 @@ def test_clarabel_plans_where_an_input_bound_is_active_or_the_kkt_check_fails(mo
     assert saturated.solver == "Clarabel"
     spec = SwingSpec().with_y0(-1.0).with_tf(3.0)
     closed = plan_swing(PAPER_LOES, spec, verify=False)
-    monkeypatch.setattr(transcription, "FEASIBILITY", 0.0)
+    monkeypatch.setattr(active_set, "FEASIBILITY", 0.0)
     refused = plan_swing(PAPER_LOES, spec, verify=False)
     assert closed.solver == "closed form" and refused.solver == "Clarabel"
     assert refused.cost == pytest.approx(closed.cost, rel=1e-7)

@@ -18,9 +18,13 @@ does not settle (an infeasible region), ``solve`` returns None and Clarabel solv
 
 import numpy as np
 
-from quadload_drake.planning import transcription as tr
+from quadload_drake.planning import active_set
 
 __all__ = ["CondensedQP"]
+
+
+SCP_PENALTY = 100.0  # μ of the ℓ1 merit ∫u² + μ‖defects‖₁ (above any collocation multiplier)
+SCP_CUT_SLACK = 64  # cuts whose linearisation may be broken, at the merit's price
 
 
 class CondensedQP:
@@ -30,7 +34,7 @@ class CondensedQP:
         self.trans = trans
         n = trans.knots
         Xk, Uk = trans.split(z)
-        d, D = tr._hermite_simpson(trans.model, trans.h, Xk, Uk, jacobian=True)
+        d, D = trans.defects(z, jacobian=True)
         cols = trans._columns(np.arange(n - 1))
         # x_{k+1} = A_k x_k + B_k (u_k, u_{k+1}) + r_k, so with P_k = A_{k−1} ⋯ A_0:
         # x_k = P_k (x_0 + Σ_{i<k} P_{i+1}⁻¹ (B_i (u_i, u_{i+1}) + r_i))
@@ -94,9 +98,9 @@ class CondensedQP:
             lo_rows = np.r_[lo_rows, trans.lo[i_s] - self.cut_shift]
             hi_rows = np.r_[hi_rows, trans.hi[i_s] - self.cut_shift]
         seen, active = sorted({row for row, _ in start}), list(start)
-        for _ in range(tr.ACTIVE_SET_ITERATIONS):
+        for _ in range(active_set.ACTIVE_SET_ITERATIONS):
             at = {row: j for j, row in enumerate(seen)}
-            u, found, _ = tr.active_set_qp(
+            u, found, _ = active_set.active_set_qp(
                 self.Q,
                 self.Z[self.end],
                 self.xf - c[self.end],
@@ -110,14 +114,14 @@ class CondensedQP:
             active = [(seen[j], side) for j, side in found]
             Zu = self.Z @ u
             v = Zu[free] if self.cut_rows is None else np.r_[Zu[free], self.cut_rows @ u]
-            broken = np.flatnonzero(np.maximum(v - hi_rows, lo_rows - v) > tr.FEASIBILITY)
+            broken = np.flatnonzero(np.maximum(v - hi_rows, lo_rows - v) > active_set.FEASIBILITY)
             if not broken.size:
                 break
             seen = sorted(set(seen) | set(broken.tolist()))
         else:
             return None, None
-        elastic = [row for row, _ in active if 0 <= row - free.size < tr.SCP_CUT_SLACK]
-        if elastic and np.max(np.abs(self._multipliers(u, active, elastic))) > tr.SCP_PENALTY:
+        elastic = [row for row, _ in active if 0 <= row - free.size < SCP_CUT_SLACK]
+        if elastic and np.max(np.abs(self._multipliers(u, active, elastic))) > SCP_PENALTY:
             return None, None
         return c + Zu, active
 

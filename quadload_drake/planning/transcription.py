@@ -23,7 +23,8 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.planning import DirectCollocation
 from pydrake.solvers import SolutionResult
 
-from quadload_drake.planning import condensed_scp
+from quadload_drake.planning import active_set, condensed_scp
+from quadload_drake.planning.condensed_scp import SCP_CUT_SLACK, SCP_PENALTY
 from quadload_drake.planning.pendulum import from_loes_state, pendulum_for, to_loes_state
 from quadload_drake.planning.solvers import CONVEX_SOLVERS, INFEASIBLE_RESULTS
 from quadload_drake.planning.verify import GRID_STEP
@@ -40,7 +41,6 @@ HULL_MARGIN = 1e-9  # m, m/s, m/s²: round-off allowed between a cubic's samples
 KINK_TOLERANCE = 1e-6  # m/s² (m, m/s): an input (a state) this close to its bound is on it
 CACHE_SIZE = 16  # transcriptions kept (one per model, LOES, cable, knot count and program)
 # Sequential convex programming on Eq 7 (the pendulum with a convex solver):
-SCP_PENALTY = 100.0  # μ of the ℓ1 merit ∫u² + μ‖defects‖₁ (above any collocation multiplier)
 SCP_RADIUS = 0.5  # initial trust region on every knot value (m, m/s, rad, rad/s, m/s²)
 SCP_RADIUS_MIN, SCP_RADIUS_MAX = 1e-8, 4.0
 SCP_ACCEPT = 0.1  # a step is kept if the true merit falls by ≥ 10 % of the predicted fall,
@@ -49,7 +49,6 @@ SCP_MEMORY = 4  # from the largest of the last merits kept (non-monotone: curved
 SCP_TOL = 1e-5  # converged: the predicted fall of the merit, relative, and
 SCP_DEFECT_TOL = 1e-6  # the largest collocation defect (rad/s, rad/s², as Drake's)
 SCP_ITERATIONS = 60
-SCP_CUT_SLACK = 64  # cuts whose linearisation may be broken, at the merit's price
 # The bounded components of the trajectory from (y_Q, ẏ_Q, y_e, ẏ_e, u): those five and the
 # load's position y_P = y_Q + y_e (SwingSpec.load_range).
 COMPONENTS = np.vstack([np.eye(5), [1.0, 0.0, 1.0, 0.0, 0.0]])
@@ -319,9 +318,9 @@ class Transcription:
         if self.kind == "scp" and self.cuts:
             self._linearise_cuts(z)
 
-    def defects(self, z):
-        """Drake's collocation defects at z (4 × N−1)."""
-        return _hermite_simpson(self.model, self.h, *self.split(z))
+    def defects(self, z, jacobian=False):
+        """Drake's collocation defects at z (4 × N−1), and with ``jacobian`` their Jacobian."""
+        return _hermite_simpson(self.model, self.h, *self.split(z), jacobian=jacobian)
 
     def cost(self, Uk):
         """The exact ∫u² of the first-order-hold input through the knot values Uk."""
@@ -645,7 +644,9 @@ class Transcription:
             shift = np.einsum("cj,cj->c", rows, (Z0 @ x0)[cols])
             i_s = [i for _, _, i in self.cuts]
             lo, hi = self.lo[i_s] - shift, self.hi[i_s] - shift
-        u, active, residual = active_set_qp(Q, Zu[end], xf - Z0[end] @ x0, C, lo, hi, self._active)
+        u, active, residual = active_set.active_set_qp(
+            Q, Zu[end], xf - Z0[end] @ x0, C, lo, hi, self._active
+        )
         if (
             u is None
             or not inputs_on_bounds
@@ -661,7 +662,7 @@ class Transcription:
             np.max(np.abs(Xk[:, 0] - x0)),
             np.max(np.abs(Xk[:, -1] - xf)),
         )
-        if residual > FEASIBILITY:
+        if residual > active_set.FEASIBILITY:
             return None
         self._active, self.certificate = active, (len(active), residual)
         return z
@@ -759,62 +760,6 @@ class Transcription:
             if kept or cuts:
                 qp, drake_at_z = None, False
         return accepted or result, solve_time, iteration, "iterations"
-
-
-ACTIVE_SET_ITERATIONS = 60  # changes of the active set before the closed form gives up
-FEASIBILITY = 1e-9  # m, m/s, m/s²: a row this far beyond its bound is broken
-DUAL_TOLERANCE = 1e-12  # a multiplier of the wrong sign beyond this leaves the active set
-
-
-def active_set_qp(Q, E, e, C, lo, hi, start=()):
-    """min ½ uᵀQu s.t. E u = e, lo ≤ C u ≤ hi, Q positive definite and tridiagonal (a banded
-    (2, n) array, upper form): the KKT conditions on an active set of the rows, u = −Q⁻¹Aᵀλ with
-    A Q⁻¹ Aᵀ λ = −b (A, b: E, e and the active rows at their bounds), the set grown by the most
-    broken row and shrunk by a multiplier of the wrong sign until the optimum is feasible and
-    every multiplier has its sign (then it is the global optimum), from the active rows
-    ``start`` ((row, side) pairs, side +1 upper, −1 lower: a neighbouring problem's). Returns
-    (u, the active (row, side) pairs, the KKT residual: the largest of the rows' excess over
-    their bounds, the held rows' error and the stationarity error |Qu + Aᵀλ|),
-    or (None, None, None) if that does not happen in ACTIVE_SET_ITERATIONS changes, an active
-    set is singular, or the residual of the optimum found exceeds FEASIBILITY."""
-    m = E.shape[0]
-    A = np.vstack([E, C])
-    Y = scipy.linalg.solveh_banded(Q, A.T)  # Q⁻¹ [Eᵀ Cᵀ]
-    active, sides = [row for row, _ in start], [side for _, side in start]
-    for _ in range(ACTIVE_SET_ITERATIONS):
-        rows = list(range(m)) + [m + row for row in active]
-        b = np.array(
-            list(e) + [hi[row] if side > 0 else lo[row] for row, side in zip(active, sides)]
-        )
-        try:
-            lam = np.linalg.solve(A[rows] @ Y[:, rows], -b)
-        except np.linalg.LinAlgError:
-            return None, None, None
-        u = -Y[:, rows] @ lam
-        multipliers = lam[m:] * np.array(sides)
-        if multipliers.size and multipliers.min() < -DUAL_TOLERANCE:
-            drop = int(np.argmin(multipliers))
-            del active[drop], sides[drop]
-            continue
-        v = C @ u
-        excess = np.maximum(v - hi, lo - v)
-        excess[active] = -np.inf
-        if not excess.size or excess.max() <= FEASIBILITY:
-            Qu = Q[1] * u
-            Qu[:-1] += Q[0, 1:] * u[1:]
-            Qu[1:] += Q[0, 1:] * u[:-1]
-            residual = max(
-                np.max(excess, initial=0.0),
-                np.max(np.abs(A[rows] @ u - b)),
-                np.max(np.abs(Qu + A[rows].T @ lam)),
-            )
-            if residual > FEASIBILITY:
-                return None, None, None
-            return u, list(zip(active, sides)), residual
-        worst = int(np.argmax(excess))
-        active.append(worst)
-        sides.append(1.0 if v[worst] > hi[worst] else -1.0)
-    return None, None, None
 
 
 class ClosedFormResult:
