@@ -339,32 +339,9 @@ def test_replay_checks_its_output_and_its_mission_before_the_work(tmp_path, caps
 
     log = tmp_path / "f.csv"
     log.write_text("t,y_Q,z_Q,y_P,z_P\n" + "".join(f"{k * 0.01},0,1.5,0,0.5\n" for k in range(5)))
-    assert (
-        main(
-            [
-                "replay",
-                str(log),
-                "--mission",
-                str(tmp_path / "none.json"),
-                "--csv",
-                str(tmp_path / "no" / "out.csv"),
-            ]
-        )
-        == 2
-    )
-    assert (
-        main(
-            [
-                "replay",
-                str(log),
-                "--mission",
-                str(tmp_path / "none.json"),
-                "--csv",
-                str(tmp_path / "out.csv"),
-            ]
-        )
-        == 2
-    )
+    missing = ["replay", str(log), "--mission", str(tmp_path / "none.json"), "--csv"]
+    assert main([*missing, str(tmp_path / "no" / "out.csv")]) == 2
+    assert main([*missing, str(tmp_path / "out.csv")]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
     assert len(errors) == 2 and "none.json" in errors[1]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.csv"]

@@ -333,31 +333,15 @@ def fly_window_dives(
     one's :class:`FlightRecord` in turn (lazily: a caller may stop at the first that suffices);
     arguments as for :func:`fly_window`."""
     scenario = as_scenario(scenario)
+    flight = dict(z_cruise=z_cruise, tracker=tracker, replanner=replanner)
     if not on_event_grid(scenario):
         for dive, slack in stages:
             yield fly_window(
-                scenario,
-                plan,
-                loes,
-                z_cruise=z_cruise,
-                tracker=tracker,
-                duration=duration,
-                replanner=replanner,
-                dive=dive,
-                slack=slack,
+                scenario, plan, loes, **flight, duration=duration, dive=dive, slack=slack
             )
         return
     dive, slack = stages[0]
-    diagram, handles = build_window_flight(
-        scenario,
-        plan,
-        loes,
-        z_cruise=z_cruise,
-        tracker=tracker,
-        replanner=replanner,
-        dive=dive,
-        slack=slack,
-    )
+    diagram, handles = build_window_flight(scenario, plan, loes, **flight, dive=dive, slack=slack)
     world, switcher = handles.world, handles.mode_switcher
     duration = duration or flight_duration(handles.lab, plan)
     y0 = float(plan.loes_state(0.0)[0][0])
