@@ -77,7 +77,8 @@ def add_arguments(parser):
     )
     parser.add_argument(
         "--solver",
-        help="clarabel (the default), osqp; snopt, ipopt, nlopt "
+        help="clarabel, osqp (default: on the LOES the QP's closed form where it settles, else "
+        "clarabel; on the pendulum the condensed SCP, else clarabel); snopt, ipopt, nlopt "
         "solve the same transcription as an NLP, as a check",
     )
     parser.add_argument(
