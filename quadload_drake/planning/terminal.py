@@ -274,7 +274,11 @@ def plan_stop(world, loes, entry, in_flight=False):
     )
     for relaxed in tries:
         try:
-            return plan_swing(loes, stop_spec(world, entry, **relaxed), verify=False)
+            # Clarabel's optimum, not the closed form's: the flights keep the stops they flew
+            # (docs/results/2026-12-20-house-and-speed.md)
+            return plan_swing(
+                loes, stop_spec(world, entry, **relaxed), solver="clarabel", verify=False
+            )
         except Infeasible:
             continue
     return None
