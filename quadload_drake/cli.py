@@ -8,6 +8,13 @@ same for every verb: 0 ok/passed, 1 flown and failed, 2 bad input, 3 refused bef
 See docs/conventions.md#exit-status.
 """
 
+import os
+
+# One BLAS thread, unless the caller chose: the matrices here are small, a second thread on a
+# busy machine spins for more CPU than it saves, and the process pool of a sweep runs one worker
+# per core already. Set before numpy loads (docs/performance.md).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import re
 import sys
