@@ -89,10 +89,11 @@ def main():
     )
 
     print("\npendulum (Eq 7), fixed t_F, no verification:")
-    solvers = ["clarabel"] + [s for s in ("snopt", "ipopt") if s in collocation.available_solvers()]
+    # None: the default SCP (its QPs condensed, Clarabel where they do not settle); then the NLPs
+    solvers = [None] + [s for s in ("snopt", "ipopt") if s in collocation.available_solvers()]
     print(
         f"{'case':>14} "
-        + " ".join(f"{s + ' ms':>11}" for s in solvers)
+        + " ".join(f"{(s or 'SCP') + ' ms':>11}" for s in solvers)
         + f" {'SCP QPs':>7} {'cost rel. to snopt':>18}"
     )
     medians = {s: [] for s in solvers}
@@ -100,7 +101,7 @@ def main():
         row, plans = [], {}
         for solver in solvers:
             wall, _, plans[solver] = timed(
-                n if solver == "clarabel" else max(3, n // 7),
+                n if solver is None else max(3, n // 7),
                 spec=spec,
                 model="pendulum",
                 solver=solver,
@@ -108,7 +109,7 @@ def main():
             )
             medians[solver].append(wall)
             row.append(f"{wall * 1e3:11.1f}")
-        scp = plans["clarabel"]
+        scp = plans[None]
         rel = (
             f"{(scp.cost - plans['snopt'].cost) / plans['snopt'].cost:+18.1e}"
             if "snopt" in plans
@@ -117,7 +118,7 @@ def main():
         print(f"{f'({y0:g} m, {tf:g} s)':>14} " + " ".join(row) + f" {scp.iterations:7d} {rel}")
     print(
         "median case: "
-        + ", ".join(f"{s} {statistics.median(v) * 1e3:.1f} ms" for s, v in medians.items())
+        + ", ".join(f"{s or 'SCP'} {statistics.median(v) * 1e3:.1f} ms" for s, v in medians.items())
         + " (goal: SCP <= 20 ms)"
     )
 
