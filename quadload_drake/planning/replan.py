@@ -312,11 +312,9 @@ class SwingReplanner:
         If a QP fails, the last linearisation that solved (or the plan's) is kept and
         ``nominal_status`` says why.
         """
-        try:  # (the iterates solve from tick 0 alone: the last one's maps completed at the end)
-            self._iterate_nominal(plan_states)
-        finally:
-            if self._Psi.shape[1] <= self.num_ticks:
-                self._condense(self.num_ticks + 1)
+        self._iterate_nominal(plan_states)  # (solving from tick 0 alone: two columns of maps)
+        if self._Psi.shape[1] <= self.num_ticks:  # the last iterate's maps, every column
+            self._condense(self.num_ticks + 1)
 
     def _iterate_nominal(self, plan_states):
         """``_nominal``'s iterations, linearising for a solve from tick 0 (two columns: a one-row
@@ -348,10 +346,10 @@ class SwingReplanner:
             if change < SCP_TOLERANCE:
                 return
 
-    def _linearise(self, ref_states, ref_commands, columns=None):
+    def _linearise(self, ref_states, ref_commands, columns):
         """Per-interval flow maps at (ξ̄_i, c̄_i): ξ_{i+1} = Φ_i ξ_i + Γ_i c_i + d_i, and the
         condensed maps G(j,i) = Ψ(j,i+1) Γ_i, stored (N+1, 5, N), and (``_condense``) Ψ(j,k),
-        f(j,k) for j ≥ k, k < ``columns`` (default all N+1)."""
+        f(j,k) for j ≥ k, k < ``columns``."""
         n = self.num_ticks
         xi_end, Phi, Gam = self._flow(ref_states[:-1], ref_commands, self.durations)
         d = xi_end - np.einsum("nij,nj->ni", Phi, ref_states[:-1]) - Gam * ref_commands[:, None]
@@ -361,7 +359,7 @@ class SwingReplanner:
             G[j + 1, :, :j] = Phi[j] @ G[j, :, :j]
             G[j + 1, :, j] = Gam[j]
         self._G = G
-        self._condense(n + 1 if columns is None else columns)
+        self._condense(columns)
 
     def _condense(self, columns):
         """Ψ(j,k) (N+1, columns, 5, 5) and f(j,k) (N+1, columns, 5) for k < ``columns`` from the

@@ -4,7 +4,7 @@ The paper hand-picks x_F = (1.2 m, 2.0 m/s, 0.6 m, 0) (Eq 26); ``choose_terminal
 x_F = (y_QF, ẏ_QF, y_eF, 0), the load at the top of its swing at t_F, and the cruise altitude,
 from the identified LOES and the lab's geometry only. Each candidate's passage is predicted (the
 LOES plan until t_F, then an ideal stage III on the Eq 7 pendulum), scored by its least clearance
-at the altitude that balances the gap's edges (``systems/clearance.py``), and kept only if its
+at the altitude that balances the gap's edges (``geometry/passage.py``), and kept only if its
 stop (stage IV, ``plan_stop``: a minimum-∫ÿ² stop on the LOES) fits the room. The swing a plan
 may ask for comes from the cable length (``swing_bound``), not Eq 27's |y_e| ≤ 0.7 m.
 
@@ -259,7 +259,8 @@ def _best_altitude(world, predicted, z_mid):
 
 
 def plan_stop(world, loes, entry, in_flight=False):
-    """The stop plan (``stop_spec``) from ``entry`` on the LOES, or None when it does not fit.
+    """The stop plan (``stop_spec``) from ``entry`` on the LOES, or None when it does not fit;
+    Clarabel's optimum (not the closed form's, which moves a flight's stop by ~2 µm).
 
     ``in_flight``: the stop is needed now, so when the planned one does not fit, the whole room
     and the whole tilt-limited acceleration are tried, and then, if the load cannot be kept off

@@ -17,7 +17,6 @@ import types
 from collections.abc import Callable
 
 import numpy as np
-import scipy.linalg
 import scipy.sparse
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.planning import DirectCollocation

@@ -4,12 +4,11 @@ A trial perturbs the truth (cable length, load mass and drag, motion-capture noi
 link delay, a gust); the lab measures what a lab measures (cable, masses, the window) with
 errors of its instruments and keeps the nominal values of what it cannot measure (delays,
 noise, drag). It then identifies the true world, plans on what it identified and believes, and
-flies every tracker on the same plan (:func:`quadload_drake.mission.trials`). :func:`run_trial` is a
-pure
-function of (world, seed) returning a small JSON-able record, so any
-:class:`concurrent.futures.Executor`
-can run the trials (a process pool or Dask: :mod:`quadload_drake.sweep.executors`; MPI's
-``MPIPoolExecutor`` would do too) and a stopped sweep can be resumed from the records it kept;
+flies every tracker on the same plan (:func:`quadload_drake.mission.trial`). :func:`run_trial` is
+a pure function of (world, seed) returning a small JSON-able record, so any
+:class:`concurrent.futures.Executor` can run the trials (a process pool or Dask:
+:mod:`quadload_drake.sweep.executors`; MPI's ``MPIPoolExecutor`` would do too) and a stopped
+sweep can be resumed from the records it kept;
 :func:`summarise` turns the records into pass rates, clearance quantiles and failure causes per
 tracker.
 
