@@ -287,33 +287,11 @@ def build_window_flight(
     return diagram, handles
 
 
-def fly_window(
-    scenario,
-    plan,
-    loes,
-    *,
-    z_cruise,
-    tracker=None,
-    duration=None,
-    replanner=None,
-    dive=0.0,
-    slack=False,
-    monitor=False,
-):
+def fly_window(scenario, plan, loes, *, z_cruise, duration=None, **options):
     """Build and fly the window pass (for ``duration`` s, default ``flight_duration``); return
-    its :class:`FlightRecord`. ``replanner``, ``dive``, ``slack`` and ``monitor`` as for
-    :func:`build_window_flight`."""
-    diagram, handles = build_window_flight(
-        scenario,
-        plan,
-        loes,
-        z_cruise=z_cruise,
-        tracker=tracker,
-        replanner=replanner,
-        dive=dive,
-        slack=slack,
-        monitor=monitor,
-    )
+    its :class:`FlightRecord`. ``options`` (``tracker``, ``replanner``, ``dive``, ``slack``,
+    ``monitor``) as for :func:`build_window_flight`."""
+    diagram, handles = build_window_flight(scenario, plan, loes, z_cruise=z_cruise, **options)
     y0 = float(plan.loes_state(0.0)[0][0])
     return simulate(
         diagram,
