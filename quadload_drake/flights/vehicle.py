@@ -168,22 +168,22 @@ def add_log(builder, port, period, name):
 
 @dataclasses.dataclass(kw_only=True)
 class VehicleHalf:
-    """The vehicle's half of a flight (all the truth's): plant, onboard loop, link and cameras,
-    with their loggers; ``command`` is the input port the desktop's (F_des, φ_des) go to and
-    ``frame`` the port of the captured frames (y_Q, z_Q, y_P, z_P) as they reach the desktop."""
+    """The vehicle's half of a flight (all the truth's), each system with its loggers: cameras,
+    plant, onboard loop and link. ``frame`` is the port of the captured frames (y_Q, z_Q, y_P,
+    z_P) as they reach the desktop, ``command`` the input port its (F_des, φ_des) go to."""
 
     world: World
-    plant: PlanarQuadrotorLoad
-    attitude_loop: HummingbirdAttitudeLoop
     mocap: ZeroOrderHold
-    mocap_latency: DiscreteTimeDelay | None
-    link_delay: DiscreteTimeDelay | None
-    command: object
-    frame: object
     markers_log: VectorLogSink
+    mocap_latency: DiscreteTimeDelay | None
+    frame: object
+    plant: PlanarQuadrotorLoad
     state_log: VectorLogSink
     tension_log: VectorLogSink
     mode_log: VectorLogSink
+    attitude_loop: HummingbirdAttitudeLoop
+    link_delay: DiscreteTimeDelay | None
+    command: object
 
 
 def add_vehicle_half(builder, world):
@@ -203,19 +203,19 @@ def add_vehicle_half(builder, world):
     period = 1.0 / world.motion_capture.rate_hz
     return VehicleHalf(
         world=world,
-        plant=plant,
-        attitude_loop=attitude,
         mocap=mocap,
-        mocap_latency=latency,
-        link_delay=link,
-        command=command,
-        frame=frame,
         # The captured frames as held: a log publishes before the same instant's updates, so
         # the entry at t_(k+1) is the frame captured at t_k (simulate() shifts it back).
         markers_log=add_log(builder, mocap.get_output_port(0), period, "markers_log"),
+        mocap_latency=latency,
+        frame=frame,
+        plant=plant,
         state_log=add_log(builder, plant.GetOutputPort("state"), period, "state_log"),
         tension_log=add_log(builder, plant.GetOutputPort("tension"), period, "tension_log"),
         mode_log=add_log(builder, plant.GetOutputPort("cable_mode"), period, "mode_log"),
+        attitude_loop=attitude,
+        link_delay=link,
+        command=command,
     )
 
 
