@@ -24,7 +24,7 @@ from quadload_drake.mission.beliefs import evidence_of
 from quadload_drake.report.figures import figure_png, identification_figure
 from quadload_drake.world import load_scenario
 
-__all__ = ["LOG_HELP", "add_arguments", "add_reading_arguments", "read_any", "run"]
+__all__ = ["add_arguments", "add_log_arguments", "read_any", "run"]
 
 SINGULAR = 1.0 / sys.float_info.epsilon  # cond of the scaled regression: beyond it, no digit holds
 
@@ -36,7 +36,6 @@ LOG_HELP = (
 
 
 def add_arguments(parser):
-    parser.add_argument("log", metavar="LOG", help=LOG_HELP)
     parser.add_argument(
         "--f-max",
         type=float,
@@ -49,7 +48,7 @@ def add_arguments(parser):
         default="hummingbird",
         help="world YAML file whose chirp the log flew (default: hummingbird)",
     )
-    add_reading_arguments(parser)
+    add_log_arguments(parser)
     parser.add_argument(
         "--numerator",
         choices=NUMERATORS,
@@ -66,9 +65,10 @@ def add_arguments(parser):
     parser.add_argument("--plot", metavar="FIG.png", help="draw the paper's Fig 3 from the log")
 
 
-def add_reading_arguments(parser, bridge=True):
-    """The options that read a log (``read_any``): columns, units, gaps, topics, bodies, axis.
-    ``bridge=False``: the log is read as measured, ``--max-gap`` (default None) bad input."""
+def add_log_arguments(parser, bridge=True):
+    """LOG and the options that read it (``read_any``): columns, units, gaps, topics, bodies,
+    axis. ``bridge=False``: the log is read as measured, ``--max-gap`` (default None) bad input."""
+    parser.add_argument("log", metavar="LOG", help=LOG_HELP)
     parser.add_argument(
         "--columns",
         default="",
@@ -203,18 +203,14 @@ def read_any(args, repair=True):
             "--time-unit applies to a CSV log (a bag's stamps and a Motive export's "
             "time are in seconds)"
         )
+    every_reader = {"max_gap_s": args.max_gap, "repair": repair}
     if kind == "bag":
         if args.length_unit not in (None, "m"):
             raise InputError(
                 "--length-unit applies to a CSV log or a Motive export (a ROS bag is in m)"
             )
         return rosbag.read_bag(
-            args.log,
-            args.quad_topic,
-            args.load_topic,
-            axis=args.axis,
-            max_gap_s=args.max_gap,
-            repair=repair,
+            args.log, args.quad_topic, args.load_topic, axis=args.axis, **every_reader
         )
     if kind == "motive":
         return mocap.read_motive(
@@ -223,14 +219,12 @@ def read_any(args, repair=True):
             args.load_body,
             axis=args.axis,
             length_unit=args.length_unit,
-            max_gap_s=args.max_gap,
-            repair=repair,
+            **every_reader,
         )
     return read_log(
         args.log,
         parse_columns(args.columns),
         time_unit=args.time_unit,
         length_unit=args.length_unit or "m",
-        max_gap_s=args.max_gap,
-        repair=repair,
+        **every_reader,
     )

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from quadload_drake.commands.identify import LOG_HELP, add_reading_arguments, read_any
+from quadload_drake.commands.identify import add_log_arguments, read_any
 from quadload_drake.common.errors import EXIT_OK, EXIT_REFUSED, InputError, Refusal
 from quadload_drake.common.outputs import check_apart, check_file, write_all
 from quadload_drake.common.tables import table_csv
@@ -26,7 +26,6 @@ __all__ = ["add_arguments", "run", "replay"]
 
 
 def add_arguments(parser):
-    parser.add_argument("log", metavar="LOG", help=LOG_HELP)
     parser.add_argument(
         "--mission",
         required=True,
@@ -44,7 +43,7 @@ def add_arguments(parser):
         metavar="OUT",
         help="the commands, one row per frame: t,F_des,phi_des,stage,abort",
     )
-    add_reading_arguments(parser, bridge=False)
+    add_log_arguments(parser, bridge=False)
 
 
 def replay(controller, log):
