@@ -9,9 +9,8 @@ phase where the lab allows one), the flights shared until stage III
 GROUND_CLEARANCE_M of the ground, keeps the gentlest dive that clears by ``enough`` (else the
 best) and flies it again at the altitude that balances the two edges' clearances (the flight is
 translation-invariant in altitude; the move at most ``mission.balancing_shift_max_m``). That
-flight is the one the verdict reads (``verdict.preflight``).
-
-Design notes: docs/method.md#the-verdict-before-stage-ii-and-the-rehearsal.
+flight is the one the verdict reads (``verdict.preflight``). Design notes:
+docs/method.md#the-rehearsal.
 """
 
 import dataclasses

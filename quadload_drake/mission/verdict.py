@@ -12,9 +12,8 @@ Every check reads the lab's world and the identified LOES, never the simulated t
                  ``mission.clearance_allowance_m``.
 
 The belief checks come first; the rehearsal is flown only when the others pass. A refused
-flight is not flown (``RefusedOutcome``; exit status 3 from the verbs).
-
-Design notes: docs/method.md#the-verdict-before-stage-ii-and-the-rehearsal.
+flight is not flown (``RefusedOutcome``; exit status 3 from the verbs). Design notes:
+docs/method.md#the-verdict-before-stage-ii.
 """
 
 import dataclasses
