@@ -197,27 +197,6 @@ def flight_bag(tmp_path_factory, hummingbird_flight):
     )
 
 
-@pytest.mark.parametrize(
-    "options, named",
-    [
-        (
-            ["--quad-topic", "/quad/pose", "--load-topic", "/load/pose", "--axis", "y"],
-            "the load swings along x, not y",
-        ),
-        (
-            ["--quad-topic", "/quad/pose", "--load-topic", "/quad/pose"],
-            "--quad-topic and --load-topic are both '/quad/pose'",
-        ),
-    ],
-)
-def test_a_bag_read_along_the_wrong_axis_or_one_topic_twice_is_named(
-    options, named, flight_bag, capsys
-):
-    assert cli.main(["identify", str(flight_bag), *options]) == 2
-    err = capsys.readouterr().err
-    assert named in err and err.count("\n") == 1
-
-
 @pytest.mark.parametrize("separator, named", [(";", "semicolons"), ("\t", "tabs")])
 def test_a_log_not_separated_by_commas_is_named(separator, named, flight_csv, tmp_path, capsys):
     log = tmp_path / "log.csv"
@@ -260,20 +239,36 @@ def test_idflight_writes_a_motive_take_that_identifies_as_its_csv(take):
 
 
 @pytest.mark.parametrize(
-    "options, named",
+    "source, options, named",
     [
         (
-            ["--quad-body", "quad", "--load-body", "load", "--axis", "z"],
-            "the load swings along x, not z",
+            "bag",
+            "--quad-topic /quad/pose --load-topic /load/pose --axis y",
+            "the load swings along x, not y",
         ),
         (
-            ["--quad-body", "quad", "--load-body", "quad"],
+            "bag",
+            "--quad-topic /quad/pose --load-topic /quad/pose",
+            "--quad-topic and --load-topic are both '/quad/pose'",
+        ),
+        ("take", "--quad-body quad --load-body load --axis z", "the load swings along x, not z"),
+        (
+            "take",
+            "--quad-body quad --load-body quad",
             "--quad-body and --load-body are both 'quad'",
         ),
     ],
 )
-def test_a_take_read_along_the_wrong_axis_or_one_body_twice_is_named(options, named, take, capsys):
-    assert cli.main(["identify", str(take[1]), *options]) == 2
+def test_a_log_read_along_the_wrong_axis_or_one_source_twice_is_named(
+    source, options, named, request, capsys
+):
+    """A bag or a Motive take read along the wrong swing axis, or both bodies from one topic or
+    rigid body: named in one line, exit 2."""
+    if source == "bag":
+        log = request.getfixturevalue("flight_bag")
+    else:
+        _, log = request.getfixturevalue("take")
+    assert cli.main(["identify", str(log), *options.split()]) == 2
     err = capsys.readouterr().err
     assert named in err and err.count("\n") == 1
 

@@ -170,20 +170,8 @@ def test_fly_mission_is_judged_on_the_truth_it_is_given(planned, tmp_path):
     _, mission_plan, folder = planned
     truth, out = tmp_path / "truth.yaml", tmp_path / "o.json"
     truth.write_text("window: {gap_bottom: 1.2}\nlab: {window: {gap_bottom: 0.9}}\n")
-    assert (
-        main(
-            [
-                "fly",
-                "--mission",
-                str(folder / "mission.json"),
-                "--world",
-                str(truth),
-                "--json",
-                str(out),
-            ]
-        )
-        == 1
-    )
+    mission = folder / "mission.json"
+    assert main(["fly", "--mission", str(mission), "--world", str(truth), "--json", str(out)]) == 1
     outcome = json.loads(out.read_text())
     assert not outcome["passed"] and not outcome["refused"]
     assert outcome["z_cruise"] == mission_plan.z_cruise
@@ -271,20 +259,8 @@ def test_a_refused_mission_is_written_alone_and_not_flown(tmp_path, capsys):
 
     world, folder = tmp_path / "w.yaml", tmp_path / "m"
     world.write_text("window: {gap_bottom: 1.4, gap_height: 0.1}\n")
-    assert (
-        main(
-            [
-                "plan",
-                "--loes",
-                "-0.976,3.11,0.0056",
-                "--world",
-                str(world),
-                "--mission",
-                str(folder),
-            ]
-        )
-        == 3
-    )
+    loes = "-0.976,3.11,0.0056"  # K, ω_n, ζ
+    assert main(["plan", "--loes", loes, "--world", str(world), "--mission", str(folder)]) == 3
     assert "gap is 10.0 cm high" in capsys.readouterr().err
     assert [p.name for p in folder.iterdir()] == ["mission.json"]
     data = json.loads((folder / "mission.json").read_text())
