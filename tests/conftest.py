@@ -21,3 +21,24 @@ def hummingbird_flight():
     from quadload_drake.world import load_scenario
 
     return fly_identification(load_scenario("hummingbird"))
+
+
+@pytest.fixture
+def inline_sweep(monkeypatch):
+    """The sweep verb in this process, on cheap stand-in trials (``sweep_doubles``) run inline:
+    patched where the verb and the runner look their executor up, whatever was imported first."""
+    import contextlib
+
+    import sweep_doubles
+
+    from quadload_drake.commands import sweep as sweep_verb
+    from quadload_drake.sweep import runner
+
+    monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.0)
+    monkeypatch.setattr(runner, "run_trial", sweep_doubles.cheap_trial)
+    for module in (sweep_verb, runner):
+        monkeypatch.setattr(
+            module,
+            "trial_executor",
+            lambda jobs, dask=None: contextlib.nullcontext(sweep_doubles.InlineExecutor()),
+        )

@@ -21,7 +21,6 @@ from quadload_drake.common.outputs import reserve_folder
 from quadload_drake.identification import rosbag
 from quadload_drake.identification.logs import write_log
 from quadload_drake.mission import AfterPass, outcome_line
-from quadload_drake.sweep import executors
 from quadload_drake.sweep import runner as sweep_module
 
 SWAPPED = "y_Q=y_P,z_Q=z_P,y_P=y_Q,z_P=z_Q"  # the quad's columns read as the load's
@@ -51,17 +50,6 @@ def test_a_positive_gain_given_to_plan_or_fly_is_refused_naming_the_swap(verb, t
     assert "swapped" in err and err.count("\n") == 1 and list(tmp_path.iterdir()) == []
 
 
-@pytest.fixture
-def cheap_sweep(monkeypatch):
-    """The sweep verb in this process, on cheap stand-in trials run inline."""
-    monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.0)
-    monkeypatch.setattr(sweep_module, "run_trial", sweep_doubles.cheap_trial)
-    inline = sweep_doubles.InlineExecutor()
-    monkeypatch.setattr(
-        executors, "trial_executor", lambda jobs, dask=None: contextlib.nullcontext(inline)
-    )
-
-
 @pytest.mark.parametrize(
     "argv, key",
     [
@@ -73,7 +61,7 @@ def cheap_sweep(monkeypatch):
     ],
 )
 def test_json_dash_is_the_json_alone_on_stdout_and_the_human_lines_on_stderr(
-    argv, key, flight_csv, cheap_sweep, tmp_path, monkeypatch, capsys
+    argv, key, flight_csv, inline_sweep, tmp_path, monkeypatch, capsys
 ):
     monkeypatch.chdir(tmp_path)
     assert cli.main([a.format(log=flight_csv) for a in argv] + ["--json", "-"]) in (0, 1)
@@ -118,7 +106,7 @@ MISSING = "{tmp}/no/such"  # a folder that does not exist
     ],
 )
 def test_an_output_in_a_missing_folder_is_refused_and_nothing_is_made(
-    argv, flight_csv, cheap_sweep, tmp_path, capsys
+    argv, flight_csv, inline_sweep, tmp_path, capsys
 ):
     argv = [a.format(tmp=tmp_path, log=flight_csv) for a in argv]
     assert cli.main(argv) == 2
@@ -276,7 +264,7 @@ def test_a_log_read_along_the_wrong_axis_or_one_source_twice_is_named(
 SWEEP = ["sweep", "--trackers", "paper,replan", "--seed", "4"]
 
 
-def test_resuming_a_finished_sweep_leaves_it_alone(cheap_sweep, tmp_path, capsys):
+def test_resuming_a_finished_sweep_leaves_it_alone(inline_sweep, tmp_path, capsys):
     folder = tmp_path / "sweep"
     assert cli.main([*SWEEP, "--trials", "4", "--out", str(folder)]) == 0
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
@@ -286,7 +274,7 @@ def test_resuming_a_finished_sweep_leaves_it_alone(cheap_sweep, tmp_path, capsys
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
 
 
-def test_a_resumed_sweeps_wall_time_is_the_sum_of_its_parts(cheap_sweep, tmp_path, monkeypatch):
+def test_a_resumed_sweeps_wall_time_is_the_sum_of_its_parts(inline_sweep, tmp_path, monkeypatch):
     folder = tmp_path / "sweep"
     update = progress.TrialBar.update
 

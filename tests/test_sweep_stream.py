@@ -14,12 +14,11 @@ from pathlib import Path
 
 import pytest
 import sweep_doubles
-from sweep_doubles import InlineExecutor, cheap_trial
+from sweep_doubles import cheap_trial
 
 from quadload_drake import cli
 from quadload_drake.common import progress
 from quadload_drake.common.outputs import json_text
-from quadload_drake.sweep import executors
 from quadload_drake.sweep import runner as sweep_module
 from quadload_drake.sweep.folder import PARTS, RECORDS
 from quadload_drake.sweep.report import FIGURES
@@ -36,20 +35,6 @@ CHILD = (
     "s.run_trial = sweep_doubles.cheap_trial; from quadload_drake import cli; "
     "sys.exit(cli.main(sys.argv[1:]))"
 )
-
-
-@pytest.fixture
-def inline(monkeypatch):
-    """The verb in this process: the cheap trial, run inline instead of on a pool."""
-    import contextlib
-
-    monkeypatch.setattr(sweep_doubles, "TRIAL_S", 0.0)
-    monkeypatch.setattr(sweep_module, "run_trial", cheap_trial)
-    monkeypatch.setattr(
-        executors,
-        "trial_executor",
-        lambda jobs, dask=None: contextlib.nullcontext(InlineExecutor()),
-    )
 
 
 def records_of(folder):
@@ -87,7 +72,7 @@ def wait_for_lines(path, n, process, timeout=120):
 
 
 @pytest.mark.slow
-def test_each_record_is_one_line_fsynced_as_it_lands(inline, tmp_path, monkeypatch):
+def test_each_record_is_one_line_fsynced_as_it_lands(inline_sweep, tmp_path, monkeypatch):
     """At every fsync the file ends on a line boundary, one line longer than at the one before."""
     sizes, real_fsync = [], os.fsync
     monkeypatch.setattr(
@@ -101,7 +86,7 @@ def test_each_record_is_one_line_fsynced_as_it_lands(inline, tmp_path, monkeypat
 
 
 @pytest.mark.slow
-def test_the_folder_holds_parameters_records_summary_report_and_figures(inline, tmp_path):
+def test_the_folder_holds_parameters_records_summary_report_and_figures(inline_sweep, tmp_path):
     out = tmp_path / "A"
     assert cli.main(sweep_args("--out", str(out), "--json", str(tmp_path / "s.json"))) == 0
     names = {p.name for p in out.iterdir()}
@@ -176,7 +161,7 @@ def test_the_delay_figure_draws_bins_that_all_passed():
 
 
 @pytest.mark.slow
-def test_a_killed_sweep_resumed_has_the_records_of_one_that_ran_through(inline, tmp_path):
+def test_a_killed_sweep_resumed_has_the_records_of_one_that_ran_through(inline_sweep, tmp_path):
     """SIGKILL mid-sweep (the real pool, two workers), a record cut short as a kill mid-write
     leaves it; --resume reads the parameters back, reruns the missing and the cut trial."""
     through = tmp_path / "through"
@@ -247,7 +232,7 @@ def test_out_on_a_folder_with_something_in_it_is_refused_not_overwritten(tmp_pat
 
 
 @pytest.mark.slow
-def test_resume_on_records_of_another_sweep_is_bad_input(inline, tmp_path, capsys):
+def test_resume_on_records_of_another_sweep_is_bad_input(inline_sweep, tmp_path, capsys):
     out = tmp_path / "A"
     assert cli.main(sweep_args("--out", str(out), trials=2)) == 0
     (out / "sweep.json").write_text(
