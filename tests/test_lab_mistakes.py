@@ -278,9 +278,12 @@ def test_a_resumed_sweeps_wall_time_is_the_sum_of_its_parts(inline_sweep, tmp_pa
     folder = tmp_path / "sweep"
     update = progress.TrialBar.update
 
+    written = []
+
     def interrupted_after_the_fourth(bar, record):  # (Ctrl-C once four records are written)
         update(bar, record)
-        if bar._count == 4:
+        written.append(record)
+        if len(written) == 4:
             raise KeyboardInterrupt
 
     monkeypatch.setattr(progress.TrialBar, "update", interrupted_after_the_fourth)
@@ -429,6 +432,6 @@ def test_the_sweep_figures_keep_the_legend_off_the_bars_count_n_and_whole_flight
     scatter = clearance_vs_draw_figure(result)
     drawn(scatter)
     assert len(scatter.axes) == 2
-    assert "paper, feedforward: fewer than 3" in scatter._suptitle.get_text()
+    assert any("paper, feedforward: fewer than 3" in t.get_text() for t in scatter.texts)
     for figure in (fig, hist, scatter):
         assert figure.axes and all(has_data(a) for a in figure.axes)

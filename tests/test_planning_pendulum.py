@@ -159,8 +159,7 @@ def test_the_condensed_qp_is_the_program_clarabel_solves():
     for radius, box_binds in ((0.6, False), (0.45, True), (0.2, None)):
         region = np.maximum(lo, z - radius), np.minimum(hi, z + radius)
         z_qp, active = qp.solve(*region)
-        trans._knot_box.evaluator().set_bounds(*region)
-        result = trans._solve_once(solver, options, None)[0]
+        result = trans.solve_in(region, solver, options)
         if box_binds is None:
             assert z_qp is None and result.get_solution_result() in INFEASIBLE_RESULTS
             continue
@@ -189,7 +188,7 @@ def test_where_the_condensed_qp_declines_clarabel_solves_the_same_plan(monkeypat
 
 
 def test_the_hull_bounds_every_sample_of_the_pendulum_trajectory():
-    """``_hull_excess`` on Eq 7 (interval arithmetic on the Bézier hull of the θ-form cubic)
+    """``hull_excess`` on Eq 7 (interval arithmetic on the Bézier hull of the θ-form cubic)
     is never below the excess of the trajectory's samples in y_e, ẏ_e, y_P: the intervals it
     leaves unsampled cannot break a bound."""
     trans = transcription.Transcription(
@@ -212,7 +211,7 @@ def test_the_hull_bounds_every_sample_of_the_pendulum_trajectory():
         sampled = np.maximum(
             values - trans.hi[:, None, None], trans.lo[:, None, None] - values
         ).max(axis=(0, 2))
-        bound = trans._hull_excess(X, U)
+        bound = trans.hull_excess(X, U)
         assert np.all(bound >= sampled - 1e-12)
         assert np.any(bound < sampled + 0.5)  # a bound, not just large
 

@@ -458,10 +458,10 @@ class Transcription:
         bound arc), less the cuts the program has already (the same row twice makes the QP
         degenerate: Clarabel then stops short, "AlmostSolved", its input off the bound it is on).
         Only the intervals that can come within NEAR_ACTIVE of a bound and their neighbours are
-        sampled, and only if one can break it (``_hull_excess``): elsewhere no sample is beyond
+        sampled, and only if one can break it (``hull_excess``): elsewhere no sample is beyond
         a bound or a peak."""
         m, n = max(1, math.ceil(np.max(self.h) / GRID_STEP)), self.knots - 1
-        bound = self._hull_excess(Xk, Uk)
+        bound = self.hull_excess(Xk, Uk)
         if not np.any(bound > CUT_TOLERANCE - HULL_MARGIN):
             return []
         hot = bound > -NEAR_ACTIVE - HULL_MARGIN
@@ -493,7 +493,7 @@ class Transcription:
         cuts = [(int(k), float(j / m - k), int(i)) for i, j, k in zip(i_s, j_s, k_s)]
         return [cut for cut in cuts if cut not in have]
 
-    def _hull_excess(self, Xk, Uk):
+    def hull_excess(self, Xk, Uk):
         """A bound on each interval's excess over the bounds (N−1):
         a cubic lies in the hull of its Bézier points x_k, x_k + h ẋ_k/3, x_{k+1} − h ẋ_{k+1}/3,
         x_{k+1} (the input in its two knots'), so no sample of it is nearer a bound than its hull
@@ -513,7 +513,7 @@ class Transcription:
         ).max(axis=0)
 
     def _pendulum_hull_excess(self, lo, hi, u):
-        """``_hull_excess`` on Eq 7 from the hull lo ≤ (y_Q, ẏ_Q, θ, θ̇) ≤ hi of each interval."""
+        """``hull_excess`` on Eq 7 from the hull lo ≤ (y_Q, ẏ_Q, θ, θ̇) ≤ hi of each interval."""
         L = self.model.length
         y_e = L * np.sin(lo[2]), L * np.sin(hi[2])  # sin is monotone on [−π/2, π/2]
         cos = np.cos(lo[2]), np.cos(hi[2])
@@ -546,6 +546,12 @@ class Transcription:
             ):
                 corners.append(float(t[k] + s * self.h[k]))
         return corners
+
+    def solve_in(self, region, solver, options):
+        """The whole program (elastic cuts and all) by the convex ``solver``, its knots boxed to
+        ``region`` (lo, hi): the SCP's step where the active set declines; the result."""
+        self._knot_box.evaluator().set_bounds(*region)
+        return self._solve_once(solver, options, None)[0]
 
     def _solve_once(self, solver, options, guess):
         start = time.perf_counter()
@@ -721,8 +727,7 @@ class Transcription:
                 if not drake_at_z:
                     self.linearise(z)
                     drake_at_z = True
-                self._knot_box.evaluator().set_bounds(*region)
-                result = self._solve_once(solver, options, None)[0]
+                result = self.solve_in(region, solver, options)
             solve_time += time.perf_counter() - start
             if not result.is_success():
                 if result.get_solution_result() not in INFEASIBLE_RESULTS:
