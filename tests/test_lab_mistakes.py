@@ -246,6 +246,7 @@ def test_idflight_writes_a_motive_take_that_identifies_as_its_csv(take):
             "--quad-body and --load-body are both 'quad'",
         ),
     ],
+    ids=["bag-axis", "bag-one-topic", "take-axis", "take-one-body"],
 )
 def test_a_log_read_along_the_wrong_axis_or_one_source_twice_is_named(
     source, options, named, request, capsys
@@ -277,7 +278,6 @@ def test_resuming_a_finished_sweep_leaves_it_alone(inline_sweep, tmp_path, capsy
 def test_a_resumed_sweeps_wall_time_is_the_sum_of_its_parts(inline_sweep, tmp_path, monkeypatch):
     folder = tmp_path / "sweep"
     update = progress.TrialBar.update
-
     written = []
 
     def interrupted_after_the_fourth(bar, record):  # (Ctrl-C once four records are written)

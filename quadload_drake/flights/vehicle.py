@@ -170,7 +170,8 @@ def add_log(builder, port, period, name):
 class VehicleHalf:
     """The vehicle's half of a flight (all the truth's), each system with its loggers: cameras,
     plant, onboard loop and link. ``frame`` is the port of the captured frames (y_Q, z_Q, y_P,
-    z_P) as they reach the desktop, ``command`` the input port its (F_des, φ_des) go to."""
+    z_P) as they reach the desktop, ``command`` the input port the desktop's (F_des, φ_des) go
+    to."""
 
     world: World
     mocap: ZeroOrderHold

@@ -7,7 +7,7 @@ At each bin ω_k of the band (Eq 15), with Ỹ the DFT of y_e and Ũ that of ÿ_
 The paper's estimator ("paper") has no T and holds only for a log that starts and ends at rest.
 The default ("transient") estimates with the parameters the transient term of a finite record
 (Pintelon & Schoukens), T(jω) = Fs·(c₀ + c₁·jω) with real c₀, c₁, its columns
-e^{jω_k h/2}·(1, jω_k); docs/identification.md#the-estimate derives it.
+e^{jω_k h/2}·(1, jω_k); the derivation is in docs/identification.md#the-estimate.
 """
 
 import dataclasses

@@ -549,7 +549,8 @@ class Transcription:
 
     def solve_in(self, region, solver, options):
         """The whole program (elastic cuts and all) by the convex ``solver``, its knots boxed to
-        ``region`` (lo, hi): the SCP's step where the active set declines; the result."""
+        ``region`` (lo, hi): the SCP's step where the active set declines; the result. For an
+        "scp" transcription after ``linearise``; the knots stay boxed to ``region``."""
         self._knot_box.evaluator().set_bounds(*region)
         return self._solve_once(solver, options, None)[0]
 
